@@ -1,0 +1,1 @@
+"""Hand-crafted features of casing acceleration: spectra, cepstra, orders and sidebands."""
