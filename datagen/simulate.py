@@ -41,6 +41,7 @@ class RigBatchResult:
     peak_contact_force_n: np.ndarray  # (n,)
     fs_hz: float
     displacement_m: np.ndarray | None = None  # (n, 2, n_samples) disk x, y about equilibrium
+    diverged: np.ndarray | None = None  # (n,) bool, True where the record ran away (NaN signal)
 
     @property
     def n_passes(self) -> np.ndarray:
@@ -110,6 +111,7 @@ def simulate_rig(
     rngs: Sequence[np.random.Generator] | None = None,
     return_displacement: bool = False,
     runaway_m: float = 0.01,
+    raise_on_divergence: bool = True,
 ) -> RigBatchResult:
     """Simulate one casing-acceleration record per parameter set.
 
@@ -118,8 +120,9 @@ def simulate_rig(
     rngs: one generator per record for the sensor noise (defaults to seed 0 for each).
     runaway_m: a disk excursion beyond this (m) is a divergence (10 mm is ten times any clearance
     of the rig, so no physical record reaches it).
-    Raises ``SimulationDiverged`` naming the record's parameters, ``ValueError`` on a step that
-    would make RK4 unstable.
+    Raises ``SimulationDiverged`` naming the record's parameters (or, with
+    ``raise_on_divergence=False``, flags the record in ``diverged`` and fills its signal with NaN),
+    and ``ValueError`` on a step that would make RK4 unstable.
     """
     params = list(params)
     if not params:
@@ -168,7 +171,7 @@ def simulate_rig(
     _integrate_batch(P, tips, Y0, h, n_steps, s_rec0, s_rec1, s_out0, pass0, n_pass, keep_every,
                      q_eq, runaway_m, acc, disp, contact, peak, status)
     bad = np.flatnonzero(status)
-    if bad.size:
+    if bad.size and raise_on_divergence:
         i = int(bad[0])
         raise SimulationDiverged(
             f"record {i} diverged (disk excursion beyond {runaway_m} m or non-finite state) "
@@ -180,6 +183,7 @@ def simulate_rig(
     signals = np.empty((n, n_out), dtype=np.float32)
     for i, p in enumerate(params):
         signals[i] = add_sensor(true_acc[i], p.sensor_gain, p.sensor_noise_rms_m_s2, rngs[i])
+    signals[bad] = np.nan
     passes = [contact[i, : n_pass[i]].astype(bool) for i in range(n)]
     fraction = np.array([c.mean() if c.size else 0.0 for c in passes])
     return RigBatchResult(
@@ -189,4 +193,5 @@ def simulate_rig(
         peak_contact_force_n=peak,
         fs_hz=fs_hz,
         displacement_m=disp if return_displacement else None,
+        diverged=status.astype(bool),
     )

@@ -1,0 +1,335 @@
+"""``rubdx generate``: the dataset generation job (CONTRACT.md layout, ``rubdx.dataset``).
+
+The dataset is cut into parts of ``records_per_part`` records; a part is the unit of work, of
+parallelism and of resumption. A worker simulates its part's records (redrawing those whose
+outcome misses their class), then writes the part's signals and records atomically; only the
+main process writes ``manifest.json``, after each part completes. A killed job restarted with the
+same command skips the complete parts and ends with the same bytes as an uninterrupted run.
+"""
+from __future__ import annotations
+
+import concurrent.futures as cf
+import multiprocessing
+import sys
+import time
+from dataclasses import asdict, dataclass
+from datetime import datetime, timezone
+from pathlib import Path
+from typing import Callable, Iterator
+
+import numpy as np
+import pandas as pd
+
+import rubdx
+from datagen.draw import ConfigError, DrawSpec, RecordDraw, draw_record
+from datagen.simulate import simulate_rig
+from rubdx import dataset as ds
+from rubdx.classes import CLASS_ID, CLASSES, label_of
+
+EXECUTION_KEYS = ("out", "workers", "executor", "dask_address")  # do not change the dataset's bytes
+
+
+@dataclass(frozen=True)
+class GenerateSpec:
+    """A validated generation job."""
+
+    out: Path
+    seed: int
+    n_per_class: int
+    workers: int
+    executor: str
+    dask_address: str | None
+    records_per_part: int
+    max_attempts: int
+    fs_hz: float
+    duration_s: float
+    transient_s: float
+    oversample: int
+    draw: DrawSpec
+    config: dict  # the resolved config that defines the dataset's content
+
+    @property
+    def n_records(self) -> int:
+        return self.n_per_class * len(CLASSES)
+
+    @property
+    def n_parts(self) -> int:
+        return -(-self.n_records // self.records_per_part)
+
+    @property
+    def n_samples(self) -> int:
+        return int(round(self.duration_s * self.fs_hz))
+
+    def part_indices(self, part: int) -> range:
+        start = part * self.records_per_part
+        return range(start, min(start + self.records_per_part, self.n_records))
+
+    @staticmethod
+    def from_config(cfg: dict) -> "GenerateSpec":
+        """Validate every key before anything runs; errors name the key."""
+        cfg = dict(cfg)
+        if cfg.get("out") in (None, "", "???"):
+            raise ConfigError("out: give the output directory, e.g. out=data/smoke")
+
+        def whole(key: str, low: int) -> int:
+            v = cfg.get(key)
+            if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < low:
+                raise ConfigError(f"{key}: must be a whole number >= {low}, got {v!r}")
+            return int(v)
+
+        def positive(key: str) -> float:
+            v = cfg.get(key)
+            if isinstance(v, bool) or not isinstance(v, (int, float)) or not np.isfinite(v) or v <= 0:
+                raise ConfigError(f"{key}: must be a finite number > 0, got {v!r}")
+            return float(v)
+
+        seed = whole("seed", 0)
+        n_per_class = whole("n_per_class", 1)
+        workers = whole("workers", 1)
+        records_per_part = whole("records_per_part", 1)
+        max_attempts = whole("max_attempts", 1)
+        oversample = whole("oversample", 1)
+        fs_hz, duration_s = positive("fs_hz"), positive("duration_s")
+        transient = cfg.get("transient_s")
+        if isinstance(transient, bool) or not isinstance(transient, (int, float)) or not transient >= 0:
+            raise ConfigError(f"transient_s: must be a number >= 0, got {transient!r}")
+        executor = cfg.get("executor")
+        if executor not in ("local", "dask"):
+            raise ConfigError(f"executor: local or dask, got {executor!r}")
+        if cfg.get("dask_address") and executor != "dask":
+            raise ConfigError("dask_address: only used with executor=dask")
+        if duration_s * fs_hz < 64:
+            raise ConfigError(f"duration_s: {duration_s} s at {fs_hz} Hz is under 64 samples")
+        draw = DrawSpec.from_config(cfg.get("rig") or {}, cfg.get("speed_hz"), cfg.get("n_blades"),
+                                    cfg.get("randomize") or {}, cfg.get("classes") or {})
+        content = {k: v for k, v in cfg.items() if k not in EXECUTION_KEYS and k != "hydra"}
+        return GenerateSpec(Path(cfg["out"]), seed, n_per_class, workers, executor,
+                            cfg.get("dask_address"), records_per_part, max_attempts, fs_hz, duration_s,
+                            float(transient), oversample, draw, content)
+
+
+def _record_row(d: RecordDraw, spec: GenerateSpec, part: int, row: int, label: str,
+                contact: np.ndarray, fraction: float, peak: float) -> dict:
+    p = d.params
+    out = {
+        "record_id": f"s{spec.seed}-r{d.index:07d}",
+        "part": part,
+        "row": row,
+        "label": label,
+        "label_id": CLASS_ID[label],
+        "fs_hz": spec.fs_hz,
+        "duration_s": spec.duration_s,
+        "contact_fraction": fraction,
+        "n_contact_passes": int(contact.sum()),
+        "n_passes": int(contact.size),
+        "peak_contact_force_n": peak,
+        "seed": spec.seed,
+        "record_index": d.index,
+        "draw_attempts": d.attempt + 1,
+        "clearance_scale": d.clearance_scale,
+        "tip_error_std_m": d.tip_error_std_m,
+        "eccentricity_m": p.eccentricity_m,
+        "noise_seed": d.noise_seed,
+    }
+    out.update(p.as_columns())
+    return out
+
+
+def simulate_part(spec: GenerateSpec, part: int) -> tuple[np.ndarray, pd.DataFrame, int]:
+    """Signals (rows, n_samples) float32 and records of one part; the number of redraws made."""
+    indices = list(spec.part_indices(part))
+    accepted: dict[int, tuple] = {}
+    attempts = {i: 0 for i in indices}
+    redraws = 0
+    while len(accepted) < len(indices):
+        pending = [i for i in indices if i not in accepted]
+        draws = [draw_record(spec.draw, spec.seed, i, attempts[i]) for i in pending]
+        res = simulate_rig([d.params for d in draws], fs_hz=spec.fs_hz, duration_s=spec.duration_s,
+                           transient_s=spec.transient_s, oversample=spec.oversample,
+                           rngs=[np.random.default_rng(d.noise_seed) for d in draws],
+                           raise_on_divergence=False)
+        for j, d in enumerate(draws):
+            label = None if res.diverged[j] else label_of(res.contact_fraction[j], d.params.unbalance_grade_mm_s)
+            if label == d.target:
+                accepted[d.index] = (d, res.acceleration_m_s2[j], res.contact_passes[j],
+                                     float(res.contact_fraction[j]), float(res.peak_contact_force_n[j]))
+                continue
+            attempts[d.index] += 1
+            redraws += 1
+            if attempts[d.index] >= spec.max_attempts:
+                raise RuntimeError(
+                    f"record {d.index}: {spec.max_attempts} draws for class {d.target!r} all missed it "
+                    f"(last outcome {label!r}, contact fraction {res.contact_fraction[j]:.3f}); widen "
+                    f"classes.{d.target}.clearance_scale")
+    signals = np.empty((len(indices), spec.n_samples), dtype=np.float32)
+    rows = []
+    for row, i in enumerate(indices):
+        d, sig, contact, fraction, peak = accepted[i]
+        signals[row] = sig
+        rows.append(_record_row(d, spec, part, row, d.target, contact, fraction, peak))
+    return signals, pd.DataFrame(rows), redraws
+
+
+def write_part(spec: GenerateSpec, part: int) -> dict:
+    """Simulate and atomically write one part; return its manifest entry (run in a worker)."""
+    signals, records, redraws = simulate_part(spec, part)
+    sig_path = ds.signals_path(spec.out, part)
+    rec_path = ds.part_records_path(spec.out, part)
+    ds.save_npy_atomic(sig_path, signals)
+    ds.save_parquet_atomic(rec_path, records)
+    return {
+        "part": part,
+        "records": len(records),
+        "redraws": redraws,
+        "class_counts": {c: int((records["label"] == c).sum()) for c in CLASSES},
+        "signals_sha256": ds.file_sha256(sig_path),
+        "records_sha256": ds.file_sha256(rec_path),
+    }
+
+
+def _part_is_complete(spec: GenerateSpec, entry: dict | None) -> bool:
+    if not entry:
+        return False
+    sig, rec = ds.signals_path(spec.out, entry["part"]), ds.part_records_path(spec.out, entry["part"])
+    return (sig.is_file() and rec.is_file() and ds.file_sha256(sig) == entry["signals_sha256"]
+            and ds.file_sha256(rec) == entry["records_sha256"])
+
+
+def _new_manifest(spec: GenerateSpec) -> dict:
+    return {
+        "format_version": ds.FORMAT_VERSION,
+        "rubdx_version": rubdx.__version__,
+        "created": datetime.now(timezone.utc).isoformat(timespec="seconds"),
+        "config": spec.config,
+        "config_sha256": ds.config_hash(spec.config),
+        "seed": spec.seed,
+        "n_per_class": spec.n_per_class,
+        "n_records": spec.n_records,
+        "fs_hz": spec.fs_hz,
+        "n_samples": spec.n_samples,
+        "duration_s": spec.duration_s,
+        "classes": list(CLASSES),
+        "class_counts": {c: 0 for c in CLASSES},
+        "records_per_part": spec.records_per_part,
+        "n_parts": spec.n_parts,
+        "parts": {},
+        "complete": False,
+    }
+
+
+def _diff_keys(a: dict, b: dict, prefix: str = "") -> list[str]:
+    keys = []
+    for k in sorted(set(a) | set(b)):
+        va, vb = a.get(k), b.get(k)
+        if isinstance(va, dict) and isinstance(vb, dict):
+            keys += _diff_keys(va, vb, f"{prefix}{k}.")
+        elif va != vb:
+            keys.append(f"{prefix}{k}")
+    return keys
+
+
+def _open_output(spec: GenerateSpec) -> dict:
+    """The manifest to continue from: new, or the existing one when its config is the same."""
+    out = spec.out
+    if out.exists() and not out.is_dir():
+        raise ConfigError(f"out: {out} exists and is not a directory")
+    if (out / ds.MANIFEST).is_file():
+        manifest = ds.read_manifest(out)
+        if manifest.get("config_sha256") != ds.config_hash(spec.config):
+            keys = _diff_keys(manifest.get("config", {}), spec.config)
+            raise ConfigError(f"out: {out} holds a dataset made with another config (differs in "
+                              f"{', '.join(keys) or 'its hash'}); choose a new out= or delete it")
+        return manifest
+    if out.is_dir() and any(out.iterdir()):
+        raise ConfigError(f"out: {out} is not empty and holds no {ds.MANIFEST}; refusing to write into it")
+    return _new_manifest(spec)
+
+
+class _Executor:
+    """Submit/as-completed over a local process pool or a dask cluster (same call path)."""
+
+    def __init__(self, spec: GenerateSpec):
+        self.spec = spec
+        self._pool = None
+        self._client = None
+        self._cluster = None
+
+    def __enter__(self) -> "_Executor":
+        if self.spec.executor == "dask":
+            from distributed import Client, LocalCluster
+
+            if self.spec.dask_address:
+                self._client = Client(self.spec.dask_address)
+            else:
+                self._cluster = LocalCluster(n_workers=self.spec.workers, threads_per_worker=1,
+                                             processes=True, dashboard_address=None)
+                self._client = Client(self._cluster)
+        elif self.spec.workers > 1:
+            self._pool = cf.ProcessPoolExecutor(self.spec.workers, mp_context=multiprocessing.get_context("spawn"))
+        return self
+
+    def __exit__(self, *exc) -> None:
+        if self._pool is not None:
+            self._pool.shutdown(cancel_futures=True)
+        if self._client is not None:
+            self._client.close()
+        if self._cluster is not None:
+            self._cluster.close()
+
+    def map_unordered(self, fn: Callable, items: list) -> Iterator:
+        if self._client is not None:
+            from distributed import as_completed
+
+            futures = [self._client.submit(fn, self.spec, item, pure=False) for item in items]
+            for fut in as_completed(futures):
+                yield fut.result()
+        elif self._pool is not None:
+            futures = [self._pool.submit(fn, self.spec, item) for item in items]
+            for fut in cf.as_completed(futures):
+                yield fut.result()
+        else:
+            for item in items:
+                yield fn(self.spec, item)
+
+
+def _finish(spec: GenerateSpec, manifest: dict) -> None:
+    frames = [pd.read_parquet(ds.part_records_path(spec.out, k)) for k in range(spec.n_parts)]
+    records = pd.concat(frames, ignore_index=True)
+    if records["record_id"].duplicated().any():
+        raise RuntimeError(f"{spec.out}: duplicate record_id across parts")
+    ds.save_parquet_atomic(spec.out / ds.RECORDS, records)
+    manifest["class_counts"] = {c: int((records["label"] == c).sum()) for c in CLASSES}
+    manifest["records_sha256"] = ds.file_sha256(spec.out / ds.RECORDS)
+    manifest["complete"] = True
+    ds.save_json_atomic(spec.out / ds.MANIFEST, manifest)
+
+
+def generate(cfg: dict, log: Callable[[str], None] = print) -> Path:
+    """Run (or finish) the generation job described by ``cfg``; return the DATASET path."""
+    spec = GenerateSpec.from_config(cfg)
+    manifest = _open_output(spec)
+    spec.out.mkdir(parents=True, exist_ok=True)
+    ds.remove_stale_temporaries(spec.out)
+    if manifest.get("complete") and (spec.out / ds.RECORDS).is_file():
+        log(f"{spec.out}: dataset already complete ({spec.n_records} records); nothing to do")
+        return spec.out
+    todo = [k for k in range(spec.n_parts) if not _part_is_complete(spec, manifest["parts"].get(ds.part_name(k)))]
+    done = spec.n_parts - len(todo)
+    if done:
+        log(f"{spec.out}: resuming, {done} of {spec.n_parts} parts already complete")
+    ds.save_json_atomic(spec.out / ds.MANIFEST, manifest)
+    from tqdm import tqdm
+
+    started = time.perf_counter()
+    n_todo = sum(len(spec.part_indices(k)) for k in todo)
+    with _Executor(spec) as ex, tqdm(total=n_todo, unit="rec", desc="generate", file=sys.stderr,
+                                     disable=None) as bar:
+        for entry in ex.map_unordered(write_part, todo):
+            manifest["parts"][ds.part_name(entry["part"])] = entry
+            ds.save_json_atomic(spec.out / ds.MANIFEST, manifest)
+            bar.update(entry["records"])
+    _finish(spec, manifest)
+    elapsed = time.perf_counter() - started
+    log(f"{spec.out}: {spec.n_records} records ({n_todo} simulated in {elapsed:.1f} s), "
+        f"classes {manifest['class_counts']}")
+    return spec.out

@@ -1,0 +1,4 @@
+"""`python -m rubdx` is the `rubdx` command."""
+from rubdx.cli import main
+
+main()

@@ -1,0 +1,96 @@
+"""The ``rubdx`` console command: one hydra application per subcommand, all over ``conf/``.
+
+``rubdx SUBCOMMAND [key=value ...] [-m] [--help] [--cfg job]``: the subcommand picks the config
+``conf/SUBCOMMAND.yaml`` and the function that runs it; everything after it is hydra's. The
+functions live with the stage they drive (``datagen.generate.generate`` for ``generate``...) and
+take a plain resolved dict, so tests call them without a command line.
+
+Exit codes: 0 done, 2 bad usage or a config refused before any work, 1 a failure while working
+(predict adds 3: some files failed, the others written).
+"""
+from __future__ import annotations
+
+import importlib
+import sys
+from pathlib import Path
+from typing import Callable
+
+CONF_DIR = Path(__file__).resolve().parents[1] / "conf"
+
+# subcommand -> "module:function" taking the resolved config dict
+COMMANDS: dict[str, str] = {
+    "generate": "datagen.generate:generate",
+}
+
+USAGE = """usage: rubdx SUBCOMMAND [key=value ...] [-m] [--help] [--cfg job]
+
+subcommands:
+  generate   simulate a labelled DATASET: rubdx generate out=DIR n_per_class=N seed=S [workers=W]
+
+Each subcommand is a hydra application over conf/SUBCOMMAND.yaml; `rubdx SUBCOMMAND --help`
+lists its config groups and keys.
+"""
+
+
+class UsageError(Exception):
+    """Refused input: printed as one line and exit code 2."""
+
+
+def _load(target: str) -> Callable[[dict], object]:
+    module, func = target.split(":")
+    return getattr(importlib.import_module(module), func)
+
+
+def _run_task(sub: str, cfg) -> None:
+    """Hydra task body: resolve the config, run the stage, map refusals to exit code 2."""
+    from omegaconf import OmegaConf
+
+    from datagen.draw import ConfigError
+    from rubdx.dataset import DatasetError
+
+    plain = OmegaConf.to_container(cfg, resolve=True, throw_on_missing=False)
+    try:
+        _load(COMMANDS[sub])(plain)
+    except (ConfigError, DatasetError, UsageError) as exc:
+        print(f"rubdx {sub}: error: {exc}", file=sys.stderr)
+        raise SystemExit(2) from None
+
+
+def compose(sub: str, overrides: list[str] | None = None) -> dict:
+    """The resolved config dict that ``rubdx SUB overrides...`` would run with (for tests and
+    notebooks: the same config files and override grammar as the command line)."""
+    from hydra import compose as hydra_compose
+    from hydra import initialize_config_dir
+    from omegaconf import OmegaConf
+
+    with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3", job_name=sub):
+        cfg = hydra_compose(config_name=sub, overrides=list(overrides or []))
+    return OmegaConf.to_container(cfg, resolve=True)
+
+
+def main(argv: list[str] | None = None) -> None:
+    argv = list(sys.argv[1:] if argv is None else argv)
+    if not argv or argv[0] in ("-h", "--help", "help"):
+        print(USAGE)
+        raise SystemExit(0 if argv else 2)
+    sub, rest = argv[0], argv[1:]
+    if sub not in COMMANDS:
+        print(f"rubdx: unknown subcommand {sub!r}\n\n{USAGE}", file=sys.stderr)
+        raise SystemExit(2)
+    import hydra
+
+    started = {"task": False}
+
+    @hydra.main(config_path=str(CONF_DIR), config_name=sub, version_base="1.3")
+    def app(cfg) -> None:
+        started["task"] = True
+        _run_task(sub, cfg)
+
+    sys.argv = [f"rubdx {sub}", *rest]
+    try:
+        app()
+    except SystemExit as exc:
+        # hydra exits 1 on an override it cannot apply (unknown key, bad value): that is usage
+        if exc.code == 1 and not started["task"]:
+            raise SystemExit(2) from None
+        raise

@@ -1,0 +1,175 @@
+"""The DATASET layout of CONTRACT.md: atomic writers and readers shared by every stage.
+
+```
+DATASET/
+  manifest.json            format version, rubdx version, creation time, resolved config, seed,
+                           class counts, fs_hz, n_samples, and which parts are complete
+  records.parquet          one row per record
+  signals/part-00000.npy   float32 (rows, n_samples) in m/s^2, plain .npy
+  records/part-00000.parquet   the rows of records.parquet that belong to part 0 (for resuming)
+```
+Every file is written under a temporary name in its final folder and renamed into place, so an
+interrupted writer never leaves a file that looks whole.
+"""
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+from pathlib import Path
+from typing import Any, Callable
+
+import numpy as np
+import pandas as pd
+
+FORMAT_VERSION = 1
+MANIFEST = "manifest.json"
+RECORDS = "records.parquet"
+SIGNALS_DIR = "signals"
+PART_RECORDS_DIR = "records"
+TMP_MARK = ".tmp-"
+
+
+class DatasetError(ValueError):
+    """A DATASET directory that is missing, incomplete, of another format, or inconsistent."""
+
+
+def part_name(index: int) -> str:
+    return f"part-{index:05d}"
+
+
+def _atomic(path: Path, write: Callable[[Path], None]) -> None:
+    """Write through ``write(tmp)`` to a temporary sibling, fsync it, then rename onto ``path``."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(f".{path.name}{TMP_MARK}{os.getpid()}")
+    try:
+        write(tmp)
+        with open(tmp, "rb+") as fh:
+            os.fsync(fh.fileno())
+        os.replace(tmp, path)
+    finally:
+        if tmp.exists():
+            tmp.unlink()
+
+
+def save_npy_atomic(path: Path, array: np.ndarray) -> None:
+    def write(tmp: Path) -> None:
+        with open(tmp, "wb") as fh:
+            np.save(fh, array, allow_pickle=False)
+
+    _atomic(path, write)
+
+
+def save_parquet_atomic(path: Path, frame: pd.DataFrame) -> None:
+    _atomic(path, lambda tmp: frame.to_parquet(tmp, index=False))
+
+
+def save_json_atomic(path: Path, obj: Any) -> None:
+    def write(tmp: Path) -> None:
+        tmp.write_text(json.dumps(obj, indent=2, sort_keys=True, default=_json_default) + "\n")
+
+    _atomic(path, write)
+
+
+def save_text_atomic(path: Path, text: str) -> None:
+    _atomic(path, lambda tmp: tmp.write_text(text))
+
+
+def _json_default(obj: Any) -> Any:
+    if isinstance(obj, (np.integer,)):
+        return int(obj)
+    if isinstance(obj, (np.floating,)):
+        return float(obj)
+    if isinstance(obj, np.ndarray):
+        return obj.tolist()
+    raise TypeError(f"not JSON serialisable: {type(obj).__name__}")
+
+
+def remove_stale_temporaries(root: Path) -> int:
+    """Delete temporary files an interrupted writer left behind; return how many."""
+    n = 0
+    for p in Path(root).rglob(f".*{TMP_MARK}*"):
+        p.unlink(missing_ok=True)
+        n += 1
+    return n
+
+
+def file_sha256(path: Path) -> str:
+    h = hashlib.sha256()
+    with open(path, "rb") as fh:
+        for block in iter(lambda: fh.read(1 << 20), b""):
+            h.update(block)
+    return h.hexdigest()
+
+
+def config_hash(config: dict) -> str:
+    """Stable hash of a resolved config (sorted JSON)."""
+    return hashlib.sha256(json.dumps(config, sort_keys=True, default=_json_default).encode()).hexdigest()
+
+
+def read_manifest(root: Path) -> dict:
+    path = Path(root) / MANIFEST
+    if not path.is_file():
+        raise DatasetError(f"{root}: no {MANIFEST}; not a rubdx DATASET")
+    try:
+        manifest = json.loads(path.read_text())
+    except json.JSONDecodeError as exc:
+        raise DatasetError(f"{path}: not valid JSON ({exc})") from exc
+    if manifest.get("format_version") != FORMAT_VERSION:
+        raise DatasetError(f"{root}: dataset format version {manifest.get('format_version')!r}, "
+                           f"this rubdx reads version {FORMAT_VERSION}")
+    return manifest
+
+
+def signals_path(root: Path, part: int) -> Path:
+    return Path(root) / SIGNALS_DIR / f"{part_name(part)}.npy"
+
+
+def part_records_path(root: Path, part: int) -> Path:
+    return Path(root) / PART_RECORDS_DIR / f"{part_name(part)}.parquet"
+
+
+class Dataset:
+    """A complete DATASET opened for reading; signals are memory-mapped, never loaded whole."""
+
+    def __init__(self, root: Path | str):
+        self.root = Path(root)
+        self.manifest = read_manifest(self.root)
+        if not self.manifest.get("complete"):
+            raise DatasetError(f"{self.root}: dataset is incomplete (re-run `rubdx generate` with the "
+                               "same arguments to finish it)")
+        self.records = pd.read_parquet(self.root / RECORDS)
+        self._parts: dict[int, np.ndarray] = {}
+
+    @property
+    def fs_hz(self) -> float:
+        return float(self.manifest["fs_hz"])
+
+    @property
+    def n_samples(self) -> int:
+        return int(self.manifest["n_samples"])
+
+    def part(self, index: int) -> np.ndarray:
+        """Memory-mapped float32 array (rows, n_samples) of one part."""
+        if index not in self._parts:
+            arr = np.load(signals_path(self.root, index), mmap_mode="r", allow_pickle=False)
+            if arr.dtype != np.float32 or arr.ndim != 2 or arr.shape[1] != self.n_samples:
+                raise DatasetError(f"{signals_path(self.root, index)}: expected float32 (rows, "
+                                   f"{self.n_samples}), found {arr.dtype} {arr.shape}")
+            self._parts[index] = arr
+        return self._parts[index]
+
+    def signal(self, record_id: str) -> np.ndarray:
+        row = self.records.loc[self.records["record_id"] == record_id]
+        if row.empty:
+            raise KeyError(f"{self.root}: no record {record_id!r}")
+        return np.asarray(self.part(int(row["part"].iloc[0]))[int(row["row"].iloc[0])])
+
+    def signals(self, rows: pd.DataFrame | None = None) -> np.ndarray:
+        """Signals of ``rows`` (default: all records) in their order, as one float32 array."""
+        rows = self.records if rows is None else rows
+        out = np.empty((len(rows), self.n_samples), dtype=np.float32)
+        for i, (part, row) in enumerate(zip(rows["part"].to_numpy(), rows["row"].to_numpy())):
+            out[i] = self.part(int(part))[int(row)]
+        return out

@@ -1,0 +1,165 @@
+"""`rubdx generate`: contract layout, labels, determinism across executors, resume after SIGKILL."""
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from datagen.generate import generate
+from rubdx.classes import CLASSES, label_of
+from rubdx.cli import compose
+from rubdx.dataset import Dataset
+
+RUBDX = [sys.executable, "-m", "rubdx"]
+TINY = ["n_per_class=2", "duration_s=0.25", "records_per_part=2", "seed=11"]
+CONTRACT_COLUMNS = ["record_id", "part", "row", "label", "label_id", "fs_hz", "speed_hz", "n_blades",
+                    "duration_s", "unbalance_grade_mm_s", "contact_fraction", "peak_contact_force_n", "seed"]
+
+
+def _gen(out: Path, *extra: str) -> Path:
+    return generate(compose("generate", [f"out={out}", *TINY, *extra]), log=lambda _: None)
+
+
+def _dataset_bytes(root: Path) -> dict[str, bytes]:
+    files = sorted(p for p in root.rglob("*") if p.is_file() and p.name != "manifest.json")
+    return {str(p.relative_to(root)): p.read_bytes() for p in files}
+
+
+@pytest.fixture(scope="module")
+def reference(tmp_path_factory) -> Path:
+    return _gen(tmp_path_factory.mktemp("gen") / "ref")
+
+
+def test_dataset_has_the_contract_files_columns_and_balanced_classes(reference: Path) -> None:
+    manifest = json.loads((reference / "manifest.json").read_text())
+    for key in ("format_version", "rubdx_version", "created", "config", "seed", "class_counts", "fs_hz",
+                "n_samples", "parts", "complete"):
+        assert key in manifest, key
+    assert manifest["complete"] and manifest["n_samples"] == 5120 and manifest["fs_hz"] == 20480.0
+    assert manifest["class_counts"] == {c: 2 for c in CLASSES}
+    assert sorted(manifest["parts"]) == [f"part-{k:05d}" for k in range(4)]
+    data = Dataset(reference)
+    rec = data.records
+    assert set(CONTRACT_COLUMNS) <= set(rec.columns)
+    assert rec["record_id"].is_unique
+    # every drawn physical parameter is a column with its unit in the name
+    for col in ("friction_coefficient", "contact_stiffness_n_m", "casing_mode_hz", "bearing_clearance_m",
+                "sensor_noise_rms_m_s2", "sensor_gain", "blade_clearance_m", "tip_errors_m"):
+        assert col in rec.columns, col
+    assert rec["friction_coefficient"].nunique() == len(rec)
+    for part in range(4):
+        arr = np.load(reference / "signals" / f"part-{part:05d}.npy", allow_pickle=False)
+        assert arr.dtype == np.float32 and arr.shape == (2, 5120)
+    sig = data.signals()
+    assert np.isfinite(sig).all() and (sig.std(axis=1) > 0).all()
+
+
+def test_every_label_follows_contact_and_unbalance_grade(reference: Path) -> None:
+    rec = Dataset(reference).records
+    for _, r in rec.iterrows():
+        assert r["label"] == label_of(r["contact_fraction"], r["unbalance_grade_mm_s"])
+        assert r["label_id"] == CLASSES.index(r["label"])
+        assert r["contact_fraction"] == pytest.approx(r["n_contact_passes"] / r["n_passes"])
+        assert not 2.5 < r["unbalance_grade_mm_s"] < 6.3
+        assert r["unbalance_grade_mm_s"] <= 40.0
+    no_contact = rec[rec["label"].isin(["normal", "unbalance"])]
+    assert (no_contact["peak_contact_force_n"] == 0).all()
+    assert (rec.loc[rec["label"] == "severe_rub", "contact_fraction"] > 0.5).all()
+
+
+def test_two_workers_give_the_same_bytes(reference: Path, tmp_path: Path) -> None:
+    other = _gen(tmp_path / "w2", "workers=2")
+    assert _dataset_bytes(other) == _dataset_bytes(reference)
+
+
+def test_dask_local_cluster_gives_the_same_bytes(reference: Path, tmp_path: Path) -> None:
+    pytest.importorskip("distributed")
+    other = _gen(tmp_path / "dask", "executor=dask", "workers=2")
+    assert _dataset_bytes(other) == _dataset_bytes(reference)
+
+
+def test_record_ids_are_stable_and_seed_dependent(reference: Path, tmp_path: Path) -> None:
+    again = Dataset(_gen(tmp_path / "again")).records
+    assert list(again["record_id"]) == list(Dataset(reference).records["record_id"])
+    other = Dataset(generate(compose("generate", [f"out={tmp_path / 's12'}", "n_per_class=2",
+                                                  "duration_s=0.25", "records_per_part=2", "seed=12"]),
+                             log=lambda _: None)).records
+    assert not set(other["record_id"]) & set(again["record_id"])
+
+
+def test_sigkill_then_resume_equals_an_uninterrupted_run(tmp_path: Path) -> None:
+    args = ["n_per_class=3", "duration_s=0.25", "records_per_part=1", "seed=5"]
+    whole = generate(compose("generate", [f"out={tmp_path / 'whole'}", *args]), log=lambda _: None)
+    out = tmp_path / "killed"
+    cmd = [*RUBDX, "generate", f"out={out}", *args, f"hydra.run.dir={tmp_path / 'h1'}"]
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    deadline = time.monotonic() + 120
+    manifest = out / "manifest.json"
+    while time.monotonic() < deadline:
+        if manifest.is_file():
+            try:
+                if len(json.loads(manifest.read_text())["parts"]) >= 3:
+                    break
+            except (json.JSONDecodeError, KeyError):
+                pass  # never happens with atomic writes; tolerate and retry
+        time.sleep(0.02)
+    os.kill(proc.pid, signal.SIGKILL)
+    proc.wait()
+    state = json.loads(manifest.read_text())
+    assert not state["complete"] and 3 <= len(state["parts"]) < 12
+    resumed = subprocess.run([*RUBDX, "generate", f"out={out}", *args, f"hydra.run.dir={tmp_path / 'h2'}"],
+                             capture_output=True, text=True, timeout=300)
+    assert resumed.returncode == 0, resumed.stderr
+    assert "resuming" in resumed.stdout
+    assert _dataset_bytes(out) == _dataset_bytes(whole)
+    again = subprocess.run([*RUBDX, "generate", f"out={out}", *args, f"hydra.run.dir={tmp_path / 'h3'}"],
+                           capture_output=True, text=True, timeout=300)
+    assert again.returncode == 0 and "nothing to do" in again.stdout
+
+
+@pytest.mark.parametrize("override, message", [
+    ("rig.disk_mass_kg=-1", "disk_mass_kg"),
+    ("speed_hz=[40,30]", "empty range"),
+    ("randomize.friction_coefficient=[0.1,nan]", "randomize.friction_coefficient"),
+    ("+randomize.blade_count=[1,2]", "randomize.blade_count"),
+    ("classes.unbalance.unbalance_grade_mm_s=[3,40]", "classes.unbalance.unbalance_grade_mm_s"),
+    ("n_per_class=0", "n_per_class"),
+])
+def test_bad_configs_fail_before_any_simulation(tmp_path: Path, override: str, message: str) -> None:
+    out = tmp_path / "bad"
+    res = subprocess.run([*RUBDX, "generate", f"out={out}", override, f"hydra.run.dir={tmp_path / 'h'}"],
+                         capture_output=True, text=True, timeout=120)
+    assert res.returncode == 2, res.stderr
+    assert message in res.stderr
+    assert not out.exists()
+
+
+def test_unknown_top_level_key_is_usage_error(tmp_path: Path) -> None:
+    res = subprocess.run([*RUBDX, "generate", f"out={tmp_path / 'x'}", "n_per_klass=3",
+                          f"hydra.run.dir={tmp_path / 'h'}"], capture_output=True, text=True, timeout=120)
+    assert res.returncode == 2 and "n_per_klass" in res.stderr
+
+
+def test_a_different_config_on_an_existing_dataset_is_refused(reference: Path, tmp_path: Path) -> None:
+    res = subprocess.run([*RUBDX, "generate", f"out={reference}", *TINY, "fs_hz=25600",
+                          f"hydra.run.dir={tmp_path / 'h'}"], capture_output=True, text=True, timeout=120)
+    assert res.returncode == 2 and "fs_hz" in res.stderr
+
+
+def test_multirun_sweep_writes_one_dataset_per_value(tmp_path: Path) -> None:
+    res = subprocess.run([*RUBDX, "generate", "-m", "n_blades=9,16", f"out={tmp_path}/blades_${{n_blades}}",
+                          "n_per_class=1", "duration_s=0.25", f"hydra.sweep.dir={tmp_path / 'sweep'}"],
+                         capture_output=True, text=True, timeout=300)
+    assert res.returncode == 0, res.stderr
+    for n in (9, 16):
+        rec = pd.read_parquet(tmp_path / f"blades_{n}" / "records.parquet")
+        assert (rec["n_blades"] == n).all() and len(rec) == 4
+        assert ((rec["n_passes"] - rec["speed_hz"] * n * 0.25).abs() <= 1).all()
