@@ -7,10 +7,12 @@ Measures, in one process and on one thread (time.process_time):
 2. one default record over a short span from the steady-state start, integrated by the numba
    fixed-step RK4 (``rig_integrate_states``, step 1/81920 s) and by
    ``scipy.integrate.solve_ivp(method="RK45")`` over the same compiled ``rig_rhs``: CPU seconds per
-   simulated second and agreement (relative RMS difference of the casing x-acceleration and of
-   the disk displacement x1), with RK4 at half the step as a self-convergence check;
+   simulated second and accuracy (relative RMS difference of the casing x-acceleration and of
+   the disk displacement x1, pairwise and against RK4 at 1/16 of the step), with RK4 at h/2 and
+   h/4 as a self-convergence check;
 3. speed ratios against the solve_ivp baseline run in the same process (the machine is noisy,
-   so only ratios are comparable between runs; nothing here asserts on time).
+   so only ratios are comparable between runs; nothing here asserts on time), also at equal or
+   better accuracy.
 
 Run from the repository root:
     .venv/bin/python benchmarks/bench_simulator.py [--duration 1.0] [--records 8] [--span 0.2]
@@ -34,6 +36,7 @@ from typing import Callable, TypeVar  # noqa: E402
 import numpy as np  # noqa: E402
 from omegaconf import OmegaConf  # noqa: E402
 from scipy.integrate import solve_ivp  # noqa: E402
+from scipy.optimize import OptimizeResult  # noqa: E402
 
 # Run as a script, sys.path[0] is benchmarks/; put the repository root first so that ``datagen``
 # is imported as the regular package of this checkout (its __init__ sets the numba cache folder).
@@ -53,14 +56,15 @@ TRANSIENT_S = 0.5  # simulated time discarded before each production record
 WARMUP_DURATION_S = 0.01  # a record just long enough to load every compiled kernel
 IX1 = 0  # disk displacement x1 in the state vector
 
-# solve_ivp tolerances. rtol 1e-6 is the brief's. The x displacements of the rig are small:
-# the disk orbits at ~50 um, but the casing (x2) moves ~0.4 um and its motion relative to the
-# pedestal, which carries the casing acceleration, is far smaller. An absolute 1e-12 m (1 pm) sits
-# >= 5 decades below every displacement amplitude, so rtol rather than atol governs the error.
+# solve_ivp tolerances. rtol 1e-6 is the brief's. The rig's displacements are small: the disk
+# orbits at ~50 um, the other masses at 0.3-0.5 um RMS, and the casing moves only ~20 nm relative
+# to the pedestal (the spring that sets the casing acceleration). An absolute 1e-12 m (1 pm) sits
+# >= 5 decades below every displacement state and 4 below that relative motion.
 IVP_RTOL = 1e-6
 IVP_ATOL_DISPLACEMENT_M = 1e-12
 # Velocities get the displacement tolerance times the casing mode's angular frequency (the
-# fastest mode the measured signal shows), i.e. the same error on the scale of that oscillation.
+# fastest mode the measured signal shows), i.e. the same error on the scale of that oscillation:
+# 1.9e-8 m/s, >= 3.5 decades below every velocity state's RMS (>= 7e-5 m/s).
 # RK45's max_step: equal to the RK4 step, so that RK45 cannot step over a blade contact that RK4
 # resolves (contacts last 0.05-0.27 ms here, i.e. 4-22 RK4 steps; the contact force is only C0
 # at the start of a contact). A second, unconstrained RK45 run is shown for reference.
@@ -72,11 +76,14 @@ RK45_START_EVALS = 2  # scipy's initial step selection evaluates f twice
 RK4_REFINEMENTS = (1, 2, 4)  # RK4 runs at h, h/2, h/4: the production step and two refinements
 # Accuracy reference: RK4 at h/16. The contact force has a kink where a contact starts, so RK4
 # converges at only about second order here; the reference's error is then ~1/256 of the
-# production step's, and measured against h/32 it is ~3e-6 on the casing acceleration.
+# production step's (it differs from RK4 h/32 by ~4e-6 relative RMS in casing acceleration).
 REFERENCE_REFINE = 16
 REFERENCE_CHUNK = 4096  # samples per reference call (bounds memory: all fine states are returned)
 
-MIN_TIMED_CPU_S = 0.5  # repeat a timed call until this much CPU is spent; report the fastest call
+# Repeat a timed call until both limits are met and report the fastest call: the fastest of
+# several is the least disturbed by other load on the machine.
+MIN_TIMED_CPU_S = 0.5
+MIN_TIMED_RUNS = 3
 
 T = TypeVar("T")
 
@@ -106,10 +113,14 @@ class Run:
     """States of one integration at the RK4 sample times, with its timing."""
 
     label: str
-    is_rk4: bool
+    rk4_refine: int | None  # RK4 step = RK4_STEP_S / rk4_refine; None for solve_ivp
     states: np.ndarray  # (n_samples, N_STATE)
     timed: Timed
     note: str
+
+    @property
+    def is_rk4(self) -> bool:
+        return self.rk4_refine is not None
 
 
 def load_default_rig() -> RigSetup:
@@ -122,11 +133,13 @@ def load_default_rig() -> RigSetup:
     return RigSetup(params=p, vec=vec, tips=tips, q_eq=q, y0=steady_state_initial(p, q))
 
 
-def time_call(fn: Callable[[], T], min_cpu_s: float = MIN_TIMED_CPU_S) -> tuple[T, Timed]:
-    """Call ``fn`` until ``min_cpu_s`` CPU seconds are spent (at least once); fastest call wins."""
+def time_call(fn: Callable[[], T], min_cpu_s: float = MIN_TIMED_CPU_S,
+              min_runs: int = MIN_TIMED_RUNS) -> tuple[T, Timed]:
+    """Call ``fn`` at least ``min_runs`` times and until ``min_cpu_s`` CPU seconds are spent;
+    the fastest call wins."""
     best_cpu, best_wall, spent, runs = np.inf, np.inf, 0.0, 0
     result = None
-    while runs == 0 or spent < min_cpu_s:
+    while runs < min_runs or spent < min_cpu_s:
         c0, w0 = time.process_time(), time.perf_counter()
         result = fn()
         cpu, wall = time.process_time() - c0, time.perf_counter() - w0
@@ -186,7 +199,7 @@ def run_rk45(rig: RigSetup, t_eval: np.ndarray, max_step: float) -> tuple[np.nda
     f = make_ivp_rhs(rig)
     atol = ivp_atol(rig.params)
 
-    def solve():
+    def solve() -> OptimizeResult:  # solve_ivp's OdeResult is an OptimizeResult
         sol = solve_ivp(f, (0.0, float(t_eval[-1])), rig.y0, method="RK45", t_eval=t_eval,
                         rtol=IVP_RTOL, atol=atol, max_step=max_step)
         if not sol.success:
@@ -244,10 +257,10 @@ def bench_integrators(rig: RigSetup, span_s: float) -> tuple[np.ndarray, list[Ru
     for k in RK4_REFINEMENTS:
         states, timed = run_rk4(rig, RK4_STEP_S / k, n_samples, keep_every=k)
         name = "h" if k == 1 else f"h/{k}"
-        runs.append(Run(f"numba RK4 {name}", True, states, timed, f"step 1/{FS_HZ * OVERSAMPLE * k:.0f} s"))
+        runs.append(Run(f"numba RK4 {name}", k, states, timed, f"step 1/{FS_HZ * OVERSAMPLE * k:.0f} s"))
     for max_step, name, note in ((IVP_MAX_STEP_S, "h", "the baseline"), (np.inf, "inf", "")):
         states, timed, counts = run_rk45(rig, t, max_step)
-        runs.append(Run(f"scipy RK45 max_step {name}", False, states, timed,
+        runs.append(Run(f"scipy RK45 max_step {name}", None, states, timed,
                         counts + (f"; {note}" if note else "")))
     return t, runs
 
@@ -282,10 +295,12 @@ def print_integrators(rig: RigSetup, t: np.ndarray, runs: list[Run], errors: lis
     for a, ref in (("scipy RK45 max_step h", "numba RK4 h"), ("numba RK4 h", "numba RK4 h/2")):
         acc, x1 = agreement(rig, t, by_label[a].states, by_label[ref].states)
         print(f"   {a + ' vs ' + ref.removeprefix('numba '):<37} {acc:10.2e} {x1:9.2e}")
-    rk4 = [(r, e) for r, e in zip(runs, errors) if r.is_rk4]
-    for (coarse, e_c), (fine, e_f) in zip(rk4, rk4[1:]):
-        print(f"   observed order, {coarse.label.removeprefix('numba ')} -> {fine.label.removeprefix('numba ')}: casing acc "
-              f"{np.log2(e_c[0] / e_f[0]):.1f}, x1 {np.log2(e_c[1] / e_f[1]):.1f} (4 if the rhs were smooth)")
+    (coarse, e_c), (fine, e_f) = [(r, e) for r, e in zip(runs, errors) if r.is_rk4][::len(RK4_REFINEMENTS) - 1]
+    halvings = np.log2(fine.rk4_refine / coarse.rk4_refine)
+    print(f"   observed order of RK4, {coarse.label.removeprefix('numba RK4 ')} -> "
+          f"{fine.label.removeprefix('numba RK4 ')} (mean per halving): casing acc "
+          f"{np.log2(e_c[0] / e_f[0]) / halvings:.1f}, x1 {np.log2(e_c[1] / e_f[1]) / halvings:.1f} "
+          f"(4 for a smooth rhs)")
 
 
 def cheapest_as_accurate(runs: list[Run], errors: list[tuple[float, float]], target: int) -> int | None:

@@ -281,10 +281,12 @@ def static_equilibrium(p: RigParams) -> np.ndarray:
 def linearized_matrices(p: RigParams, q_eq: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
     """Jacobian blocks about static equilibrium: (A_q, A_v) with d(velocity)/dt = A_q dq + A_v dv.
 
-    Central differences of the compiled right-hand side (unbalance off, t = 0)."""
+    Central differences of the compiled right-hand side at t = 0, with unbalance and blade contact
+    off (a blade may sit on the block at t = 0; the linear rig is the contact-free one)."""
     if q_eq is None:
         q_eq = static_equilibrium(p)
     vec = parameter_vector(p, unbalance=False)
+    vec[I_KCON] = 0.0
     tips = np.asarray(p.tip_errors_m, dtype=np.float64)
     y0 = np.concatenate([q_eq, np.zeros(N_DOF)])
     jac = np.empty((N_DOF, N_STATE))

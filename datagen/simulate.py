@@ -2,9 +2,9 @@
 
 ``simulate_rig`` integrates each record with fixed-step RK4 (``datagen.integrator``) at
 ``fs_hz * oversample`` from the linear steady state, discards ``transient_s``, runs the record and
-passes the casing x-acceleration through the sensor chain (``datagen.sensor``). Records of a batch
-run in parallel threads (numba ``prange``); each record is independent, so results do not depend
-on the thread count.
+passes the casing x-acceleration through the sensor chain (``datagen.sensor``). The records of a
+batch run one after another in one compiled call (one core); parallelism is by processes, one batch
+each (``datagen.generate``), so a record's bits never depend on how the work was split.
 """
 from __future__ import annotations
 

@@ -1,0 +1,477 @@
+"""Recorded signals (CONTRACT.md "Recorded signals"): one casing-acceleration signal per file.
+
+Formats, chosen by extension:
+
+| extension        | what is read                                                        | fs_hz from |
+|------------------|---------------------------------------------------------------------|------------|
+| ``.csv`` ``.txt``| one numeric column, or the column named by ``channel``; an optional header line; comma, semicolon, tab or whitespace separated | - |
+| ``.parquet``     | as CSV: the only numeric column, or the column named by ``channel`` | -          |
+| ``.npy``         | a 1-D numeric array (``(n, 1)`` / ``(1, n)`` accepted), loaded with ``allow_pickle=False``; object arrays are refused | - |
+| ``.wav``         | ``scipy.io.wavfile``; integer PCM scaled to [-1, 1); several channels need ``channel`` (0-based index) | the file |
+| ``.mat``         | ``scipy.io.loadmat`` (v4-v7.2): the variable named by ``channel``, or the only 1-D numeric array | - |
+| ``.tdms``        | ``npTDMS``: the channel named ``"group/channel"`` by ``channel``, or the only channel | the channel's ``wf_increment`` |
+
+Raw values are multiplied by ``scale`` into m/s^2. Every refused input raises ``RecordingError``
+naming the file. The metadata CSV (``read_metadata``) gives per file ``file``, ``fs_hz``,
+``speed_hz`` or ``speed_rpm``, ``n_blades`` (default 12), ``channel`` and ``scale``.
+"""
+from __future__ import annotations
+
+import logging
+import math
+import numbers
+import re
+import warnings
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+DEFAULT_N_BLADES = 12  # paper Sec. 4.1, CONTRACT.md
+MIN_SAMPLES = 2
+FS_RELATIVE_TOLERANCE = 1e-3  # a given fs_hz may differ this much from the file's own
+TEXT_EXTENSIONS = (".csv", ".txt")
+EXTENSIONS = (".csv", ".txt", ".parquet", ".npy", ".wav", ".mat", ".tdms")
+_NAN_WORDS = {"nan", "-nan", "+nan", "inf", "-inf", "+inf", "infinity", "-infinity", "+infinity"}
+
+
+class RecordingError(ValueError):
+    """A recording (or metadata) file that cannot be read as one signal; the message names it."""
+
+    def __init__(self, path: Path | str, reason: str):
+        self.path = Path(path)
+        self.reason = reason
+        super().__init__(f"{path}: {reason}")
+
+
+@dataclass(frozen=True)
+class Recording:
+    """One signal read from a file.
+
+    samples: float64 1-D, raw values times ``scale`` (m/s^2 when ``scale`` calibrates them).
+    fs_hz: sampling rate (Hz), or None when neither the file nor the caller gave it.
+    fs_source: ``"file"`` (WAV, TDMS), ``"given"`` (the caller / metadata CSV), or None.
+    """
+
+    samples: np.ndarray
+    fs_hz: float | None
+    fs_source: str | None
+    path: Path
+    channel: str | None = None
+
+    @property
+    def duration_s(self) -> float | None:
+        return None if self.fs_hz is None else self.samples.size / self.fs_hz
+
+
+@dataclass(frozen=True)
+class RecordingMeta:
+    """One row of a metadata CSV. ``file`` is resolved against the CSV's folder."""
+
+    file: Path
+    fs_hz: float | None = None
+    speed_hz: float | None = None
+    n_blades: int = DEFAULT_N_BLADES
+    channel: str | None = None
+    scale: float = 1.0
+
+
+# --- signal checks ------------------------------------------------------------------------------
+
+def _check_samples(path: Path, values: np.ndarray) -> np.ndarray:
+    """float64 1-D copy of ``values``; refuses empty, non-finite and constant signals."""
+    x = np.asarray(values)
+    if x.dtype.kind not in "iuf":
+        raise RecordingError(path, f"samples are not numeric (dtype {x.dtype})")
+    x = x.astype(np.float64).reshape(-1)
+    if x.size == 0:
+        raise RecordingError(path, "no samples (empty signal)")
+    bad = ~np.isfinite(x)
+    if bad.any():
+        first = int(np.flatnonzero(bad)[0])
+        raise RecordingError(path, f"{int(bad.sum())} NaN/inf sample(s), the first at index {first}")
+    if x.size < MIN_SAMPLES:
+        raise RecordingError(path, f"only {x.size} sample(s); need at least {MIN_SAMPLES}")
+    if np.ptp(x) == 0:
+        raise RecordingError(path, f"constant signal (every sample is {x[0]:g})")
+    return x
+
+
+def _as_vector(path: Path, arr: np.ndarray, what: str) -> np.ndarray:
+    """``arr`` as 1-D, accepting one singleton axis (``(n, 1)``, ``(1, n)``)."""
+    squeezed = np.squeeze(arr)
+    if squeezed.ndim == 0:
+        squeezed = squeezed.reshape(1)
+    if squeezed.ndim != 1:
+        raise RecordingError(path, f"{what} has shape {arr.shape}; need a 1-D signal")
+    return squeezed
+
+
+# --- delimited text and parquet -----------------------------------------------------------------
+
+def _split_lines(path: Path, text: str) -> list[list[str]]:
+    """Non-empty lines split on the delimiter of the first line (, ; tab, else whitespace)."""
+    lines = [ln.strip() for ln in text.splitlines()]
+    lines = [ln for ln in lines if ln and not ln.startswith("#")]
+    if not lines:
+        raise RecordingError(path, "empty file (no data lines)")
+    first = lines[0]
+    sep = next((s for s in (",", ";", "\t") if s in first), None)
+    if sep is None:
+        return [ln.split() for ln in lines]
+    return [[cell.strip().strip('"').strip("'") for cell in ln.split(sep)] for ln in lines]
+
+
+def _is_number(cell: str) -> bool:
+    try:
+        float(cell)
+    except ValueError:
+        return False
+    return True
+
+
+def _pick_column(path: Path, names: list[str], numeric: list[bool], channel: str | None) -> int:
+    """Index of the column to read: the one named ``channel``, else the only (numeric) one."""
+    if channel is not None:
+        if channel in names:
+            return names.index(channel)
+        if re.fullmatch(r"\d+", str(channel)) and int(channel) < len(names):
+            return int(channel)
+        raise RecordingError(path, f"no column {channel!r}; columns are {names}")
+    if len(names) == 1:
+        return 0
+    candidates = [i for i, ok in enumerate(numeric) if ok]
+    if len(candidates) == 1:
+        return candidates[0]
+    raise RecordingError(path, f"{len(names)} columns {names}; name the signal's column with channel=")
+
+
+def _text_column(path: Path, rows: list[list[str]], channel: str | None) -> tuple[np.ndarray, str]:
+    """Parse one column of split text rows into floats; the first row may be a header."""
+    has_header = not all(_is_number(c) for c in rows[0])
+    width = len(rows[0])
+    names = rows[0] if has_header else [str(i) for i in range(width)]
+    body = rows[1:] if has_header else rows
+    if not body:
+        raise RecordingError(path, "header line only, no samples")
+    numeric = [all(len(r) > i and _is_number(r[i]) for r in body[:50]) for i in range(width)]
+    col = _pick_column(path, names, numeric, channel)
+    values = np.empty(len(body))
+    line0 = 2 if has_header else 1
+    for j, r in enumerate(body):
+        if len(r) <= col:
+            raise RecordingError(path, f"data line {line0 + j} has {len(r)} field(s), no column {names[col]!r}")
+        try:
+            values[j] = float(r[col])
+        except ValueError:
+            raise RecordingError(path, f"non-numeric value {r[col]!r} in column {names[col]!r} "
+                                       f"at data line {line0 + j}") from None
+    return values, names[col]
+
+
+def _read_text(path: Path, channel: str | None) -> tuple[np.ndarray, str | None, float | None]:
+    raw = path.read_bytes()
+    try:
+        text = raw.decode("utf-8-sig")
+    except UnicodeDecodeError:
+        raise RecordingError(path, "not a text file (not UTF-8)") from None
+    if "\x00" in text:
+        raise RecordingError(path, "not a text file (contains NUL bytes)")
+    values, name = _text_column(path, _split_lines(path, text), channel)
+    return values, name, None
+
+
+def _read_parquet(path: Path, channel: str | None) -> tuple[np.ndarray, str | None, float | None]:
+    try:
+        frame = pd.read_parquet(path)
+    except Exception as exc:  # pyarrow raises several types for a corrupt file
+        raise RecordingError(path, f"not a readable Parquet file ({exc})") from None
+    if frame.empty:
+        raise RecordingError(path, "no rows (empty table)")
+    names = [str(c) for c in frame.columns]
+    numeric = [pd.api.types.is_numeric_dtype(frame[c]) and not pd.api.types.is_bool_dtype(frame[c])
+               for c in frame.columns]
+    col = _pick_column(path, names, numeric, channel)
+    series = frame.iloc[:, col]
+    if not numeric[col]:
+        converted = pd.to_numeric(series, errors="coerce")
+        bad = converted.isna() & ~series.astype(str).str.strip().str.lower().isin(_NAN_WORDS)
+        if bad.any():
+            i = int(np.flatnonzero(bad.to_numpy())[0])
+            raise RecordingError(path, f"non-numeric value {series.iloc[i]!r} in column {names[col]!r} at row {i}")
+        series = converted
+    return series.to_numpy(dtype=np.float64, na_value=np.nan), names[col], None
+
+
+# --- binary formats -----------------------------------------------------------------------------
+
+def _read_npy(path: Path, channel: str | None) -> tuple[np.ndarray, str | None, float | None]:
+    try:
+        arr = np.load(path, allow_pickle=False)
+    except ValueError as exc:
+        if "allow_pickle" in str(exc) or "Object arrays" in str(exc):
+            raise RecordingError(path, "object array (pickled data) refused; save a numeric array") from None
+        raise RecordingError(path, f"not a readable .npy file ({exc})") from None
+    except (OSError, EOFError) as exc:
+        raise RecordingError(path, f"not a readable .npy file ({exc})") from None
+    if not isinstance(arr, np.ndarray):
+        raise RecordingError(path, "not a single .npy array")
+    if arr.dtype.kind not in "iuf":
+        raise RecordingError(path, f"array of dtype {arr.dtype} is not numeric")
+    return _as_vector(path, arr, "array"), None, None
+
+
+def _wav_to_float(data: np.ndarray) -> np.ndarray:
+    """Integer PCM to [-1, 1) (uint8 is offset binary); float WAV data as it is."""
+    if data.dtype == np.uint8:
+        return (data.astype(np.float64) - 128.0) / 128.0
+    if data.dtype.kind == "i":
+        return data.astype(np.float64) / float(2 ** (8 * data.dtype.itemsize - 1))
+    return data.astype(np.float64)
+
+
+def _read_wav(path: Path, channel: str | None) -> tuple[np.ndarray, str | None, float | None]:
+    from scipy.io import wavfile
+
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", wavfile.WavFileWarning)
+        try:
+            rate, data = wavfile.read(path, mmap=False)
+        except Exception as exc:  # struct.error, ValueError... on a damaged header
+            raise RecordingError(path, f"not a readable WAV file ({exc})") from None
+    for w in caught:
+        if "EOF" in str(w.message) or "truncat" in str(w.message).lower():
+            raise RecordingError(path, f"truncated WAV file ({w.message})")
+    if rate <= 0:
+        raise RecordingError(path, f"WAV header gives sampling rate {rate}")
+    if data.ndim == 2:
+        if data.shape[1] == 1:
+            data = data[:, 0]
+        elif channel is None:
+            raise RecordingError(path, f"{data.shape[1]} WAV channels; choose one with channel=0..{data.shape[1] - 1}")
+        elif not re.fullmatch(r"\d+", str(channel)) or int(channel) >= data.shape[1]:
+            raise RecordingError(path, f"channel {channel!r}: WAV has channels 0..{data.shape[1] - 1}")
+        else:
+            data = data[:, int(channel)]
+    return _wav_to_float(data), channel, float(rate)
+
+
+def _mat_candidates(variables: dict) -> list[str]:
+    """Names of the numeric variables that are vectors (1-D once singleton axes go)."""
+    out = []
+    for name, value in variables.items():
+        if isinstance(value, np.ndarray) and value.dtype.kind in "iuf" and np.squeeze(value).ndim == 1:
+            out.append(name)
+    return out
+
+
+def _read_mat(path: Path, channel: str | None) -> tuple[np.ndarray, str | None, float | None]:
+    from scipy.io import loadmat
+
+    try:
+        variables = {k: v for k, v in loadmat(path).items() if not k.startswith("__")}
+    except NotImplementedError:
+        raise RecordingError(path, "MATLAB v7.3 (HDF5) file; save it with -v7 or as CSV/NPY") from None
+    except Exception as exc:  # OSError, ValueError, IndexError... on a damaged file
+        raise RecordingError(path, f"not a readable MAT file ({type(exc).__name__}: {exc})") from None
+    if channel is not None:
+        if channel not in variables:
+            raise RecordingError(path, f"no variable {channel!r}; variables are {sorted(variables)}")
+        value = variables[channel]
+        if not isinstance(value, np.ndarray) or value.dtype.kind not in "iuf":
+            raise RecordingError(path, f"variable {channel!r} is not a numeric array")
+        return _as_vector(path, value, f"variable {channel!r}"), channel, None
+    names = _mat_candidates(variables)
+    if len(names) != 1:
+        found = f"{len(names)} 1-D numeric variables {names}" if names else "no 1-D numeric variable"
+        raise RecordingError(path, f"{found}; name the signal's variable with channel=")
+    return _as_vector(path, variables[names[0]], names[0]), names[0], None
+
+
+class _LogCapture(logging.Handler):
+    def __init__(self) -> None:
+        super().__init__(logging.WARNING)
+        self.messages: list[str] = []
+
+    def emit(self, record: logging.LogRecord) -> None:
+        self.messages.append(record.getMessage())
+
+
+def _tdms_channels(tdms) -> dict[str, object]:
+    return {f"{g.name}/{c.name}": c for g in tdms.groups() for c in g.channels()}
+
+
+def _read_tdms(path: Path, channel: str | None) -> tuple[np.ndarray, str | None, float | None]:
+    from nptdms import TdmsFile
+
+    capture = _LogCapture()
+    logger = logging.getLogger("nptdms")
+    logger.addHandler(capture)
+    try:
+        tdms = TdmsFile.read(path)
+        channels = _tdms_channels(tdms)
+        data = {name: c[:] for name, c in channels.items() if name == channel or channel is None}
+    except Exception as exc:  # ValueError, struct.error, EOFError... on a damaged file
+        raise RecordingError(path, f"not a readable TDMS file ({exc})") from None
+    finally:
+        logger.removeHandler(capture)
+    if capture.messages:
+        raise RecordingError(path, f"truncated or damaged TDMS file ({capture.messages[0]})")
+    if not channels:
+        raise RecordingError(path, "TDMS file holds no channel")
+    if channel is None and len(channels) != 1:
+        raise RecordingError(path, f"{len(channels)} TDMS channels {sorted(channels)}; choose one with "
+                                   "channel=GROUP/CHANNEL")
+    if channel is not None and channel not in channels:
+        raise RecordingError(path, f"no TDMS channel {channel!r}; channels are {sorted(channels)}")
+    name = channel if channel is not None else next(iter(channels))
+    increment = channels[name].properties.get("wf_increment")
+    fs = None
+    if increment is not None:
+        increment = float(increment)
+        if not (math.isfinite(increment) and increment > 0):
+            raise RecordingError(path, f"channel {name!r}: wf_increment {increment} is not a positive time step")
+        fs = 1.0 / increment
+    return _as_vector(path, np.asarray(data[name]), f"channel {name!r}"), name, fs
+
+
+_READERS = {".csv": _read_text, ".txt": _read_text, ".parquet": _read_parquet, ".npy": _read_npy,
+            ".wav": _read_wav, ".mat": _read_mat, ".tdms": _read_tdms}
+
+
+# --- public API ---------------------------------------------------------------------------------
+
+def _resolve_fs(path: Path, file_fs: float | None, given_fs: float | None) -> tuple[float | None, str | None]:
+    """The sampling rate (Hz) and where it came from; a given rate must agree with the file's."""
+    if given_fs is not None and not (math.isfinite(given_fs) and given_fs > 0):
+        raise RecordingError(path, f"fs_hz={given_fs} is not a positive sampling rate")
+    if file_fs is None:
+        return (given_fs, "given") if given_fs is not None else (None, None)
+    if given_fs is not None and abs(given_fs - file_fs) > FS_RELATIVE_TOLERANCE * file_fs:
+        raise RecordingError(path, f"fs_hz={given_fs:g} given, but the file says {file_fs:g} Hz")
+    return file_fs, "file"
+
+
+def read_recording(path: Path | str, channel: str | None = None, scale: float = 1.0,
+                   fs_hz: float | None = None) -> Recording:
+    """Read the one signal of ``path`` (format by extension, see the module docstring).
+
+    channel: column / variable / ``"group/channel"`` / WAV channel index; None picks the only one.
+    scale: multiplies the raw values (after WAV PCM scaling to [-1, 1)) into m/s^2.
+    fs_hz: sampling rate (Hz) for formats that carry none; for WAV/TDMS it must match the file's.
+    """
+    path = Path(path)
+    ext = path.suffix.lower()
+    if ext not in _READERS:
+        raise RecordingError(path, f"unknown extension {path.suffix!r}; readable: {', '.join(EXTENSIONS)}")
+    if isinstance(scale, bool) or not isinstance(scale, numbers.Real) or not math.isfinite(scale) or scale == 0:
+        raise RecordingError(path, f"scale={scale!r} must be a finite non-zero number")
+    channel = None if channel is None else str(channel)
+    if not path.is_file():
+        raise RecordingError(path, "no such file" if not path.exists() else "not a regular file")
+    try:
+        raw, used_channel, file_fs = _READERS[ext](path, channel)
+    except OSError as exc:
+        raise RecordingError(path, f"cannot read the file ({exc.strerror or exc})") from None
+    samples = _check_samples(path, raw) * float(scale)
+    fs, source = _resolve_fs(path, file_fs, fs_hz)
+    return Recording(samples=samples, fs_hz=fs, fs_source=source, path=path, channel=used_channel)
+
+
+def read_meta_recording(meta: RecordingMeta) -> Recording:
+    """``read_recording`` with a metadata row's channel, scale and fs_hz."""
+    return read_recording(meta.file, channel=meta.channel, scale=meta.scale, fs_hz=meta.fs_hz)
+
+
+def _cell(value) -> object | None:
+    """A metadata cell, with empty / NaN cells as None."""
+    if value is None:
+        return None
+    if isinstance(value, float) and math.isnan(value):
+        return None
+    if isinstance(value, str) and value.strip() == "":
+        return None
+    return value
+
+
+def _positive(meta_path: Path, line: int, key: str, value) -> float | None:
+    value = _cell(value)
+    if value is None:
+        return None
+    try:
+        v = float(value)
+    except (TypeError, ValueError):
+        raise RecordingError(meta_path, f"line {line}: {key}={value!r} is not a number") from None
+    if not (math.isfinite(v) and v > 0):
+        raise RecordingError(meta_path, f"line {line}: {key}={value!r} must be a finite number > 0")
+    return v
+
+
+def _meta_row(meta_path: Path, line: int, row: dict) -> RecordingMeta:
+    """One validated metadata row; ``line`` is its line number in the CSV (for messages)."""
+    name = _cell(row.get("file"))
+    if name is None:
+        raise RecordingError(meta_path, f"line {line}: empty file cell")
+    fs = _positive(meta_path, line, "fs_hz", row.get("fs_hz"))
+    speed_hz = _positive(meta_path, line, "speed_hz", row.get("speed_hz"))
+    rpm = _positive(meta_path, line, "speed_rpm", row.get("speed_rpm"))
+    if rpm is not None:
+        if speed_hz is not None and abs(rpm / 60.0 - speed_hz) > 1e-3 * speed_hz:
+            raise RecordingError(meta_path, f"line {line}: speed_hz={speed_hz:g} and speed_rpm={rpm:g} disagree")
+        speed_hz = rpm / 60.0
+    blades = _positive(meta_path, line, "n_blades", row.get("n_blades"))
+    if blades is not None and blades != int(blades):
+        raise RecordingError(meta_path, f"line {line}: n_blades={row.get('n_blades')!r} must be a whole number")
+    scale = _cell(row.get("scale"))
+    try:
+        scale = 1.0 if scale is None else float(scale)
+    except (TypeError, ValueError):
+        raise RecordingError(meta_path, f"line {line}: scale={scale!r} is not a number") from None
+    if not (math.isfinite(scale) and scale != 0):
+        raise RecordingError(meta_path, f"line {line}: scale={scale!r} must be finite and non-zero")
+    channel = _cell(row.get("channel"))
+    file = Path(str(name).strip())
+    if not file.is_absolute():
+        file = meta_path.parent / file
+    return RecordingMeta(file=file.resolve(), fs_hz=fs, speed_hz=speed_hz,
+                         n_blades=DEFAULT_N_BLADES if blades is None else int(blades),
+                         channel=None if channel is None else str(channel).strip(), scale=scale)
+
+
+META_COLUMNS = ("file", "fs_hz", "speed_hz", "speed_rpm", "n_blades", "channel", "scale")
+
+
+def read_metadata(path: Path | str) -> dict[Path, RecordingMeta]:
+    """Rows of a metadata CSV keyed by the resolved recording path (relative ``file`` cells are
+    taken from the CSV's folder). Columns: ``file`` (required), ``fs_hz`` (Hz), ``speed_hz`` (Hz) or
+    ``speed_rpm`` (rev/min), ``n_blades`` (default 12), ``channel``, ``scale`` (raw -> m/s^2)."""
+    path = Path(path)
+    if not path.is_file():
+        raise RecordingError(path, "metadata CSV: no such file")
+    try:
+        frame = pd.read_csv(path, dtype=str, keep_default_na=False, skipinitialspace=True)
+    except pd.errors.EmptyDataError:
+        raise RecordingError(path, "metadata CSV is empty") from None
+    except (pd.errors.ParserError, UnicodeDecodeError, OSError) as exc:
+        raise RecordingError(path, f"not a readable metadata CSV ({exc})") from None
+    frame.columns = [str(c).strip() for c in frame.columns]
+    if "file" not in frame.columns:
+        raise RecordingError(path, f"metadata CSV needs a 'file' column; found {list(frame.columns)}")
+    unknown = sorted(set(frame.columns) - set(META_COLUMNS))
+    if unknown:
+        raise RecordingError(path, f"unknown metadata column(s) {unknown}; known: {list(META_COLUMNS)}")
+    if frame.empty:
+        raise RecordingError(path, "metadata CSV has a header but no rows")
+    out: dict[Path, RecordingMeta] = {}
+    for i, row in enumerate(frame.to_dict("records")):
+        meta = _meta_row(path.resolve(), i + 2, row)
+        if meta.file in out:
+            raise RecordingError(path, f"line {i + 2}: {meta.file} is listed twice")
+        out[meta.file] = meta
+    return out
+
+
+def meta_for(metadata: dict[Path, RecordingMeta], file: Path | str) -> RecordingMeta | None:
+    """The metadata row of ``file`` (compared as resolved paths), or None."""
+    return metadata.get(Path(file).resolve())
