@@ -19,16 +19,13 @@ from dataclasses import dataclass, fields, replace
 import numpy as np
 
 from datagen.rig import RIG_CONFIG_ONLY_KEYS, RigParams, rig_params, static_equilibrium, steady_state_initial
+from rubdx.errors import ConfigError
 from rubdx.classes import (CLASSES, NORMAL_MAX_GRADE_MM_S, UNBALANCE_MAX_GRADE_MM_S,
                            UNBALANCE_MIN_GRADE_MM_S)
 
 RIG_KEYS = {f.name for f in fields(RigParams)}
 # keys a dataset draws itself and so cannot appear in `randomize`
 DRAWN_ELSEWHERE = {"speed_hz", "n_blades", "unbalance_grade_mm_s", "blade_clearance_m", "tip_errors_m"}
-
-
-class ConfigError(ValueError):
-    """A generation config that is refused before anything is simulated."""
 
 
 @dataclass(frozen=True)

@@ -21,10 +21,11 @@ import numpy as np
 import pandas as pd
 
 import rubdx
-from datagen.draw import ConfigError, DrawSpec, RecordDraw, draw_record
+from datagen.draw import DrawSpec, RecordDraw, draw_record
 from datagen.simulate import simulate_rig
 from rubdx import dataset as ds
 from rubdx.classes import CLASS_ID, CLASSES, label_of
+from rubdx.errors import ConfigError
 
 EXECUTION_KEYS = ("out", "workers", "executor", "dask_address")  # do not change the dataset's bytes
 

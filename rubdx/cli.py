@@ -16,16 +16,23 @@ from pathlib import Path
 from typing import Callable
 
 CONF_DIR = Path(__file__).resolve().parents[1] / "conf"
+# Commands that take `model=URI` read their config from conf/apply, where no `model` config group
+# is in hydra's search path (in conf/, `model=` selects the group conf/model of `rubdx train`).
+APPLY_COMMANDS = {"evaluate", "predict", "report"}
 
 # subcommand -> "module:function" taking the resolved config dict
 COMMANDS: dict[str, str] = {
     "generate": "datagen.generate:generate",
+    "train": "models.train:train",
+    "evaluate": "models.train:evaluate",
 }
 
 USAGE = """usage: rubdx SUBCOMMAND [key=value ...] [-m] [--help] [--cfg job]
 
 subcommands:
   generate   simulate a labelled DATASET: rubdx generate out=DIR n_per_class=N seed=S [workers=W]
+  train      fit a classifier, log it to MLflow: rubdx train data=DIR model=logreg|svm|rf|hgb|cnn1d
+  evaluate   score a model on a DATASET: rubdx evaluate model=URI data=DIR
 
 Each subcommand is a hydra application over conf/SUBCOMMAND.yaml; `rubdx SUBCOMMAND --help`
 lists its config groups and keys.
@@ -45,15 +52,20 @@ def _run_task(sub: str, cfg) -> None:
     """Hydra task body: resolve the config, run the stage, map refusals to exit code 2."""
     from omegaconf import OmegaConf
 
-    from datagen.draw import ConfigError
+    from models.loading import ModelError
     from rubdx.dataset import DatasetError
+    from rubdx.errors import ConfigError
 
     plain = OmegaConf.to_container(cfg, resolve=True, throw_on_missing=False)
     try:
         _load(COMMANDS[sub])(plain)
-    except (ConfigError, DatasetError, UsageError) as exc:
+    except (ConfigError, DatasetError, ModelError, UsageError) as exc:
         print(f"rubdx {sub}: error: {exc}", file=sys.stderr)
         raise SystemExit(2) from None
+
+
+def config_dir(sub: str) -> Path:
+    return CONF_DIR / "apply" if sub in APPLY_COMMANDS else CONF_DIR
 
 
 def compose(sub: str, overrides: list[str] | None = None) -> dict:
@@ -63,7 +75,7 @@ def compose(sub: str, overrides: list[str] | None = None) -> dict:
     from hydra import initialize_config_dir
     from omegaconf import OmegaConf
 
-    with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3", job_name=sub):
+    with initialize_config_dir(config_dir=str(config_dir(sub)), version_base="1.3", job_name=sub):
         cfg = hydra_compose(config_name=sub, overrides=list(overrides or []))
     return OmegaConf.to_container(cfg, resolve=True)
 
@@ -81,7 +93,7 @@ def main(argv: list[str] | None = None) -> None:
 
     started = {"task": False}
 
-    @hydra.main(config_path=str(CONF_DIR), config_name=sub, version_base="1.3")
+    @hydra.main(config_path=str(config_dir(sub)), config_name=sub, version_base="1.3")
     def app(cfg) -> None:
         started["task"] = True
         _run_task(sub, cfg)

@@ -142,6 +142,12 @@ class Dataset:
         self.records = pd.read_parquet(self.root / RECORDS)
         self._parts: dict[int, np.ndarray] = {}
 
+    def identity(self) -> dict:
+        """What names this dataset in a tracking store: path, manifest hash, size."""
+        return {"path": str(self.root.resolve()), "manifest_sha256": file_sha256(self.root / MANIFEST),
+                "records_sha256": self.manifest.get("records_sha256"), "n_records": len(self.records),
+                "config_sha256": self.manifest.get("config_sha256")}
+
     @property
     def fs_hz(self) -> float:
         return float(self.manifest["fs_hz"])
@@ -165,6 +171,15 @@ class Dataset:
         if row.empty:
             raise KeyError(f"{self.root}: no record {record_id!r}")
         return np.asarray(self.part(int(row["part"].iloc[0]))[int(row["row"].iloc[0])])
+
+    def frame(self, rows: pd.DataFrame | None = None) -> pd.DataFrame:
+        """The model input of ``rows`` (default all): columns signal, fs_hz, speed_hz, n_blades
+        (``features.transformer.CasingFeatures``'s input), indexed like ``rows``."""
+        rows = self.records if rows is None else rows
+        sig = self.signals(rows)
+        return pd.DataFrame({"signal": list(sig), "fs_hz": rows["fs_hz"].to_numpy(float),
+                             "speed_hz": rows["speed_hz"].to_numpy(float),
+                             "n_blades": rows["n_blades"].to_numpy(int)}, index=rows.index)
 
     def signals(self, rows: pd.DataFrame | None = None) -> np.ndarray:
         """Signals of ``rows`` (default: all records) in their order, as one float32 array."""

@@ -1,0 +1,23 @@
+# rubdx train data=DIR model=M: fit a classifier, log one MLflow run, print the model URI last.
+defaults:
+  - model: logreg
+  - features@features: default
+  - _self_
+
+data: ???                   # DATASET directory (rubdx generate)
+seed: 0                     # split and estimator seed
+split:
+  val_fraction: 0.15        # by record, stratified by class
+  test_fraction: 0.15       # held out: never used for model selection
+tracking_uri: null          # null: sqlite mlflow.db in the directory rubdx starts in
+experiment: rubdx           # MLflow experiment
+run_name: null              # default: MODEL on DATASET-NAME
+
+hydra:
+  job:
+    name: train
+    chdir: false
+  run:
+    dir: outputs/train/${now:%Y-%m-%d_%H-%M-%S}
+  sweep:
+    dir: multirun/train/${now:%Y-%m-%d_%H-%M-%S}

@@ -1,0 +1,49 @@
+"""The scikit-learn baselines: ``CasingFeatures`` then (scaling and) a classifier, from conf/model."""
+from __future__ import annotations
+
+from sklearn.ensemble import HistGradientBoostingClassifier, RandomForestClassifier
+from sklearn.linear_model import LogisticRegression
+from sklearn.pipeline import Pipeline
+from sklearn.preprocessing import StandardScaler
+from sklearn.svm import SVC
+
+from features.transformer import CasingFeatures
+
+# estimator name in conf/model -> (class, needs standardised inputs)
+ESTIMATORS = {
+    "logistic_regression": (LogisticRegression, True),
+    "svc": (SVC, True),
+    "random_forest": (RandomForestClassifier, False),
+    "hist_gradient_boosting": (HistGradientBoostingClassifier, False),
+}
+SEEDED = {"svc", "random_forest", "hist_gradient_boosting", "logistic_regression"}
+
+
+def classifier_pipeline(model_cfg: dict, seed: int) -> Pipeline:
+    """The part of the baseline after the features (fit on a feature matrix)."""
+    name = model_cfg.get("estimator")
+    if name not in ESTIMATORS:
+        raise ValueError(f"model.estimator: one of {sorted(ESTIMATORS)}, got {name!r}")
+    cls, scale = ESTIMATORS[name]
+    params = dict(model_cfg.get("params") or {})
+    if name in SEEDED:
+        params.setdefault("random_state", seed)
+    try:
+        est = cls(**params)
+    except TypeError as exc:
+        raise ValueError(f"model.params: {exc}") from None
+    steps = [("scale", StandardScaler())] if scale else []
+    return Pipeline(steps + [("clf", est)])
+
+
+def full_pipeline(features: CasingFeatures, classifier: Pipeline) -> Pipeline:
+    """Signals in, probabilities out: the fitted feature transformer followed by the classifier."""
+    return Pipeline([("features", features), *classifier.steps])
+
+
+def trusted_types(pipeline: Pipeline) -> list[str]:
+    """The types skops will not load unless told: our own transformer and the estimators' inner
+    types (tree node storage, boosting predictors), all of which this process just created."""
+    import skops.io as sio
+
+    return sorted(sio.get_untrusted_types(data=sio.dumps(pipeline)))

@@ -1,0 +1,57 @@
+"""Load a trained rubdx model from an MLflow URI or a local path, with its rubdx metadata."""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from rubdx.classes import CLASSES
+
+MODEL_FORMAT = 1  # bump when what predict needs from a model changes
+
+
+class ModelError(ValueError):
+    """A model URI that does not exist, or a model this rubdx cannot use."""
+
+
+@dataclass
+class LoadedModel:
+    uri: str
+    kind: str
+    metadata: dict
+    estimator: object
+
+    def predict_proba(self, frame: pd.DataFrame) -> np.ndarray:
+        """(n, 4) probabilities in CLASSES order for a CasingFeatures-style frame."""
+        return np.asarray(self.estimator.predict_proba(frame), dtype=float)
+
+
+def load_model(uri: str, tracking: str | None = None) -> LoadedModel:
+    """Resolve ``uri`` (runs:/, models:/ or a local directory) and check its rubdx format."""
+    import mlflow
+
+    from models.tracking import tracking_uri
+
+    mlflow.set_tracking_uri(tracking_uri(tracking))
+    if not uri.startswith(("runs:/", "models:/")) and not Path(uri).exists():
+        raise ModelError(f"model {uri!r}: no such MLflow URI or local path")
+    try:
+        info = mlflow.models.get_model_info(uri)
+    except Exception as exc:  # mlflow raises several types for a missing model
+        raise ModelError(f"model {uri!r}: cannot be found ({type(exc).__name__}: {str(exc)[:200]})") from None
+    meta = dict(info.metadata or {})
+    fmt = meta.get("rubdx_model_format")
+    if fmt != MODEL_FORMAT:
+        raise ModelError(f"model {uri!r}: rubdx model format {fmt!r}, this rubdx reads format {MODEL_FORMAT}")
+    if list(meta.get("classes", [])) != list(CLASSES):
+        raise ModelError(f"model {uri!r}: class order {meta.get('classes')} differs from {list(CLASSES)}")
+    kind = meta.get("kind")
+    if kind == "sklearn":
+        import mlflow.sklearn
+
+        est = mlflow.sklearn.load_model(uri)
+    else:
+        raise ModelError(f"model {uri!r}: unknown kind {kind!r}")
+    return LoadedModel(uri, kind, meta, est)

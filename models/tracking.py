@@ -1,0 +1,78 @@
+"""MLflow tracking shared by train and evaluate: store, experiment, dataset input, figures."""
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import mlflow
+import numpy as np
+
+from rubdx.dataset import Dataset
+
+DEFAULT_STORE = "mlflow.db"  # SQLite store in the directory rubdx starts in (CONTRACT.md)
+
+
+def tracking_uri(configured: str | None) -> str:
+    """``configured`` or the default SQLite store ``./mlflow.db`` of the current directory."""
+    if configured:
+        return str(configured)
+    return f"sqlite:///{(Path.cwd() / DEFAULT_STORE).resolve()}"
+
+
+def start(configured_uri: str | None, experiment: str) -> None:
+    mlflow.set_tracking_uri(tracking_uri(configured_uri))
+    mlflow.set_experiment(experiment)
+
+
+def flatten(cfg: dict, prefix: str = "") -> dict[str, str]:
+    """Nested config -> {"a.b": "value"} for mlflow.log_params (values as strings, 500 chars max)."""
+    out: dict[str, str] = {}
+    for k, v in cfg.items():
+        key = f"{prefix}{k}"
+        if isinstance(v, dict):
+            out.update(flatten(v, key + "."))
+        else:
+            out[key] = str(v)[:500]
+    return out
+
+
+def log_dataset(data: Dataset, context: str) -> None:
+    """Log the DATASET as an MLflow dataset input named by its path and manifest hash."""
+    ident = data.identity()
+    frame = data.records.drop(columns=[c for c in ("tip_errors_m",) if c in data.records.columns])
+    ds = mlflow.data.from_pandas(frame, source=ident["path"], name=Path(ident["path"]).name,
+                                 digest=ident["manifest_sha256"][:16])
+    mlflow.log_input(ds, context=context)
+    mlflow.log_params({f"{context}.dataset.{k}": str(v) for k, v in ident.items()})
+
+
+def log_evaluation(metrics: dict, prefix: str, title: str) -> None:
+    """Metrics, the confusion matrix as a figure and the full metrics as JSON."""
+    import matplotlib.pyplot as plt
+
+    from models.metrics import confusion_figure, scalar_metrics
+
+    mlflow.log_metrics(scalar_metrics(metrics, prefix))
+    fig = confusion_figure(metrics["confusion_matrix"], title)
+    mlflow.log_figure(fig, f"{prefix}confusion_matrix.png")
+    plt.close(fig)
+    mlflow.log_text(json.dumps(metrics, indent=2), f"{prefix}metrics.json")
+
+
+def log_importances(names: list[str], values: np.ndarray, label: str) -> None:
+    """Feature importances as JSON and a horizontal bar figure of the top 20."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    order = np.argsort(values)[::-1]
+    mlflow.log_dict({names[i]: float(values[i]) for i in order}, "feature_importances.json")
+    top = order[:20][::-1]
+    fig, ax = plt.subplots(figsize=(6.5, 5.5), dpi=100)
+    ax.barh([names[i] for i in top], values[top])
+    ax.set_xlabel(label)
+    ax.set_title("feature importances (top 20)")
+    fig.tight_layout()
+    mlflow.log_figure(fig, "feature_importances.png")
+    plt.close(fig)
