@@ -8,6 +8,12 @@ multiples and 2f on the odd harmonics of f it skips; every candidate is judged o
 span of frequencies (a harmonic comb / sieve, Duifhuis, Willems & Sluyter, JASA 1982). The winner is refined
 to the interpolated frequency of the 1X line when that line stands out, else to the
 amplitude-weighted mean of (line frequency / h) over the first harmonics.
+
+A rubbing rotor's spectrum is dense (impacts at every blade pass, sidebands, fractional orders),
+and there a comb also fits sub-harmonics of the shaft. Its real cepstrum, though, peaks at the
+shaft period (paper Fig. 16): when a cepstral peak in [1/high, 1/low] stands CEPS_Z_MIN standard
+deviations above the cepstral floor, and the comb scores a candidate within +-CEPS_BAND of 1/peak
+at least CEPS_SCORE_SHARE of its own best, that candidate is taken.
 """
 from __future__ import annotations
 
@@ -19,6 +25,9 @@ from features.extract import _hann_spectrum, line_amplitude
 
 THRESHOLD = 2.0  # a harmonic counts when it stands at twice the local floor (6 dB)
 REFINE_BAND = 0.025  # the refined line must lie within +-2.5 % of the comb's harmonic
+CEPS_Z_MIN = 6.0  # a rahmonic this many floor standard deviations up is the shaft period
+CEPS_BAND = 0.02  # +-2 %: one cepstral bin at 50 Hz is 0.25 %, plus the peak's own width
+CEPS_SCORE_SHARE = 0.7  # ... and its comb score is at least this share of the comb's best
 
 
 def estimate_speed_hz(signals: np.ndarray, fs_hz: float, low_hz: float = 15.0, high_hz: float = 60.0,
@@ -44,8 +53,15 @@ def estimate_speed_hz(signals: np.ndarray, fs_hz: float, low_hz: float = 15.0, h
     freq = cands[:, None] * np.arange(1, int(max_hz // low_hz) + 1)[None, :]
     in_span = freq <= max_hz
     bins = np.clip(np.rint(freq / df).astype(int) - 1, 0, gain.shape[1] - 1)
-    best = cands[np.argmax(np.where(in_span[None], gain[:, bins], 0.0).sum(axis=2), axis=1)]
-    rows = np.arange(len(best))
+    score = np.where(in_span[None], gain[:, bins], 0.0).sum(axis=2)
+    f_ceps = _cepstral_shaft_hz(X, fs_hz, low_hz, high_hz)
+    near = np.isfinite(f_ceps)[:, None] & (np.abs(cands[None, :] - f_ceps[:, None]) <= CEPS_BAND * f_ceps[:, None])
+    free = np.argmax(score, axis=1)
+    held = np.argmax(np.where(near, score, -np.inf), axis=1)
+    rows = np.arange(len(free))
+    # the cepstrum's candidate wins when the comb finds it nearly as good as its own favourite
+    take = np.isfinite(f_ceps) & (score[rows, held] >= CEPS_SCORE_SHARE * score[rows, free])
+    best = cands[np.where(take, held, free)]
     a1, f1 = line_amplitude(spec, df, best, REFINE_BAND * best)
     floor1 = floor[rows, np.clip(np.rint(np.nan_to_num(f1) / df).astype(int), 0, floor.shape[1] - 1)]
     strong_1x = np.isfinite(a1) & (a1 > THRESHOLD * floor1)
@@ -58,3 +74,16 @@ def estimate_speed_hz(signals: np.ndarray, fs_hz: float, low_hz: float = 15.0, h
         weight += np.where(ok, a, 0.0)
     mean_h = np.where(weight > 0, est / np.maximum(weight, tiny), best)
     return np.where(strong_1x, f1, mean_h)
+
+
+def _cepstral_shaft_hz(X: np.ndarray, fs_hz: float, low_hz: float, high_hz: float) -> np.ndarray:
+    """1 / (quefrency of the strongest cepstral peak in [1/high, 1/low]) where it stands out, else NaN."""
+    n = 2 * (X.shape[1] - 1)
+    mag = np.abs(X)
+    ceps = sfft.irfft(np.log(mag + 1e-6 * mag.max(axis=1, keepdims=True) + 1e-30), n=n, axis=1)
+    floor = ceps[:, int(0.002 * fs_hz): n // 2]
+    z = (ceps - floor.mean(axis=1, keepdims=True)) / np.maximum(floor.std(axis=1, keepdims=True), 1e-30)
+    lo, hi = int(np.floor(fs_hz / high_hz)), min(int(np.ceil(fs_hz / low_hz)), n // 2 - 1)
+    k = lo + np.argmax(z[:, lo: hi + 1], axis=1)
+    rows = np.arange(len(k))
+    return np.where(z[rows, k] >= CEPS_Z_MIN, fs_hz / k, np.nan)

@@ -16,3 +16,25 @@ def load_conf(group: str, name: str) -> dict:
 @pytest.fixture(scope="session")
 def rig_cfg() -> dict:
     return load_conf("rig", "paper_rig")
+
+
+@pytest.fixture(scope="session")
+def train_dataset(tmp_path_factory) -> Path:
+    """A small labelled DATASET (12 records per class, 1 s) shared by the training tests."""
+    from datagen.generate import generate
+    from rubdx.cli import compose
+
+    out = tmp_path_factory.mktemp("data") / "train"
+    return generate(compose("generate", [f"out={out}", "n_per_class=12", "duration_s=1.0", "seed=3",
+                                         "records_per_part=16", "workers=2"]), log=lambda _: None)
+
+
+@pytest.fixture(scope="session")
+def other_seed_dataset(tmp_path_factory) -> Path:
+    """Records of the same distribution drawn with another seed (a test set no model saw)."""
+    from datagen.generate import generate
+    from rubdx.cli import compose
+
+    out = tmp_path_factory.mktemp("data") / "other"
+    return generate(compose("generate", [f"out={out}", "n_per_class=6", "duration_s=0.5", "seed=4",
+                                         "records_per_part=16", "workers=2"]), log=lambda _: None)

@@ -1,0 +1,124 @@
+"""Features against signals with a known answer (issue: features and baselines)."""
+from __future__ import annotations
+
+import numpy as np
+import pandas as pd
+import pytest
+from sklearn.pipeline import Pipeline
+from sklearn.preprocessing import StandardScaler
+
+from datagen.rig import rig_params
+from datagen.simulate import simulate_rig
+from features.extract import FeatureSettings, casing_features, line_amplitude
+from features.speed import estimate_speed_hz
+from features.transformer import CasingFeatures
+from rubdx.dataset import Dataset
+
+NAMES = FeatureSettings().names()
+
+
+def _feature(x: np.ndarray, fs: float, speed: float, blades: int, name: str) -> float:
+    return float(casing_features(np.atleast_2d(x), fs, [speed], [blades])[0, NAMES.index(name)])
+
+
+@pytest.mark.parametrize("freq", [35.0, 35.37, 36.5, 44.81])
+def test_pure_tone_amplitude_within_1_percent_off_the_bin_grid(freq: float) -> None:
+    fs, n = 20480.0, 20480
+    x = 3.0 * np.sin(2 * np.pi * freq * np.arange(n) / fs + 0.7)
+    amp = 10 ** _feature(x, fs, freq, 12, "log_amp_1x")
+    assert amp == pytest.approx(3.0, rel=0.01)
+    # a non-integer number of periods shifts the RMS by at most 1 / (4 pi f T) ~ 0.2 %
+    assert 10 ** _feature(x, fs, freq, 12, "log_rms") == pytest.approx(3.0 / np.sqrt(2), rel=5e-3)
+    assert _feature(x, fs, freq, 12, "crest_factor") == pytest.approx(np.sqrt(2), rel=0.01)
+    assert _feature(x, fs, freq, 12, "kurtosis") == pytest.approx(1.5, rel=0.01)
+
+
+def test_line_search_finds_a_tone_inside_the_tolerance_band_only() -> None:
+    fs, n = 20480.0, 20480
+    x = np.sin(2 * np.pi * 71.3 * np.arange(n) / fs)[None]
+    spec = np.abs(np.fft.rfft(x * np.hanning(n + 1)[:-1])) * 2 / (n / 2)
+    amp, f = line_amplitude(spec, fs / n, np.array([70.0]), np.array([2.0]))
+    assert f[0] == pytest.approx(71.3, abs=0.02) and amp[0] == pytest.approx(1.0, rel=0.01)
+    far, _ = line_amplitude(spec, fs / n, np.array([90.0]), np.array([2.0]))
+    assert far[0] < 0.01
+
+
+def test_gaussian_noise_kurtosis_and_skewness() -> None:
+    x = np.random.default_rng(0).standard_normal(1 << 16)
+    assert _feature(x, 20480.0, 35.0, 12, "kurtosis") == pytest.approx(3.0, abs=0.1)
+    assert _feature(x, 20480.0, 35.0, 12, "skewness") == pytest.approx(0.0, abs=0.05)
+
+
+def _impulse_train(fs: float, n: int, f_r: float, blades: int, depth: float, noise: float) -> np.ndarray:
+    """Impacts at the blade-passing rate, strength modulated at the shaft rate (paper Sec. 4.2)."""
+    x = np.zeros(n)
+    step = int(round(fs / (blades * f_r)))
+    assert step * blades * f_r == fs  # the grid holds the impacts exactly
+    k = np.arange(n // step)
+    x[k * step] = 1.0 + depth * np.cos(2 * np.pi * k / blades)
+    return x + noise * np.random.default_rng(1).standard_normal(n)
+
+
+def test_modulated_impulse_train_sidebands_and_cepstrum() -> None:
+    fs, n, f_r, blades = 20160.0, 20160, 35.0, 12  # 20160 = 420 * 48: impacts on the sample grid
+    x = _impulse_train(fs, n, f_r, blades, depth=0.5, noise=1e-3)
+    f = dict(zip(NAMES, casing_features(x[None], fs, [f_r], [blades])[0]))
+    # lines at BPF +- f_r of half the modulation depth each: sideband energy ratio = depth
+    assert f["sideband_energy_ratio"] == pytest.approx(0.5, abs=0.02)
+    assert f["sideband_count"] == 2  # only k = 1 stands above the floor
+    assert f["sideband_asymmetry"] == pytest.approx(0.0, abs=0.02)
+    assert f["ceps_shaft_r1"] > 3.0 and f["ceps_bpf"] > 3.0
+    plain = dict(zip(NAMES, casing_features(_impulse_train(fs, n, f_r, blades, 0.0, 1e-3)[None], fs,
+                                            [f_r], [blades])[0]))
+    assert plain["sideband_count"] == 0 and plain["sideband_energy_ratio"] < 0.01
+    assert plain["ceps_shaft_r1"] < 0.5 * f["ceps_shaft_r1"]  # no shaft periodicity without modulation
+    assert plain["env_shaft"] < 0.01 < f["env_shaft"]
+
+
+def test_features_do_not_depend_on_record_length(rig_cfg) -> None:
+    p = rig_params(rig_cfg)
+    sig = simulate_rig([p], duration_s=1.0, rngs=[np.random.default_rng(0)]).acceleration_m_s2[0]
+    whole = dict(zip(NAMES, casing_features(sig[None], 20480.0, [35.0], [12])[0]))
+    half = dict(zip(NAMES, casing_features(sig[None, :10240], 20480.0, [35.0], [12])[0]))
+    for name in ("log_rms", "log_peak", "log_amp_1x", "log_amp_bpf1", "log_amp_bpf2", "log_amp_2x", "log_amp_3x"):
+        assert half[name] == pytest.approx(whole[name], abs=0.05), name  # 12 % in amplitude
+    for name in ("kurtosis", "crest_factor", "sideband_energy_ratio", "env_shaft", "env_bpf",
+                 "band_1000_3000_hz", "band_3000_6000_hz"):
+        assert half[name] == pytest.approx(whole[name], rel=0.15), name
+
+
+def test_speed_estimate_on_records_of_known_speed(train_dataset) -> None:
+    """Measured on 308 records of 1 s (three seeds): 97 % within 0.5 %; the misses are octave
+    errors, mostly on rub records whose dense spectra fit a sub- or super-harmonic of the shaft.
+    Predict always reports such speeds as estimated."""
+    data = Dataset(train_dataset)
+    est = estimate_speed_hz(data.signals(), data.fs_hz)
+    true = data.records["speed_hz"].to_numpy()
+    err = np.abs(est - true) / true
+    no_rub = data.records["label"].isin(["normal", "unbalance"]).to_numpy()
+    assert np.mean(err[no_rub] < 0.005) >= 0.9
+    assert np.mean(err < 0.005) >= 0.9
+    assert np.median(err) < 0.001
+
+
+def test_transformer_in_a_pipeline_with_feature_names(train_dataset) -> None:
+    data = Dataset(train_dataset)
+    frame = data.frame()
+    pipe = Pipeline([("features", CasingFeatures()), ("scale", StandardScaler())]).fit(frame)
+    out = pipe.transform(frame)
+    names = pipe.named_steps["features"].get_feature_names_out()
+    assert out.shape == (len(frame), len(names)) and list(names) == NAMES
+    assert np.isfinite(out).all()
+    # chunking does not change the numbers
+    small = CasingFeatures(chunk_size=5).fit(frame).transform(frame)
+    np.testing.assert_allclose(small, CasingFeatures().fit(frame).transform(frame), rtol=1e-9, atol=1e-12)
+
+
+def test_transformer_refuses_bad_input() -> None:
+    with pytest.raises(ValueError, match="speed_hz"):
+        CasingFeatures().fit(pd.DataFrame({"signal": [np.zeros(512)], "fs_hz": [1.0], "n_blades": [12]}))
+    with pytest.raises(TypeError, match="DataFrame"):
+        CasingFeatures().fit(np.zeros((2, 512)))
+    with pytest.raises(ValueError, match="speed_hz must be finite"):
+        CasingFeatures().fit(pd.DataFrame({"signal": [np.zeros(512)], "fs_hz": [1.0], "speed_hz": [np.nan],
+                                           "n_blades": [12]}))
