@@ -41,8 +41,9 @@ def estimate_speed_hz(signals: np.ndarray, fs_hz: float, low_hz: float = 15.0, h
     n = x.shape[1]
     df = fs_hz / n
     top_hz = max(max_hz, 6 * high_hz) + high_hz
-    if top_hz > fs_hz / 2 or 4 * df > low_hz:
-        raise ValueError(f"cannot resolve speeds {low_hz}-{high_hz} Hz with {n} samples at {fs_hz} Hz")
+    low_hz = max(low_hz, 4 * df)  # a fundamental needs a few bins between its harmonics
+    if top_hz > fs_hz / 2 or low_hz >= high_hz:
+        raise ValueError(f"cannot resolve speeds up to {high_hz} Hz with {n} samples at {fs_hz} Hz")
     X = sfft.rfft(x - x.mean(axis=1, keepdims=True), axis=1)
     spec = _hann_spectrum(X, n, int(top_hz / df) + 4).astype(np.float64)
     floor = median_filter(spec, size=(1, floor_bins), mode="nearest")

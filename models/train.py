@@ -66,10 +66,18 @@ def train(cfg: dict) -> str:
         signature = mlflow.models.infer_signature(example, pipe.predict_proba(example))
         mlflow.sklearn.log_model(pipe, name="model", signature=signature, input_example=example,
                                  serialization_format="skops", skops_trusted_types=trusted_types(pipe),
-                                 metadata=metadata)
+                                 metadata=metadata, pip_requirements=runtime_requirements())
         uri = f"runs:/{run.info.run_id}/model"
     print(uri)
     return uri
+
+
+def runtime_requirements() -> list[str]:
+    """The packages a logged baseline needs, pinned to the versions that trained it (given, so
+    MLflow does not infer them by re-loading the model in a subprocess)."""
+    from importlib.metadata import version
+
+    return [f"{p}=={version(p)}" for p in ("numpy", "scipy", "numba", "pandas", "scikit-learn", "skops")]
 
 
 def _log_importances(clf, F: np.ndarray, y: np.ndarray, names: list[str], seed: int) -> None:

@@ -31,7 +31,6 @@ import pandas as pd
 DEFAULT_N_BLADES = 12  # paper Sec. 4.1, CONTRACT.md
 MIN_SAMPLES = 2
 FS_RELATIVE_TOLERANCE = 1e-3  # a given fs_hz may differ this much from the file's own
-TEXT_EXTENSIONS = (".csv", ".txt")
 EXTENSIONS = (".csv", ".txt", ".parquet", ".npy", ".wav", ".mat", ".tdms")
 _NAN_WORDS = {"nan", "-nan", "+nan", "inf", "-inf", "+inf", "infinity", "-infinity", "+infinity"}
 

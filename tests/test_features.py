@@ -100,6 +100,21 @@ def test_speed_estimate_on_records_of_known_speed(train_dataset) -> None:
     assert np.mean(err < 0.005) >= 0.9
     assert np.median(err) < 0.001
 
+def test_speed_estimate_of_a_modulated_impact_train() -> None:
+    """Blade impacts at 12 f_r, modulated once per revolution, plus a 1X line: the comb reads f_r
+    (not 2 f_r, f_r / 2 or BPF) to a small fraction of a spectral bin."""
+    fs, f_r, n = 20480.0, 37.3, 20480
+    t = np.arange(n) / fs
+    rng = np.random.default_rng(3)
+    x = 0.05 * np.sin(2 * np.pi * f_r * t) + 0.002 * rng.standard_normal(n)
+    for k in range(int(12 * f_r * t[-1])):
+        t0 = k / (12 * f_r)
+        strength = 1 + 0.8 * np.cos(2 * np.pi * f_r * t0)  # the whirl brings the disk to the block
+        i0 = int(t0 * fs)
+        tau = t[i0:] - t[i0]
+        x[i0:] += strength * np.exp(-tau / 0.002) * np.sin(2 * np.pi * 3000 * tau)
+    assert estimate_speed_hz(x, fs)[0] == pytest.approx(f_r, rel=1e-3)
+
 
 def test_transformer_in_a_pipeline_with_feature_names(train_dataset) -> None:
     data = Dataset(train_dataset)

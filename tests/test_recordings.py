@@ -1,0 +1,238 @@
+"""Recording readers (CONTRACT.md "Recorded signals"): every format written by its own library
+reads back to the same samples and sampling rate; every bad input is refused naming the file."""
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+import scipy.io
+import scipy.io.wavfile
+
+from rubdx.recordings import (RecordingError, meta_for, read_meta_recording,
+                              read_metadata, read_recording)
+
+FS = 5000.0
+
+
+@pytest.fixture(scope="module")
+def signal() -> np.ndarray:
+    rng = np.random.default_rng(11)
+    t = np.arange(2000) / FS
+    return np.sin(2 * np.pi * 35.0 * t) + 0.1 * rng.standard_normal(t.size)
+
+
+# --- every format reads back ----------------------------------------------------------------------
+
+def test_csv_single_column_with_header(tmp_path: Path, signal: np.ndarray) -> None:
+    path = tmp_path / "a.csv"
+    pd.DataFrame({"acc_m_s2": signal}).to_csv(path, index=False)
+    rec = read_recording(path, fs_hz=FS)
+    np.testing.assert_allclose(rec.samples, signal, rtol=1e-12)
+    assert rec.fs_hz == FS and rec.fs_source == "given" and rec.path == path
+
+
+def test_csv_named_column_and_scale(tmp_path: Path, signal: np.ndarray) -> None:
+    path = tmp_path / "b.csv"
+    pd.DataFrame({"time_s": np.arange(signal.size) / FS, "acc_v": signal}).to_csv(path, index=False)
+    rec = read_recording(path, channel="acc_v", scale=9.80665)
+    np.testing.assert_allclose(rec.samples, 9.80665 * signal, rtol=1e-12)
+    assert rec.fs_hz is None and rec.channel == "acc_v"
+    with pytest.raises(RecordingError, match="channel="):  # two numeric columns: which one?
+        read_recording(path)
+
+
+def test_txt_without_header_whitespace(tmp_path: Path, signal: np.ndarray) -> None:
+    path = tmp_path / "c.txt"
+    np.savetxt(path, signal)
+    np.testing.assert_allclose(read_recording(path).samples, signal, rtol=1e-12)
+
+
+def test_parquet(tmp_path: Path, signal: np.ndarray) -> None:
+    path = tmp_path / "d.parquet"
+    pd.DataFrame({"x": signal.astype(np.float32)}).to_parquet(path)
+    np.testing.assert_allclose(read_recording(path).samples, signal.astype(np.float32))
+
+
+def test_npy(tmp_path: Path, signal: np.ndarray) -> None:
+    path = tmp_path / "e.npy"
+    np.save(path, signal)
+    rec = read_recording(path)
+    np.testing.assert_array_equal(rec.samples, signal)
+    assert rec.samples.dtype == np.float64 and rec.samples.ndim == 1
+
+
+@pytest.mark.parametrize("dtype,full_scale", [(np.int16, 32768), (np.int32, 2**31)])
+def test_wav_integer_pcm_scaled_and_rate_from_file(tmp_path: Path, signal: np.ndarray, dtype, full_scale) -> None:
+    path = tmp_path / "f.wav"
+    pcm = np.round(signal / 2 * (full_scale - 1)).astype(dtype)
+    scipy.io.wavfile.write(path, int(FS), pcm)
+    rec = read_recording(path, scale=20.0)
+    np.testing.assert_allclose(rec.samples, 20.0 * pcm / full_scale, rtol=1e-12)
+    assert rec.fs_hz == FS and rec.fs_source == "file"
+    assert np.abs(rec.samples).max() <= 20.0
+    with pytest.raises(RecordingError, match="file says"):
+        read_recording(path, fs_hz=FS * 2)  # a given rate that contradicts the header
+
+
+def test_wav_float_and_stereo_channel(tmp_path: Path, signal: np.ndarray) -> None:
+    path = tmp_path / "g.wav"
+    stereo = np.stack([signal, -2 * signal], axis=1).astype(np.float32)
+    scipy.io.wavfile.write(path, 8000, stereo)
+    rec = read_recording(path, channel="1")
+    np.testing.assert_allclose(rec.samples, stereo[:, 1])
+    assert rec.fs_hz == 8000.0
+    with pytest.raises(RecordingError, match="channel"):
+        read_recording(path)
+
+
+def test_mat_only_vector_and_named_variable(tmp_path: Path, signal: np.ndarray) -> None:
+    path = tmp_path / "h.mat"
+    scipy.io.savemat(path, {"acc": signal, "fs": FS})  # fs is a 1x1 scalar, not a signal
+    rec = read_recording(path)
+    np.testing.assert_allclose(rec.samples, signal)
+    assert rec.channel == "acc"
+    two = tmp_path / "two.mat"
+    scipy.io.savemat(two, {"acc": signal, "tach": signal[::-1]})
+    np.testing.assert_allclose(read_recording(two, channel="tach").samples, signal[::-1])
+    with pytest.raises(RecordingError, match="channel="):
+        read_recording(two)
+
+
+def test_tdms_channel_and_wf_increment(tmp_path: Path, signal: np.ndarray) -> None:
+    from nptdms import ChannelObject, TdmsWriter
+
+    path = tmp_path / "i.tdms"
+    with TdmsWriter(path) as w:
+        w.write_segment([ChannelObject("rig", "casing_x", signal, properties={"wf_increment": 1 / FS}),
+                         ChannelObject("rig", "tacho", np.ones(10))])
+    rec = read_recording(path, channel="rig/casing_x")
+    np.testing.assert_allclose(rec.samples, signal)
+    assert rec.fs_hz == pytest.approx(FS) and rec.fs_source == "file"
+    with pytest.raises(RecordingError, match="GROUP/CHANNEL"):
+        read_recording(path)
+    single = tmp_path / "single.tdms"
+    with TdmsWriter(single) as w:
+        w.write_segment([ChannelObject("g", "c", signal, properties={"wf_increment": 1 / FS})])
+    np.testing.assert_allclose(read_recording(single).samples, signal)
+
+
+# --- every bad input is refused, naming the file ---------------------------------------------------
+
+def _refused(path: Path, match: str, **kwargs) -> None:
+    with pytest.raises(RecordingError, match=match) as info:
+        read_recording(path, **kwargs)
+    assert str(path) in str(info.value)
+    assert info.value.path == path
+
+
+def test_empty_file(tmp_path: Path) -> None:
+    for name in ("empty.csv", "empty.txt"):
+        (tmp_path / name).write_text("")
+        _refused(tmp_path / name, "empty")
+    (tmp_path / "empty.npy").write_bytes(b"")
+    _refused(tmp_path / "empty.npy", "npy")
+    np.save(tmp_path / "zero.npy", np.zeros(0))
+    _refused(tmp_path / "zero.npy", "no samples")
+
+
+def test_header_only_csv(tmp_path: Path) -> None:
+    (tmp_path / "h.csv").write_text("acc_m_s2\n")
+    _refused(tmp_path / "h.csv", "header line only")
+
+
+def test_non_numeric_text(tmp_path: Path) -> None:
+    (tmp_path / "n.csv").write_text("acc\n0.1\n0.2\nabc\n0.3\n")
+    _refused(tmp_path / "n.csv", r"non-numeric value 'abc'.*line 4")
+    (tmp_path / "bin.txt").write_bytes(b"\x00\x01\x02garbage\xff")
+    _refused(tmp_path / "bin.txt", "not a text file")
+
+
+def test_nan_and_inf_samples(tmp_path: Path, signal: np.ndarray) -> None:
+    bad = signal.copy()
+    bad[7] = np.nan
+    np.save(tmp_path / "nan.npy", bad)
+    _refused(tmp_path / "nan.npy", "NaN/inf.*index 7")
+    (tmp_path / "inf.csv").write_text("1.0\n2.0\ninf\n")
+    _refused(tmp_path / "inf.csv", "NaN/inf")
+
+
+def test_constant_signal(tmp_path: Path) -> None:
+    np.save(tmp_path / "c.npy", np.full(100, 3.5))
+    _refused(tmp_path / "c.npy", "constant")
+
+
+def test_object_npy_is_refused_not_unpickled(tmp_path: Path) -> None:
+    path = tmp_path / "o.npy"
+    np.save(path, np.array([1.0, "x", None], dtype=object), allow_pickle=True)
+    _refused(path, "object array")
+
+
+@pytest.mark.parametrize("ext", [".wav", ".mat", ".tdms", ".parquet"])
+def test_truncated_or_corrupt_binary(tmp_path: Path, signal: np.ndarray, ext: str) -> None:
+    from nptdms import ChannelObject, TdmsWriter
+
+    good = tmp_path / f"good{ext}"
+    if ext == ".wav":
+        scipy.io.wavfile.write(good, int(FS), (signal * 1000).astype(np.int16))
+    elif ext == ".mat":
+        scipy.io.savemat(good, {"acc": signal})
+    elif ext == ".tdms":
+        with TdmsWriter(good) as w:
+            w.write_segment([ChannelObject("g", "c", signal, properties={"wf_increment": 1 / FS})])
+    else:
+        pd.DataFrame({"x": signal}).to_parquet(good)
+    data = good.read_bytes()
+    truncated = tmp_path / f"truncated{ext}"
+    truncated.write_bytes(data[: len(data) // 2])
+    _refused(truncated, "truncated|damaged|not a readable")
+    garbage = tmp_path / f"garbage{ext}"
+    garbage.write_bytes(b"this is not a recording at all" * 3)
+    _refused(garbage, "not a readable|damaged|no channel")
+
+
+def test_unknown_extension_and_unreadable(tmp_path: Path) -> None:
+    (tmp_path / "a.xlsx").write_text("1\n2\n")
+    _refused(tmp_path / "a.xlsx", "unknown extension")
+    _refused(tmp_path / "missing.csv", "no such file")
+    (tmp_path / "dir.csv").mkdir()
+    _refused(tmp_path / "dir.csv", "not a regular file")
+
+
+# --- metadata CSV ---------------------------------------------------------------------------------
+
+def test_metadata_csv_resolves_relative_paths_and_defaults(tmp_path: Path, signal: np.ndarray) -> None:
+    sub = tmp_path / "run1"
+    sub.mkdir()
+    np.save(sub / "a.npy", signal)
+    np.save(sub / "b.npy", signal)
+    meta_path = sub / "meta.csv"
+    meta_path.write_text("file,fs_hz,speed_rpm,n_blades,scale\n"
+                         "a.npy,5000,2100,,2.0\n"
+                         f"{sub / 'b.npy'},5000,,16,\n")
+    meta = read_metadata(meta_path)
+    a = meta_for(meta, sub / "a.npy")
+    assert a is not None and a.speed_hz == pytest.approx(35.0) and a.n_blades == 12 and a.scale == 2.0
+    b = meta_for(meta, sub / "b.npy")
+    assert b is not None and b.speed_hz is None and b.n_blades == 16 and b.scale == 1.0
+    rec = read_meta_recording(a)
+    np.testing.assert_allclose(rec.samples, 2.0 * signal)
+    assert rec.fs_hz == 5000.0 and rec.fs_source == "given"
+
+
+@pytest.mark.parametrize("body,match", [
+    ("file,fs_hz\n", "no rows"),
+    ("fs_hz\n5000\n", "'file' column"),
+    ("file,fs_hz\na.npy,-3\n", "line 2: fs_hz"),
+    ("file,speed_hz,speed_rpm\na.npy,35,3000\n", "disagree"),
+    ("file,n_blades\na.npy,12.5\n", "whole number"),
+    ("file,gain\na.npy,2\n", "unknown metadata column"),
+    ("file\na.npy\na.npy\n", "listed twice"),
+])
+def test_metadata_csv_refusals(tmp_path: Path, body: str, match: str) -> None:
+    path = tmp_path / "meta.csv"
+    path.write_text(body)
+    with pytest.raises(RecordingError, match=match) as info:
+        read_metadata(path)
+    assert str(path) in str(info.value)

@@ -1,0 +1,162 @@
+"""`rubdx train` / `rubdx evaluate` for the baselines, tracked in a real MLflow store."""
+from __future__ import annotations
+
+import json
+import socket
+import subprocess
+import sys
+import time
+import urllib.request
+from pathlib import Path
+
+import mlflow
+import numpy as np
+import pytest
+from mlflow.tracking import MlflowClient
+
+from models.loading import ModelError, load_model
+from models.train import evaluate, predict_dataset, train
+from rubdx.classes import CLASSES
+from rubdx.cli import compose
+from rubdx.dataset import Dataset
+
+RUBDX = [sys.executable, "-m", "rubdx"]
+
+
+def _cfg(data: Path, store: str, model: str = "logreg", *extra: str) -> dict:
+    return compose("train", [f"data={data}", f"model={model}", f"tracking_uri={store}", *extra])
+
+
+@pytest.fixture(scope="module")
+def store(tmp_path_factory) -> str:
+    return f"sqlite:///{tmp_path_factory.mktemp('mlflow') / 'mlflow.db'}"
+
+
+@pytest.fixture(scope="module")
+def logreg_uri(train_dataset: Path, store: str) -> str:
+    return train(_cfg(train_dataset, store))
+
+
+@pytest.mark.parametrize("model", ["svm", "rf", "hgb"])
+def test_every_baseline_trains_and_beats_chance_on_held_out_records(train_dataset, store, model) -> None:
+    uri = train(_cfg(train_dataset, store, model))
+    run = MlflowClient(store).get_run(uri.split("/")[1])
+    # 12 records per class, 2 of them held out per class: a working model separates most
+    assert run.data.metrics["test_macro_f1"] >= 0.6
+    assert run.data.metrics["test_accuracy"] >= 0.6
+
+
+def test_a_run_logs_config_dataset_metrics_figures_and_model(logreg_uri: str, store: str, train_dataset) -> None:
+    client = MlflowClient(store)
+    run = client.get_run(logreg_uri.split("/")[1])
+    m = run.data.metrics
+    for key in ["val_macro_f1", "test_macro_f1", "test_accuracy", "test_log_loss"] + [
+            f"test_{k}_{c}" for c in CLASSES for k in ("precision", "recall", "f1")]:
+        assert key in m, key
+    assert m["test_macro_f1"] >= 0.7  # logistic regression on these features separates the classes
+    assert run.data.params["model.name"] == "logreg"
+    manifest_hash = Dataset(train_dataset).identity()["manifest_sha256"]
+    assert run.data.params["training.dataset.manifest_sha256"] == manifest_hash
+    assert run.inputs.dataset_inputs and run.inputs.dataset_inputs[0].dataset.digest == manifest_hash[:16]
+    artifacts = {a.path for a in client.list_artifacts(run.info.run_id)}
+    assert {"test_confusion_matrix.png", "val_confusion_matrix.png", "feature_importances.json",
+            "test_metrics.json"} <= artifacts
+    cm = json.loads(Path(mlflow.artifacts.download_artifacts(f"{logreg_uri.rsplit('/', 1)[0]}/test_metrics.json",
+                                                           tracking_uri=store)).read_text())["confusion_matrix"]
+    assert np.asarray(cm).sum() == 8  # ceil(15 % of 48 records), 2 per class
+    model = load_model(logreg_uri, store)
+    assert model.metadata["classes"] == list(CLASSES) and model.metadata["kind"] == "sklearn"
+    assert model.metadata["domain"]["fs_hz"] == 20480.0
+
+
+def test_held_out_test_records_never_touch_training(logreg_uri: str, store: str, train_dataset) -> None:
+    run_id = logreg_uri.split("/")[1]
+    text = Path(mlflow.artifacts.download_artifacts(f"runs:/{run_id}/test_record_ids.txt", tracking_uri=store)).read_text()
+    test_ids = set(text.split())
+    assert len(test_ids) == 8
+    # the split is deterministic: a second run holds out the same records
+    again = train(_cfg(train_dataset, store))
+    text2 = Path(mlflow.artifacts.download_artifacts(f"runs:/{again.split('/')[1]}/test_record_ids.txt",
+                                                     tracking_uri=store)).read_text()
+    assert set(text2.split()) == test_ids
+
+
+def test_probabilities_sum_to_one_in_class_order(logreg_uri, store, other_seed_dataset) -> None:
+    model = load_model(logreg_uri, store)
+    proba = predict_dataset(model, Dataset(other_seed_dataset))
+    assert proba.shape == (24, 4)
+    np.testing.assert_allclose(proba.sum(axis=1), 1.0, atol=1e-9)
+
+
+def test_evaluate_scores_another_seed_and_logs_a_run(logreg_uri, store, other_seed_dataset, capsys) -> None:
+    m = evaluate(compose("evaluate", [f"model={logreg_uri}", f"data={other_seed_dataset}", f"tracking_uri={store}"]))
+    out = capsys.readouterr().out
+    assert f"macro-F1 {m['macro_f1']:.4f}" in out
+    assert np.asarray(m["confusion_matrix"]).sum() == 24
+    runs = MlflowClient(store).search_runs([MlflowClient(store).get_experiment_by_name("rubdx").experiment_id],
+                                           filter_string="params.model_uri = '%s'" % logreg_uri)
+    assert runs and runs[0].data.metrics["eval_macro_f1"] == pytest.approx(m["macro_f1"])
+
+
+def test_cli_train_prints_the_model_uri_last(train_dataset, tmp_path) -> None:
+    res = subprocess.run([*RUBDX, "train", f"data={train_dataset}", "model=logreg", f"hydra.run.dir={tmp_path / 'h'}"],
+                         cwd=tmp_path, capture_output=True, text=True, timeout=300)
+    assert res.returncode == 0, res.stderr
+    last = res.stdout.strip().splitlines()[-1]
+    assert last.startswith("runs:/") and last.endswith("/model")
+    assert (tmp_path / "mlflow.db").is_file()  # the default store: mlflow.db where rubdx started
+
+
+def test_missing_model_fails_at_once(store, tmp_path) -> None:
+    with pytest.raises(ModelError, match="no such"):
+        load_model(str(tmp_path / "nope"), store)
+    res = subprocess.run([*RUBDX, "evaluate", "model=runs:/0123456789abcdef/model", f"data={tmp_path}",
+                          f"tracking_uri={store}", f"hydra.run.dir={tmp_path / 'h'}"],
+                         capture_output=True, text=True, timeout=120)
+    assert res.returncode == 2 and "cannot be found" in res.stderr
+
+
+def _free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+@pytest.fixture()
+def mlflow_server(tmp_path):
+    port = _free_port()
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "mlflow", "server", "--host", "127.0.0.1", "--port", str(port),
+         "--backend-store-uri", f"sqlite:///{tmp_path / 'server.db'}",
+         "--artifacts-destination", str(tmp_path / "artifacts"), "--workers", "1"],
+        stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    url = f"http://127.0.0.1:{port}"
+    deadline = time.monotonic() + 90
+    while time.monotonic() < deadline:
+        try:
+            with urllib.request.urlopen(f"{url}/health", timeout=2) as r:
+                if r.status == 200:
+                    break
+        except OSError:
+            time.sleep(0.5)
+    else:
+        proc.kill()
+        pytest.fail("mlflow server did not come up in 90 s")
+    yield url
+    proc.terminate()
+    try:
+        proc.wait(timeout=20)
+    except subprocess.TimeoutExpired:
+        proc.kill()
+
+
+def test_training_against_a_real_mlflow_server(train_dataset, mlflow_server) -> None:
+    uri = train(_cfg(train_dataset, mlflow_server, "logreg", "experiment=server-test"))
+    client = MlflowClient(mlflow_server)  # over HTTP
+    run = client.get_run(uri.split("/")[1])
+    assert run.info.status == "FINISHED"
+    assert client.get_experiment(run.info.experiment_id).name == "server-test"
+    assert "test_macro_f1" in run.data.metrics
+    model = load_model(uri, mlflow_server)  # the artifacts come back through the server
+    proba = model.predict_proba(Dataset(train_dataset).frame(Dataset(train_dataset).records.iloc[:3]))
+    assert proba.shape == (3, 4)
