@@ -25,6 +25,7 @@ COMMANDS: dict[str, str] = {
     "generate": "datagen.generate:generate",
     "train": "models.train:train",
     "evaluate": "models.train:evaluate",
+    "predict": "models.predict:predict",
     "report": "rubdx.report:report",
 }
 
@@ -34,6 +35,7 @@ subcommands:
   generate   simulate a labelled DATASET: rubdx generate out=DIR n_per_class=N seed=S [workers=W]
   train      fit a classifier, log it to MLflow: rubdx train data=DIR model=logreg|svm|rf|hgb|cnn1d
   evaluate   score a model on a DATASET: rubdx evaluate model=URI data=DIR
+  predict    classify recordings: rubdx predict model=URI input=PATH [meta=CSV] out=FILE
   report     the paper's figures, PNGs + HTML: rubdx report input=PATH [record=ID] [meta=CSV] [model=URI] out=DIR
 
 Each subcommand is a hydra application over conf/SUBCOMMAND.yaml; `rubdx SUBCOMMAND --help`

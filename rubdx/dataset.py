@@ -179,7 +179,7 @@ class Dataset:
         sig = self.signals(rows)
         return pd.DataFrame({"signal": list(sig), "fs_hz": rows["fs_hz"].to_numpy(float),
                              "speed_hz": rows["speed_hz"].to_numpy(float),
-                             "n_blades": rows["n_blades"].to_numpy(int)}, index=rows.index)
+                             "n_blades": rows["n_blades"].to_numpy(float)}, index=rows.index)
 
     def signals(self, rows: pd.DataFrame | None = None) -> np.ndarray:
         """Signals of ``rows`` (default: all records) in their order, as one float32 array."""

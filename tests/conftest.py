@@ -36,5 +36,5 @@ def other_seed_dataset(tmp_path_factory) -> Path:
     from rubdx.cli import compose
 
     out = tmp_path_factory.mktemp("data") / "other"
-    return generate(compose("generate", [f"out={out}", "n_per_class=6", "duration_s=0.5", "seed=4",
+    return generate(compose("generate", [f"out={out}", "n_per_class=6", "duration_s=1.0", "seed=4",
                                          "records_per_part=16", "workers=2"]), log=lambda _: None)

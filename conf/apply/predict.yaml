@@ -1,0 +1,24 @@
+# rubdx predict model=URI input=PATH [meta=CSV] out=FILE: classify recorded signals.
+#   input: a file, a directory (walked recursively), a glob, or a DATASET directory
+#   out: the predictions table, .csv or .parquet (by extension), written atomically
+model: ???                  # MLflow model URI (runs:/..., models:/...) or local model path
+input: ???
+meta: null                  # metadata CSV: file, fs_hz, speed_hz | speed_rpm, n_blades, channel, scale
+out: ???
+fs_hz: null                 # sampling rate (Hz) for files that carry none and have no metadata row
+speed_hz: null              # shaft speed (Hz) for files without one in the metadata (else estimated)
+n_blades: 12                # default blade count (CONTRACT.md)
+channel: null               # default channel / column / variable for files without metadata
+scale: 1.0                  # default raw -> m/s^2 factor
+workers: 2                  # processes reading and preparing files
+chunk_files: 256            # files per chunk: memory is bounded by a chunk, not by the input
+speed_margin: 0.05          # a speed this far (relative) outside the training range is out of domain
+level_margin_decades: 0.5   # an RMS level this far outside the training range is out of domain
+tracking_uri: null
+
+hydra:
+  job:
+    name: predict
+    chdir: false
+  run:
+    dir: outputs/predict/${now:%Y-%m-%d_%H-%M-%S}

@@ -1,0 +1,191 @@
+"""`rubdx predict` over real files of every format, bad inputs, and a DATASET (issue: predict)."""
+from __future__ import annotations
+
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+import scipy.io
+import scipy.io.wavfile
+from nptdms import ChannelObject, TdmsWriter
+
+from models.predict import COLUMNS, predict
+from models.train import evaluate, train
+from rubdx.classes import CLASSES
+from rubdx.cli import compose
+from rubdx.dataset import Dataset
+
+RUBDX = [sys.executable, "-m", "rubdx"]
+FS = 20480.0
+
+
+@pytest.fixture(scope="module")
+def store(tmp_path_factory) -> str:
+    return f"sqlite:///{tmp_path_factory.mktemp('mlflow') / 'mlflow.db'}"
+
+
+@pytest.fixture(scope="module")
+def model_uri(train_dataset: Path, store: str) -> str:
+    return train(compose("train", [f"data={train_dataset}", "model=logreg", f"tracking_uri={store}"]))
+
+
+@pytest.fixture(scope="module")
+def recordings(tmp_path_factory, other_seed_dataset: Path) -> tuple[Path, pd.DataFrame]:
+    """Four held-out records written as WAV, MAT, TDMS, CSV, NPY and Parquet, with a metadata CSV."""
+    root = tmp_path_factory.mktemp("rec")
+    data = Dataset(other_seed_dataset)
+    rows = data.records.groupby("label").head(1)  # one record of each class
+    meta, truth = [], []
+    for k, (_, r) in enumerate(rows.iterrows()):
+        x = data.signal(r["record_id"]).astype(np.float64)
+        for ext in (".wav", ".mat", ".tdms", ".csv", ".npy", ".parquet"):
+            name = f"rec{k}_{r['label']}{ext}"
+            path = root / name
+            if ext == ".wav":
+                scipy.io.wavfile.write(path, int(FS), (x / 100.0).astype(np.float32))  # scale 100 back
+            elif ext == ".mat":
+                scipy.io.savemat(path, {"acc": x})
+            elif ext == ".tdms":
+                with TdmsWriter(path) as w:
+                    w.write_segment([ChannelObject("rig", "casing_x", x, properties={"wf_increment": 1 / FS})])
+            elif ext == ".csv":
+                pd.DataFrame({"time_s": np.arange(x.size) / FS, "acc_m_s2": x}).to_csv(path, index=False)
+            elif ext == ".npy":
+                np.save(path, x)
+            else:
+                pd.DataFrame({"acc": x}).to_parquet(path)
+            meta.append({"file": name, "fs_hz": "" if ext in (".wav", ".tdms") else FS,
+                         "speed_rpm": r["speed_hz"] * 60, "n_blades": 12,
+                         "channel": "acc_m_s2" if ext == ".csv" else "",
+                         "scale": 100.0 if ext == ".wav" else 1.0})
+            truth.append({"file": str(path.resolve()), "label": r["label"]})
+    pd.DataFrame(meta).to_csv(root / "meta.csv", index=False)
+    return root, pd.DataFrame(truth)
+
+
+def _run(model_uri: str, store: str, input_: Path, out: Path, *extra: str) -> subprocess.CompletedProcess:
+    return subprocess.run([*RUBDX, "predict", f"model={model_uri}", f"input={input_}", f"out={out}",
+                           f"tracking_uri={store}", f"hydra.run.dir={out.parent / 'h'}", *extra],
+                          capture_output=True, text=True, timeout=600)
+
+
+def test_every_format_is_read_and_classified_the_same(model_uri, store, recordings, tmp_path) -> None:
+    root, truth = recordings
+    out = tmp_path / "pred.csv"
+    res = _run(model_uri, store, root, out, f"meta={root / 'meta.csv'}")
+    assert res.returncode == 0, res.stderr
+    pred = pd.read_csv(out)
+    assert list(pred.columns) == COLUMNS
+    assert len(pred) == len(truth) and (pred["status"] == "ok").all()
+    assert list(pred["file"]) == sorted(pred["file"])  # input order: the directory, sorted
+    np.testing.assert_allclose(pred[[f"p_{c}" for c in CLASSES]].sum(axis=1), 1.0, atol=1e-9)
+    assert (pred["speed_source"] == "given").all() and (pred["n_windows"] == 1).all()
+    # the six files of a record hold the same samples: the same probabilities from every reader
+    pred["record"] = pred["file"].map(lambda f: Path(f).stem)
+    for _, group in pred.groupby("record"):
+        p = group[[f"p_{c}" for c in CLASSES]].to_numpy()
+        np.testing.assert_allclose(p, np.broadcast_to(p[0], p.shape), atol=1e-5)
+    assert "ok" in res.stdout and "failed" in res.stdout
+
+
+def test_missing_speed_is_estimated_and_reported_as_estimated(model_uri, store, recordings, tmp_path) -> None:
+    root, _ = recordings
+    wav = sorted(root.glob("*.wav"))[0]
+    out = tmp_path / "one.parquet"
+    res = _run(model_uri, store, wav, out, "scale=100.0")
+    assert res.returncode == 0, res.stderr
+    row = pd.read_parquet(out).iloc[0]
+    assert row["speed_source"] == "estimated" and row["status"] == "ok"
+
+
+def _bad_files(root: Path) -> dict[str, str]:
+    """name -> a word the error must contain."""
+    good = np.sin(np.arange(int(FS)) * 0.01)
+    (root / "empty.csv").write_text("")
+    (root / "header_only.csv").write_text("acc\n")
+    (root / "words.csv").write_text("acc\nfoo\nbar\n")
+    np.save(root / "nan.npy", np.where(np.arange(int(FS)) == 5, np.nan, good))
+    np.save(root / "constant.npy", np.ones(int(FS)))
+    np.save(root / "short.npy", good[:1000])
+    np.save(root / "objects.npy", np.array([{"a": 1}, None], dtype=object), allow_pickle=True)
+    scipy.io.wavfile.write(root / "trunc.wav", int(FS), good.astype(np.float32))
+    data = (root / "trunc.wav").read_bytes()
+    (root / "trunc.wav").write_bytes(data[: len(data) // 3])
+    (root / "corrupt.mat").write_bytes(b"MATLAB 5.0 MAT-file" + b"\x00garbage" * 10)
+    (root / "corrupt.tdms").write_bytes(b"TDSm" + b"\x01" * 40)
+    (root / "signal.xyz").write_text("1\n2\n")
+    np.save(root / "good.npy", good)
+    return {"empty.csv": "empty", "header_only.csv": "", "words.csv": "", "nan.npy": "", "constant.npy": "constant",
+            "short.npy": "shorter", "objects.npy": "object", "trunc.wav": "", "corrupt.mat": "", "corrupt.tdms": "",
+            "signal.xyz": "extension"}
+
+
+def test_bad_inputs_become_error_rows_and_the_rest_is_classified(model_uri, store, tmp_path) -> None:
+    root = tmp_path / "bad"
+    root.mkdir()
+    expect = _bad_files(root)
+    (root / "meta.csv").write_text("file,fs_hz,speed_hz\n" + "".join(f"{n},{FS},35\n" for n in
+                                                                    [*expect, "good.npy", "gone.npy"]))
+    out = tmp_path / "pred.csv"
+    res = _run(model_uri, store, root, out, f"meta={root / 'meta.csv'}")
+    assert res.returncode == 3, res.stderr
+    pred = pd.read_csv(out, keep_default_na=False)
+    by_name = {Path(f).name: r for f, r in zip(pred["file"], pred.to_dict("records"))}
+    assert by_name["good.npy"]["status"] == "ok"
+    for name, word in expect.items():
+        assert by_name[name]["status"] == "error", name
+        assert word.lower() in by_name[name]["error"].lower(), (name, by_name[name]["error"])
+    assert by_name["gone.npy"]["status"] == "error" and "does not exist" in by_name["gone.npy"]["error"]
+
+
+def test_a_file_without_metadata_where_it_is_needed(model_uri, store, tmp_path) -> None:
+    root = tmp_path / "nometa"
+    root.mkdir()
+    np.save(root / "a.npy", np.sin(np.arange(int(FS)) * 0.01))
+    np.save(root / "b.npy", np.sin(np.arange(int(FS)) * 0.02))
+    (root / "meta.csv").write_text(f"file,fs_hz,speed_hz\na.npy,{FS},35\n")
+    out = tmp_path / "p.csv"
+    res = _run(model_uri, store, root, out, f"meta={root / 'meta.csv'}")
+    assert res.returncode == 3
+    pred = pd.read_csv(out, keep_default_na=False).set_index(pd.Series(["a", "b"]))
+    assert pred.loc["a", "status"] == "ok"
+    assert pred.loc["b", "status"] == "error" and "metadata" in pred.loc["b", "error"]
+
+
+def test_bad_usage_fails_before_reading_any_file(store, tmp_path) -> None:
+    res = _run("runs:/0123456789abcdef/model", store, tmp_path, tmp_path / "p.csv")
+    assert res.returncode == 2 and "cannot be found" in res.stderr
+    assert not (tmp_path / "p.csv").exists()
+
+
+def test_predict_on_a_dataset_matches_evaluate(model_uri, store, other_seed_dataset, tmp_path) -> None:
+    out = tmp_path / "ds.parquet"
+    res = _run(model_uri, store, other_seed_dataset, out)
+    assert res.returncode == 0, res.stderr
+    pred = pd.read_parquet(out)
+    rec = Dataset(other_seed_dataset).records
+    assert list(pred["record_id"]) == list(rec["record_id"]) and list(pred["file"]) == list(rec["record_id"])
+    from sklearn.metrics import f1_score
+
+    f1 = f1_score(rec["label"], pred["label"], labels=list(CLASSES), average="macro", zero_division=0)
+    m = evaluate(compose("evaluate", [f"model={model_uri}", f"data={other_seed_dataset}", f"tracking_uri={store}"]))
+    assert f1 == pytest.approx(m["macro_f1"], abs=1e-12)
+
+
+def test_another_sampling_rate_is_resampled(model_uri, store, other_seed_dataset, tmp_path) -> None:
+    """A 25.6 kHz recording of a record classifies like the record itself."""
+    from scipy.signal import resample_poly
+
+    data = Dataset(other_seed_dataset)
+    r = data.records.iloc[0]
+    x = resample_poly(data.signal(r["record_id"]).astype(np.float64), 5, 4)  # 20480 -> 25600 Hz
+    path = tmp_path / "hi.npy"
+    np.save(path, x)
+    out = tmp_path / "hi.csv"
+    res = _run(model_uri, store, path, out, "fs_hz=25600", f"speed_hz={r['speed_hz']}")
+    assert res.returncode == 0, res.stderr
+    row = pd.read_csv(out, keep_default_na=False).iloc[0]
+    assert row["label"] == r["label"] and row["out_of_domain"] == ""
