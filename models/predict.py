@@ -219,6 +219,12 @@ def predict(cfg: dict) -> int:
         if not isinstance(cfg[key], int) or cfg[key] < 1:
             raise ConfigError(f"{key}: a whole number >= 1, got {cfg[key]!r}")
     model = load_model(str(cfg["model"]), cfg.get("tracking_uri"))  # before any file is read
+    return predict_with(model, cfg)
+
+
+def predict_with(model: LoadedModel, cfg: dict) -> int:
+    """``predict`` with a model already loaded (the benchmark times this part)."""
+    out = Path(str(cfg["out"]))
     domain = model.metadata["domain"]
     defaults = Defaults(cfg.get("fs_hz"), cfg.get("speed_hz"), int(cfg["n_blades"]), cfg.get("channel"),
                         float(cfg["scale"]))
@@ -238,21 +244,30 @@ def predict(cfg: dict) -> int:
     from tqdm import tqdm
 
     workers = int(cfg["workers"])
+    chunks = [files[i: i + int(cfg["chunk_files"])] for i in range(0, len(files), int(cfg["chunk_files"]))]
+
+    def job(chunk: list[Path]) -> list:
+        return [(f, meta_for(metadata, f), defaults, domain, meta_path is not None) for f in chunk]
+
     pool = cf.ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("spawn")) if workers > 1 else None
     try:
         with tqdm(total=len(files), unit="file", desc="predict", file=sys.stderr, disable=None) as bar:
-            for start in range(0, len(files), int(cfg["chunk_files"])):
-                chunk = files[start: start + int(cfg["chunk_files"])]
-                args = [(f, meta_for(metadata, f), defaults, domain, meta_path is not None) for f in chunk]
-                if pool is None:
-                    preps = [prepare_file(*a) for a in args]
-                else:
-                    preps = list(pool.map(_prepare_star, args, chunksize=max(1, len(args) // (4 * workers))))
-                frames.append(classify(model, preps, cfg))
-                bar.update(len(chunk))
+            if pool is None:
+                for chunk in chunks:
+                    frames.append(classify(model, [prepare_file(*a) for a in job(chunk)], cfg))
+                    bar.update(len(chunk))
+            else:
+                # the workers read chunk k + 1 while this process classifies chunk k
+                pending = _submit(pool, job(chunks[0]), workers)
+                for k, chunk in enumerate(chunks):
+                    preps = [p for fut in pending for p in fut.result()]
+                    if k + 1 < len(chunks):
+                        pending = _submit(pool, job(chunks[k + 1]), workers)
+                    frames.append(classify(model, preps, cfg))
+                    bar.update(len(chunk))
     finally:
         if pool is not None:
-            pool.shutdown()
+            pool.shutdown(cancel_futures=True)
     for m in missing:
         frames.append(pd.DataFrame([{"file": str(m.file), "status": "error",
                                      "error": "listed in the metadata CSV but the file does not exist",
@@ -260,8 +275,14 @@ def predict(cfg: dict) -> int:
     return _finish(pd.concat(frames, ignore_index=True), out)
 
 
-def _prepare_star(args: tuple) -> Prepared:
-    return prepare_file(*args)
+def _prepare_many(args: list[tuple]) -> list[Prepared]:
+    return [prepare_file(*a) for a in args]
+
+
+def _submit(pool: cf.ProcessPoolExecutor, args: list[tuple], workers: int) -> list[cf.Future]:
+    """One task per slice of ``args``, a few slices per worker (in order)."""
+    step = max(1, -(-len(args) // (4 * workers)))
+    return [pool.submit(_prepare_many, args[i: i + step]) for i in range(0, len(args), step)]
 
 
 def _finish(frame: pd.DataFrame, out: Path) -> int:

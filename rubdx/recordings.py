@@ -17,6 +17,7 @@ naming the file. The metadata CSV (``read_metadata``) gives per file ``file``, `
 """
 from __future__ import annotations
 
+import io
 import logging
 import math
 import numbers
@@ -177,8 +178,39 @@ def _read_text(path: Path, channel: str | None) -> tuple[np.ndarray, str | None,
         raise RecordingError(path, "not a text file (not UTF-8)") from None
     if "\x00" in text:
         raise RecordingError(path, "not a text file (contains NUL bytes)")
-    values, name = _text_column(path, _split_lines(path, text), channel)
+    values, name = _fast_text_column(path, text, channel)
     return values, name, None
+
+
+HEAD_LINES = 60  # lines inspected in Python to find the delimiter, header and column
+
+
+def _fast_text_column(path: Path, text: str, channel: str | None) -> tuple[np.ndarray, str]:
+    """``_text_column`` with the bulk parsed by pandas' C reader: the delimiter, header and column
+    are decided on the first HEAD_LINES lines; any irregularity falls back to the line-by-line
+    parser, whose message names the offending line."""
+    head_lines = text.split("\n", HEAD_LINES)[:HEAD_LINES]
+    head = _split_lines(path, "\n".join(head_lines))
+    has_header = not all(_is_number(c) for c in head[0])
+    width = len(head[0])
+    names = head[0] if has_header else [str(i) for i in range(width)]
+    body = head[1:] if has_header else head
+    if not body:
+        return _text_column(path, _split_lines(path, text), channel)  # header only: its message
+    numeric = [all(len(r) > i and _is_number(r[i]) for r in body) for i in range(width)]
+    col = _pick_column(path, names, numeric, channel)
+    first = next(ln.strip() for ln in head_lines if ln.strip() and not ln.strip().startswith("#"))
+    sep = next((c for c in (",", ";", "\t") if c in first), None)
+    try:
+        frame = pd.read_csv(io.StringIO(text), sep=sep if sep else r"\s+", header=0 if has_header else None,
+                            usecols=[col], comment="#", skip_blank_lines=True, skipinitialspace=True,
+                            dtype=np.float64, engine="c")
+        values = frame.iloc[:, 0].to_numpy()
+        if np.isnan(values).any():  # an empty cell: let the line parser name it
+            raise ValueError("empty cell")
+        return values, names[col]
+    except (ValueError, pd.errors.ParserError, IndexError):
+        return _text_column(path, _split_lines(path, text), channel)
 
 
 def _read_parquet(path: Path, channel: str | None) -> tuple[np.ndarray, str | None, float | None]:

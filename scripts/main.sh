@@ -1,7 +1,9 @@
 #!/usr/bin/env bash
 # The main job end to end on this machine: set up .venv, generate a small labelled dataset and a
-# test set drawn with another seed, train the best baseline, evaluate it on the other seed, and
-# draw the paper's figures for a light-rub record. Idempotent: a complete dataset is not redone.
+# test set drawn with another seed, train the best baseline, evaluate it on the other seed, write
+# held-out records out as recording files (WAV, CSV, NPY, MAT, TDMS, Parquet) with a metadata CSV,
+# classify them with `rubdx predict`, and draw the paper's figures for a light-rub record.
+# Idempotent: a complete dataset is not redone.
 set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 bash "$root/scripts/setup.sh"
@@ -11,17 +13,39 @@ out="${RUBDX_DEMO_DIR:-runs/demo}"
 logs="$out/logs"
 workers="${RUBDX_WORKERS:-2}"
 
-echo "== 1/5 generate: $out/data (25 records per class, seed 0)"
-$rubdx generate out="$out/data" n_per_class=25 seed=0 workers="$workers" hydra.run.dir="$logs/generate-data"
-echo "== 2/5 generate: $out/test (10 records per class, seed 1)"
+echo "== 1/6 generate: $out/data (50 records per class, seed 0)"
+$rubdx generate out="$out/data" n_per_class=50 seed=0 workers="$workers" hydra.run.dir="$logs/generate-data"
+echo "== 2/6 generate: $out/test (10 records per class, seed 1)"
 $rubdx generate out="$out/test" n_per_class=10 seed=1 workers="$workers" hydra.run.dir="$logs/generate-test"
-echo "== 3/5 train: hgb on $out/data (MLflow store: $root/mlflow.db)"
+echo "== 3/6 train: hgb on $out/data (MLflow store: $root/mlflow.db)"
 $rubdx train data="$out/data" model=hgb hydra.run.dir="$logs/train" | tee "$out/train.txt"
 uri="$(tail -n 1 "$out/train.txt")"
-echo "== 4/5 evaluate: $uri on $out/test"
+echo "== 4/6 evaluate: $uri on $out/test"
 $rubdx evaluate model="$uri" data="$out/test" hydra.run.dir="$logs/evaluate" | tee "$out/evaluate.txt"
+echo "== 5/6 predict: held-out records written as recording files"
+.venv/bin/python scripts/export_recordings.py "$out/test" "$out/recordings" --per-class 3
+set +e
+$rubdx predict model="$uri" input="$out/recordings" meta="$out/recordings/meta.csv" out="$out/predictions.csv" \
+  hydra.run.dir="$logs/predict"
+code=$?
+set -e
+[ "$code" -eq 0 ] || [ "$code" -eq 3 ] || exit "$code"
+.venv/bin/python - "$out" <<'PY'
+import sys
+from pathlib import Path
+
+import pandas as pd
+
+out = Path(sys.argv[1])
+pred = pd.read_csv(out / "predictions.csv", keep_default_na=False)
+truth = pd.read_csv(out / "recordings_truth.csv")
+pred["name"] = [Path(f).name for f in pred["file"]]
+both = truth.merge(pred, left_on="file", right_on="name", suffixes=("", "_pred"))
+print(both[["name", "label", "label_pred", "status", "speed_source"]].to_string(index=False))
+print(f"predict: {int((both['label'] == both['label_pred']).sum())} of {len(both)} recordings labelled as simulated")
+PY
 record="$(.venv/bin/python -c "import pandas as pd; r = pd.read_parquet('$out/test/records.parquet'); print(r[r.label == 'light_rub'].record_id.iloc[0])")"
-echo "== 5/5 report: record $record"
+echo "== 6/6 report: record $record"
 $rubdx report input="$out/test" record="$record" out="$out/report" hydra.run.dir="$logs/report"
 
 cat <<TXT
@@ -30,5 +54,6 @@ Results
   datasets      $out/data, $out/test   (manifest.json, records.parquet, signals/)
   model         $uri   (mlflow ui --backend-store-uri sqlite:///$root/mlflow.db)
   evaluation    $out/evaluate.txt
+  predictions   $out/predictions.csv   (recordings in $out/recordings)
   report        $out/report/index.html
 TXT
