@@ -160,7 +160,9 @@ def _cepstral_peak(ceps: np.ndarray, fs: float, quefrency_s: np.ndarray, floor: 
     idx = np.rint(q).astype(int)[:, None] + np.arange(width)[None, :] - half.max()
     valid = (np.abs(idx - np.rint(q)[:, None]) <= half[:, None]) & (idx >= 1) & (idx < n // 2)
     vals = np.where(valid, ceps[np.arange(n_rec)[:, None], np.clip(idx, 1, n // 2 - 1)], -np.inf)
-    return (vals.max(axis=1) - floor) / scale
+    peak = vals.max(axis=1)
+    # a rahmonic beyond half the record cannot be read: no evidence either way (0)
+    return np.where(np.isfinite(peak), (peak - floor) / scale, 0.0)
 
 
 def casing_features(signals: np.ndarray, fs_hz: float, speed_hz: np.ndarray, n_blades: np.ndarray,

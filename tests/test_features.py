@@ -137,3 +137,11 @@ def test_transformer_refuses_bad_input() -> None:
     with pytest.raises(ValueError, match="speed_hz must be finite"):
         CasingFeatures().fit(pd.DataFrame({"signal": [np.zeros(512)], "fs_hz": [1.0], "speed_hz": [np.nan],
                                            "n_blades": [12]}))
+
+
+def test_short_records_give_finite_features() -> None:
+    """0.25 s at 20 Hz: the third shaft rahmonic (150 ms) lies beyond half the record."""
+    x = np.random.default_rng(2).standard_normal((3, 5120))
+    f = casing_features(x, 20480.0, [20.0, 35.0, 50.0], [12, 9, 16])
+    assert np.isfinite(f).all()
+    assert f[0, NAMES.index("ceps_shaft_r3")] == 0.0

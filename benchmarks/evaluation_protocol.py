@@ -1,0 +1,186 @@
+"""The evaluation protocol: how far the models can be trusted off their training distribution.
+
+    .venv/bin/python benchmarks/evaluation_protocol.py --work /tmp/protocol [--n-train 200] [--n-test 50]
+        [--models logreg,svm,rf,hgb] [--out benchmarks/results/evaluation.md]
+
+Generates (or reuses, resumably) the datasets below with `rubdx generate`, trains every model with
+`rubdx train` on the training set, and scores each condition; every number is logged to MLflow
+(experiment ``rubdx-evaluation``, one run per model) and the table is written as Markdown.
+
+Conditions (test sets always drawn with seeds the training never used):
+- in distribution: the training config, another seed; macro-F1, per-class F1, expected
+  calibration error (10 bins of the top probability) and the share `predict` flags out of domain;
+- noise: white noise added at SNR 20, 10, 0, -5 dB relative to each record's RMS;
+- unseen speeds: a model trained on 28-42 Hz only, tested on 20-26 Hz and 44-50 Hz (and how often
+  `predict` flags those records out of domain);
+- unseen machines: 9 and 16 blades, a casing mode of 6-8 kHz (training: 2-5 kHz), and records
+  sampled at 25.6 kHz classified through `predict` (resampled to the model's 20480 Hz);
+- shorter records: 0.25 s and 0.5 s.
+"""
+from __future__ import annotations
+
+import argparse
+import time
+from pathlib import Path
+
+import mlflow
+import numpy as np
+import pandas as pd
+
+from datagen.generate import generate
+from models.loading import load_model
+from models.metrics import classification_metrics
+from models.predict import classify, _prepare_dataset_rows
+from models.train import predict_dataset, train
+from rubdx.classes import CLASSES
+from rubdx.cli import compose
+from rubdx.dataset import Dataset
+
+SNRS_DB = (20, 10, 0, -5)
+NARROW_SPEED = "speed_hz=[28.0,42.0]"
+
+
+def expected_calibration_error(y: np.ndarray, proba: np.ndarray, bins: int = 10) -> float:
+    """ECE over equal-width bins of the top probability (Guo et al., ICML 2017)."""
+    conf = proba.max(axis=1)
+    correct = proba.argmax(axis=1) == y
+    edges = np.linspace(0, 1, bins + 1)
+    ece = 0.0
+    for lo, hi in zip(edges[:-1], edges[1:]):
+        sel = (conf > lo) & (conf <= hi)
+        if sel.any():
+            ece += sel.mean() * abs(correct[sel].mean() - conf[sel].mean())
+    return float(ece)
+
+
+def add_noise(signals: np.ndarray, snr_db: float, rng: np.random.Generator) -> np.ndarray:
+    """White Gaussian noise at ``snr_db`` relative to each row's RMS (signal power / noise power)."""
+    rms = np.sqrt(np.mean(signals.astype(np.float64) ** 2, axis=1, keepdims=True))
+    sigma = rms / (10 ** (snr_db / 20))
+    return (signals + sigma * rng.standard_normal(signals.shape)).astype(np.float32)
+
+
+def markdown_table(frame: pd.DataFrame, index: bool = True) -> str:
+    """A pipe table of ``frame`` with floats to 3 decimals (no extra dependency)."""
+    frame = frame.reset_index() if index else frame
+    def cell(v) -> str:
+        return f"{v:.3f}" if isinstance(v, (float, np.floating)) and np.isfinite(v) else ("" if v is None or (isinstance(v, float) and np.isnan(v)) else str(v))
+    head = "| " + " | ".join(str(c) for c in frame.columns) + " |"
+    rule = "|" + "|".join("---" for _ in frame.columns) + "|"
+    body = ["| " + " | ".join(cell(v) for v in row) + " |" for row in frame.itertuples(index=False)]
+    return "\n".join([head, rule, *body])
+
+
+def _dataset(work: Path, name: str, n: int, seed: int, *overrides: str) -> Path:
+    out = work / name
+    return generate(compose("generate", [f"out={out}", f"n_per_class={n}", f"seed={seed}", "workers=2",
+                                         "records_per_part=64", *overrides]), log=print)
+
+
+def _score(model, data: Dataset, signals: np.ndarray | None = None) -> dict:
+    if signals is None:
+        proba = predict_dataset(model, data)
+    else:
+        frame = data.frame()
+        frame["signal"] = list(signals)
+        proba = np.vstack([model.predict_proba(frame.iloc[i: i + 256]) for i in range(0, len(frame), 256)])
+    m = classification_metrics(data.records["label_id"].to_numpy(), proba)
+    m["ece"] = expected_calibration_error(data.records["label_id"].to_numpy(), proba)
+    return m
+
+
+def _predict_table(model, data_dir: Path) -> pd.DataFrame:
+    cfg = compose("predict", [f"model={model.uri}", f"input={data_dir}", "out=unused.csv"])
+    return classify(model, _prepare_dataset_rows(data_dir, model.metadata["domain"]), cfg)
+
+
+def _predict_score(model, data_dir: Path) -> tuple[dict, float]:
+    """Metrics of `predict` on a DATASET (resampled to the model's rate) and the share flagged."""
+    table = _predict_table(model, data_dir)
+    rec = Dataset(data_dir).records
+    proba = table[[f"p_{c}" for c in CLASSES]].to_numpy()
+    m = classification_metrics(rec["label_id"].to_numpy(), np.nan_to_num(proba, nan=0.25))
+    flagged = float((table["out_of_domain"].fillna("") != "").mean())
+    return m, flagged
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--work", type=Path, required=True)
+    ap.add_argument("--n-train", type=int, default=200)
+    ap.add_argument("--n-test", type=int, default=50)
+    ap.add_argument("--models", default="logreg,svm,rf,hgb")
+    ap.add_argument("--out", type=Path, default=Path("benchmarks/results/evaluation.md"))
+    args = ap.parse_args()
+    work = args.work
+    work.mkdir(parents=True, exist_ok=True)
+    store = f"sqlite:///{(work / 'mlflow.db').resolve()}"
+    t0 = time.perf_counter()
+    train_dir = _dataset(work, "train", args.n_train, 0)
+    narrow_dir = _dataset(work, "train_narrow_speed", args.n_train, 10, NARROW_SPEED)
+    tests = {
+        "in distribution": _dataset(work, "test", args.n_test, 1),
+        "speed 20-26 Hz (trained 28-42)": _dataset(work, "test_slow", args.n_test, 2, "speed_hz=[20.0,26.0]"),
+        "speed 44-50 Hz (trained 28-42)": _dataset(work, "test_fast", args.n_test, 3, "speed_hz=[44.0,50.0]"),
+        "9 blades": _dataset(work, "test_9_blades", args.n_test, 4, "n_blades=9"),
+        "16 blades": _dataset(work, "test_16_blades", args.n_test, 5, "n_blades=16"),
+        "casing mode 6-8 kHz": _dataset(work, "test_casing_6_8k", args.n_test, 6,
+                                        "randomize.casing_mode_hz=[6000.0,8000.0]"),
+        "25.6 kHz via predict": _dataset(work, "test_25k6", args.n_test, 7, "fs_hz=25600.0"),
+        "0.5 s records": _dataset(work, "test_0s5", args.n_test, 8, "duration_s=0.5"),
+        "0.25 s records": _dataset(work, "test_0s25", args.n_test, 9, "duration_s=0.25"),
+    }
+    print(f"datasets ready in {time.perf_counter() - t0:.0f} s")
+    rows = []
+    mlflow.set_tracking_uri(store)
+    for name in args.models.split(","):
+        uri = train(compose("train", [f"data={train_dir}", f"model={name}", f"tracking_uri={store}",
+                                      "experiment=rubdx-evaluation-train"]))
+        narrow_uri = train(compose("train", [f"data={narrow_dir}", f"model={name}", f"tracking_uri={store}",
+                                             "experiment=rubdx-evaluation-train"]))
+        model, narrow = load_model(uri, store), load_model(narrow_uri, store)
+        results: dict[str, dict] = {}
+        data = Dataset(tests["in distribution"])
+        results["in distribution"] = _score(model, data)
+        results["in distribution"]["ood_flagged"] = _predict_score(model, tests["in distribution"])[1]
+        rng = np.random.default_rng(2024)
+        clean = data.signals()
+        for snr in SNRS_DB:
+            results[f"noise SNR {snr} dB"] = _score(model, data, add_noise(clean, snr, rng))
+        for cond in ("speed 20-26 Hz (trained 28-42)", "speed 44-50 Hz (trained 28-42)"):
+            results[cond], flagged = _predict_score(narrow, tests[cond])
+            results[cond]["ood_flagged"] = flagged
+        for cond in ("9 blades", "16 blades", "casing mode 6-8 kHz", "0.5 s records", "0.25 s records"):
+            results[cond] = _score(model, Dataset(tests[cond]))
+        results["25.6 kHz via predict"], flagged = _predict_score(model, tests["25.6 kHz via predict"])
+        results["25.6 kHz via predict"]["ood_flagged"] = flagged
+        mlflow.set_experiment("rubdx-evaluation")
+        with mlflow.start_run(run_name=f"protocol {name}"):
+            mlflow.log_params({"model": name, "model_uri": uri, "narrow_speed_model_uri": narrow_uri,
+                               "train": str(train_dir), "n_train_per_class": args.n_train,
+                               "n_test_per_class": args.n_test})
+            for cond, m in results.items():
+                key = "".join(ch if ch.isalnum() else "_" for ch in cond).strip("_")
+                mlflow.log_metrics({f"{key}.macro_f1": m["macro_f1"], **{f"{key}.f1_{c}": m[f"f1_{c}"] for c in CLASSES},
+                                    **({f"{key}.ece": m["ece"]} if "ece" in m else {}),
+                                    **({f"{key}.ood_flagged": m["ood_flagged"]} if "ood_flagged" in m else {})})
+        for cond, m in results.items():
+            rows.append({"model": name, "condition": cond, "macro_f1": m["macro_f1"],
+                         **{f"f1_{c}": m[f"f1_{c}"] for c in CLASSES}, "ece": m.get("ece", np.nan),
+                         "ood_flagged": m.get("ood_flagged", np.nan)})
+        print(pd.DataFrame(rows).tail(len(results)).to_string(index=False))
+    table = pd.DataFrame(rows)
+    wide = table.pivot(index="condition", columns="model", values="macro_f1").reindex(list(results))
+    args.out.parent.mkdir(parents=True, exist_ok=True)
+    lines = ["# Evaluation protocol", "",
+             f"`.venv/bin/python benchmarks/evaluation_protocol.py --work {work} --n-train {args.n_train} "
+             f"--n-test {args.n_test} --models {args.models}` ({time.perf_counter() - t0:.0f} s).", "",
+             "Macro-F1 per condition (rows) and model (columns):", "", markdown_table(wide), "",
+             "Every number, with per-class F1, calibration (ECE, in distribution) and the share of records "
+             "`predict` flags out of the training domain:", "", markdown_table(table, index=False), ""]
+    args.out.write_text("\n".join(lines))
+    print(f"wrote {args.out}")
+
+
+if __name__ == "__main__":
+    main()
