@@ -1,6 +1,7 @@
 """The scikit-learn baselines: ``CasingFeatures`` then (scaling and) a classifier, from conf/model."""
 from __future__ import annotations
 
+from sklearn.calibration import CalibratedClassifierCV
 from sklearn.ensemble import HistGradientBoostingClassifier, RandomForestClassifier
 from sklearn.linear_model import LogisticRegression
 from sklearn.pipeline import Pipeline
@@ -28,10 +29,13 @@ def classifier_pipeline(model_cfg: dict, seed: int) -> Pipeline:
     params = dict(model_cfg.get("params") or {})
     if name in SEEDED:
         params.setdefault("random_state", seed)
+    calibration = model_cfg.get("calibration")
     try:
         est = cls(**params)
-    except TypeError as exc:
-        raise ValueError(f"model.params: {exc}") from None
+        if calibration:  # e.g. an SVC's scores made probabilities (Platt scaling, sklearn >= 1.9 way)
+            est = CalibratedClassifierCV(est, method=calibration["method"], cv=int(calibration["cv"]))
+    except (TypeError, KeyError) as exc:
+        raise ValueError(f"model.params / model.calibration: {exc}") from None
     steps = [("scale", StandardScaler())] if scale else []
     return Pipeline(steps + [("clf", est)])
 
