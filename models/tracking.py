@@ -20,7 +20,18 @@ def tracking_uri(configured: str | None) -> str:
 
 
 def start(configured_uri: str | None, experiment: str) -> None:
-    mlflow.set_tracking_uri(tracking_uri(configured_uri))
+    """Point MLflow at the store and the experiment, creating it if needed. With a SQLite store
+    the experiment's artifacts go to ``mlartifacts/`` beside the database (as ``mlflow server``
+    does), not to ``./mlruns`` of whatever directory the job happens to run in."""
+    uri = tracking_uri(configured_uri)
+    mlflow.set_tracking_uri(uri)
+    if uri.startswith("sqlite:///") and mlflow.get_experiment_by_name(experiment) is None:
+        db = Path(uri[len("sqlite:///"):])
+        location = (db.parent / "mlartifacts").resolve().as_uri()
+        try:
+            mlflow.create_experiment(experiment, artifact_location=location)
+        except mlflow.exceptions.MlflowException:
+            pass  # created meanwhile by another process
     mlflow.set_experiment(experiment)
 
 
