@@ -30,7 +30,7 @@ import pandas as pd
 from datagen.generate import generate
 from models.loading import load_model
 from models.metrics import classification_metrics
-from models.predict import classify, _prepare_dataset_rows
+from models.predict import classify, prepare_dataset_rows
 from models.train import predict_dataset, train
 from rubdx.classes import CLASSES
 from rubdx.cli import compose
@@ -91,7 +91,7 @@ def _score(model, data: Dataset, signals: np.ndarray | None = None) -> dict:
 
 def _predict_table(model, data_dir: Path) -> pd.DataFrame:
     cfg = compose("predict", [f"model={model.uri}", f"input={data_dir}", "out=unused.csv"])
-    return classify(model, _prepare_dataset_rows(data_dir, model.metadata["domain"]), cfg)
+    return classify(model, prepare_dataset_rows(data_dir, model.metadata["domain"]), cfg)
 
 
 def _predict_score(model, data_dir: Path) -> tuple[dict, float]:

@@ -152,7 +152,7 @@ def prepare_file(path: Path, meta: RecordingMeta | None, defaults: Defaults, dom
     return prep
 
 
-def _prepare_dataset_rows(root: Path, domain: dict) -> list[Prepared]:
+def prepare_dataset_rows(root: Path, domain: dict) -> list[Prepared]:
     data = ds.Dataset(root)
     out = []
     for _, r in data.records.iterrows():
@@ -230,7 +230,7 @@ def predict_with(model: LoadedModel, cfg: dict) -> int:
                         float(cfg["scale"]))
     source = Path(str(cfg["input"]))
     if (source / ds.MANIFEST).is_file():
-        frame = classify(model, _prepare_dataset_rows(source, domain), cfg)
+        frame = classify(model, prepare_dataset_rows(source, domain), cfg)
         return _finish(frame, out)
     meta_path = Path(str(cfg["meta"])) if cfg.get("meta") else None
     try:
