@@ -28,6 +28,7 @@ import numpy as np
 import pandas as pd
 
 from datagen.generate import generate
+from datagen.sensor import add_noise_at_snr
 from models.loading import load_model
 from models.metrics import classification_metrics
 from models.predict import classify, prepare_dataset_rows
@@ -51,13 +52,6 @@ def expected_calibration_error(y: np.ndarray, proba: np.ndarray, bins: int = 10)
         if sel.any():
             ece += sel.mean() * abs(correct[sel].mean() - conf[sel].mean())
     return float(ece)
-
-
-def add_noise(signals: np.ndarray, snr_db: float, rng: np.random.Generator) -> np.ndarray:
-    """White Gaussian noise at ``snr_db`` relative to each row's RMS (signal power / noise power)."""
-    rms = np.sqrt(np.mean(signals.astype(np.float64) ** 2, axis=1, keepdims=True))
-    sigma = rms / (10 ** (snr_db / 20))
-    return (signals + sigma * rng.standard_normal(signals.shape)).astype(np.float32)
 
 
 def markdown_table(frame: pd.DataFrame, index: bool = True) -> str:
@@ -146,7 +140,7 @@ def main() -> None:
         rng = np.random.default_rng(2024)
         clean = data.signals()
         for snr in SNRS_DB:
-            results[f"noise SNR {snr} dB"] = _score(model, data, add_noise(clean, snr, rng))
+            results[f"noise SNR {snr} dB"] = _score(model, data, add_noise_at_snr(clean, snr, rng))
         for cond in ("speed 20-26 Hz (trained 28-42)", "speed 44-50 Hz (trained 28-42)"):
             results[cond], flagged = _predict_score(narrow, tests[cond])
             results[cond]["ood_flagged"] = flagged

@@ -29,3 +29,16 @@ def fir_half_length(factor: int) -> int:
 def add_sensor(signal: np.ndarray, gain: float, noise_rms: float, rng: np.random.Generator) -> np.ndarray:
     """Sensitivity ratio times the true acceleration plus white noise of RMS ``noise_rms``."""
     return gain * signal + noise_rms * rng.standard_normal(signal.shape)
+
+
+def add_noise_at_snr(signals: np.ndarray, snr_db: float | np.ndarray, rng: np.random.Generator,
+                     axis: int = -1) -> np.ndarray:
+    """``signals`` plus white Gaussian noise ``snr_db`` dB below each record's own power along
+    ``axis`` (mean removed): noise RMS = RMS(x - mean x) * 10^(-snr_db / 20). ``snr_db`` may be
+    one value or one per record. Returns float32."""
+    x = np.asarray(signals, dtype=np.float64)
+    rms = np.sqrt(np.mean((x - x.mean(axis=axis, keepdims=True)) ** 2, axis=axis, keepdims=True))
+    snr = np.asarray(snr_db, dtype=np.float64)
+    if snr.ndim:
+        snr = np.expand_dims(snr, axis)
+    return (x + rng.standard_normal(x.shape) * rms * 10 ** (-snr / 20)).astype(np.float32)

@@ -42,7 +42,8 @@ def train(cfg: dict) -> str:
     names = list(feats.get_feature_names_out())
     F = {k: feats.transform(data.frame(rows)) for k, rows in splits.items() if len(rows)}
     y = {k: rows["label_id"].to_numpy() for k, rows in splits.items()}
-    clf.fit(F["train"], y["train"])
+    F_fit, y_fit = _augmented(feats, data, splits["train"], F["train"], y["train"], cfg.get("augment") or {}, seed)
+    clf.fit(F_fit, y_fit)
     pipe = full_pipeline(feats, clf)
 
     tracking.start(cfg.get("tracking_uri"), cfg["experiment"])
@@ -70,6 +71,28 @@ def train(cfg: dict) -> str:
         uri = f"runs:/{run.info.run_id}/model"
     print(uri)
     return uri
+
+
+def _augmented(feats: CasingFeatures, data: Dataset, rows: pd.DataFrame, F: np.ndarray, y: np.ndarray,
+               augment: dict, seed: int) -> tuple[np.ndarray, np.ndarray]:
+    """The training features plus ``augment.noise_copies`` noisy copies of every training record,
+    each with white noise at an SNR drawn uniformly from ``augment.noise_snr_db`` (dB re. the
+    record's RMS). Training side only: validation and test records are never augmented."""
+    from datagen.sensor import add_noise_at_snr
+
+    copies = int(augment.get("noise_copies", 0))
+    if copies <= 0:
+        return F, y
+    lo, hi = augment["noise_snr_db"]
+    rng = np.random.default_rng([seed, 7])
+    out_F, out_y = [F], [y]
+    for _ in range(copies):
+        frame = data.frame(rows)
+        snr = rng.uniform(lo, hi, len(frame))
+        frame["signal"] = list(add_noise_at_snr(np.stack(frame["signal"].to_numpy()), snr, rng))
+        out_F.append(feats.transform(frame))
+        out_y.append(y)
+    return np.vstack(out_F), np.concatenate(out_y)
 
 
 def runtime_requirements() -> list[str]:

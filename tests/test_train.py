@@ -160,3 +160,22 @@ def test_training_against_a_real_mlflow_server(train_dataset, mlflow_server) -> 
     model = load_model(uri, mlflow_server)  # the artifacts come back through the server
     proba = model.predict_proba(Dataset(train_dataset).frame(Dataset(train_dataset).records.iloc[:3]))
     assert proba.shape == (3, 4)
+
+
+def test_noise_augmentation_adds_noisy_copies_of_training_records_only(train_dataset) -> None:
+    from features.transformer import CasingFeatures
+    from models.train import _augmented
+
+    data = Dataset(train_dataset)
+    rows = data.records.iloc[:8]
+    feats = CasingFeatures().fit(data.frame(rows))
+    F = feats.transform(data.frame(rows))
+    y = rows["label_id"].to_numpy()
+    F2, y2 = _augmented(feats, data, rows, F, y, {"noise_copies": 2, "noise_snr_db": [0.0, 0.0]}, seed=0)
+    assert F2.shape == (24, F.shape[1]) and list(y2) == list(y) * 3
+    np.testing.assert_array_equal(F2[:8], F)
+    names = list(feats.get_feature_names_out())
+    rms = names.index("log_rms")
+    # noise at 0 dB doubles the power: log10 rms rises by log10(sqrt(2)) = 0.15
+    np.testing.assert_allclose(F2[8:16, rms] - F[:, rms], np.log10(np.sqrt(2)), atol=0.03)
+    assert _augmented(feats, data, rows, F, y, {}, seed=0)[0] is F
