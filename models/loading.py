@@ -52,6 +52,11 @@ def load_model(uri: str, tracking: str | None = None) -> LoadedModel:
         import mlflow.sklearn
 
         est = mlflow.sklearn.load_model(uri)
+    elif kind == "torch":
+        import mlflow.pyfunc
+
+        # a pyfunc from code (models/cnn_pyfunc.py): weights read with torch.load(weights_only=True)
+        est = mlflow.pyfunc.load_model(uri).unwrap_python_model()
     else:
         raise ModelError(f"model {uri!r}: unknown kind {kind!r}")
     return LoadedModel(uri, kind, meta, est)

@@ -1,0 +1,48 @@
+# 1D CNN on raw casing acceleration, WDCNN-style (models/cnn.py, models/cnn_train.py), on CPU.
+#   rubdx train data=DIR model=cnn1d [model.order_tracking.enabled=true] [model.resume=true]
+name: cnn1d
+kind: torch
+window: 2048                # samples per window (after order tracking when it is on)
+
+input:                      # first, fixed layer of the network; no per-window standardisation
+  scale: signed_log         # signed_log: sign(x) log1p(|x|/a0), keeps the absolute level | linear: x/a0
+  a0_m_s2: 0.01             # m/s^2: linear below (sensor noise is 1e-3..2e-2 m/s^2 rms), logarithmic above
+
+order_tracking:             # resample each record to a fixed number of samples per shaft revolution
+  enabled: false            # measured (models/cnn_train.py docstring): off is better on the simulated rig
+  samples_per_rev: 512      # 2048-sample window = 4 revolutions; 20-50 Hz -> x0.5 .. x1.25 of 20480 Hz
+  speed: known              # known: the record's speed_hz (estimated where missing) | estimated: always estimate
+
+architecture:
+  first_kernel: 64          # wide first kernel: a learned filter bank over 64 samples (3.1 ms at 20480 Hz)
+  first_stride: 16          # ...that also shortens the sequence 16-fold (WDCNN)
+  channels: [16, 32, 64, 64, 64]   # filters of each conv (+BN, ReLU, max-pool 2); last conv unpadded
+  kernel: 3                 # kernel of every conv after the first
+  fc: 100                   # hidden dense units
+  dropout: 0.3              # before the output layer
+
+training:
+  epochs: 40                # at most
+  patience: 8               # early stopping: epochs without a better validation macro-F1 (ties: lower log-loss)
+  batch_size: 128
+  train_hop: 1024           # nominal offsets of training windows (then jittered): 19 windows per 1 s record
+  eval_hop: 2048            # windows for validation, test and inference (non-overlapping)
+  optimizer: adamw
+  lr: 0.003                 # peak learning rate of the schedule
+  weight_decay: 0.01        # AdamW's decoupled decay (its default)
+  schedule: onecycle        # onecycle (per batch, over epochs) | cosine (per batch, to 0 at the last epoch)
+  pct_start: 0.3            # onecycle: share of steps spent warming up
+  label_smoothing: 0.1      # with weight_decay 0.01: held-out log-loss 0.43 vs 0.61 (1e-4, no smoothing), same macro-F1
+  augment:                  # training side only
+    enabled: true
+    gain: 0.03              # x *= 1 + U(-0.03, 0.03): the sensors' calibration tolerance
+    noise_prob: 0.5         # share of windows that get white noise...
+    snr_db: [10.0, 40.0]    # ...at an SNR uniform in this range, relative to the window's rms
+    jitter: true            # each window moves by U(-train_hop/2, +train_hop/2) samples
+
+threads: 2                  # torch.set_num_threads (CPU)
+deterministic: true         # torch.use_deterministic_algorithms(True)
+checkpoint_dir: cnn_runs    # run folders go here (relative to the directory rubdx starts in)...
+run_dir: null               # ...as CHECKPOINT_DIR/cnn1d-<hash of data, seed, split and this config>, or here
+resume: false               # true: continue the run folder's checkpoint (same config) to the same result
+halt_after_epoch: null      # testing: stop as if killed right after this epoch's checkpoint

@@ -1,0 +1,361 @@
+"""``rubdx train model=cnn1d``: train the WDCNN-style CNN (models/cnn.py) on CPU, track it in MLflow.
+
+- Split by record with ``models.splits.split_records`` exactly as the baselines (same seed and
+  fractions, so the same held-out test records).
+- Training windows are read straight from the dataset's memory-mapped parts (a
+  ``WindowDataset`` over (record, offset) pairs, ``train_hop`` apart, jittered); with order
+  tracking the training records are first resampled, chunk by chunk, into one memory-mapped .npy
+  in the run folder, and windows are read from there. Augmentation (gain, white noise, offset)
+  on the training side only; validation and test use the inference path (``CNNPredictor``).
+- AdamW, OneCycle (or cosine) learning rate per batch, early stopping on validation macro-F1
+  (ties: lower validation log-loss), the best epoch's weights kept.
+- A checkpoint after every epoch in the run folder (model, optimizer, scheduler, RNG states,
+  epoch, best score and weights, history); ``model.resume=true`` continues from it and ends
+  where an unbroken run ends (bitwise: tests/test_cnn.py), re-opening the same MLflow run.
+- Seeded and deterministic on CPU: ``torch.use_deterministic_algorithms``, one seeded
+  ``torch.Generator`` for the sampler, offsets and augmentation, ``num_workers=0``, fixed threads.
+
+The model is logged as an MLflow pyfunc (``models/cnn_pyfunc.py``, from code): a state_dict saved
+with ``torch.save`` (read back with ``weights_only=True``) and a JSON spec; no pickle.
+
+Order tracking, measured (``benchmarks/bench_cnn.py compare --train /tmp/cnn_small --test
+/tmp/cnn_test``: trained on ``rubdx generate n_per_class=40 seed=2`` (160 records, 1 s), tested on
+the 200 records of ``n_per_class=50 seed=1``; ``model.threads=1``), test macro-F1 / log-loss:
+
+| recipe                                    | order tracking off         | on (512 samples/rev)       |
+|-------------------------------------------|----------------------------|----------------------------|
+| weight decay 1e-4, no smoothing, 6 seeds  | 0.874 (0.831-0.909) / 0.59 | 0.860 (0.828-0.876) / 0.70 |
+| weight decay 0.01, smoothing 0.1, 3 seeds | 0.865 (0.838-0.909) / 0.43 | 0.834 (0.765-0.879) / 0.54 |
+
+Off is as good or better with both recipes, so it is the default. A plausible reason: the rub
+impacts ring the casing's own modes (2-5 kHz, fixed in Hz), which order tracking spreads over
+orders that change with speed. Off also spares inference the resampling and a recording's speed
+estimate. The second recipe is the default (same macro-F1, better calibrated).
+"""
+from __future__ import annotations
+
+import json
+import os
+import random
+import shutil
+import tempfile
+import time
+from pathlib import Path
+
+import mlflow
+import numpy as np
+import torch
+from torch.utils.data import BatchSampler, DataLoader, RandomSampler
+
+from models import tracking
+from models.cnn import (Augment, CNNPredictor, DatasetStore, Preprocessing, WindowDataset, build_flat_store,
+                        build_network, model_spec, n_parameters)
+from models.loading import MODEL_FORMAT
+from models.metrics import classification_metrics
+from models.splits import split_records
+from rubdx.classes import CLASSES
+from rubdx.dataset import Dataset, config_hash
+from rubdx.errors import ConfigError
+
+CHECKPOINT = "checkpoint.pt"
+RUN_FILE = "run.json"
+# model-config keys that do not change what a run computes (not part of the run folder's hash)
+VOLATILE = ("resume", "run_dir", "checkpoint_dir", "halt_after_epoch")
+
+
+class TrainingHalted(RuntimeError):
+    """Raised by ``halt_after_epoch`` (tests): the run stops as if killed after a checkpoint."""
+
+
+def _check(model_cfg: dict) -> None:
+    t = model_cfg.get("training") or {}
+    need = {"window": model_cfg.get("window"), "training.epochs": t.get("epochs"),
+            "training.batch_size": t.get("batch_size"), "training.train_hop": t.get("train_hop"),
+            "training.eval_hop": t.get("eval_hop")}
+    for k, v in need.items():
+        if not isinstance(v, int) or v < 1:
+            raise ConfigError(f"model.{k}: a positive integer, got {v!r}")
+    if t.get("schedule") not in ("onecycle", "cosine"):
+        raise ConfigError(f"model.training.schedule: onecycle or cosine, got {t.get('schedule')!r}")
+    if t.get("optimizer", "adamw") != "adamw":
+        raise ConfigError(f"model.training.optimizer: adamw, got {t.get('optimizer')!r}")
+    if model_cfg["input"]["scale"] not in ("signed_log", "linear") or not float(model_cfg["input"]["a0_m_s2"]) > 0:
+        raise ConfigError(f"model.input: scale signed_log|linear and a0_m_s2 > 0, got {model_cfg['input']}")
+    if model_cfg["order_tracking"]["speed"] not in ("known", "estimated"):
+        raise ConfigError("model.order_tracking.speed: known or estimated, got "
+                          f"{model_cfg['order_tracking']['speed']!r}")
+    if not float(model_cfg["order_tracking"]["samples_per_rev"]) > 0:
+        raise ConfigError("model.order_tracking.samples_per_rev must be > 0")
+
+
+def run_hash(cfg: dict, data: Dataset) -> str:
+    model_cfg = {k: v for k, v in cfg["model"].items() if k not in VOLATILE}
+    return config_hash({"data": data.identity()["manifest_sha256"], "seed": cfg["seed"], "split": cfg["split"],
+                        "model": model_cfg})[:12]
+
+
+def run_folder(cfg: dict, h: str) -> Path:
+    m = cfg["model"]
+    if m.get("run_dir"):
+        return Path(m["run_dir"])
+    return Path(m.get("checkpoint_dir") or "cnn_runs") / f"{m['name']}-{h}"
+
+
+def _rng_state(g: torch.Generator) -> dict:
+    st = np.random.get_state()
+    return {"torch": torch.get_rng_state(), "generator": g.get_state(), "python": random.getstate(),
+            "numpy": (st[0], torch.from_numpy(st[1].astype(np.int64)), int(st[2]), int(st[3]), float(st[4]))}
+
+
+def _set_rng_state(state: dict, g: torch.Generator) -> None:
+    torch.set_rng_state(state["torch"])
+    g.set_state(state["generator"])
+    py = state["python"]
+    random.setstate((py[0], tuple(py[1]), py[2]))
+    n = state["numpy"]
+    np.random.set_state((n[0], n[1].numpy().astype(np.uint32), n[2], n[3], n[4]))
+
+
+def _save_atomic(obj, path: Path) -> None:
+    tmp = path.with_name(f".{path.name}.tmp-{os.getpid()}")
+    torch.save(obj, tmp)
+    os.replace(tmp, path)
+
+
+def _scheduler(opt, t: dict, total_steps: int):
+    if t["schedule"] == "onecycle":
+        return torch.optim.lr_scheduler.OneCycleLR(opt, max_lr=float(t["lr"]), total_steps=max(total_steps, 1),
+                                                   pct_start=float(t.get("pct_start", 0.3)))
+    return torch.optim.lr_scheduler.CosineAnnealingLR(opt, T_max=max(total_steps, 1))
+
+
+def predict_rows(predictor: CNNPredictor, data: Dataset, rows, chunk: int = 256) -> np.ndarray:
+    """(n, 4) probabilities for ``rows`` of ``data``, a chunk of records at a time."""
+    out = [np.zeros((0, len(CLASSES)))]
+    for a in range(0, len(rows), chunk):
+        out.append(predictor.predict_proba(data.frame(rows.iloc[a:a + chunk])))
+    return np.vstack(out)
+
+
+def record_log_rms(data: Dataset, rows, chunk: int = 256) -> np.ndarray:
+    """log10 rms (mean removed) of each record, as the ``log_rms`` feature of the baselines."""
+    from features.extract import LOG_FLOOR_M_S2
+
+    out = []
+    for a in range(0, len(rows), chunk):
+        x = data.signals(rows.iloc[a:a + chunk]).astype(np.float64)
+        rms = np.sqrt(np.mean((x - x.mean(axis=1, keepdims=True)) ** 2, axis=1))
+        out.append(np.log10(np.maximum(rms, LOG_FLOOR_M_S2)))
+    return np.concatenate(out) if out else np.zeros(0)
+
+
+def _window_metrics(y: np.ndarray, pred: np.ndarray) -> tuple[float, float]:
+    from sklearn.metrics import f1_score
+
+    labels = np.arange(len(CLASSES))
+    return float(np.mean(y == pred)), float(f1_score(y, pred, labels=labels, average="macro", zero_division=0))
+
+
+def train_cnn(cfg: dict) -> str:
+    """Train ``cfg['model']`` (kind torch) on ``cfg['data']``; return (and print last) the model URI."""
+    model_cfg = cfg["model"]
+    _check(model_cfg)
+    t = model_cfg["training"]
+    seed = int(cfg["seed"])
+    torch.set_num_threads(int(model_cfg.get("threads") or 1))
+    if model_cfg.get("deterministic", True):
+        torch.use_deterministic_algorithms(True)
+    data = Dataset(cfg["data"])
+    splits = split_records(data.records, cfg["split"]["val_fraction"], cfg["split"]["test_fraction"], seed)
+    spec = model_spec(model_cfg, data.fs_hz)
+    prep = Preprocessing.from_spec(spec)
+    h = run_hash(cfg, data)
+    run_dir = run_folder(cfg, h)
+    ckpt_path = run_dir / CHECKPOINT
+    run_file = run_dir / RUN_FILE
+    state = None
+    if model_cfg.get("resume") and ckpt_path.is_file():
+        state = torch.load(ckpt_path, map_location="cpu", weights_only=True)
+        if state.get("config_hash") != h:
+            raise ConfigError(f"model.resume: {run_dir} holds a run of another config or dataset "
+                              f"({state.get('config_hash')} != {h}); drop resume=true or pick another run_dir")
+        info = json.loads(run_file.read_text()) if run_file.is_file() else {}
+        if info.get("model_uri"):
+            print(f"{run_dir}: run already finished")
+            print(info["model_uri"])
+            return info["model_uri"]
+        print(f"{run_dir}: resuming after epoch {state['epoch']}")
+    else:
+        if model_cfg.get("resume"):
+            print(f"{run_dir}: no checkpoint to resume; starting afresh")
+        for f in (ckpt_path, run_file):
+            f.unlink(missing_ok=True)
+    run_dir.mkdir(parents=True, exist_ok=True)
+
+    # data: training windows from the memory maps (or the order-tracked memmap), labels by record
+    train_rows = splits["train"]
+    if prep.order_tracking:
+        store = build_flat_store(run_dir / "order_tracked_train.npy", data, train_rows, prep)
+    else:
+        store = DatasetStore(data, train_rows)
+    g = torch.Generator().manual_seed(seed)
+    train_ds = WindowDataset(store, train_rows["label_id"].to_numpy(), spec["window"], int(t["train_hop"]),
+                             Augment.from_config(t.get("augment")), generator=g)
+    sampler = BatchSampler(RandomSampler(train_ds, generator=g), int(t["batch_size"]), drop_last=False)
+    loader = DataLoader(train_ds, sampler=sampler, batch_size=None, num_workers=0, generator=g)
+    steps_per_epoch = len(sampler)
+
+    torch.manual_seed(seed)
+    random.seed(seed)
+    np.random.seed(seed % 2**32)
+    net = build_network(spec)
+    opt = torch.optim.AdamW(net.parameters(), lr=float(t["lr"]), weight_decay=float(t["weight_decay"]))
+    sched = _scheduler(opt, t, int(t["epochs"]) * steps_per_epoch)
+    loss_fn = torch.nn.CrossEntropyLoss(label_smoothing=float(t.get("label_smoothing") or 0.0))
+    epochs, patience = int(t["epochs"]), int(t.get("patience") or t["epochs"])
+    start_epoch, best, bad, history, stopped = 0, None, 0, [], False
+    if state is not None:
+        net.load_state_dict(state["model"])
+        opt.load_state_dict(state["optimizer"])
+        sched.load_state_dict(state["scheduler"])
+        _set_rng_state(state["rng"], g)
+        start_epoch, best, bad, history, stopped = (state["epoch"], state["best"], state["bad_epochs"],
+                                                    state["history"], state["stopped"])
+
+    tracking.start(cfg.get("tracking_uri"), cfg["experiment"])
+    run_name = cfg.get("run_name") or f"{model_cfg['name']} on {Path(cfg['data']).name}"
+    run_id = _existing_run(run_file) if state is not None else None
+    with mlflow.start_run(run_id=run_id, run_name=None if run_id else run_name) as run:
+        if run_id is None:
+            _save_json(run_file, {"mlflow_run_id": run.info.run_id, "config_hash": h})
+            # the baselines' feature and augmentation settings do not apply to the CNN (its own
+            # augmentation is model.training.augment)
+            top = {k: v for k, v in cfg.items() if k not in ("data", "features", "augment", "model")}
+            mlflow.log_params(tracking.flatten(top))
+            mlflow.log_params(tracking.flatten({k: v for k, v in model_cfg.items() if k not in VOLATILE}, "model."))
+            mlflow.log_params({"data": str(cfg["data"]), **{f"n_{k}": len(v) for k, v in splits.items()},
+                               "n_parameters": n_parameters(net), "n_train_windows": len(train_ds),
+                               "run_dir": str(run_dir.resolve())})
+            tracking.log_dataset(data, "training")
+        _log_history(run.info.run_id, history)
+
+        for epoch in range(start_epoch, epochs):
+            if stopped:
+                break
+            net.train()
+            t0 = time.perf_counter()
+            tot, n, ys, ps = 0.0, 0, [], []
+            for xb, yb in loader:
+                logits = net(xb)
+                loss = loss_fn(logits, yb)
+                opt.zero_grad(set_to_none=True)
+                loss.backward()
+                opt.step()
+                sched.step()
+                tot += loss.item() * len(yb)
+                n += len(yb)
+                ys.append(yb.numpy())
+                ps.append(logits.argmax(1).numpy())
+            t_train = time.perf_counter() - t0
+            acc, f1 = _window_metrics(np.concatenate(ys), np.concatenate(ps))
+            rec = {"epoch": epoch + 1, "train_loss": tot / max(n, 1), "train_accuracy": acc, "train_macro_f1": f1,
+                   "lr": float(sched.get_last_lr()[0])}
+            score_rows = splits["val"] if len(splits["val"]) else train_rows
+            m = classification_metrics(score_rows["label_id"].to_numpy(),
+                                       predict_rows(CNNPredictor(net, spec), data, score_rows))
+            net.train()
+            rec.update({"val_loss": m["log_loss"], "val_accuracy": m["accuracy"], "val_macro_f1": m["macro_f1"]})
+            score = [m["macro_f1"], -m["log_loss"]]
+            if best is None or score > best["score"]:
+                best = {"score": score, "epoch": epoch + 1,
+                        "state": {k: v.detach().clone() for k, v in net.state_dict().items()}}
+                bad = 0
+            else:
+                bad += 1
+            stopped = bad >= patience
+            history.append(rec)
+            _save_atomic({"epoch": epoch + 1, "model": net.state_dict(), "optimizer": opt.state_dict(),
+                          "scheduler": sched.state_dict(), "rng": _rng_state(g), "best": best, "bad_epochs": bad,
+                          "history": history, "stopped": stopped, "config_hash": h}, ckpt_path)
+            _log_history(run.info.run_id, history[-1:])
+            print(f"epoch {epoch + 1:3d}  loss {rec['train_loss']:.4f}  train acc {acc:.3f}  "
+                  f"val macro-F1 {m['macro_f1']:.4f}  val log-loss {m['log_loss']:.4f}"
+                  f"  ({n / t_train:.0f} windows/s)" + ("  *" if best["epoch"] == epoch + 1 else ""), flush=True)
+            if model_cfg.get("halt_after_epoch") is not None and epoch + 1 >= int(model_cfg["halt_after_epoch"]):
+                raise TrainingHalted(f"halted after epoch {epoch + 1} (halt_after_epoch)")
+
+        net.load_state_dict(best["state"])
+        predictor = CNNPredictor(net, spec)
+        mlflow.log_metrics({"best_epoch": best["epoch"], "epochs_run": len(history)})
+        for part in ("val", "test"):
+            rows = splits[part]
+            if len(rows):
+                m = classification_metrics(rows["label_id"].to_numpy(), predict_rows(predictor, data, rows))
+                tracking.log_evaluation(m, f"{part}_", f"{model_cfg['name']}: {part} split")
+                print(f"{part}: macro-F1 {m['macro_f1']:.4f}  accuracy {m['accuracy']:.4f}  (n={m['n']})")
+        mlflow.log_text("\n".join(splits["test"]["record_id"]), "test_record_ids.txt")
+        uri = _log_model(predictor, spec, data, splits, model_cfg, run.info.run_id)
+        info = json.loads(run_file.read_text())
+        _save_json(run_file, {**info, "model_uri": uri})
+    print(uri)
+    return uri
+
+
+def _save_json(path: Path, obj: dict) -> None:
+    from rubdx.dataset import save_json_atomic
+
+    save_json_atomic(path, obj)
+
+
+def _existing_run(run_file: Path) -> str | None:
+    """The MLflow run a resumed run continues, if it is in the current tracking store."""
+    if not run_file.is_file():
+        return None
+    run_id = json.loads(run_file.read_text()).get("mlflow_run_id")
+    try:
+        mlflow.get_run(run_id)
+    except Exception:  # not in this store: log into a new run
+        return None
+    return run_id
+
+
+def _log_history(run_id: str, history: list[dict]) -> None:
+    """Per-epoch metrics (``epoch_*``, step = epoch) not yet in the run (a resumed run re-logs
+    those its killed predecessor checkpointed but did not log)."""
+    if not history:
+        return
+    done = {m.step for m in mlflow.MlflowClient().get_metric_history(run_id, "epoch_train_loss")}
+    for rec in history:
+        if rec["epoch"] not in done:
+            mlflow.log_metrics({f"epoch_{k}": float(v) for k, v in rec.items() if k != "epoch"}, step=int(rec["epoch"]))
+
+
+def _log_model(predictor: CNNPredictor, spec: dict, data: Dataset, splits: dict, model_cfg: dict, run_id: str) -> str:
+    from models import cnn_pyfunc
+    from models.train import training_domain
+
+    train_rows = splits["train"]
+    level = record_log_rms(data, train_rows)
+    metadata = {"rubdx_model_format": MODEL_FORMAT, "kind": "torch", "classes": list(CLASSES),
+                "model": model_cfg["name"],
+                "domain": training_domain(train_rows, level[:, None], ["log_rms"], data.fs_hz, data.n_samples),
+                "order_tracking": bool(spec["order_tracking"]["enabled"]), "window": spec["window"]}
+    example = data.frame(train_rows.iloc[:1])
+    example["signal"] = [np.asarray(s, dtype=np.float64) for s in example["signal"]]
+    signature = mlflow.models.infer_signature(example, predictor.predict_proba(example))
+    tmp = Path(tempfile.mkdtemp(prefix="rubdx-cnn-"))
+    try:
+        weights, spec_path = tmp / "weights.pt", tmp / "spec.json"
+        torch.save(predictor.net.state_dict(), weights)
+        spec_path.write_text(json.dumps(spec, indent=2) + "\n")
+        reqs = [f"torch=={torch.__version__.split('+')[0]}", f"mlflow=={mlflow.__version__}",
+                f"numpy=={np.__version__}", f"scipy=={__import__('scipy').__version__}",
+                f"pandas=={__import__('pandas').__version__}"]
+        mlflow.pyfunc.log_model(name="model", python_model=str(Path(cnn_pyfunc.__file__)),
+                                artifacts={cnn_pyfunc.WEIGHTS: str(weights), cnn_pyfunc.SPEC: str(spec_path)},
+                                signature=signature, input_example=example, metadata=metadata,
+                                pip_requirements=reqs)
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)
+    return f"runs:/{run_id}/model"
+

@@ -1,0 +1,256 @@
+"""The 1D CNN (models/cnn.py, models/cnn_train.py, models/cnn_pyfunc.py): shapes, preprocessing,
+overfitting a tiny batch, resume == unbroken, MLflow model round trip, a smoke-level macro-F1."""
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import mlflow
+import numpy as np
+import pytest
+import torch
+
+from models.cnn import (Augment, CNNPredictor, DatasetStore, WDCNN, WindowDataset, build_network,
+                        fft_resample, model_spec, n_parameters, order_track, window_offsets)
+from models.cnn_train import TrainingHalted, train_cnn
+from models.metrics import classification_metrics
+from rubdx.classes import CLASSES
+from rubdx.cli import compose
+from rubdx.dataset import Dataset
+
+# Smoke bar: trained on 160 records of 0.5 s (40 per class, seed 0; 20 epochs) and tested on 32
+# fresh records (8 per class, seed 1), the CNN measured macro-F1 0.71-0.75 (training seeds 0-4
+# with 1 thread, 0-2 with 2 threads). On the same records the level alone (log10 rms, fit on the
+# same training split) reaches 0.48 (logistic regression) and 0.52 (depth-3 tree); chance is
+# 0.25, one class for everything 0.10. The bar sits midway between the level and the CNN.
+SMOKE_BAR = 0.62
+
+
+def _generate(path: Path, n_per_class: int, seed: int) -> Path:
+    from datagen.generate import generate
+
+    generate(compose("generate", [f"out={path}", f"n_per_class={n_per_class}", "duration_s=0.5",
+                                  "records_per_part=8", f"seed={seed}"]), log=lambda _: None)
+    return path
+
+
+@pytest.fixture(scope="module")
+def work(tmp_path_factory) -> Path:
+    return tmp_path_factory.mktemp("cnn")
+
+
+@pytest.fixture(scope="module")
+def tiny(work) -> Path:
+    return _generate(work / "tiny", 8, 0)
+
+
+def _cfg(data: Path, work: Path, run: str, *extra: str) -> dict:
+    return compose("train", [f"data={data}", "model=cnn1d", f"tracking_uri=sqlite:///{work}/mlflow.db",
+                             "split.val_fraction=0.25", "split.test_fraction=0.25", f"model.run_dir={work}/{run}",
+                             *extra])
+
+
+@pytest.fixture(scope="module")
+def unbroken(tiny, work):
+    """A 3-epoch run on the tiny dataset, never interrupted."""
+    cfg = _cfg(tiny, work, "unbroken", "model.training.epochs=3")
+    return cfg, train_cnn(cfg)
+
+
+def test_network_shapes_and_size():
+    net = WDCNN()
+    first = net.features[0]
+    assert (first.kernel_size, first.stride) == ((64,), (16,))
+    assert 40_000 < n_parameters(net) < 80_000
+    assert net(torch.randn(5, 2048)).shape == (5, len(CLASSES))
+    assert net(torch.randn(3, 1, 2048)).shape == (3, len(CLASSES))
+    assert WDCNN(window=1024)(torch.randn(2, 1024)).shape == (2, len(CLASSES))
+    with pytest.raises(ValueError):
+        WDCNN(window=64)
+    # signed log keeps the level: monotonic, odd, linear below a0
+    x = torch.tensor([-100.0, -0.001, 0.0, 0.001, 1.0, 100.0])
+    y = net.input(x)
+    assert torch.all(y[1:] > y[:-1]) and torch.allclose(y, -net.input(-x))
+    assert abs(float(net.input(torch.tensor(1e-4))) - 1e-4 / 0.01) < 1e-4
+
+
+def test_fft_resample_and_order_tracking():
+    fs, f = 20480.0, 733.0
+    t = np.arange(10240) / fs
+    x = np.sin(2 * np.pi * f * t) + 0.3
+    for ratio in (0.6, 1.0, 1.7):
+        y = fft_resample(x, ratio)
+        assert len(y) == round(len(x) * ratio)
+        ty = np.arange(len(y)) / (fs * ratio)
+        assert np.max(np.abs(y - (np.sin(2 * np.pi * f * ty) + 0.3))) < 5e-3
+    # a shaft-synchronous signal becomes periodic in samples_per_rev samples at any speed
+    for speed in (21.3, 47.9):
+        sig = np.sin(2 * np.pi * 3 * speed * t) + 0.5 * np.cos(2 * np.pi * 12 * speed * t)
+        y = order_track(sig, fs, speed, 512)
+        assert len(y) == round(len(sig) * 512 * speed / fs)
+        k = np.arange(len(y))
+        ref = np.sin(2 * np.pi * 3 * k / 512) + 0.5 * np.cos(2 * np.pi * 12 * k / 512)
+        assert np.max(np.abs(y - ref)) < 5e-3
+    assert list(window_offsets(5000, 2048, 2048)) == [0, 2048, 5000 - 2048]
+    assert list(window_offsets(1000, 2048, 2048)) == [0]
+
+
+def test_add_noise_at_snr():
+    from datagen.sensor import add_noise_at_snr
+
+    rng = np.random.default_rng(0)
+    x = np.sin(np.linspace(0, 400, 50000)).astype(np.float32)[None].repeat(3, 0) * np.array([[0.1], [1.0], [10.0]])
+    for snr in (10.0, 0.0, -5.0):
+        y = add_noise_at_snr(x, snr, rng)
+        noise = y - x
+        got = 10 * np.log10(np.mean(x**2, axis=1) / np.mean(noise**2, axis=1))
+        assert np.allclose(got, snr, atol=0.1)
+    per_record = add_noise_at_snr(x, np.array([0.0, 10.0, 20.0]), rng) - x  # one SNR per record
+    got = 10 * np.log10(np.mean(x**2, axis=1) / np.mean(per_record**2, axis=1))
+    assert np.allclose(got, [0.0, 10.0, 20.0], atol=0.1)
+
+
+def test_window_dataset_reads_memmap_and_augments_train_only(tiny):
+    data = Dataset(tiny)
+    rows = data.records.iloc[:6]
+    store = DatasetStore(data, rows)
+    labels = rows["label_id"].to_numpy()
+    ds = WindowDataset(store, labels, 2048, 1024)
+    per_record = len(window_offsets(data.n_samples, 2048, 1024))
+    assert len(ds) == 6 * per_record
+    x, y = ds[[0, 1, per_record]]
+    assert x.shape == (3, 2048) and x.dtype == torch.float32 and list(y) == [labels[0], labels[0], labels[1]]
+    sig = data.signals(rows)
+    assert np.array_equal(x[1].numpy(), sig[0, 1024:3072])  # evaluation windows: exact, clean
+    g1, g2 = torch.Generator().manual_seed(3), torch.Generator().manual_seed(3)
+    a = WindowDataset(store, labels, 2048, 1024, Augment(), g1)[list(range(10))][0]
+    b = WindowDataset(store, labels, 2048, 1024, Augment(), g2)[list(range(10))][0]
+    assert torch.equal(a, b) and not torch.equal(a, ds[list(range(10))][0])
+
+
+def test_overfits_a_tiny_batch(tiny):
+    threads = torch.get_num_threads()
+    torch.set_num_threads(1)  # a tiny batch gains nothing from a second thread
+    try:
+        _overfit(tiny)
+    finally:
+        torch.set_num_threads(threads)
+
+
+def _overfit(tiny) -> None:
+    torch.manual_seed(0)
+    data = Dataset(tiny)
+    rows = data.records.groupby("label_id").head(2)
+    ds = WindowDataset(DatasetStore(data, rows), rows["label_id"].to_numpy(), 2048, 2048)
+    x, y = ds[list(range(0, len(ds), 2))]  # 16 windows, 4 classes
+    spec = model_spec(compose("train", ["data=x", "model=cnn1d"])["model"], data.fs_hz)
+    spec["architecture"]["dropout"] = 0.0
+    net = build_network(spec)
+    opt = torch.optim.AdamW(net.parameters(), lr=3e-3)
+    for _ in range(150):
+        opt.zero_grad()
+        torch.nn.functional.cross_entropy(net(x), y).backward()
+        opt.step()
+    net.eval()
+    with torch.no_grad():
+        assert float((net(x).argmax(1) == y).float().mean()) == 1.0
+
+
+def test_resume_equals_unbroken(tiny, work, unbroken):
+    cfg_full, _ = unbroken
+    cfg = _cfg(tiny, work, "killed", "model.training.epochs=3", "model.halt_after_epoch=1")
+    with pytest.raises(TrainingHalted):
+        train_cnn(cfg)
+    killed = torch.load(work / "killed" / "checkpoint.pt", weights_only=True)
+    assert killed["epoch"] == 1
+    cfg["model"]["halt_after_epoch"] = None
+    cfg["model"]["resume"] = True
+    uri = train_cnn(cfg)
+    a = torch.load(work / "unbroken" / "checkpoint.pt", weights_only=True)
+    b = torch.load(work / "killed" / "checkpoint.pt", weights_only=True)
+    assert a["epoch"] == b["epoch"] == 3
+    for key in ("model", "optimizer"):
+        sa, sb = a[key], b[key]
+        if key == "optimizer":
+            sa, sb = sa["state"], sb["state"]
+            sa = {(i, k): v for i, d in sa.items() for k, v in d.items()}
+            sb = {(i, k): v for i, d in sb.items() for k, v in d.items()}
+        assert sa.keys() == sb.keys()
+        assert all(torch.equal(sa[k], sb[k]) for k in sa), key
+    assert a["history"] == b["history"] and a["best"]["score"] == b["best"]["score"]
+    # the resumed run continued the same MLflow run, with every epoch logged once
+    run_id = uri.split("/")[1]
+    assert json.loads((work / "killed" / "run.json").read_text())["mlflow_run_id"] == run_id
+    hist = mlflow.MlflowClient().get_metric_history(run_id, "epoch_val_macro_f1")
+    assert sorted(m.step for m in hist) == [1, 2, 3]
+    assert train_cnn(cfg) == uri  # a finished run resumed again: nothing to do
+
+
+def test_mlflow_model_loads_and_evaluates(tiny, work, unbroken):
+    from models.loading import load_model
+    from models.train import evaluate, training_domain
+
+    cfg, uri = unbroken
+    assert uri.startswith("runs:/") and uri.endswith("/model")
+    model = load_model(uri, cfg["tracking_uri"])
+    meta = model.metadata
+    assert meta["kind"] == "torch" and meta["model"] == "cnn1d" and meta["rubdx_model_format"] == 1
+    assert meta["classes"] == list(CLASSES)
+    data = Dataset(tiny)
+    ref = training_domain(data.records, np.zeros((len(data.records), 1)), ["log_rms"], data.fs_hz, data.n_samples)
+    assert set(meta["domain"]) == set(ref)
+    frame = data.frame(data.records.iloc[:5])
+    p = model.predict_proba(frame)
+    assert p.shape == (5, 4) and np.allclose(p.sum(axis=1), 1.0) and np.all(p >= 0)
+    # the same numbers through plain pyfunc (signature enforcement) and straight from the weights
+    assert np.allclose(np.asarray(mlflow.pyfunc.load_model(uri).predict(frame)), p, atol=1e-6)
+    run_dir = Path(cfg["model"]["run_dir"])
+    ckpt = torch.load(run_dir / "checkpoint.pt", weights_only=True)
+    spec = model_spec(cfg["model"], data.fs_hz)
+    net = build_network(spec)
+    net.load_state_dict(ckpt["best"]["state"])
+    assert np.allclose(CNNPredictor(net, spec).predict_proba(frame), p)
+    # no pickle in the model: weights load with weights_only, the python model is code
+    local = Path(mlflow.artifacts.download_artifacts(uri, tracking_uri=cfg["tracking_uri"]))
+    assert not list(local.rglob("*.pkl"))
+    weights = next(local.rglob("weights.pt"))
+    assert set(torch.load(weights, weights_only=True)) == set(net.state_dict())
+    # tracked: per-epoch metrics, final val/test metrics and confusion matrices
+    run = mlflow.get_run(uri.split("/")[1])
+    assert {"test_macro_f1", "val_macro_f1", "test_accuracy", "epoch_train_loss"} <= set(run.data.metrics)
+    arts = {a.path for a in mlflow.MlflowClient().list_artifacts(run.info.run_id)}
+    assert {"test_confusion_matrix.png", "val_confusion_matrix.png", "test_metrics.json"} <= arts
+    m = evaluate(compose("evaluate", [f"model={uri}", f"data={tiny}", f"tracking_uri={cfg['tracking_uri']}"]))
+    assert m["n"] == len(data.records)
+
+
+def test_order_tracking_trains_and_predicts(tiny, work):
+    cfg = _cfg(tiny, work, "orders", "model.training.epochs=1", "model.order_tracking.enabled=true", "model.threads=1")
+    uri = train_cnn(cfg)
+    from models.loading import load_model
+
+    data = Dataset(tiny)
+    frame = data.frame(data.records.iloc[:3])
+    model = load_model(uri, cfg["tracking_uri"])
+    p = model.predict_proba(frame)
+    assert p.shape == (3, 4) and np.allclose(p.sum(1), 1)
+    # a missing speed is estimated from the signal
+    frame.loc[frame.index[0], "speed_hz"] = np.nan
+    assert np.all(np.isfinite(model.predict_proba(frame)))
+    assert (Path(cfg["model"]["run_dir"]) / "order_tracked_train.npy").is_file()
+
+
+def test_smoke_macro_f1(work):
+    train = _generate(work / "smoke_train", 40, 0)
+    test = _generate(work / "smoke_test", 8, 1)
+    # one thread: on a 2-core machine shared with other jobs, 2 OpenMP threads slow down ~10x
+    cfg = _cfg(train, work, "smoke", "model.training.epochs=20", "split.val_fraction=0.2", "split.test_fraction=0.2",
+               "model.threads=1")
+    uri = train_cnn(cfg)
+    from models.loading import load_model
+
+    data = Dataset(test)
+    m = classification_metrics(data.records["label_id"].to_numpy(),
+                               load_model(uri, cfg["tracking_uri"]).predict_proba(data.frame()))
+    print(f"smoke: macro-F1 {m['macro_f1']:.4f} on {m['n']} fresh records (bar {SMOKE_BAR})")
+    assert m["macro_f1"] >= SMOKE_BAR, m
