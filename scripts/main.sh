@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # The main job end to end on this machine: set up .venv, generate a small labelled dataset and a
-# test set drawn with another seed, train the best baseline, evaluate it on the other seed, write
+# test set drawn with another seed, train the best baseline and the 1D CNN, evaluate them on the
+# other seed, write
 # held-out records out as recording files (WAV, CSV, NPY, MAT, TDMS, Parquet) with a metadata CSV,
 # classify them with `rubdx predict`, and draw the paper's figures for a light-rub record.
 # Idempotent: a complete dataset is not redone.
@@ -44,6 +45,10 @@ both = truth.merge(pred, left_on="file", right_on="name", suffixes=("", "_pred")
 print(both[["name", "label", "label_pred", "status", "speed_source"]].to_string(index=False))
 print(f"predict: {int((both['label'] == both['label_pred']).sum())} of {len(both)} recordings labelled as simulated")
 PY
+echo "== 5b: train the 1D CNN on the raw signals and evaluate it on the same test set"
+$rubdx train data="$out/data" model=cnn1d hydra.run.dir="$logs/train-cnn" | tee "$out/train_cnn.txt"
+cnn_uri="$(tail -n 1 "$out/train_cnn.txt")"
+$rubdx evaluate model="$cnn_uri" data="$out/test" hydra.run.dir="$logs/evaluate-cnn" | tee "$out/evaluate_cnn.txt"
 record="$(.venv/bin/python -c "import pandas as pd; r = pd.read_parquet('$out/test/records.parquet'); print(r[r.label == 'light_rub'].record_id.iloc[0])")"
 echo "== 6/6 report: record $record"
 $rubdx report input="$out/test" record="$record" out="$out/report" hydra.run.dir="$logs/report"
@@ -53,7 +58,7 @@ cat <<TXT
 Results
   datasets      $out/data, $out/test   (manifest.json, records.parquet, signals/)
   model         $uri   (mlflow ui --backend-store-uri sqlite:///$root/mlflow.db)
-  evaluation    $out/evaluate.txt
+  evaluation    $out/evaluate.txt (hgb), $out/evaluate_cnn.txt (cnn1d: $cnn_uri)
   predictions   $out/predictions.csv   (recordings in $out/recordings)
   report        $out/report/index.html
 TXT
