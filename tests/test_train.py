@@ -179,3 +179,16 @@ def test_noise_augmentation_adds_noisy_copies_of_training_records_only(train_dat
     # noise at 0 dB doubles the power: log10 rms rises by log10(sqrt(2)) = 0.15
     np.testing.assert_allclose(F2[8:16, rms] - F[:, rms], np.log10(np.sqrt(2)), atol=0.03)
     assert _augmented(feats, data, rows, F, y, {}, seed=0)[0] is F
+
+
+def test_a_model_of_another_rubdx_format_is_refused(store, tmp_path) -> None:
+    from sklearn.dummy import DummyClassifier
+
+    mlflow.set_tracking_uri(store)
+    with mlflow.start_run():
+        info = mlflow.sklearn.log_model(DummyClassifier().fit([[0.0], [1.0]], [0, 1]), name="model",
+                                        serialization_format="skops",
+                                        metadata={"rubdx_model_format": 0, "kind": "sklearn",
+                                                  "classes": list(CLASSES)})
+    with pytest.raises(ModelError, match="format 0"):
+        load_model(info.model_uri, store)
