@@ -112,6 +112,21 @@ def _domain_flags(prep: Prepared, domain: dict, speed_margin: float, level_margi
     return flags
 
 
+def fit_to_model(prep: Prepared, samples: np.ndarray, fs_hz: float, domain: dict) -> Prepared:
+    """Resample ``samples`` (m/s^2 at ``fs_hz``) to the model's rate and cut them into its record
+    length, into ``prep.windows``; or set ``prep.error`` when the signal is too short."""
+    prep.fs_hz = fs_hz
+    x = _resample(samples, fs_hz, domain["fs_hz"])
+    n = int(domain["n_samples"])
+    if x.size < n:
+        prep.error = (f"{samples.size} samples ({samples.size / fs_hz:.3g} s) is shorter than one window "
+                      f"of the model ({n / domain['fs_hz']:.3g} s)")
+        prep.windows = None
+    else:
+        prep.windows = _windows(x, n)
+    return prep
+
+
 def prepare_file(path: Path, meta: RecordingMeta | None, defaults: Defaults, domain: dict,
                  meta_given: bool) -> Prepared:
     """Read one file and bring it to what the model was trained on (runs in a worker)."""
@@ -124,14 +139,10 @@ def prepare_file(path: Path, meta: RecordingMeta | None, defaults: Defaults, dom
                              fs_hz=meta.fs_hz if meta and meta.fs_hz else defaults.fs_hz)
         if rec.fs_hz is None:
             raise RecordingError(path, "no sampling rate: give fs_hz in the metadata CSV or fs_hz=")
-        prep.fs_hz = rec.fs_hz
-        x = _resample(rec.samples, rec.fs_hz, domain["fs_hz"])
-        n = int(domain["n_samples"])
-        if x.size < n:
-            raise RecordingError(path, f"{rec.samples.size} samples ({rec.samples.size / rec.fs_hz:.3g} s) is "
-                                       f"shorter than one window of the model ({n / domain['fs_hz']:.3g} s)")
-        prep.windows = _windows(x, n)
         speed = meta.speed_hz if meta and meta.speed_hz else defaults.speed_hz
+        fit_to_model(prep, rec.samples, rec.fs_hz, domain)
+        if prep.error:
+            raise RecordingError(path, prep.error)
         if speed is not None:
             prep.speed_hz, prep.speed_source = float(speed), "given"
         else:
@@ -159,12 +170,7 @@ def prepare_dataset_rows(root: Path, domain: dict) -> list[Prepared]:
         sig = data.part(int(r["part"]))[int(r["row"])].astype(np.float64)
         p = Prepared(file=r["record_id"], record_id=r["record_id"], fs_hz=float(r["fs_hz"]),
                      speed_hz=float(r["speed_hz"]), speed_source="given", n_blades=int(r["n_blades"]))
-        x = _resample(sig, p.fs_hz, domain["fs_hz"])
-        if x.size < int(domain["n_samples"]):
-            p.error = f"record shorter than one window of the model ({domain['n_samples']} samples)"
-        else:
-            p.windows = _windows(x, int(domain["n_samples"]))
-        out.append(p)
+        out.append(fit_to_model(p, sig, p.fs_hz, domain))
     return out
 
 

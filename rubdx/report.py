@@ -14,7 +14,9 @@
 
 The shaft speed comes from the metadata CSV (or ``speed_hz=``), or the dataset row; when none
 is given it is estimated from the signal (``features.speed.estimate_speed_hz``) and the page
-says so. Every file is written under a temporary name and renamed into place.
+says so. With ``model=URI`` the page adds the model's label, class probabilities and
+out-of-domain flags, prepared exactly as ``rubdx predict`` does. Every file is written under a
+temporary name and renamed into place.
 """
 from __future__ import annotations
 
@@ -44,7 +46,6 @@ from rubdx.recordings import (DEFAULT_N_BLADES, RecordingError,  # noqa: E402
 MIN_REPORT_SAMPLES = 64
 FIGURE_FILES = ("waveform.png", "spectrum.png", "cepstrum.png", "spectrogram.png", "autocorrelation.png")
 DYNAMICS_FILE = "dynamics.png"
-MODEL_NOTE = "model predictions in reports are not available yet"
 MARKER_STYLE = {
     "shaft": dict(color="tab:green", linestyle="--", linewidth=0.9),
     "bpf": dict(color="tab:red", linestyle="-", linewidth=1.0),
@@ -649,6 +650,28 @@ def _speed(inp: ReportInput, settings: FigureSettings, notes: list[str]) -> tupl
     return est.speed_hz, [("speed (Hz)", f"{est.speed_hz:.6g} (estimated)")]
 
 
+def prediction_rows(model, inp: ReportInput, speed: float, cfg: dict, notes: list[str]) -> list[tuple[str, str]]:
+    """The model's label, class probabilities and out-of-domain flags for this signal, as table
+    rows (the same preparation and aggregation as ``rubdx predict``)."""
+    from models.predict import Prepared, classify, fit_to_model
+    from rubdx.classes import CLASSES
+
+    source = inp.speed_source or "estimated"
+    prep = fit_to_model(Prepared(file=inp.title, speed_hz=speed, speed_source=source, n_blades=inp.n_blades),
+                        inp.samples, inp.fs_hz, model.metadata["domain"])
+    row = classify(model, [prep], cfg).iloc[0]
+    rows = [("model", str(cfg["model"]))]
+    if row["status"] != "ok":
+        notes.append(f"The model could not classify this signal: {row['error']}")
+        return rows + [("predicted class", "none (see notes)")]
+    rows.append(("predicted class", f"{row['label']} ({int(row['n_windows'])} window(s), speed {source})"))
+    rows += [(f"p({c})", f"{row[f'p_{c}']:.4f}") for c in CLASSES]
+    if row["out_of_domain"]:
+        notes.append(f"Outside the model's training domain: {row['out_of_domain']}. Do not trust the label.")
+    rows.append(("outside the training domain", row["out_of_domain"] or "no"))
+    return rows
+
+
 def report(cfg: dict) -> Path:
     """Draw the report that ``cfg`` describes (conf/report.yaml); return the index.html path."""
     out = cfg.get("out")
@@ -663,9 +686,11 @@ def report(cfg: dict) -> Path:
     if x.size < MIN_REPORT_SAMPLES:
         raise UsageError(f"{inp.title}: {x.size} samples; a report needs at least {MIN_REPORT_SAMPLES}")
     notes: list[str] = []
-    if cfg.get("model") is not None:
-        notes.append(f"model={cfg['model']}: {MODEL_NOTE}; the page shows the signal analysis only.")
-        print(f"rubdx report: {MODEL_NOTE} (model={cfg['model']} ignored)")
+    model = None
+    if cfg.get("model") is not None:  # loaded before any figure is drawn: a bad URI fails at once
+        from models.loading import load_model
+
+        model = load_model(str(cfg["model"]), cfg.get("tracking_uri"))
     speed, speed_rows = _speed(inp, settings, notes)
     bpf = inp.n_blades * speed
     table = inp.table + [("sampling rate (Hz)", f"{inp.fs_hz:.6g} ({inp.fs_source})")] + speed_rows + [
@@ -696,6 +721,8 @@ def report(cfg: dict) -> Path:
                             inp.parameters.get("blade_clearance_m"), settings)
         save_figure(fig, out / DYNAMICS_FILE, dpi)
         figures.append(DYNAMICS_FILE)
+    if model is not None:
+        table += prediction_rows(model, inp, speed, cfg, notes)
     page = render_html(inp.title, table, notes, figures, inp.parameters or None)
     index = out / "index.html"
     ds.save_text_atomic(index, page)

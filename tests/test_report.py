@@ -14,7 +14,7 @@ from matplotlib.lines import Line2D
 import rubdx.cli
 from datagen.generate import generate
 from rubdx.dataset import Dataset
-from rubdx.report import (DYNAMICS_FILE, FIGURE_FILES, MODEL_NOTE, FigureSettings, ReportInput,
+from rubdx.report import (DYNAMICS_FILE, FIGURE_FILES, FigureSettings, ReportInput,
                           load_input, marker_frequencies, plot_cepstrum, plot_spectrum, report,
                           resimulate)
 
@@ -153,7 +153,7 @@ def test_report_on_a_wav_recording_via_the_cli(tiny_dataset: Path, tmp_path: Pat
     wav = tmp_path / "casing.wav"
     scipy.io.wavfile.write(wav, int(data.fs_hz), np.round(x / peak * 32000).astype(np.int16))
     out = tmp_path / "wavrep"
-    proc = _run_cli(f"input={wav}", f"out={out}", f"scale={peak * 32768 / 32000}", "model=runs:/abc/model",
+    proc = _run_cli(f"input={wav}", f"out={out}", f"scale={peak * 32768 / 32000}",
                     f"hydra.run.dir={tmp_path / 'hydra'}", cwd=tmp_path)
     assert proc.returncode == 0, proc.stderr
     index = out / "index.html"
@@ -162,7 +162,7 @@ def test_report_on_a_wav_recording_via_the_cli(tiny_dataset: Path, tmp_path: Pat
     assert sorted(refs) == sorted(FIGURE_FILES)  # no dynamics for a recording
     assert all((out / r).is_file() for r in refs)
     page = index.read_text()
-    assert "ESTIMATED" in page and "(estimated)" in page and MODEL_NOTE in page
+    assert "ESTIMATED" in page and "(estimated)" in page
     assert "the file&#x27;s header" in page  # fs came from the WAV header
     speed = float(re.search(r"<th>speed \(Hz\)</th><td>([0-9.]+) \(estimated\)", page).group(1))
     assert speed == pytest.approx(row["speed_hz"], rel=0.02)
@@ -176,3 +176,26 @@ def test_cli_refuses_bad_input_with_exit_code_2(tmp_path: Path) -> None:
     assert proc.returncode == 2
     assert "bad.csv" in proc.stderr and "header line only" in proc.stderr
     assert not (tmp_path / "o" / "index.html").exists()
+
+
+def test_report_with_a_model_shows_its_prediction(train_dataset: Path, tmp_path: Path) -> None:
+    from models.train import train
+    from rubdx.cli import compose
+    from rubdx.dataset import Dataset
+
+    store = f"sqlite:///{tmp_path / 'mlflow.db'}"
+    uri = train(compose("train", [f"data={train_dataset}", "model=logreg", f"tracking_uri={store}"]))
+    rec = Dataset(train_dataset).records.iloc[0]
+    out = tmp_path / "with_model"
+    proc = _run_cli(f"input={train_dataset}", f"record={rec['record_id']}", f"model={uri}", f"tracking_uri={store}",
+                    f"out={out}", f"hydra.run.dir={tmp_path / 'h'}", cwd=tmp_path)
+    assert proc.returncode == 0, proc.stderr
+    page = (out / "index.html").read_text()
+    label = re.search(r"<th>predicted class</th><td>([a-z_]+) ", page).group(1)
+    probs = [float(v) for v in re.findall(r"<th>p\((?:normal|unbalance|light_rub|severe_rub)\)</th><td>([0-9.]+)</td>", page)]
+    assert label in ("normal", "unbalance", "light_rub", "severe_rub") and len(probs) == 4
+    assert sum(probs) == pytest.approx(1.0, abs=1e-3)
+    bad = _run_cli(f"input={train_dataset}", "model=runs:/0123456789abcdef/model", f"tracking_uri={store}",
+                   f"out={tmp_path / 'bad'}", f"hydra.run.dir={tmp_path / 'h2'}", cwd=tmp_path)
+    assert bad.returncode == 2 and "cannot be found" in bad.stderr
+    assert not (tmp_path / "bad").exists()

@@ -4,7 +4,10 @@
 input: ???                  # a recording (.csv .txt .npy .wav .mat .tdms .parquet) or a DATASET directory (required)
 record: null                # record_id of the DATASET record to draw (null: the first record)
 meta: null                  # metadata CSV (file, fs_hz, speed_hz | speed_rpm, n_blades, channel, scale) for a recording
-model: null                 # model URI: predictions in reports are not available yet (accepted, noted on the page)
+model: null                 # model URI (runs:/..., models:/...) or path: adds its prediction to the page
+tracking_uri: null          # null: sqlite mlflow.db in the directory rubdx starts in
+speed_margin: 0.05          # as rubdx predict: a speed this far outside the training range is out of domain
+level_margin_decades: 0.5   # as rubdx predict: an RMS level this far outside the training range
 out: ???                    # output directory (required)
 
 # for a recording without a meta= CSV (a meta row, when given, takes precedence)
