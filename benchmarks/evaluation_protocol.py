@@ -105,6 +105,8 @@ def main() -> None:
     ap.add_argument("--n-test", type=int, default=50)
     ap.add_argument("--models", default="logreg,svm,rf,hgb")
     ap.add_argument("--out", type=Path, default=Path("benchmarks/results/evaluation.md"))
+    ap.add_argument("--train-override", nargs="*", default=[], help="extra `rubdx train` overrides, e.g. "
+                    "augment.noise_copies=2")
     args = ap.parse_args()
     work = args.work
     work.mkdir(parents=True, exist_ok=True)
@@ -129,9 +131,9 @@ def main() -> None:
     mlflow.set_tracking_uri(store)
     for name in args.models.split(","):
         uri = train(compose("train", [f"data={train_dir}", f"model={name}", f"tracking_uri={store}",
-                                      "experiment=rubdx-evaluation-train"]))
+                                      "experiment=rubdx-evaluation-train", *args.train_override]))
         narrow_uri = train(compose("train", [f"data={narrow_dir}", f"model={name}", f"tracking_uri={store}",
-                                             "experiment=rubdx-evaluation-train"]))
+                                             "experiment=rubdx-evaluation-train", *args.train_override]))
         model, narrow = load_model(uri, store), load_model(narrow_uri, store)
         results: dict[str, dict] = {}
         data = Dataset(tests["in distribution"])
@@ -150,7 +152,7 @@ def main() -> None:
         results["25.6 kHz via predict"]["ood_flagged"] = flagged
         mlflow.set_experiment("rubdx-evaluation")
         with mlflow.start_run(run_name=f"protocol {name}"):
-            mlflow.log_params({"model": name, "model_uri": uri, "narrow_speed_model_uri": narrow_uri,
+            mlflow.log_params({"model": name, "model_uri": uri, "train_overrides": " ".join(args.train_override), "narrow_speed_model_uri": narrow_uri,
                                "train": str(train_dir), "n_train_per_class": args.n_train,
                                "n_test_per_class": args.n_test})
             for cond, m in results.items():
@@ -168,7 +170,9 @@ def main() -> None:
     args.out.parent.mkdir(parents=True, exist_ok=True)
     lines = ["# Evaluation protocol", "",
              f"`.venv/bin/python benchmarks/evaluation_protocol.py --work {work} --n-train {args.n_train} "
-             f"--n-test {args.n_test} --models {args.models}` ({time.perf_counter() - t0:.0f} s).", "",
+             f"--n-test {args.n_test} --models {args.models}"
+             + (f" --train-override {' '.join(args.train_override)}" if args.train_override else "")
+             + f"` ({time.perf_counter() - t0:.0f} s).", "",
              "Macro-F1 per condition (rows) and model (columns):", "", markdown_table(wide), "",
              "Every number, with per-class F1, calibration (ECE, in distribution) and the share of records "
              "`predict` flags out of the training domain:", "", markdown_table(table, index=False), ""]
