@@ -10,7 +10,7 @@ split:
   val_fraction: 0.15        # by record, stratified by class
   test_fraction: 0.15       # held out: never used for model selection
 augment:                    # training side only (models/train.py _augmented)
-  noise_copies: 0           # noisy copies of each training record (0: none)
+  noise_copies: 2           # noisy copies of each training record (0: none); benchmarks/results/evaluation_augmented.md
   noise_snr_db: [-5.0, 20.0]  # SNR range of the added white noise, dB re. the record's RMS
 tracking_uri: null          # null: sqlite mlflow.db in the directory rubdx starts in
 experiment: rubdx           # MLflow experiment
