@@ -34,7 +34,7 @@ class FeatureSettings:
     floor_snr: float = 3.0  # a sideband "stands above the floor" beyond this ratio to the local median
     rahmonics: int = 3  # cepstral peaks at k / f_r (paper Fig. 16)
     envelope_band_hz: tuple[float, float] = (1000.0, 8000.0)  # demodulated band: casing modes (kHz)
-    band_edges_hz: tuple[float, ...] = (0.0, 200.0, 1000.0, 3000.0, 6000.0, 10240.0)
+    band_edges_hz: tuple[float, ...] = (0.0, 200.0, 1000.0, 10240.0)  # orders | blade pass | casing modes
     workers: int = 2  # scipy.fft threads
 
     def __post_init__(self) -> None:

@@ -26,7 +26,7 @@ class CasingFeatures(TransformerMixin, BaseEstimator):
 
     def __init__(self, orders=(0.5, 1.0, 1.5, 2.0, 3.0), order_tolerance=0.02, bpf_harmonics=3,
                  n_sidebands=3, floor_snr=3.0, rahmonics=3, envelope_band_hz=(1000.0, 8000.0),
-                 band_edges_hz=(0.0, 200.0, 1000.0, 3000.0, 6000.0, 10240.0), chunk_size=64, workers=2):
+                 band_edges_hz=(0.0, 200.0, 1000.0, 10240.0), chunk_size=64, workers=2):
         self.orders = orders
         self.order_tolerance = order_tolerance
         self.bpf_harmonics = bpf_harmonics

@@ -83,7 +83,7 @@ def test_features_do_not_depend_on_record_length(rig_cfg) -> None:
     for name in ("log_rms", "log_peak", "log_amp_1x", "log_amp_bpf1", "log_amp_bpf2", "log_amp_2x", "log_amp_3x"):
         assert half[name] == pytest.approx(whole[name], abs=0.05), name  # 12 % in amplitude
     for name in ("kurtosis", "crest_factor", "sideband_energy_ratio", "env_shaft", "env_bpf",
-                 "band_1000_3000_hz", "band_3000_6000_hz"):
+                 "band_200_1000_hz", "band_1000_10240_hz"):
         assert half[name] == pytest.approx(whole[name], rel=0.15), name
 
 

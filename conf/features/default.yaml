@@ -6,6 +6,10 @@ n_sidebands: 3                         # BPF +- k f_r, k = 1..3 (paper Figs. 14-
 floor_snr: 3.0                         # sideband "above the local floor" beyond 3x its median
 rahmonics: 3                           # cepstral peaks at k / f_r (paper Fig. 16)
 envelope_band_hz: [1000.0, 8000.0]     # envelope of the casing-mode band (kHz modes)
-band_edges_hz: [0.0, 200.0, 1000.0, 3000.0, 6000.0, 10240.0]
+# band energies relative to the total: shaft orders (< 200 Hz) | blade pass and sidebands |
+# casing modes (> 1 kHz, one band: splitting it at fixed kHz ties the feature to one casing's
+# mode and cost logreg/svm 0.69/0.77 macro-F1 on an unseen 6-8 kHz casing mode, against 0.96/0.95
+# with one band; benchmarks/results/evaluation_defaults.md)
+band_edges_hz: [0.0, 200.0, 1000.0, 10240.0]
 chunk_size: 64
 workers: 2
