@@ -311,10 +311,11 @@ def natural_frequencies_hz(p: RigParams) -> np.ndarray:
     return im / (2 * np.pi)
 
 
-def max_eigen_rate(p: RigParams) -> float:
+def max_eigen_rate(p: RigParams, matrices: tuple[np.ndarray, np.ndarray] | None = None) -> float:
     """Largest |lambda| (1/s) of the linearised rig including the blade contact stiffness acting
-    (the stiffest state the integrator meets); RK4 is stable for |lambda| h <= 2.78."""
-    aq, av = linearized_matrices(p)
+    (the stiffest state the integrator meets); RK4 is stable for |lambda| h <= 2.78.
+    ``matrices``: ``linearized_matrices(p)`` when the caller has them already."""
+    aq, av = linearized_matrices(p) if matrices is None else matrices
     # the contact spring couples disk x and casing x while a blade is on the block
     kc = p.contact_stiffness_n_m
     aq = aq.copy()
@@ -326,12 +327,13 @@ def max_eigen_rate(p: RigParams) -> float:
     return float(np.max(np.abs(np.linalg.eigvals(a))))
 
 
-def steady_state_initial(p: RigParams, q_eq: np.ndarray) -> np.ndarray:
+def steady_state_initial(p: RigParams, q_eq: np.ndarray,
+                         matrices: tuple[np.ndarray, np.ndarray] | None = None) -> np.ndarray:
     """State (20,) at t = 0 of the linearised rig's steady unbalance response about equilibrium.
 
     Solves (-w^2 I - i w A_v - A_q) Q = F/M for the harmonic amplitude Q, so the integration
     starts on the forced orbit and the transient to discard is only the nonlinear part."""
-    aq, av = linearized_matrices(p, q_eq)
+    aq, av = linearized_matrices(p, q_eq) if matrices is None else matrices
     w = p.omega_rad_s
     force = np.zeros(N_DOF, dtype=complex)
     f0 = p.eccentricity_m * w**2 * np.exp(1j * p.unbalance_phase_rad)  # per unit disk mass

@@ -16,8 +16,8 @@ import numba as nb
 import numpy as np
 
 from datagen.integrator import make_rk4
-from datagen.rig import (IX2_ACC, I_NBL, I_TH0, I_W, N_DOF, N_STATE, RigParams, max_eigen_rate,
-                         parameter_vector, rig_rhs, static_equilibrium, steady_state_initial)
+from datagen.rig import (IX2_ACC, I_NBL, I_TH0, I_W, N_DOF, N_STATE, RigParams, linearized_matrices,
+                         max_eigen_rate, parameter_vector, rig_rhs, static_equilibrium, steady_state_initial)
 from datagen.sensor import add_sensor, decimate, fir_half_length
 
 RK4_STABILITY_LIMIT = 2.78  # |lambda h| bound of classical RK4 on the imaginary axis (2*sqrt(2))
@@ -150,16 +150,17 @@ def simulate_rig(
     pass0 = np.empty(n, dtype=np.int64)
     n_pass = np.empty(n, dtype=np.int64)
     for i, p in enumerate(params):
-        rate = max_eigen_rate(p)
+        q = static_equilibrium(p)
+        matrices = linearized_matrices(p, q)  # once per record: the stability check and the start
+        rate = max_eigen_rate(p, matrices)
         if rate * h > STABILITY_MARGIN * RK4_STABILITY_LIMIT:
             raise ValueError(
                 f"record {i}: step {h:.3g} s too long for the stiffest mode ({rate / (2 * np.pi):.0f} Hz,"
                 f" |lambda h| = {rate * h:.2f}); raise oversample")
-        q = static_equilibrium(p)
         q_eq[i] = q
         P[i] = parameter_vector(p, equilibrium_offset_x_m=q[0] - q[2])
         tips[i, : p.n_blades] = p.tip_errors_m
-        Y0[i] = steady_state_initial(p, q)
+        Y0[i] = steady_state_initial(p, q, matrices)
         pass0[i], n_pass[i] = _pass_grid(p, s_rec0 * h, n_out / fs_hz)
 
     acc = np.zeros((n, n_steps - s_out0))
