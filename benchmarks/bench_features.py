@@ -10,11 +10,12 @@ clock (the work uses 2 cores), ``--repeats`` rounds over all cases in turn, fast
    ``casing_features`` called directly on chunks of 64 rows of a float32 array. Both use 2 cores by
    threads: numba's parallel time-domain loop and scipy.fft ``workers=2``. The same with 1 thread
    (numba 1 thread, fft workers 1) for a per-core figure;
-2. the baseline: ``plain_features`` below, the same 35 features in the same order written the
+2. the baseline: ``plain_features`` below, the same 39 features in the same order written the
    plain way, one record at a time: Hann-windowed spectrum (``scipy.signal.get_window``,
    ``scipy.fft.rfft``), real cepstrum (``scipy.fft.irfft`` of log|X|), band-passed envelope
    (``scipy.signal.hilbert``) and its windowed spectrum, ``scipy.stats`` kurtosis and skew, order /
-   BPF / sideband / envelope lines read as the max in band, band energies. float32 signals, as
+   BPF / sideband / envelope lines read as the max in band, band energies, and the time-synchronous
+   average by ``numpy.interp`` over a (revolutions, angle) grid. float32 signals, as
    ours. Run on 2 cores with a ``concurrent.futures.ProcessPoolExecutor`` of 2 spawned worker
    processes (THE BASELINE; the unique signals are sent once through the pool initializer and the
    tasks carry record indices, so the pool pays no per-task signal pickling, and its start-up is not
@@ -136,6 +137,27 @@ def plain_features(x: np.ndarray, fs: float, speed: float, blades: float,
     mean_env = max(float(env.mean()), 1e-300)
     for f in (speed, bpf, 2 * speed):
         feats.append(_max_in_band(env_spec, df, f, max(f * s.order_tolerance, 1.5 * df)) / mean_env)
+    # time-synchronous average of the same band: resampled to shaft angle by np.interp at 2 fs
+    Xb = X.copy()
+    Xb[: int(np.ceil(lo / df))] = 0
+    Xb[int(np.floor(hi / df)) + 1:] = 0
+    fs2 = 2 * fs
+    xb = sfft.irfft(Xb, 2 * n)
+    nb_ = int(blades)
+    per_blade = int(np.ceil(fs2 / speed / nb_))
+    m = nb_ * per_blade
+    n_rev = int(np.floor(speed * (2 * n - 1) / fs2))
+    pos = (np.arange(n_rev)[:, None] + np.arange(m)[None, :] / m) / speed * fs2
+    ang = np.interp(pos.ravel(), np.arange(2 * n), xb).reshape(n_rev, m)
+    tsa = ang.mean(axis=0) - ang.mean()
+    p_tot, p_sync = float(np.mean(ang**2)), float(np.mean(tsa**2))
+    feats += [float(np.abs(tsa).max()) / np.sqrt(p_sync), float(sstats.kurtosis(tsa, fisher=False)),
+              min(max((p_sync - (p_tot - p_sync) / (n_rev - 1)) / p_tot, 0.0), 1.0)]
+    slots = [np.roll(tsa**2, -off).reshape(nb_, per_blade).sum(axis=1)
+             for off in range(0, per_blade, max(per_blade // 4, 1))]
+    e = max(slots, key=np.var)
+    e = e - e.min()
+    feats += [e.sum() ** 2 / (nb_ * (e**2).sum()), float((e > 0.5 * e.max()).mean()), float((e > 0.1 * e.max()).mean())]
     # band energies relative to the total
     power = np.cumsum(np.square(mag, dtype=np.float64))
     edges = np.clip(np.floor(np.asarray(s.band_edges_hz) / df).astype(int), 0, len(power) - 1)

@@ -15,7 +15,9 @@ Conditions (test sets always drawn with seeds the training never used):
   `predict` flags those records out of domain);
 - unseen machines: 9 and 16 blades, a casing mode of 6-8 kHz (training: 2-5 kHz), and records
   sampled at 25.6 kHz classified through `predict` (resampled to the model's 20480 Hz);
-- shorter records: 0.25 s and 0.5 s.
+- shorter records: 0.25 s and 0.5 s;
+- speed estimated: the in-distribution test records through `predict` without their speed, which
+  is then read from the signal (``features/speed.py``), as for a recording that comes without one.
 """
 from __future__ import annotations
 
@@ -83,14 +85,15 @@ def _score(model, data: Dataset, signals: np.ndarray | None = None) -> dict:
     return m
 
 
-def _predict_table(model, data_dir: Path) -> pd.DataFrame:
+def _predict_table(model, data_dir: Path, speed: str = "given") -> pd.DataFrame:
     cfg = compose("predict", [f"model={model.uri}", f"input={data_dir}", "out=unused.csv"])
-    return classify(model, prepare_dataset_rows(data_dir, model.metadata["domain"]), cfg)
+    return classify(model, prepare_dataset_rows(data_dir, model.metadata["domain"], speed), cfg)
 
 
-def _predict_score(model, data_dir: Path) -> tuple[dict, float]:
-    """Metrics of `predict` on a DATASET (resampled to the model's rate) and the share flagged."""
-    table = _predict_table(model, data_dir)
+def _predict_score(model, data_dir: Path, speed: str = "given") -> tuple[dict, float]:
+    """Metrics of `predict` on a DATASET (resampled to the model's rate; with the records' speeds
+    or, ``speed="estimated"``, speeds estimated from the signals) and the share flagged."""
+    table = _predict_table(model, data_dir, speed)
     rec = Dataset(data_dir).records
     proba = table[[f"p_{c}" for c in CLASSES]].to_numpy()
     m = classification_metrics(rec["label_id"].to_numpy(), np.nan_to_num(proba, nan=0.25))
@@ -150,6 +153,8 @@ def main() -> None:
             results[cond] = _score(model, Dataset(tests[cond]))
         results["25.6 kHz via predict"], flagged = _predict_score(model, tests["25.6 kHz via predict"])
         results["25.6 kHz via predict"]["ood_flagged"] = flagged
+        results["speed estimated by predict"], flagged = _predict_score(model, tests["in distribution"], "estimated")
+        results["speed estimated by predict"]["ood_flagged"] = flagged
         mlflow.set_experiment("rubdx-evaluation")
         with mlflow.start_run(run_name=f"protocol {name}"):
             mlflow.log_params({"model": name, "model_uri": uri, "train_overrides": " ".join(args.train_override), "narrow_speed_model_uri": narrow_uri,

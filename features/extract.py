@@ -2,8 +2,8 @@
 
 One real FFT per record feeds everything: the Hann-windowed spectrum (by the exact 3-tap
 convolution X_hann[k] = X[k]/2 - (X[k-1] + X[k+1])/4 of the periodic Hann window), the real
-cepstrum (inverse FFT of log|X|), and the envelope (the analytic signal of a band, demodulated
-from the same bins). Records of a batch share length and sampling rate; shaft speed and blade
+cepstrum (inverse FFT of log|X|), the envelope (the analytic signal of a band, demodulated
+from the same bins) and the time-synchronous average of that band (features/synchronous.py). Records of a batch share length and sampling rate; shaft speed and blade
 count are per record.
 
 Amplitude features are log10 of m/s^2 (levels separate normal from unbalance); ratios, counts and
@@ -20,6 +20,9 @@ import numba as nb
 import numpy as np
 import scipy.fft as sfft
 
+from features.synchronous import NAMES as SYNC_NAMES
+from features.synchronous import synchronous_features
+
 LOG_FLOOR_M_S2 = 1e-6  # floor of log amplitudes: three decades below the quietest sensor noise drawn
 
 
@@ -33,7 +36,7 @@ class FeatureSettings:
     n_sidebands: int = 3  # BPF +- k f_r, k = 1..n (paper Figs. 14-15)
     floor_snr: float = 3.0  # a sideband "stands above the floor" beyond this ratio to the local median
     rahmonics: int = 3  # cepstral peaks at k / f_r (paper Fig. 16)
-    envelope_band_hz: tuple[float, float] = (1000.0, 8000.0)  # demodulated band: casing modes (kHz)
+    envelope_band_hz: tuple[float, float] = (1000.0, 8000.0)  # casing modes (kHz): enveloped, and averaged (TSA)
     band_edges_hz: tuple[float, ...] = (0.0, 200.0, 1000.0, 10240.0)  # orders | blade pass | casing modes
     workers: int = 2  # scipy.fft threads
 
@@ -60,6 +63,7 @@ class FeatureSettings:
         n += [f"ceps_shaft_r{k}" for k in range(1, self.rahmonics + 1)]
         n += ["ceps_bpf"]
         n += ["env_shaft", "env_bpf", "env_shaft_2x"]
+        n += list(SYNC_NAMES)
         edges = self.band_edges_hz
         n += [f"band_{int(edges[i])}_{int(edges[i + 1])}_hz" for i in range(len(edges) - 1)]
         return n
@@ -229,6 +233,8 @@ def casing_features(signals: np.ndarray, fs_hz: float, speed_hz: np.ndarray, n_b
     feats += [_cepstral_peak(ceps, fs_hz, 1 / bpf, c_mean, c_std)]
     # --- envelope spectrum of the casing-mode band ---------------------------------------------
     feats += list(_envelope_features(X, fs_hz, n, speed, bpf, s))
+    # --- time-synchronous average of the same band -------------------------------------------
+    feats += list(synchronous_features(X, n, fs_hz, speed, blades.astype(np.int64), s.envelope_band_hz, s.workers).T)
     # --- band energies relative to the total ---------------------------------------------------
     power = np.cumsum(np.square(mag, dtype=np.float64), axis=1)
     total = np.maximum(power[:, -1], tiny)

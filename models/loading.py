@@ -9,7 +9,7 @@ import pandas as pd
 
 from rubdx.classes import CLASSES
 
-MODEL_FORMAT = 1  # bump when what predict needs from a model changes
+MODEL_FORMAT = 2  # bump when what predict needs from a model changes (2: the TSA features)
 
 
 class ModelError(ValueError):

@@ -145,15 +145,8 @@ def prepare_file(path: Path, meta: RecordingMeta | None, defaults: Defaults, dom
             raise RecordingError(path, prep.error)
         if speed is not None:
             prep.speed_hz, prep.speed_source = float(speed), "given"
-        else:
-            from features.speed import estimate_speed_hz
-
-            lo, hi = domain["speed_hz"]
-            est = estimate_speed_hz(prep.windows, domain["fs_hz"], low_hz=0.75 * lo, high_hz=1.25 * hi)
-            est = est[np.isfinite(est)]
-            if est.size == 0:
-                raise RecordingError(path, "no shaft speed given and none could be estimated from the signal")
-            prep.speed_hz, prep.speed_source = float(np.median(est)), "estimated"
+        elif not estimate_speed(prep, domain):
+            raise RecordingError(path, "no shaft speed given and none could be estimated from the signal")
     except RecordingError as exc:
         prep.error = exc.reason
         prep.windows = None
@@ -163,14 +156,35 @@ def prepare_file(path: Path, meta: RecordingMeta | None, defaults: Defaults, dom
     return prep
 
 
-def prepare_dataset_rows(root: Path, domain: dict) -> list[Prepared]:
+def estimate_speed(prep: Prepared, domain: dict) -> bool:
+    """Set ``prep.speed_hz`` to the median speed estimated over its windows, searched from 0.75 of
+    the model's lowest to 1.25 of its highest training speed; False if none could be estimated."""
+    from features.speed import estimate_speed_hz
+
+    lo, hi = domain["speed_hz"]
+    est = estimate_speed_hz(prep.windows, domain["fs_hz"], low_hz=0.75 * lo, high_hz=1.25 * hi)
+    est = est[np.isfinite(est)]
+    if est.size == 0:
+        return False
+    prep.speed_hz, prep.speed_source = float(np.median(est)), "estimated"
+    return True
+
+
+def prepare_dataset_rows(root: Path, domain: dict, speed: str = "given") -> list[Prepared]:
+    """The records of a DATASET brought to the model, with their ``speed="given"`` speed, or with
+    the speed estimated from the signal as for a recording without one (``speed="estimated"``)."""
+    if speed not in ("given", "estimated"):
+        raise ValueError(f"speed: 'given' or 'estimated', got {speed!r}")
     data = ds.Dataset(root)
     out = []
     for _, r in data.records.iterrows():
         sig = data.part(int(r["part"]))[int(r["row"])].astype(np.float64)
         p = Prepared(file=r["record_id"], record_id=r["record_id"], fs_hz=float(r["fs_hz"]),
                      speed_hz=float(r["speed_hz"]), speed_source="given", n_blades=int(r["n_blades"]))
-        out.append(fit_to_model(p, sig, p.fs_hz, domain))
+        fit_to_model(p, sig, p.fs_hz, domain)
+        if speed == "estimated" and p.windows is not None and not estimate_speed(p, domain):
+            p.error, p.windows = "no shaft speed could be estimated from the signal", None
+        out.append(p)
     return out
 
 

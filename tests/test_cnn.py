@@ -187,14 +187,14 @@ def test_resume_equals_unbroken(tiny, work, unbroken):
 
 
 def test_mlflow_model_loads_and_evaluates(tiny, work, unbroken):
-    from models.loading import load_model
+    from models.loading import MODEL_FORMAT, load_model
     from models.train import evaluate, training_domain
 
     cfg, uri = unbroken
     assert uri.startswith("runs:/") and uri.endswith("/model")
     model = load_model(uri, cfg["tracking_uri"])
     meta = model.metadata
-    assert meta["kind"] == "torch" and meta["model"] == "cnn1d" and meta["rubdx_model_format"] == 1
+    assert meta["kind"] == "torch" and meta["model"] == "cnn1d" and meta["rubdx_model_format"] == MODEL_FORMAT
     assert meta["classes"] == list(CLASSES)
     data = Dataset(tiny)
     ref = training_domain(data.records, np.zeros((len(data.records), 1)), ["log_rms"], data.fs_hz, data.n_samples)

@@ -145,3 +145,57 @@ def test_short_records_give_finite_features() -> None:
     f = casing_features(x, 20480.0, [20.0, 35.0, 50.0], [12, 9, 16])
     assert np.isfinite(f).all()
     assert f[0, NAMES.index("ceps_shaft_r3")] == 0.0
+
+
+def _blade_bursts(fs: float, n: int, f_r: float, blades: int, touching: list[int]) -> np.ndarray:
+    """Equal 3 kHz ring-downs (1 ms) each time a touching blade passes the rub point, off the
+    sample grid (the blade times are not multiples of 1 / fs)."""
+    t = np.arange(n) / fs
+    x = np.zeros(n)
+    for j in range(int(f_r * t[-1]) + 1):
+        for b in touching:
+            t0 = (j + (b + 0.37) / blades) / f_r
+            tau = t - t0
+            on = (tau >= 0) & (tau < 0.006)
+            x[on] += np.exp(-tau[on] / 1e-3) * np.sin(2 * np.pi * 3000 * tau[on])
+    return x
+
+
+def test_synchronous_average_counts_the_touching_blades_under_noise() -> None:
+    """3 of 12 blades ring under white noise 5 dB above the signal: the TSA over 35 revolutions
+    still finds 3 slots of equal energy, its kurtosis stays near the clean one while the raw
+    record's falls to nearly Gaussian, and the synchronous share of the band is the signal's share."""
+    fs, n, f_r = 20480.0, 20480, 35.0
+    clean = _blade_bursts(fs, n, f_r, 12, [0, 4, 5])
+    from datagen.sensor import add_noise_at_snr
+
+    noisy = add_noise_at_snr(clean[None], -5.0, np.random.default_rng(4))[0].astype(np.float64)
+    f_clean = dict(zip(NAMES, casing_features(clean[None], fs, [f_r], [12])[0]))
+    f_noisy = dict(zip(NAMES, casing_features(noisy[None], fs, [f_r], [12])[0]))
+    for f in (f_clean, f_noisy):
+        assert f["tsa_blades_above_half"] == pytest.approx(3 / 12)
+        assert f["tsa_blade_participation"] == pytest.approx(0.25, abs=0.03)  # 3 equal slots of 12
+    assert f_clean["tsa_sync_fraction"] > 0.99
+    # white noise spreads over 0..fs/2, the band 1-8 kHz holds 7/10.24 of it; the bursts' power is
+    # nearly all in the band: expected share = s / (s + 0.684 * 10^0.5 s)
+    assert f_noisy["tsa_sync_fraction"] == pytest.approx(1 / (1 + 7000 / 10240 * 10**0.5), rel=0.1)
+    assert f_noisy["kurtosis"] < 0.3 * f_clean["kurtosis"]  # 14 -> 3.6: the raw record is noise
+    assert f_noisy["tsa_kurtosis"] > 0.8 * f_clean["tsa_kurtosis"]  # 13.4 -> 11.7
+    # one blade ringing: one slot; nine of twelve: nine slots
+    one = dict(zip(NAMES, casing_features(_blade_bursts(fs, n, f_r, 12, [7])[None], fs, [f_r], [12])[0]))
+    assert one["tsa_blades_above_half"] == pytest.approx(1 / 12) and one["tsa_blade_participation"] < 0.1
+    nine = dict(zip(NAMES, casing_features(_blade_bursts(fs, n, f_r, 12, list(range(9)))[None], fs, [f_r], [12])[0]))
+    assert nine["tsa_blades_above_half"] == pytest.approx(9 / 12)
+
+
+def test_synchronous_average_of_noise_holds_nothing() -> None:
+    """White noise alone: nothing repeats every revolution (debiased share ~ 0), and a wrong
+    speed (2 % off) smears a rub's TSA: its kurtosis falls towards the noise's."""
+    fs, n = 20480.0, 20480
+    x = np.random.default_rng(5).standard_normal((4, n))
+    f = casing_features(x, fs, [20.0, 30.0, 40.0, 50.0], [12, 12, 9, 16])
+    assert np.all(f[:, NAMES.index("tsa_sync_fraction")] < 0.02)
+    burst = _blade_bursts(fs, n, 35.0, 12, [2])
+    right = _feature(burst, fs, 35.0, 12, "tsa_kurtosis")
+    wrong = _feature(burst, fs, 35.0 * 1.02, 12, "tsa_kurtosis")
+    assert wrong < 0.5 * right

@@ -189,3 +189,22 @@ def test_another_sampling_rate_is_resampled(model_uri, store, other_seed_dataset
     assert res.returncode == 0, res.stderr
     row = pd.read_csv(out, keep_default_na=False).iloc[0]
     assert row["label"] == r["label"] and row["out_of_domain"] == ""
+
+
+def test_dataset_rows_with_speeds_estimated_from_the_signal(model_uri, store, other_seed_dataset) -> None:
+    """What the evaluation protocol's "speed estimated" condition feeds `predict`: the records
+    without their speed, read back from the signal to within 0.5 % for most of them."""
+    from models.loading import load_model
+    from models.predict import prepare_dataset_rows
+
+    domain = load_model(model_uri, store).metadata["domain"]
+    rows = prepare_dataset_rows(other_seed_dataset, domain, speed="estimated")
+    true = Dataset(other_seed_dataset).records["speed_hz"].to_numpy()
+    got = np.array([p.speed_hz for p in rows])
+    assert all(p.speed_source == "estimated" and p.windows is not None for p in rows)
+    assert np.mean(np.abs(got - true) / true < 0.005) >= 0.85
+    assert not np.array_equal(got, true)  # estimated, not copied
+    given = prepare_dataset_rows(other_seed_dataset, domain)
+    assert [p.speed_hz for p in given] == list(true) and {p.speed_source for p in given} == {"given"}
+    with pytest.raises(ValueError, match="speed"):
+        prepare_dataset_rows(other_seed_dataset, domain, speed="guessed")

@@ -5,7 +5,7 @@ bpf_harmonics: 3                       # BPF and its multiples (paper Sec. 4.2)
 n_sidebands: 3                         # BPF +- k f_r, k = 1..3 (paper Figs. 14-15)
 floor_snr: 3.0                         # sideband "above the local floor" beyond 3x its median
 rahmonics: 3                           # cepstral peaks at k / f_r (paper Fig. 16)
-envelope_band_hz: [1000.0, 8000.0]     # envelope of the casing-mode band (kHz modes)
+envelope_band_hz: [1000.0, 8000.0]     # casing-mode band (kHz modes): its envelope and its time-synchronous average
 # band energies relative to the total: shaft orders (< 200 Hz) | blade pass and sidebands |
 # casing modes (> 1 kHz, one band: splitting it at fixed kHz ties the feature to one casing's
 # mode and cost logreg/svm 0.69/0.77 macro-F1 on an unseen 6-8 kHz casing mode, against 0.96/0.95
