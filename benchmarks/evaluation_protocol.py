@@ -8,14 +8,17 @@ Generates (or reuses, resumably) the datasets below with `rubdx generate`, train
 (experiment ``rubdx-evaluation``, one run per model) and the table is written as Markdown.
 
 Conditions (test sets always drawn with seeds the training never used):
-- in distribution: the training config, another seed; macro-F1, per-class F1, expected
-  calibration error (10 bins of the top probability) and the share `predict` flags out of domain;
+- in distribution: the training config, another seed; macro-F1, per-class F1, the reliability
+  table and expected calibration error (10 bins of the top probability) and the share `predict`
+  flags out of domain;
 - noise: white noise added at SNR 20, 10, 0, -5 dB relative to each record's RMS;
 - unseen speeds: a model trained on 28-42 Hz only, tested on 20-26 Hz and 44-50 Hz (and how often
   `predict` flags those records out of domain);
 - unseen machines: 9 and 16 blades, a casing mode of 6-8 kHz (training: 2-5 kHz), and records
-  sampled at 25.6 kHz classified through `predict` (resampled to the model's 20480 Hz);
-- shorter records: 0.25 s and 0.5 s;
+  sampled at 25.6 kHz (resampled to the model's 20480 Hz), all classified through `predict`, with
+  the share it flags out of domain;
+- shorter records: 0.25 s and 0.5 s (scored directly: `predict` refuses records shorter than
+  the model's window);
 - speed estimated: the in-distribution test records through `predict` without their speed, which
   is then read from the signal (``features/speed.py``), as for a recording that comes without one.
 """
@@ -43,17 +46,27 @@ SNRS_DB = (20, 10, 0, -5)
 NARROW_SPEED = "speed_hz=[28.0,42.0]"
 
 
-def expected_calibration_error(y: np.ndarray, proba: np.ndarray, bins: int = 10) -> float:
-    """ECE over equal-width bins of the top probability (Guo et al., ICML 2017)."""
+def reliability_table(y: np.ndarray, proba: np.ndarray, bins: int = 10) -> pd.DataFrame:
+    """Reliability diagram as a table: per equal-width bin of the top probability, the records in
+    it, their mean top probability (confidence) and the share classified right (accuracy)."""
     conf = proba.max(axis=1)
     correct = proba.argmax(axis=1) == y
     edges = np.linspace(0, 1, bins + 1)
-    ece = 0.0
+    rows = []
     for lo, hi in zip(edges[:-1], edges[1:]):
         sel = (conf > lo) & (conf <= hi)
-        if sel.any():
-            ece += sel.mean() * abs(correct[sel].mean() - conf[sel].mean())
-    return float(ece)
+        rows.append({"bin": f"{lo:.1f}-{hi:.1f}", "n": int(sel.sum()),
+                     "confidence": float(conf[sel].mean()) if sel.any() else np.nan,
+                     "accuracy": float(correct[sel].mean()) if sel.any() else np.nan})
+    return pd.DataFrame(rows)
+
+
+def expected_calibration_error(y: np.ndarray, proba: np.ndarray, bins: int = 10) -> float:
+    """ECE over equal-width bins of the top probability (Guo et al., ICML 2017):
+    sum over bins of (records in bin / records) * |accuracy - confidence|."""
+    t = reliability_table(y, proba, bins)
+    used = t["n"] > 0
+    return float((t["n"][used] / len(y) * (t["accuracy"][used] - t["confidence"][used]).abs()).sum())
 
 
 def markdown_table(frame: pd.DataFrame, index: bool = True) -> str:
@@ -80,8 +93,10 @@ def _score(model, data: Dataset, signals: np.ndarray | None = None) -> dict:
         frame = data.frame()
         frame["signal"] = list(signals)
         proba = np.vstack([model.predict_proba(frame.iloc[i: i + 256]) for i in range(0, len(frame), 256)])
-    m = classification_metrics(data.records["label_id"].to_numpy(), proba)
-    m["ece"] = expected_calibration_error(data.records["label_id"].to_numpy(), proba)
+    y = data.records["label_id"].to_numpy()
+    m = classification_metrics(y, proba)
+    m["ece"] = expected_calibration_error(y, proba)
+    m["reliability"] = reliability_table(y, proba)
     return m
 
 
@@ -96,9 +111,20 @@ def _predict_score(model, data_dir: Path, speed: str = "given") -> tuple[dict, f
     table = _predict_table(model, data_dir, speed)
     rec = Dataset(data_dir).records
     proba = table[[f"p_{c}" for c in CLASSES]].to_numpy()
-    m = classification_metrics(rec["label_id"].to_numpy(), np.nan_to_num(proba, nan=0.25))
+    proba = np.nan_to_num(proba, nan=0.25)
+    m = classification_metrics(rec["label_id"].to_numpy(), proba)
+    m["ece"] = expected_calibration_error(rec["label_id"].to_numpy(), proba)
     flagged = float((table["out_of_domain"].fillna("") != "").mean())
     return m, flagged
+
+
+def _reliability_wide(tables: dict[str, pd.DataFrame]) -> pd.DataFrame:
+    """One row per bin, one column per model: "accuracy / confidence (n)"."""
+    out = pd.DataFrame({"top probability": next(iter(tables.values()))["bin"]})
+    for name, t in tables.items():
+        out[name] = [f"{a:.2f} / {c:.2f} ({n})" if n else "" for a, c, n in
+                     zip(t["accuracy"], t["confidence"], t["n"])]
+    return out
 
 
 def main() -> None:
@@ -131,6 +157,7 @@ def main() -> None:
     }
     print(f"datasets ready in {time.perf_counter() - t0:.0f} s")
     rows = []
+    reliability: dict[str, pd.DataFrame] = {}
     mlflow.set_tracking_uri(store)
     for name in args.models.split(","):
         uri = train(compose("train", [f"data={train_dir}", f"model={name}", f"tracking_uri={store}",
@@ -149,7 +176,10 @@ def main() -> None:
         for cond in ("speed 20-26 Hz (trained 28-42)", "speed 44-50 Hz (trained 28-42)"):
             results[cond], flagged = _predict_score(narrow, tests[cond])
             results[cond]["ood_flagged"] = flagged
-        for cond in ("9 blades", "16 blades", "casing mode 6-8 kHz", "0.5 s records", "0.25 s records"):
+        for cond in ("9 blades", "16 blades", "casing mode 6-8 kHz"):  # through predict, for its flag
+            results[cond], flagged = _predict_score(model, tests[cond])
+            results[cond]["ood_flagged"] = flagged
+        for cond in ("0.5 s records", "0.25 s records"):  # shorter than predict's window: scored directly
             results[cond] = _score(model, Dataset(tests[cond]))
         results["25.6 kHz via predict"], flagged = _predict_score(model, tests["25.6 kHz via predict"])
         results["25.6 kHz via predict"]["ood_flagged"] = flagged
@@ -160,6 +190,8 @@ def main() -> None:
             mlflow.log_params({"model": name, "model_uri": uri, "train_overrides": " ".join(args.train_override), "narrow_speed_model_uri": narrow_uri,
                                "train": str(train_dir), "n_train_per_class": args.n_train,
                                "n_test_per_class": args.n_test})
+            reliability[name] = results["in distribution"]["reliability"]
+            mlflow.log_table(reliability[name], artifact_file="reliability_in_distribution.json")
             for cond, m in results.items():
                 key = "".join(ch if ch.isalnum() else "_" for ch in cond).strip("_")
                 mlflow.log_metrics({f"{key}.macro_f1": m["macro_f1"], **{f"{key}.f1_{c}": m[f"f1_{c}"] for c in CLASSES},
@@ -180,7 +212,10 @@ def main() -> None:
              + f"` ({time.perf_counter() - t0:.0f} s).", "",
              "Macro-F1 per condition (rows) and model (columns):", "", markdown_table(wide), "",
              "Every number, with per-class F1, calibration (ECE, in distribution) and the share of records "
-             "`predict` flags out of the training domain:", "", markdown_table(table, index=False), ""]
+             "`predict` flags out of the training domain:", "", markdown_table(table, index=False), "",
+             "Reliability in distribution: per bin of the top probability, accuracy / mean confidence "
+             "(records in the bin); a calibrated model has accuracy = confidence:", "",
+             markdown_table(_reliability_wide(reliability), index=False), ""]
     args.out.write_text("\n".join(lines))
     print(f"wrote {args.out}")
 
