@@ -1,7 +1,8 @@
 """Benchmarks and measurements of the 1D CNN (models/cnn.py). Prints results; asserts nothing.
 
     python benchmarks/bench_cnn.py speed [--data DIR] [--threads 2]
-        training windows/s end to end (windows read from the dataset's memory maps, augmented,
+        training windows/s end to end (windows read from the dataset's memory maps, augmented as
+        conf/model/cnn1d.yaml says (time stretch included),
         forward/backward/AdamW step) and inference windows/s end to end (records read, windowed,
         forward, aggregated: CNNPredictor.predict_proba), each against a bare forward(/backward)
         of the same network on in-memory tensors in the same process (ratios; wall clock varies
@@ -85,7 +86,7 @@ def speed(args) -> None:
 
     g = torch.Generator().manual_seed(0)
     ds = WindowDataset(DatasetStore(data, data.records), data.records["label_id"].to_numpy(), W,
-                       int(model_cfg["training"]["train_hop"]), Augment(), g)
+                       int(model_cfg["training"]["train_hop"]), Augment.from_config(model_cfg["training"]["augment"]), g)
     loader = DataLoader(ds, sampler=BatchSampler(RandomSampler(ds, generator=g), B, drop_last=False),
                         batch_size=None, num_workers=0, generator=g)
 

@@ -1,11 +1,12 @@
 """The evaluation protocol: how far the models can be trusted off their training distribution.
 
     .venv/bin/python benchmarks/evaluation_protocol.py --work /tmp/protocol [--n-train 200] [--n-test 50]
-        [--models logreg,svm,rf,hgb] [--out benchmarks/results/evaluation.md]
+        [--models logreg,svm,rf,hgb] [--out benchmarks/results/evaluation.md] [--readme README.md]
 
 Generates (or reuses, resumably) the datasets below with `rubdx generate`, trains every model with
 `rubdx train` on the training set, and scores each condition; every number is logged to MLflow
-(experiment ``rubdx-evaluation``, one run per model) and the table is written as Markdown.
+(experiment ``rubdx-evaluation``, one run per model) and the table is written as Markdown (and,
+with ``--readme``, into the README between its evaluation markers).
 
 Conditions (test sets always drawn with seeds the training never used):
 - in distribution: the training config, another seed; macro-F1, per-class F1, the reliability
@@ -127,6 +128,30 @@ def _reliability_wide(tables: dict[str, pd.DataFrame]) -> pd.DataFrame:
     return out
 
 
+README_BEGIN = "<!-- evaluation-protocol:begin -->"
+README_END = "<!-- evaluation-protocol:end -->"
+
+
+def readme_table(wide: pd.DataFrame, command: str) -> str:
+    """The macro-F1 table for the README: conditions x models, and each model's worst case."""
+    worst = {m: f"**{wide[m].min():.3f}** ({wide[m].idxmin()})" for m in wide.columns}
+    frame = pd.concat([wide.map(lambda v: f"{v:.3f}"), pd.DataFrame([worst], index=["**worst case**"])])
+    frame.index.name = "condition"
+    return "\n".join([f"`{command}`:", "", markdown_table(frame)])
+
+
+def write_readme_block(path: Path, text: str) -> None:
+    """Replace what lies between the README's evaluation markers with ``text`` (atomically)."""
+    from rubdx.dataset import save_text_atomic
+
+    doc = path.read_text()
+    if doc.count(README_BEGIN) != 1 or doc.count(README_END) != 1:
+        raise SystemExit(f"{path}: needs one {README_BEGIN} and one {README_END} line")
+    head, rest = doc.split(README_BEGIN)
+    _, tail = rest.split(README_END)
+    save_text_atomic(path, f"{head}{README_BEGIN}\n{text}\n{README_END}{tail}")
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--work", type=Path, required=True)
@@ -136,6 +161,8 @@ def main() -> None:
     ap.add_argument("--out", type=Path, default=Path("benchmarks/results/evaluation.md"))
     ap.add_argument("--train-override", nargs="*", default=[], help="extra `rubdx train` overrides, e.g. "
                     "augment.noise_copies=2")
+    ap.add_argument("--readme", type=Path, default=None, help="also write the macro-F1 table between the "
+                    f"{README_BEGIN} / {README_END} lines of this file (README.md)")
     args = ap.parse_args()
     work = args.work
     work.mkdir(parents=True, exist_ok=True)
@@ -204,12 +231,12 @@ def main() -> None:
         print(pd.DataFrame(rows).tail(len(results)).to_string(index=False))
     table = pd.DataFrame(rows)
     wide = table.pivot(index="condition", columns="model", values="macro_f1").reindex(list(results))
+    wide = wide[args.models.split(",")]
     args.out.parent.mkdir(parents=True, exist_ok=True)
-    lines = ["# Evaluation protocol", "",
-             f"`.venv/bin/python benchmarks/evaluation_protocol.py --work {work} --n-train {args.n_train} "
-             f"--n-test {args.n_test} --models {args.models}"
-             + (f" --train-override {' '.join(args.train_override)}" if args.train_override else "")
-             + f"` ({time.perf_counter() - t0:.0f} s).", "",
+    command = (f".venv/bin/python benchmarks/evaluation_protocol.py --work {work} --n-train {args.n_train} "
+               f"--n-test {args.n_test} --models {args.models}"
+               + (f" --train-override {' '.join(args.train_override)}" if args.train_override else ""))
+    lines = ["# Evaluation protocol", "", f"`{command}` ({time.perf_counter() - t0:.0f} s).", "",
              "Macro-F1 per condition (rows) and model (columns):", "", markdown_table(wide), "",
              "Every number, with per-class F1, calibration (ECE, in distribution) and the share of records "
              "`predict` flags out of the training domain:", "", markdown_table(table, index=False), "",
@@ -218,6 +245,9 @@ def main() -> None:
              markdown_table(_reliability_wide(reliability), index=False), ""]
     args.out.write_text("\n".join(lines))
     print(f"wrote {args.out}")
+    if args.readme:
+        write_readme_block(args.readme, readme_table(wide, command))
+        print(f"wrote the table into {args.readme}")
 
 
 if __name__ == "__main__":

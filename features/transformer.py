@@ -18,7 +18,8 @@ REQUIRED_COLUMNS = ("signal", "fs_hz", "speed_hz", "n_blades")
 
 
 class CasingFeatures(TransformerMixin, BaseEstimator):
-    """Time-domain, order, blade-pass, sideband, cepstral, envelope and band features.
+    """Time-domain, order, blade-pass, sideband, cepstral, envelope, band and time-synchronous
+    average features.
 
     Parameters mirror ``features.extract.FeatureSettings``; ``chunk_size`` records are computed at
     once (32-128 keeps the working set in cache; see benchmarks/bench_features.py).

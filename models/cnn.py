@@ -366,13 +366,29 @@ class Augment:
     noise_prob: float = 0.5  # share of windows that get white noise
     snr_db: tuple[float, float] = (10.0, 40.0)  # their SNR, uniform in dB, relative to the window rms
     jitter: bool = True  # shift each window by U(-hop/2, hop/2) around its nominal offset
+    stretch_prob: float = 0.0  # share of windows resampled in time by a factor a: x(a t)...
+    stretch: tuple[float, float] = (1.0, 1.0)  # ...log-uniform in this range (every frequency x a)
+
+    def __post_init__(self) -> None:
+        lo, hi = self.stretch
+        if not 0 < lo <= hi or not 0 <= self.stretch_prob <= 1:
+            raise ValueError(f"augment: stretch must be 0 < low <= high and stretch_prob in [0, 1], "
+                             f"got {self.stretch} and {self.stretch_prob}")
 
     @classmethod
     def from_config(cls, cfg: dict | None) -> "Augment | None":
         if not cfg or not cfg.get("enabled", True):
             return None
         return cls(float(cfg["gain"]), float(cfg["noise_prob"]), tuple(float(v) for v in cfg["snr_db"]),
-                   bool(cfg["jitter"]))
+                   bool(cfg["jitter"]), float(cfg.get("stretch_prob", 0.0)),
+                   tuple(float(v) for v in cfg.get("stretch", (1.0, 1.0))))
+
+    def stretch_factors(self, n: int, g: torch.Generator) -> np.ndarray:
+        """Per window the time-scale factor a (1 where not stretched)."""
+        lo, hi = np.log(self.stretch[0]), np.log(self.stretch[1])
+        a = torch.exp(lo + (hi - lo) * torch.rand(n, generator=g, dtype=torch.float64))
+        on = torch.rand(n, generator=g, dtype=torch.float64) < self.stretch_prob
+        return torch.where(on, a, torch.ones_like(a)).numpy()
 
     def __call__(self, x: torch.Tensor, g: torch.Generator) -> torch.Tensor:
         b = x.shape[0]
@@ -420,13 +436,31 @@ class WindowDataset(torch.utils.data.Dataset):
             room = np.maximum(self.store.lengths[rec] - self.window, 0)
             off = np.clip(off + shift, 0, room)
         out = np.empty((len(idx), self.window), dtype=np.float32)
-        for k in range(len(idx)):
-            self.store.read(int(rec[k]), int(off[k]), self.window, out[k])
+        if train and self.augment is not None and self.augment.stretch_prob > 0:
+            self._read_stretched(rec, off, out, self.augment.stretch_factors(len(idx), self.generator))
+        else:
+            for k in range(len(idx)):
+                self.store.read(int(rec[k]), int(off[k]), self.window, out[k])
         x = torch.from_numpy(out)
         if train and self.augment is not None:
             x = self.augment(x, self.generator)
         y = torch.from_numpy(self.labels[rec])
         return (x[0], y[0]) if single else (x, y)
+
+    def _read_stretched(self, rec: np.ndarray, off: np.ndarray, out: np.ndarray, a: np.ndarray) -> None:
+        """Window k is x(off + a_k t), t = 0..window-1, linearly interpolated from a segment of
+        a_k * window + 1 samples (kept inside the record: the offset moves back if need be)."""
+        need = np.ceil(a * (self.window - 1)).astype(np.int64) + 2
+        start = np.maximum(np.minimum(off, self.store.lengths[rec] - need), 0)
+        seg = np.empty((len(rec), int(need.max())), dtype=np.float32)
+        for k in range(len(rec)):  # samples past a window's own need are read but never used
+            self.store.read(int(rec[k]), int(start[k]), seg.shape[1], seg[k])
+        pos = np.arange(self.window, dtype=np.float64)[None, :] * a[:, None]
+        i = pos.astype(np.int64)
+        w = pos - i  # float64 throughout, as numpy.interp: the same numbers to the last bit
+        left = np.take_along_axis(seg, i, axis=1).astype(np.float64)
+        right = np.take_along_axis(seg, i + 1, axis=1).astype(np.float64)
+        out[:] = left + w * (right - left)
 
 
 # ----------------------------------------------------------------------------- inference

@@ -128,6 +128,39 @@ def test_window_dataset_reads_memmap_and_augments_train_only(tiny):
     assert torch.equal(a, b) and not torch.equal(a, ds[list(range(10))][0])
 
 
+class _ToneStore:
+    """Records that are pure tones of known frequency (cycles per sample)."""
+
+    def __init__(self, freqs: list[float], n: int):
+        self.lengths = np.full(len(freqs), n, dtype=np.int64)
+        self.x = np.sin(2 * np.pi * np.asarray(freqs)[:, None] * np.arange(n)[None, :]).astype(np.float32)
+
+    def read(self, i: int, start: int, n: int, out: np.ndarray) -> None:
+        seg = self.x[i, start:start + n]
+        out[:len(seg)] = seg
+        out[len(seg):] = 0.0
+
+
+def test_stretch_augmentation_scales_every_frequency():
+    """x(a t): a tone at f reads at a f, with a log-uniform in the range, on stretch_prob of the
+    windows; the window stays inside the record (no zero padding at the end)."""
+    f0, n, w = 0.05, 20480, 2048
+    store = _ToneStore([f0] * 4, n)
+    aug = Augment(gain=0.0, noise_prob=0.0, jitter=True, stretch_prob=1.0, stretch=(0.7, 1.6))
+    ds = WindowDataset(store, np.zeros(4, dtype=int), w, 1024, aug, torch.Generator().manual_seed(0))
+    x = ds[list(range(len(ds)))][0].numpy()
+    spec = np.abs(np.fft.rfft(x * np.hanning(w), axis=1))
+    f = np.argmax(spec, axis=1) / w
+    a = f / f0
+    assert a.min() >= 0.7 - 0.02 and a.max() <= 1.6 + 0.02 and a.max() / a.min() > 1.8
+    assert np.all(np.abs(x[:, -64:]).max(axis=1) > 0.9)  # the tone runs to the window's end
+    never = Augment(gain=0.0, noise_prob=0.0, jitter=False, stretch_prob=0.0, stretch=(0.7, 1.6))
+    plain = WindowDataset(store, np.zeros(4, dtype=int), w, 1024, never, torch.Generator().manual_seed(0))
+    assert np.array_equal(plain[[0]][0].numpy()[0], store.x[0, :w])
+    with pytest.raises(ValueError, match="stretch"):
+        Augment(stretch=(1.5, 1.0))
+
+
 def test_overfits_a_tiny_batch(tiny):
     threads = torch.get_num_threads()
     torch.set_num_threads(1)  # a tiny batch gains nothing from a second thread

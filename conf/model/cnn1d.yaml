@@ -37,8 +37,11 @@ training:
     enabled: true
     gain: 0.03              # x *= 1 + U(-0.03, 0.03): the sensors' calibration tolerance
     noise_prob: 0.5         # share of windows that get white noise...
-    snr_db: [10.0, 40.0]    # ...at an SNR uniform in this range, relative to the window's rms
+    snr_db: [-5.0, 40.0]    # ...at an SNR uniform in this range, relative to the window's rms (down to the protocol's -5 dB)
     jitter: true            # each window moves by U(-train_hop/2, +train_hop/2) samples
+    stretch_prob: 0.5       # share of windows resampled in time, x(a t): speed, BPF and casing modes x a
+    stretch: [0.7, 1.6]     # a, log-uniform (another machine's size and speed): unseen 6-8 kHz casing
+                            # mode 0.614 -> 0.869 macro-F1 (benchmarks/results/evaluation_cnn1d_stretch_n500.md)
 
 threads: 2                  # torch.set_num_threads (CPU)
 deterministic: true         # torch.use_deterministic_algorithms(True)

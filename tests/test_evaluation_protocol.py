@@ -1,10 +1,11 @@
-"""The evaluation protocol's calibration figures (benchmarks/evaluation_protocol.py, issue 8)."""
+"""The evaluation protocol's calibration figures and README table (benchmarks/evaluation_protocol.py)."""
 from __future__ import annotations
 
 import importlib.util
 from pathlib import Path
 
 import numpy as np
+import pandas as pd
 import pytest
 
 _spec = importlib.util.spec_from_file_location(
@@ -42,3 +43,20 @@ def test_calibrated_model_has_a_small_ece() -> None:
     t = protocol.reliability_table(y, p)
     used = t["n"] > 0
     np.testing.assert_allclose(t["accuracy"][used], t["confidence"][used], atol=0.04)
+
+
+def test_readme_table_goes_between_the_markers_and_nowhere_else(tmp_path) -> None:
+    wide = pd.DataFrame({"hgb": [0.96, 0.93], "logreg": [0.95, 0.97]},
+                        index=pd.Index(["in distribution", "noise SNR -5 dB"], name="condition"))
+    text = protocol.readme_table(wide, "cmd")
+    assert "| **worst case** | **0.930** (noise SNR -5 dB) | **0.950** (in distribution) |" in text
+    readme = tmp_path / "README.md"
+    readme.write_text(f"# top\n{protocol.README_BEGIN}\nold table\n{protocol.README_END}\n## after\n")
+    protocol.write_readme_block(readme, text)
+    doc = readme.read_text()
+    assert doc.startswith("# top\n") and doc.endswith("## after\n") and "old table" not in doc
+    assert doc.count(protocol.README_BEGIN) == 1 and "| noise SNR -5 dB | 0.930 | 0.970 |" in doc
+    readme.write_text("no markers")
+    with pytest.raises(SystemExit, match="needs one"):
+        protocol.write_readme_block(readme, text)
+    assert readme.read_text() == "no markers"  # refused, file untouched
