@@ -1,7 +1,7 @@
 """The evaluation protocol: how far the models can be trusted off their training distribution.
 
     .venv/bin/python benchmarks/evaluation_protocol.py --work /tmp/protocol [--n-train 200] [--n-test 50]
-        [--models logreg,svm,rf,hgb] [--out benchmarks/results/evaluation.md] [--readme README.md]
+        [--models logreg,svm,rf,hgb] [--out benchmarks/results/evaluation_current.md] [--readme README.md]
 
 Generates (or reuses, resumably) the datasets below with `rubdx generate`, trains every model with
 `rubdx train` on the training set, and scores each condition; every number is logged to MLflow
@@ -158,7 +158,7 @@ def main() -> None:
     ap.add_argument("--n-train", type=int, default=200)
     ap.add_argument("--n-test", type=int, default=50)
     ap.add_argument("--models", default="logreg,svm,rf,hgb")
-    ap.add_argument("--out", type=Path, default=Path("benchmarks/results/evaluation.md"))
+    ap.add_argument("--out", type=Path, default=Path("benchmarks/results/evaluation_current.md"))
     ap.add_argument("--train-override", nargs="*", default=[], help="extra `rubdx train` overrides, e.g. "
                     "augment.noise_copies=2")
     ap.add_argument("--readme", type=Path, default=None, help="also write the macro-F1 table between the "

@@ -4,8 +4,10 @@ A rub is locked to the shaft: the blades that touch, touch at the same angle eve
 while sensor and process noise are not. Resampling the band-passed signal onto a grid of shaft
 angle and averaging over the revolutions of a record keeps the impacts and divides the noise
 power by the number of revolutions (Randall, Vibration-based Condition Monitoring, 2011, Sec. 3.6;
-McFadden, MSSP 1987). With 35 revolutions in a 1 s record that is 15 dB: an impact pattern buried
-5 dB under white noise stands 10 dB above it in the TSA.
+McFadden, MSSP 1987). With the 34 whole revolutions of a 1 s record at 35 Hz that is 15 dB: an
+impact pattern buried 5 dB under white noise stands 10 dB above it in the TSA. (The last
+revolution is dropped when speed x duration is a whole number: the interpolation stops one
+sample short of the record's end.)
 
 Per record, from the TSA of the band (``band_hz``, the casing modes the impacts ring):
 - ``tsa_crest_factor``, ``tsa_kurtosis``: impulsiveness of the averaged revolution (a few touching
@@ -13,10 +15,16 @@ Per record, from the TSA of the band (``band_hz``, the casing modes the impacts 
 - ``tsa_sync_fraction``: share of the band's power that repeats every revolution, the noise left
   in the average removed (residual power / (revolutions - 1)); 0 with fewer than 2 revolutions;
 - ``tsa_blade_participation``: the revolution cut into one slot per blade, the slot energies
-  above the quietest slot, e_k; (sum e)^2 / (N sum e^2), from 1/N (one blade rings) to 1 (all
-  alike): the participation ratio (Bell & Dean, Discuss. Faraday Soc. 1970);
+  above the quietest slot, e_k; (sum e)^2 / (N sum e^2), from 1/N (one blade rings) to at most
+  (N-1)/N (the quietest slot is 0 by construction): the participation ratio (Bell & Dean,
+  Discuss. Faraday Soc. 1970). When every blade rings alike the excesses are only the noise's,
+  so a full ring reads like noise here; the other features tell it apart;
 - ``tsa_blades_above_half``, ``tsa_blades_above_tenth``: the share of slots with e_k above 1/2 and
-  1/10 of the largest.
+  1/10 of the largest. A revolution with no contrast at all (all slots equal, e.g. a silent
+  record) gives 1 for all three.
+
+Fewer than two whole revolutions: sync fraction 0 (nothing can be shown to repeat); below one,
+the average holds the record's last sample to fill the revolution. Both stay finite.
 
 The slots start at the offset (a quarter slot at a time) that gives the slot energies their
 largest spread, since the blades' phase to the sampling is unknown.

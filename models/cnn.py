@@ -366,6 +366,7 @@ class Augment:
     noise_prob: float = 0.5  # share of windows that get white noise
     snr_db: tuple[float, float] = (10.0, 40.0)  # their SNR, uniform in dB, relative to the window rms
     jitter: bool = True  # shift each window by U(-hop/2, hop/2) around its nominal offset
+    # conf/model/cnn1d.yaml sets the values in use; these defaults are the bare, stretch-free ones
     stretch_prob: float = 0.0  # share of windows resampled in time by a factor a: x(a t)...
     stretch: tuple[float, float] = (1.0, 1.0)  # ...log-uniform in this range (every frequency x a)
 
@@ -448,8 +449,11 @@ class WindowDataset(torch.utils.data.Dataset):
         return (x[0], y[0]) if single else (x, y)
 
     def _read_stretched(self, rec: np.ndarray, off: np.ndarray, out: np.ndarray, a: np.ndarray) -> None:
-        """Window k is x(off + a_k t), t = 0..window-1, linearly interpolated from a segment of
-        a_k * window + 1 samples (kept inside the record: the offset moves back if need be)."""
+        """Window k is x(start_k + a_k t), t = 0..window-1, linearly interpolated from the
+        ceil(a_k (window - 1)) + 2 samples from start_k: the offset, moved back where the segment
+        would run past the record's end (a record shorter than the segment is zero-padded, as
+        the plain path pads a record shorter than a window). No anti-alias filter: for a > 1,
+        content above fs / (2 a) folds back (white noise and casing modes above 6.4 kHz at 1.6)."""
         need = np.ceil(a * (self.window - 1)).astype(np.int64) + 2
         start = np.maximum(np.minimum(off, self.store.lengths[rec] - need), 0)
         seg = np.empty((len(rec), int(need.max())), dtype=np.float32)

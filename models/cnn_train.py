@@ -5,7 +5,7 @@
 - Training windows are read straight from the dataset's memory-mapped parts (a
   ``WindowDataset`` over (record, offset) pairs, ``train_hop`` apart, jittered); with order
   tracking the training records are first resampled, chunk by chunk, into one memory-mapped .npy
-  in the run folder, and windows are read from there. Augmentation (gain, white noise, offset)
+  in the run folder, and windows are read from there. Augmentation (gain, white noise, offset, time stretch)
   on the training side only; validation and test use the inference path (``CNNPredictor``).
 - AdamW, OneCycle (or cosine) learning rate per batch, early stopping on validation macro-F1
   (ties: lower validation log-loss), the best epoch's weights kept.

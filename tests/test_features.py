@@ -162,7 +162,7 @@ def _blade_bursts(fs: float, n: int, f_r: float, blades: int, touching: list[int
 
 
 def test_synchronous_average_counts_the_touching_blades_under_noise() -> None:
-    """3 of 12 blades ring under white noise 5 dB above the signal: the TSA over 35 revolutions
+    """3 of 12 blades ring under white noise 5 dB above the signal: the TSA over 34 revolutions
     still finds 3 slots of equal energy, its kurtosis stays near the clean one while the raw
     record's falls to nearly Gaussian, and the synchronous share of the band is the signal's share."""
     fs, n, f_r = 20480.0, 20480, 35.0
