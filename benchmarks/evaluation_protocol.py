@@ -110,11 +110,10 @@ def _predict_score(model, data_dir: Path, speed: str = "given") -> tuple[dict, f
     """Metrics of `predict` on a DATASET (resampled to the model's rate; with the records' speeds
     or, ``speed="estimated"``, speeds estimated from the signals) and the share flagged."""
     table = _predict_table(model, data_dir, speed)
-    rec = Dataset(data_dir).records
-    proba = table[[f"p_{c}" for c in CLASSES]].to_numpy()
-    proba = np.nan_to_num(proba, nan=0.25)
-    m = classification_metrics(rec["label_id"].to_numpy(), proba)
-    m["ece"] = expected_calibration_error(rec["label_id"].to_numpy(), proba)
+    y = Dataset(data_dir).records["label_id"].to_numpy()
+    proba = np.nan_to_num(table[[f"p_{c}" for c in CLASSES]].to_numpy(), nan=0.25)  # error rows: uniform
+    m = classification_metrics(y, proba)
+    m["ece"] = expected_calibration_error(y, proba)
     flagged = float((table["out_of_domain"].fillna("") != "").mean())
     return m, flagged
 

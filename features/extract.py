@@ -3,8 +3,8 @@
 One real FFT per record feeds everything: the Hann-windowed spectrum (by the exact 3-tap
 convolution X_hann[k] = X[k]/2 - (X[k-1] + X[k+1])/4 of the periodic Hann window), the real
 cepstrum (inverse FFT of log|X|), the envelope (the analytic signal of a band, demodulated
-from the same bins) and the time-synchronous average of that band (features/synchronous.py). Records of a batch share length and sampling rate; shaft speed and blade
-count are per record.
+from the same bins) and the time-synchronous average of that band (features/synchronous.py).
+Records of a batch share length and sampling rate; shaft speed and blade count are per record.
 
 Amplitude features are log10 of m/s^2 (levels separate normal from unbalance); ratios, counts and
 shape factors are dimensionless. Definitions: Randall, Vibration-based Condition Monitoring (2011)
@@ -234,7 +234,7 @@ def casing_features(signals: np.ndarray, fs_hz: float, speed_hz: np.ndarray, n_b
     # --- envelope spectrum of the casing-mode band ---------------------------------------------
     feats += list(_envelope_features(X, fs_hz, n, speed, bpf, s))
     # --- time-synchronous average of the same band -------------------------------------------
-    feats += list(synchronous_features(X, n, fs_hz, speed, blades.astype(np.int64), s.envelope_band_hz, s.workers).T)
+    feats += list(synchronous_features(X, n, fs_hz, speed, blades, s.envelope_band_hz, s.workers).T)
     # --- band energies relative to the total ---------------------------------------------------
     power = np.cumsum(np.square(mag, dtype=np.float64), axis=1)
     total = np.maximum(power[:, -1], tiny)

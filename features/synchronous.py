@@ -85,7 +85,6 @@ def _tsa_kernel(xb, fs2, speed, blades):
         tsa = acc / n_avg
         p_tot = sumsq / (n_avg * m)
         p_sync = 0.0
-        s3 = 0.0
         s4 = 0.0
         pk = 0.0
         mean = tsa.mean()
