@@ -31,8 +31,8 @@ sys.path.insert(0, str(ROOT))
 def _dataset(path: str | None) -> Path:
     if path:
         return Path(path)
-    from datagen.generate import generate
-    from rubdx.cli import compose
+    from rubdx.commands.generate import generate
+    from rubdx.commands.cli import compose
 
     out = Path(tempfile.gettempdir()) / "rubdx-bench-cnn"
     generate(compose("generate", [f"out={out}", "n_per_class=16", "seed=0", "workers=2"]), log=lambda _: None)
@@ -56,8 +56,8 @@ def speed(args) -> None:
     import torch
     from torch.utils.data import BatchSampler, DataLoader, RandomSampler
 
-    from models.cnn import Augment, CNNPredictor, DatasetStore, WindowDataset, build_network, model_spec, n_parameters
-    from rubdx.cli import compose
+    from rubdx.models.cnn import Augment, CNNPredictor, DatasetStore, WindowDataset, build_network, model_spec, n_parameters
+    from rubdx.commands.cli import compose
     from rubdx.dataset import Dataset
 
     torch.set_num_threads(args.threads)
@@ -129,9 +129,9 @@ def speed(args) -> None:
 
 
 def noise(args) -> None:
-    from models.cnn import add_noise_frame
-    from models.loading import load_model
-    from models.metrics import classification_metrics
+    from rubdx.models.cnn import add_noise_frame
+    from rubdx.models.loading import load_model
+    from rubdx.models.metrics import classification_metrics
     from rubdx.dataset import Dataset
 
     model = load_model(args.model, args.tracking_uri)
@@ -152,10 +152,10 @@ def noise(args) -> None:
 
 
 def compare(args) -> None:
-    from models.cnn_train import train_cnn
-    from models.loading import load_model
-    from models.metrics import classification_metrics
-    from rubdx.cli import compose
+    from rubdx.models.cnn_train import train_cnn
+    from rubdx.models.loading import load_model
+    from rubdx.models.metrics import classification_metrics
+    from rubdx.commands.cli import compose
     from rubdx.dataset import Dataset
 
     test = Dataset(args.test)

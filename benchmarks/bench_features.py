@@ -56,7 +56,8 @@ import scipy.stats as sstats
 REPO_ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO_ROOT))
 
-from features.extract import LOG_FLOOR_M_S2, FeatureSettings  # noqa: E402
+from rubdx.features.extract import FeatureSettings  # noqa: E402
+from rubdx.features.spectral import LOG_FLOOR_M_S2  # noqa: E402
 
 CHUNK = 64  # CasingFeatures' default chunk_size (conf/features/default.yaml)
 POOL_WORKERS = 2
@@ -209,8 +210,8 @@ def load_records(data: Path | None, n_unique: int, seed: int) -> tuple[np.ndarra
 
     if data is not None:
         return (*read(data), str(data))
-    from datagen.generate import generate
-    from rubdx.cli import compose
+    from rubdx.commands.generate import generate
+    from rubdx.commands.cli import compose
 
     n_per_class = -(-n_unique // 4)
     with tempfile.TemporaryDirectory(prefix="bench_features_") as tmp:
@@ -243,8 +244,8 @@ def main(argv: list[str] | None = None) -> None:
     import numba
     import pandas as pd
 
-    from features.extract import casing_features
-    from features.transformer import CasingFeatures
+    from rubdx.features.extract import casing_features
+    from rubdx.features.transformer import CasingFeatures
 
     base, fs, speed_u, blades_u, source = load_records(args.data, args.unique, args.seed)
     n_u, n_samples = base.shape

@@ -90,9 +90,9 @@ def run_generate(tmp: Path, tag: str, n_per_class: int, seed: int, workers: int,
     """One ``rubdx generate`` job into a new directory under ``tmp``, timed on the wall clock."""
     import pandas as pd
 
-    from datagen.generate import generate
+    from rubdx.commands.generate import generate
     from rubdx.classes import CLASSES
-    from rubdx.cli import compose
+    from rubdx.commands.cli import compose
 
     out = tmp / tag
     cfg = compose("generate", overrides(out, n_per_class, seed, workers, records_per_part))
@@ -115,9 +115,9 @@ def _worker_start(_: int) -> float:
     """In a fresh worker: import the generation job and load the simulator's kernels, as a
     ``write_part`` call does before its first record; return the seconds it took."""
     t0 = time.perf_counter()
-    import datagen.generate  # noqa: F401
-    from datagen.rig import rig_params
-    from datagen.simulate import simulate_rig
+    import rubdx.datagen.generate  # noqa: F401
+    from rubdx.datagen.rig import rig_params
+    from rubdx.datagen.simulate import simulate_rig
     from omegaconf import OmegaConf
 
     cfg = OmegaConf.to_container(OmegaConf.load(REPO_ROOT / "conf" / "rig" / "paper_rig.yaml"), resolve=True)
@@ -155,7 +155,7 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
 
 def main(argv: list[str] | None = None) -> None:
     args = parse_args(argv)
-    from rubdx.cli import compose
+    from rubdx.commands.cli import compose
 
     cfg = compose("generate", overrides(Path("/unused"), args.n_per_class, args.seed, 1, args.records_per_part))
     print(f"rubdx generate, default config (dataset=smoke preset): {cfg['duration_s']:g} s records at "

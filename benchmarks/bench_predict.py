@@ -61,11 +61,11 @@ def main() -> None:
     ap.add_argument("--workdir", type=Path, default=None)
     ap.add_argument("--workers", type=int, default=2)
     args = ap.parse_args()
-    from datagen.generate import generate
-    from models.loading import load_model
-    from models.predict import predict_with
-    from models.train import train
-    from rubdx.cli import compose
+    from rubdx.commands.generate import generate
+    from rubdx.models.loading import load_model
+    from rubdx.commands.predict import predict_with
+    from rubdx.commands.train import train
+    from rubdx.commands.cli import compose
 
     work = args.workdir or Path(tempfile.mkdtemp(prefix="bench_predict_"))
     store = f"sqlite:///{work / 'mlflow.db'}"

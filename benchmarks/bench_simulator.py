@@ -43,10 +43,10 @@ from scipy.optimize import OptimizeResult  # noqa: E402
 REPO_ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO_ROOT))
 
-from datagen.rig import (IX2_ACC, N_DOF, N_STATE, RigParams, parameter_vector, rig_params,  # noqa: E402
+from rubdx.datagen.rig import (IX2_ACC, N_DOF, N_STATE, RigParams, parameter_vector, rig_params,  # noqa: E402
                          rig_rhs, static_equilibrium, steady_state_initial)
-from datagen.sensor import fir_half_length  # noqa: E402
-from datagen.simulate import rig_integrate_states, simulate_rig  # noqa: E402
+from rubdx.datagen.sensor import fir_half_length  # noqa: E402
+from rubdx.datagen.simulate import rig_integrate_states, simulate_rig  # noqa: E402
 
 RIG_CONFIG = REPO_ROOT / "conf" / "rig" / "paper_rig.yaml"
 FS_HZ = 20480.0  # output sampling rate of the production records (simulate_rig's default)

@@ -33,14 +33,16 @@ import mlflow
 import numpy as np
 import pandas as pd
 
-from datagen.generate import generate
-from datagen.sensor import add_noise_at_snr
-from models.loading import load_model
-from models.metrics import classification_metrics
-from models.predict import classify, prepare_dataset_rows
-from models.train import predict_dataset, train
+from rubdx.commands.generate import generate
+from rubdx.datagen.sensor import add_noise_at_snr
+from rubdx.models.loading import load_model
+from rubdx.models.metrics import classification_metrics
+from rubdx.models.predict import classify, prepare_dataset_rows
+from rubdx.commands.predict import margins
+from rubdx.commands.train import train
+from rubdx.models.train import predict_dataset
 from rubdx.classes import CLASSES
-from rubdx.cli import compose
+from rubdx.commands.cli import compose
 from rubdx.dataset import Dataset
 
 SNRS_DB = (20, 10, 0, -5)
@@ -103,7 +105,7 @@ def _score(model, data: Dataset, signals: np.ndarray | None = None) -> dict:
 
 def _predict_table(model, data_dir: Path, speed: str = "given") -> pd.DataFrame:
     cfg = compose("predict", [f"model={model.uri}", f"input={data_dir}", "out=unused.csv"])
-    return classify(model, prepare_dataset_rows(data_dir, model.metadata["domain"], speed), cfg)
+    return classify(model, prepare_dataset_rows(data_dir, model.domain, speed), margins(cfg))
 
 
 def _predict_score(model, data_dir: Path, speed: str = "given") -> tuple[dict, float]:
@@ -141,7 +143,7 @@ def readme_table(wide: pd.DataFrame, command: str) -> str:
 
 def write_readme_block(path: Path, text: str) -> None:
     """Replace what lies between the README's evaluation markers with ``text`` (atomically)."""
-    from rubdx.dataset import save_text_atomic
+    from rubdx.atomic import save_text_atomic
 
     doc = path.read_text()
     if doc.count(README_BEGIN) != 1 or doc.count(README_END) != 1:

@@ -22,11 +22,11 @@ from omegaconf import OmegaConf
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from datagen.jeffcott import JeffcottParams, simulate_jeffcott  # noqa: E402
-from datagen.rig import rig_params  # noqa: E402
-from datagen.simulate import simulate_rig  # noqa: E402
-from features.spectral import amplitude_spectrum  # noqa: E402
-from rubdx import report as rp  # noqa: E402
+from rubdx.datagen.jeffcott import JeffcottParams, simulate_jeffcott  # noqa: E402
+from rubdx.datagen.rig import rig_params  # noqa: E402
+from rubdx.datagen.simulate import simulate_rig  # noqa: E402
+from rubdx.features.spectral import amplitude_spectrum  # noqa: E402
+from rubdx.commands import report as rp  # noqa: E402
 
 RUN_KEYS = ("n_revs", "keep_revs", "steps_per_rev")
 MAX_BYTES = 150_000

@@ -18,7 +18,7 @@ from dataclasses import dataclass, fields, replace
 
 import numpy as np
 
-from datagen.rig import RIG_CONFIG_ONLY_KEYS, RigParams, rig_params, static_equilibrium, steady_state_initial
+from rubdx.datagen.rig import RIG_CONFIG_ONLY_KEYS, RigParams, rig_params, static_equilibrium, steady_state_initial
 from rubdx.errors import ConfigError
 from rubdx.classes import (CLASSES, NORMAL_MAX_GRADE_MM_S, UNBALANCE_MAX_GRADE_MM_S,
                            UNBALANCE_MIN_GRADE_MM_S)

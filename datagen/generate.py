@@ -1,4 +1,4 @@
-"""``rubdx generate``: the dataset generation job (CONTRACT.md layout, ``rubdx.dataset``).
+"""The dataset generation job behind ``rubdx generate`` (docs/contract.md layout, ``rubdx.dataset``).
 
 The dataset is cut into parts of ``records_per_part`` records; a part is the unit of work, of
 parallelism and of resumption. A worker simulates its part's records (redrawing those whose
@@ -21,9 +21,10 @@ import numpy as np
 import pandas as pd
 
 import rubdx
-from datagen.draw import DrawSpec, RecordDraw, draw_record
-from datagen.simulate import simulate_rig
+from rubdx.datagen.draw import DrawSpec, RecordDraw, draw_record
+from rubdx.datagen.simulate import simulate_rig
 from rubdx import dataset as ds
+from rubdx.atomic import save_json_atomic, save_npy_atomic, save_parquet_atomic
 from rubdx.classes import CLASS_ID, CLASSES, label_of
 from rubdx.errors import ConfigError
 
@@ -176,8 +177,8 @@ def write_part(spec: GenerateSpec, part: int) -> dict:
     signals, records, redraws = simulate_part(spec, part)
     sig_path = ds.signals_path(spec.out, part)
     rec_path = ds.part_records_path(spec.out, part)
-    ds.save_npy_atomic(sig_path, signals)
-    ds.save_parquet_atomic(rec_path, records)
+    save_npy_atomic(sig_path, signals)
+    save_parquet_atomic(rec_path, records)
     return {
         "part": part,
         "records": len(records),
@@ -298,16 +299,15 @@ def _finish(spec: GenerateSpec, manifest: dict) -> None:
     records = pd.concat(frames, ignore_index=True)
     if records["record_id"].duplicated().any():
         raise RuntimeError(f"{spec.out}: duplicate record_id across parts")
-    ds.save_parquet_atomic(spec.out / ds.RECORDS, records)
+    save_parquet_atomic(spec.out / ds.RECORDS, records)
     manifest["class_counts"] = {c: int((records["label"] == c).sum()) for c in CLASSES}
     manifest["records_sha256"] = ds.file_sha256(spec.out / ds.RECORDS)
     manifest["complete"] = True
-    ds.save_json_atomic(spec.out / ds.MANIFEST, manifest)
+    save_json_atomic(spec.out / ds.MANIFEST, manifest)
 
 
-def generate(cfg: dict, log: Callable[[str], None] = print) -> Path:
-    """Run (or finish) the generation job described by ``cfg``; return the DATASET path."""
-    spec = GenerateSpec.from_config(cfg)
+def run_generation(spec: GenerateSpec, log: Callable[[str], None] = print) -> Path:
+    """Run (or finish) the generation job ``spec``; return the DATASET path."""
     manifest = _open_output(spec)
     spec.out.mkdir(parents=True, exist_ok=True)
     ds.remove_stale_temporaries(spec.out)
@@ -318,7 +318,7 @@ def generate(cfg: dict, log: Callable[[str], None] = print) -> Path:
     done = spec.n_parts - len(todo)
     if done:
         log(f"{spec.out}: resuming, {done} of {spec.n_parts} parts already complete")
-    ds.save_json_atomic(spec.out / ds.MANIFEST, manifest)
+    save_json_atomic(spec.out / ds.MANIFEST, manifest)
     from tqdm import tqdm
 
     started = time.perf_counter()
@@ -327,7 +327,7 @@ def generate(cfg: dict, log: Callable[[str], None] = print) -> Path:
                                      disable=None) as bar:
         for entry in ex.map_unordered(write_part, todo):
             manifest["parts"][ds.part_name(entry["part"])] = entry
-            ds.save_json_atomic(spec.out / ds.MANIFEST, manifest)
+            save_json_atomic(spec.out / ds.MANIFEST, manifest)
             bar.update(entry["records"])
     _finish(spec, manifest)
     elapsed = time.perf_counter() - started

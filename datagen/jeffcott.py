@@ -12,7 +12,7 @@ from dataclasses import dataclass, asdict
 import numba as nb
 import numpy as np
 
-from datagen.integrator import make_rk4
+from rubdx.datagen.integrator import make_rk4
 
 
 @dataclass(frozen=True)

@@ -24,7 +24,7 @@ import numba as nb
 import numpy as np
 from scipy.optimize import brentq
 
-from datagen.bearing import bearing_force, cage_speed_ratio
+from rubdx.datagen.bearing import bearing_force, cage_speed_ratio
 
 GRAVITY_M_S2 = 9.80665  # standard gravity (CGPM 1901)
 

@@ -15,10 +15,10 @@ from typing import Sequence
 import numba as nb
 import numpy as np
 
-from datagen.integrator import make_rk4
-from datagen.rig import (IX2_ACC, I_NBL, I_TH0, I_W, N_DOF, N_STATE, RigParams, linearized_matrices,
+from rubdx.datagen.integrator import make_rk4
+from rubdx.datagen.rig import (IX2_ACC, I_NBL, I_TH0, I_W, N_DOF, N_STATE, RigParams, linearized_matrices,
                          max_eigen_rate, parameter_vector, rig_rhs, static_equilibrium, steady_state_initial)
-from datagen.sensor import add_sensor, decimate, fir_half_length
+from rubdx.datagen.sensor import add_sensor, decimate, fir_half_length
 
 RK4_STABILITY_LIMIT = 2.78  # |lambda h| bound of classical RK4 on the imaginary axis (2*sqrt(2))
 STABILITY_MARGIN = 0.5  # use at most half of it, so accuracy rather than stability sets the step

@@ -20,10 +20,10 @@ import numba as nb
 import numpy as np
 import scipy.fft as sfft
 
-from features.synchronous import NAMES as SYNC_NAMES
-from features.synchronous import synchronous_features
+from rubdx.features.spectral import LOG_FLOOR_M_S2, cepstrum_from_rfft, hann_spectrum
+from rubdx.features.synchronous import NAMES as SYNC_NAMES
+from rubdx.features.synchronous import synchronous_features
 
-LOG_FLOOR_M_S2 = 1e-6  # floor of log amplitudes: three decades below the quietest sensor noise drawn
 
 
 @dataclass(frozen=True)
@@ -71,18 +71,6 @@ class FeatureSettings:
 
 def _order_tag(order: float) -> str:
     return f"{order:g}".replace(".", "p")
-
-
-def _hann_spectrum(x_fft: np.ndarray, n: int, n_bins: int | None = None) -> np.ndarray:
-    """Single-sided peak amplitude spectrum of the Hann-windowed signal from its plain rfft,
-    for the first ``n_bins`` bins (default all). Bin 0 and the last bin are left at 0."""
-    n_bins = x_fft.shape[1] if n_bins is None else min(n_bins, x_fft.shape[1])
-    xh = np.zeros((x_fft.shape[0], n_bins), dtype=x_fft.dtype)
-    stop = min(n_bins, x_fft.shape[1] - 1)
-    xh[:, 1:stop] = 0.5 * x_fft[:, 1:stop] - 0.25 * (x_fft[:, : stop - 1] + x_fft[:, 2: stop + 1])
-    out = np.abs(xh)
-    out *= 2.0 / (0.5 * n)  # 2 / sum(window); the periodic Hann window sums to n / 2
-    return out
 
 
 @nb.njit(cache=True, parallel=True)
@@ -198,7 +186,7 @@ def casing_features(signals: np.ndarray, fs_hz: float, speed_hz: np.ndarray, n_b
     bpf = blades * speed
     # lines are read up to the last BPF harmonic's upper sidebands and floor band
     f_top = float(np.max((s.bpf_harmonics * bpf + (s.n_sidebands + 2) * speed) * (1 + s.order_tolerance)))
-    spec = _hann_spectrum(X, n, int(f_top / df) + 4)
+    spec = hann_spectrum(X, n, int(f_top / df) + 4)
 
     def amp(freq: np.ndarray) -> np.ndarray:
         return line_amplitude(spec, df, freq, np.maximum(freq * s.order_tolerance, 1.5 * df))[0]
@@ -223,8 +211,7 @@ def casing_features(signals: np.ndarray, fs_hz: float, speed_hz: np.ndarray, n_b
               np.log10(b1 / np.maximum(floor, tiny))]
     # --- real cepstrum -------------------------------------------------------------------------
     mag = np.abs(X)
-    log_mag = np.log(mag + (1e-6 * mag.max(axis=1, keepdims=True) + 1e-30))
-    ceps = sfft.irfft(log_mag, n=n, axis=1, workers=s.workers)
+    ceps = cepstrum_from_rfft(X, n, workers=s.workers)
     # cepstral floor: mean and std over 2 ms .. T/2, above the region of the impulse shape
     region = ceps[:, int(0.002 * fs_hz): n // 2]
     c_mean = region.mean(axis=1)
@@ -270,7 +257,7 @@ def _envelope_features(X: np.ndarray, fs: float, n: int, speed: np.ndarray, bpf:
     env = np.abs(sfft.ifft(z, axis=1, workers=s.workers))
     env_fft = sfft.rfft(env - env.mean(axis=1, keepdims=True), axis=1, workers=s.workers)
     f_top = float(np.max(np.maximum(bpf, 2 * speed))) * (1 + 2 * s.order_tolerance)
-    env_spec = _hann_spectrum(env_fft, m, int(f_top / df) + 4)
+    env_spec = hann_spectrum(env_fft, m, int(f_top / df) + 4)
     env_df = df  # the envelope spans the same duration, so the same resolution
     mean_env = np.maximum(env.mean(axis=1), np.finfo(float).tiny)
     env_rate = m * df

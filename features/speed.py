@@ -21,7 +21,8 @@ import numpy as np
 import scipy.fft as sfft
 from scipy.ndimage import median_filter
 
-from features.extract import _hann_spectrum, line_amplitude
+from rubdx.features.extract import line_amplitude
+from rubdx.features.spectral import cepstrum_from_rfft, hann_spectrum
 
 THRESHOLD = 2.0  # a harmonic counts when it stands at twice the local floor (6 dB)
 REFINE_BAND = 0.025  # the refined line must lie within +-2.5 % of the comb's harmonic
@@ -45,7 +46,7 @@ def estimate_speed_hz(signals: np.ndarray, fs_hz: float, low_hz: float = 15.0, h
     if top_hz > fs_hz / 2 or low_hz >= high_hz:
         raise ValueError(f"cannot resolve speeds up to {high_hz} Hz with {n} samples at {fs_hz} Hz")
     X = sfft.rfft(x - x.mean(axis=1, keepdims=True), axis=1)
-    spec = _hann_spectrum(X, n, int(top_hz / df) + 4).astype(np.float64)
+    spec = hann_spectrum(X, n, int(top_hz / df) + 4).astype(np.float64)
     floor = median_filter(spec, size=(1, floor_bins), mode="nearest")
     tiny = np.finfo(float).tiny
     peak3 = np.maximum(np.maximum(spec[:, :-2], spec[:, 1:-1]), spec[:, 2:])
@@ -80,11 +81,22 @@ def estimate_speed_hz(signals: np.ndarray, fs_hz: float, low_hz: float = 15.0, h
 def _cepstral_shaft_hz(X: np.ndarray, fs_hz: float, low_hz: float, high_hz: float) -> np.ndarray:
     """1 / (quefrency of the strongest cepstral peak in [1/high, 1/low]) where it stands out, else NaN."""
     n = 2 * (X.shape[1] - 1)
-    mag = np.abs(X)
-    ceps = sfft.irfft(np.log(mag + 1e-6 * mag.max(axis=1, keepdims=True) + 1e-30), n=n, axis=1)
+    ceps = cepstrum_from_rfft(X, n)
     floor = ceps[:, int(0.002 * fs_hz): n // 2]
     z = (ceps - floor.mean(axis=1, keepdims=True)) / np.maximum(floor.std(axis=1, keepdims=True), 1e-30)
     lo, hi = int(np.floor(fs_hz / high_hz)), min(int(np.ceil(fs_hz / low_hz)), n // 2 - 1)
     k = lo + np.argmax(z[:, lo: hi + 1], axis=1)
     rows = np.arange(len(k))
     return np.where(z[rows, k] >= CEPS_Z_MIN, fs_hz / k, np.nan)
+
+
+def estimate_record_speed(windows: np.ndarray, fs_hz: float, search_hz: tuple[float, float]) -> float | None:
+    """The one rule for a recording's missing speed (Hz): the median of ``estimate_speed_hz`` over
+    its windows (rows, m/s^2 at ``fs_hz``), searched in ``search_hz``; None when no window gives one.
+    With a model the search range is its training domain's (``TrainingDomain.speed_search_hz``)."""
+    try:
+        est = estimate_speed_hz(windows, fs_hz, low_hz=search_hz[0], high_hz=search_hz[1])
+    except ValueError:  # too short to resolve the range
+        return None
+    est = est[np.isfinite(est)]
+    return float(np.median(est)) if est.size else None

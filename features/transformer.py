@@ -12,7 +12,7 @@ import pandas as pd
 from sklearn.base import BaseEstimator, TransformerMixin
 from sklearn.utils.validation import check_is_fitted
 
-from features.extract import FeatureSettings, casing_features
+from rubdx.features.extract import FeatureSettings, casing_features
 
 REQUIRED_COLUMNS = ("signal", "fs_hz", "speed_hz", "n_blades")
 

@@ -8,7 +8,7 @@ from sklearn.pipeline import Pipeline
 from sklearn.preprocessing import StandardScaler
 from sklearn.svm import SVC
 
-from features.transformer import CasingFeatures
+from rubdx.features.transformer import CasingFeatures
 
 # estimator name in conf/model -> (class, needs standardised inputs)
 ESTIMATORS = {

@@ -254,7 +254,7 @@ class Preprocessing:
         speed = np.asarray(speed_hz, dtype=float).copy()
         need = ~np.isfinite(speed) | (speed <= 0) if self.speed == "known" else np.ones(len(speed), bool)
         if self.order_tracking and need.any():
-            from features.speed import estimate_speed_hz
+            from rubdx.features.speed import estimate_speed_hz
 
             for i in np.flatnonzero(need):
                 speed[i] = float(estimate_speed_hz(np.asarray(signals[i], np.float32)[None], float(fs_hz[i]))[0])
@@ -279,7 +279,7 @@ class Preprocessing:
 # ----------------------------------------------------------------------------- noise
 def add_noise_frame(frame: pd.DataFrame, snr_db: float, seed: int) -> pd.DataFrame:
     """A copy of a model-input frame (column ``signal``) with noise at ``snr_db`` on every record."""
-    from datagen.sensor import add_noise_at_snr
+    from rubdx.datagen.sensor import add_noise_at_snr
 
     rng = np.random.default_rng(seed)
     out = frame.copy()
@@ -323,7 +323,7 @@ def build_flat_store(path, data, rows: pd.DataFrame, prep: Preprocessing, chunk:
     through a memory map; never all signals in memory)."""
     from pathlib import Path
 
-    from rubdx.dataset import save_json_atomic
+    from rubdx.atomic import save_json_atomic
 
     path = Path(path)
     fs = rows["fs_hz"].to_numpy(float)

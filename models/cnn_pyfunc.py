@@ -27,7 +27,7 @@ with warnings.catch_warnings():
         """Frame with columns signal, fs_hz, speed_hz, n_blades -> (n, 4) probabilities, CLASSES order."""
 
         def load_context(self, context) -> None:
-            from models.cnn import CNNPredictor
+            from rubdx.models.cnn import CNNPredictor
 
             with open(context.artifacts[SPEC]) as fh:
                 spec = json.load(fh)

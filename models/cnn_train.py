@@ -47,12 +47,15 @@ import numpy as np
 import torch
 from torch.utils.data import BatchSampler, DataLoader, RandomSampler
 
-from models import tracking
-from models.cnn import (Augment, CNNPredictor, DatasetStore, Preprocessing, WindowDataset, build_flat_store,
+from rubdx.models import tracking
+from rubdx.models.cnn import (Augment, CNNPredictor, DatasetStore, Preprocessing, WindowDataset, build_flat_store,
                         build_network, model_spec, n_parameters)
-from models.loading import MODEL_FORMAT
-from models.metrics import classification_metrics
-from models.splits import split_records
+from rubdx.atomic import write_atomic
+from rubdx.features.spectral import log_rms
+from rubdx.models.domain import TrainingDomain
+from rubdx.models.loading import MODEL_FORMAT
+from rubdx.models.metrics import classification_metrics
+from rubdx.models.splits import split_records
 from rubdx.classes import CLASSES
 from rubdx.dataset import Dataset, config_hash
 from rubdx.errors import ConfigError
@@ -117,9 +120,7 @@ def _set_rng_state(state: dict, g: torch.Generator) -> None:
 
 
 def _save_atomic(obj, path: Path) -> None:
-    tmp = path.with_name(f".{path.name}.tmp-{os.getpid()}")
-    torch.save(obj, tmp)
-    os.replace(tmp, path)
+    write_atomic(path, lambda tmp: torch.save(obj, tmp))
 
 
 def _scheduler(opt, t: dict, total_steps: int):
@@ -139,13 +140,9 @@ def predict_rows(predictor: CNNPredictor, data: Dataset, rows, chunk: int = 256)
 
 def record_log_rms(data: Dataset, rows, chunk: int = 256) -> np.ndarray:
     """log10 rms (mean removed) of each record, as the ``log_rms`` feature of the baselines."""
-    from features.extract import LOG_FLOOR_M_S2
-
     out = []
     for a in range(0, len(rows), chunk):
-        x = data.signals(rows.iloc[a:a + chunk]).astype(np.float64)
-        rms = np.sqrt(np.mean((x - x.mean(axis=1, keepdims=True)) ** 2, axis=1))
-        out.append(np.log10(np.maximum(rms, LOG_FLOOR_M_S2)))
+        out.append(log_rms(data.signals(rows.iloc[a:a + chunk]), axis=1))
     return np.concatenate(out) if out else np.zeros(0)
 
 
@@ -182,7 +179,6 @@ def train_cnn(cfg: dict) -> str:
         info = json.loads(run_file.read_text()) if run_file.is_file() else {}
         if info.get("model_uri"):
             print(f"{run_dir}: run already finished")
-            print(info["model_uri"])
             return info["model_uri"]
         print(f"{run_dir}: resuming after epoch {state['epoch']}")
     else:
@@ -297,12 +293,11 @@ def train_cnn(cfg: dict) -> str:
         uri = _log_model(predictor, spec, data, splits, model_cfg, run.info.run_id)
         info = json.loads(run_file.read_text())
         _save_json(run_file, {**info, "model_uri": uri})
-    print(uri)
     return uri
 
 
 def _save_json(path: Path, obj: dict) -> None:
-    from rubdx.dataset import save_json_atomic
+    from rubdx.atomic import save_json_atomic
 
     save_json_atomic(path, obj)
 
@@ -331,14 +326,14 @@ def _log_history(run_id: str, history: list[dict]) -> None:
 
 
 def _log_model(predictor: CNNPredictor, spec: dict, data: Dataset, splits: dict, model_cfg: dict, run_id: str) -> str:
-    from models import cnn_pyfunc
-    from models.train import training_domain
+    from rubdx.models import cnn_pyfunc
 
     train_rows = splits["train"]
     level = record_log_rms(data, train_rows)
+    domain = TrainingDomain.of_records(train_rows["speed_hz"].to_numpy(), train_rows["n_blades"].to_numpy(),
+                                       level, data.fs_hz, data.n_samples)
     metadata = {"rubdx_model_format": MODEL_FORMAT, "kind": "torch", "classes": list(CLASSES),
-                "model": model_cfg["name"],
-                "domain": training_domain(train_rows, level[:, None], ["log_rms"], data.fs_hz, data.n_samples),
+                "model": model_cfg["name"], "domain": domain.to_dict(),
                 "order_tracking": bool(spec["order_tracking"]["enabled"]), "window": spec["window"]}
     example = data.frame(train_rows.iloc[:1])
     example["signal"] = [np.asarray(s, dtype=np.float64) for s in example["signal"]]

@@ -8,12 +8,12 @@ import numpy as np
 import pandas as pd
 
 from rubdx.classes import CLASSES
+from rubdx.errors import ModelError
+from rubdx.models.domain import TrainingDomain
 
-MODEL_FORMAT = 2  # bump when what predict needs from a model changes (2: the TSA features)
-
-
-class ModelError(ValueError):
-    """A model URI that does not exist, or a model this rubdx cannot use."""
+# bump when what predict needs from a model changes (2: the TSA features; 3: one import namespace,
+# rubdx.features / rubdx.models, so a format-2 model's pickled type names no longer resolve)
+MODEL_FORMAT = 3
 
 
 @dataclass
@@ -22,6 +22,11 @@ class LoadedModel:
     kind: str
     metadata: dict
     estimator: object
+
+    @property
+    def domain(self) -> TrainingDomain:
+        """What the model was trained on (its metadata's ``domain``)."""
+        return TrainingDomain.from_dict(self.metadata["domain"])
 
     def predict_proba(self, frame: pd.DataFrame) -> np.ndarray:
         """(n, 4) probabilities in CLASSES order for a CasingFeatures-style frame."""
@@ -32,7 +37,7 @@ def load_model(uri: str, tracking: str | None = None) -> LoadedModel:
     """Resolve ``uri`` (runs:/, models:/ or a local directory) and check its rubdx format."""
     import mlflow
 
-    from models.tracking import tracking_uri
+    from rubdx.models.tracking import tracking_uri
 
     mlflow.set_tracking_uri(tracking_uri(tracking))
     if not uri.startswith(("runs:/", "models:/")) and not Path(uri).exists():
@@ -44,7 +49,8 @@ def load_model(uri: str, tracking: str | None = None) -> LoadedModel:
     meta = dict(info.metadata or {})
     fmt = meta.get("rubdx_model_format")
     if fmt != MODEL_FORMAT:
-        raise ModelError(f"model {uri!r}: rubdx model format {fmt!r}, this rubdx reads format {MODEL_FORMAT}")
+        raise ModelError(f"model {uri!r}: rubdx model format {fmt!r}, this rubdx reads format {MODEL_FORMAT} "
+                         "(retrain it with this rubdx: rubdx train data=DIR model=M)")
     if list(meta.get("classes", [])) != list(CLASSES):
         raise ModelError(f"model {uri!r}: class order {meta.get('classes')} differs from {list(CLASSES)}")
     kind = meta.get("kind")
@@ -55,7 +61,7 @@ def load_model(uri: str, tracking: str | None = None) -> LoadedModel:
     elif kind == "torch":
         import mlflow.pyfunc
 
-        # a pyfunc from code (models/cnn_pyfunc.py): weights read with torch.load(weights_only=True)
+        # a pyfunc from code (rubdx/models/cnn_pyfunc.py): weights read with torch.load(weights_only=True)
         est = mlflow.pyfunc.load_model(uri).unwrap_python_model()
     else:
         raise ModelError(f"model {uri!r}: unknown kind {kind!r}")

@@ -61,7 +61,7 @@ def log_evaluation(metrics: dict, prefix: str, title: str) -> None:
     """Metrics, the confusion matrix as a figure and the full metrics as JSON."""
     import matplotlib.pyplot as plt
 
-    from models.metrics import confusion_figure, scalar_metrics
+    from rubdx.models.metrics import confusion_figure, scalar_metrics
 
     mlflow.log_metrics(scalar_metrics(metrics, prefix))
     fig = confusion_figure(metrics["confusion_matrix"], title)

@@ -1,89 +1,110 @@
-"""``rubdx train`` and ``rubdx evaluate`` for the scikit-learn baselines (conf/train.yaml)."""
+"""Training and scoring of the scikit-learn baselines (``rubdx train``, ``rubdx evaluate``).
+
+The command layer (``rubdx.commands.train``) parses conf/train.yaml into ``TrainSettings`` and
+calls ``train_baseline``; the CNN has its own trainer (``rubdx.models.cnn_train``).
+"""
 from __future__ import annotations
 
+from dataclasses import dataclass
 from pathlib import Path
 
 import mlflow
 import numpy as np
 import pandas as pd
 
-from features.transformer import CasingFeatures
-from models import tracking
-from models.baselines import classifier_pipeline, full_pipeline, trusted_types
-from models.loading import MODEL_FORMAT, load_model
-from models.metrics import classification_metrics
-from models.splits import split_records
 from rubdx.classes import CLASSES
 from rubdx.dataset import Dataset
+from rubdx.features.transformer import CasingFeatures
+from rubdx.models import tracking
+from rubdx.models.baselines import classifier_pipeline, full_pipeline, trusted_types
+from rubdx.models.domain import TrainingDomain
+from rubdx.models.loading import MODEL_FORMAT, LoadedModel
+from rubdx.models.metrics import classification_metrics
+from rubdx.models.splits import split_records
 
 
-def training_domain(records: pd.DataFrame, features: np.ndarray, names: list[str], fs_hz: float,
-                    n_samples: int) -> dict:
-    """What the model saw: rate, length, speed range, blade counts, signal level range (log10 rms)."""
-    level = features[:, names.index("log_rms")]
-    return {"fs_hz": fs_hz, "n_samples": n_samples,
-            "speed_hz": [float(records["speed_hz"].min()), float(records["speed_hz"].max())],
-            "n_blades": sorted(int(b) for b in records["n_blades"].unique()),
-            "log_rms": [float(np.quantile(level, 0.005)), float(np.quantile(level, 0.995))]}
+@dataclass(frozen=True)
+class TrainSettings:
+    """One training run: data, split, model spec (conf/model), features, augmentation, tracking.
+
+    ``model`` is the conf/model mapping (name, kind, estimator, params...), ``features`` the
+    ``CasingFeatures`` keyword arguments, ``params`` the resolved config logged as the run's
+    parameters. ``noise_copies`` noisy copies of each training record at an SNR drawn from
+    ``noise_snr_db`` (dB re. the record's RMS).
+    """
+
+    data: Path
+    seed: int
+    val_fraction: float
+    test_fraction: float
+    model: dict
+    features: dict
+    noise_copies: int
+    noise_snr_db: tuple[float, float]
+    tracking_uri: str | None
+    experiment: str
+    run_name: str | None
+    params: dict
 
 
-def train(cfg: dict) -> str:
-    """Fit the baseline of ``cfg['model']`` on ``cfg['data']``; return (and print last) its URI."""
-    model_cfg = cfg["model"]
-    if model_cfg.get("kind") == "torch":
-        from models.cnn_train import train_cnn  # noqa: PLC0415 - torch only when asked for
+def baseline_domain(records: pd.DataFrame, features: np.ndarray, names: list[str], fs_hz: float,
+                    n_samples: int) -> TrainingDomain:
+    """The training domain of the baselines' training records (level: their ``log_rms`` feature)."""
+    return TrainingDomain.of_records(records["speed_hz"].to_numpy(), records["n_blades"].to_numpy(),
+                                     features[:, names.index("log_rms")], fs_hz, n_samples)
 
-        return train_cnn(cfg)
-    data = Dataset(cfg["data"])
-    seed = int(cfg["seed"])
-    splits = split_records(data.records, cfg["split"]["val_fraction"], cfg["split"]["test_fraction"], seed)
-    clf = classifier_pipeline(model_cfg, seed)  # validates the model config before any work
-    feats = CasingFeatures(**cfg["features"]).fit(data.frame(splits["train"].iloc[:1]))
+
+def train_baseline(s: TrainSettings) -> str:
+    """Fit the baseline ``s.model`` on ``s.data``, log one MLflow run; return the model URI."""
+    model_cfg = s.model
+    data = Dataset(s.data)
+    splits = split_records(data.records, s.val_fraction, s.test_fraction, s.seed)
+    clf = classifier_pipeline(model_cfg, s.seed)  # validates the model config before any work
+    feats = CasingFeatures(**s.features).fit(data.frame(splits["train"].iloc[:1]))
     names = list(feats.get_feature_names_out())
     F = {k: feats.transform(data.frame(rows)) for k, rows in splits.items() if len(rows)}
     y = {k: rows["label_id"].to_numpy() for k, rows in splits.items()}
-    F_fit, y_fit = _augmented(feats, data, splits["train"], F["train"], y["train"], cfg.get("augment") or {}, seed)
+    F_fit, y_fit = _augmented(feats, data, splits["train"], F["train"], y["train"], s.noise_copies,
+                              s.noise_snr_db, s.seed)
     clf.fit(F_fit, y_fit)
     pipe = full_pipeline(feats, clf)
 
-    tracking.start(cfg.get("tracking_uri"), cfg["experiment"])
-    run_name = cfg.get("run_name") or f"{model_cfg['name']} on {Path(cfg['data']).name}"
+    tracking.start(s.tracking_uri, s.experiment)
+    run_name = s.run_name or f"{model_cfg['name']} on {Path(s.data).name}"
     with mlflow.start_run(run_name=run_name) as run:
-        mlflow.log_params(tracking.flatten({k: v for k, v in cfg.items() if k != "data"}))
-        mlflow.log_params({"data": str(cfg["data"]), **{f"n_{k}": len(v) for k, v in splits.items()}})
+        mlflow.log_params(tracking.flatten({k: v for k, v in s.params.items() if k != "data"}))
+        mlflow.log_params({"data": str(s.data), **{f"n_{k}": len(v) for k, v in splits.items()}})
         tracking.log_dataset(data, "training")
         for part in ("val", "test"):
             if part in F:
                 m = classification_metrics(y[part], clf.predict_proba(F[part]))
                 tracking.log_evaluation(m, f"{part}_", f"{model_cfg['name']}: {part} split")
                 print(f"{part}: macro-F1 {m['macro_f1']:.4f}  accuracy {m['accuracy']:.4f}  (n={m['n']})")
-        _log_importances(clf, F.get("val", F["train"]), y["val"] if "val" in F else y["train"], names, seed)
+        _log_importances(clf, F.get("val", F["train"]), y["val"] if "val" in F else y["train"], names, s.seed)
         mlflow.log_text("\n".join(splits["test"]["record_id"]), "test_record_ids.txt")
+        domain = baseline_domain(splits["train"], F["train"], names, data.fs_hz, data.n_samples)
         metadata = {"rubdx_model_format": MODEL_FORMAT, "kind": "sklearn", "classes": list(CLASSES),
-                    "model": model_cfg["name"], "feature_settings": dict(cfg["features"]),
-                    "domain": training_domain(splits["train"], F["train"], names, data.fs_hz, data.n_samples)}
+                    "model": model_cfg["name"], "feature_settings": dict(s.features), "domain": domain.to_dict()}
         example = data.frame(splits["train"].iloc[:1])
-        example["signal"] = [np.asarray(s, dtype=np.float64) for s in example["signal"]]
+        example["signal"] = [np.asarray(v, dtype=np.float64) for v in example["signal"]]
         signature = mlflow.models.infer_signature(example, pipe.predict_proba(example))
         mlflow.sklearn.log_model(pipe, name="model", signature=signature, input_example=example,
                                  serialization_format="skops", skops_trusted_types=trusted_types(pipe),
                                  metadata=metadata, pip_requirements=runtime_requirements())
         uri = f"runs:/{run.info.run_id}/model"
-    print(uri)
     return uri
 
 
 def _augmented(feats: CasingFeatures, data: Dataset, rows: pd.DataFrame, F: np.ndarray, y: np.ndarray,
-               augment: dict, seed: int) -> tuple[np.ndarray, np.ndarray]:
-    """The training features plus ``augment.noise_copies`` noisy copies of every training record,
-    each with white noise at an SNR drawn uniformly from ``augment.noise_snr_db`` (dB re. the
-    record's RMS). Training side only: validation and test records are never augmented."""
-    from datagen.sensor import add_noise_at_snr
+               copies: int, snr_db: tuple[float, float], seed: int) -> tuple[np.ndarray, np.ndarray]:
+    """The training features plus ``copies`` noisy copies of every training record, each with
+    white noise at an SNR drawn uniformly from ``snr_db`` (dB re. the record's RMS). Training side
+    only: validation and test records are never augmented."""
+    from rubdx.datagen.sensor import add_noise_at_snr
 
-    copies = int(augment.get("noise_copies", 0))
     if copies <= 0:
         return F, y
-    lo, hi = augment["noise_snr_db"]
+    lo, hi = snr_db
     rng = np.random.default_rng([seed, 7])
     out_F, out_y = [F], [y]
     for _ in range(copies):
@@ -114,25 +135,17 @@ def _log_importances(clf, F: np.ndarray, y: np.ndarray, names: list[str], seed: 
     tracking.log_importances(names, res.importances_mean, "permutation importance (macro-F1 drop, val)")
 
 
-def evaluate(cfg: dict) -> dict:
-    """Score ``cfg['model']`` on every record of ``cfg['data']`` and log an MLflow run."""
-    model = load_model(str(cfg["model"]), cfg.get("tracking_uri"))
-    data = Dataset(cfg["data"])
+def evaluate_model(model: LoadedModel, data: Dataset, tracking_uri: str | None, experiment: str,
+                   run_name: str | None, model_uri: str) -> dict:
+    """Score ``model`` on every record of ``data``; log an MLflow run; return the metrics."""
     proba = predict_dataset(model, data)
     m = classification_metrics(data.records["label_id"].to_numpy(), proba)
-    tracking.start(cfg.get("tracking_uri"), cfg["experiment"])
-    run_name = cfg.get("run_name") or f"evaluate {model.metadata.get('model')} on {Path(cfg['data']).name}"
-    with mlflow.start_run(run_name=run_name):
-        mlflow.log_params({"model_uri": str(cfg["model"]), "data": str(cfg["data"])})
+    tracking.start(tracking_uri, experiment)
+    name = f"{model.metadata.get('model')} on {Path(data.root).name}"
+    with mlflow.start_run(run_name=run_name or f"evaluate {name}"):
+        mlflow.log_params({"model_uri": model_uri, "data": str(data.root)})
         tracking.log_dataset(data, "evaluation")
-        tracking.log_evaluation(m, "eval_", f"{model.metadata.get('model')} on {Path(cfg['data']).name}")
-    print(f"{'class':<12} {'precision':>9} {'recall':>7} {'f1':>7} {'n':>6}")
-    for c in CLASSES:
-        print(f"{c:<12} {m['precision_' + c]:9.4f} {m['recall_' + c]:7.4f} {m['f1_' + c]:7.4f} {m['support_' + c]:6d}")
-    print(f"macro-F1 {m['macro_f1']:.4f}  accuracy {m['accuracy']:.4f}  log-loss {m['log_loss']:.4f}")
-    print("confusion matrix (rows true, columns predicted, order " + ", ".join(CLASSES) + "):")
-    for row in m["confusion_matrix"]:
-        print("  " + " ".join(f"{v:5d}" for v in row))
+        tracking.log_evaluation(m, "eval_", name)
     return m
 
 

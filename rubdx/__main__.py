@@ -1,4 +1,4 @@
-"""`python -m rubdx` is the `rubdx` command."""
-from rubdx.cli import main
+"""``python -m rubdx``: the same as the ``rubdx`` console command."""
+from rubdx.commands.cli import main
 
 main()

@@ -1,4 +1,4 @@
-"""The DATASET layout of CONTRACT.md: atomic writers and readers shared by every stage.
+"""The DATASET layout (docs/contract.md, "Dataset layout"): its names, checks and reader.
 
 ```
 DATASET/
@@ -8,82 +8,31 @@ DATASET/
   signals/part-00000.npy   float32 (rows, n_samples) in m/s^2, plain .npy
   records/part-00000.parquet   the rows of records.parquet that belong to part 0 (for resuming)
 ```
-Every file is written under a temporary name in its final folder and renamed into place, so an
-interrupted writer never leaves a file that looks whole.
+Every file of it is written through ``rubdx.atomic`` (a temporary name in its final folder,
+renamed into place), so an interrupted writer never leaves a file that looks whole.
 """
 from __future__ import annotations
 
 import hashlib
 import json
-import os
 from pathlib import Path
-from typing import Any, Callable
+
 
 import numpy as np
 import pandas as pd
+
+from rubdx.atomic import TMP_MARK, json_default
+from rubdx.errors import DatasetError
 
 FORMAT_VERSION = 1
 MANIFEST = "manifest.json"
 RECORDS = "records.parquet"
 SIGNALS_DIR = "signals"
 PART_RECORDS_DIR = "records"
-TMP_MARK = ".tmp-"
-
-
-class DatasetError(ValueError):
-    """A DATASET directory that is missing, incomplete, of another format, or inconsistent."""
 
 
 def part_name(index: int) -> str:
     return f"part-{index:05d}"
-
-
-def _atomic(path: Path, write: Callable[[Path], None]) -> None:
-    """Write through ``write(tmp)`` to a temporary sibling, fsync it, then rename onto ``path``."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(f".{path.name}{TMP_MARK}{os.getpid()}")
-    try:
-        write(tmp)
-        with open(tmp, "rb+") as fh:
-            os.fsync(fh.fileno())
-        os.replace(tmp, path)
-    finally:
-        if tmp.exists():
-            tmp.unlink()
-
-
-def save_npy_atomic(path: Path, array: np.ndarray) -> None:
-    def write(tmp: Path) -> None:
-        with open(tmp, "wb") as fh:
-            np.save(fh, array, allow_pickle=False)
-
-    _atomic(path, write)
-
-
-def save_parquet_atomic(path: Path, frame: pd.DataFrame) -> None:
-    _atomic(path, lambda tmp: frame.to_parquet(tmp, index=False))
-
-
-def save_json_atomic(path: Path, obj: Any) -> None:
-    def write(tmp: Path) -> None:
-        tmp.write_text(json.dumps(obj, indent=2, sort_keys=True, default=_json_default) + "\n")
-
-    _atomic(path, write)
-
-
-def save_text_atomic(path: Path, text: str) -> None:
-    _atomic(path, lambda tmp: tmp.write_text(text))
-
-
-def _json_default(obj: Any) -> Any:
-    if isinstance(obj, (np.integer,)):
-        return int(obj)
-    if isinstance(obj, (np.floating,)):
-        return float(obj)
-    if isinstance(obj, np.ndarray):
-        return obj.tolist()
-    raise TypeError(f"not JSON serialisable: {type(obj).__name__}")
 
 
 def remove_stale_temporaries(root: Path) -> int:
@@ -105,7 +54,7 @@ def file_sha256(path: Path) -> str:
 
 def config_hash(config: dict) -> str:
     """Stable hash of a resolved config (sorted JSON)."""
-    return hashlib.sha256(json.dumps(config, sort_keys=True, default=_json_default).encode()).hexdigest()
+    return hashlib.sha256(json.dumps(config, sort_keys=True, default=json_default).encode()).hexdigest()
 
 
 def read_manifest(root: Path) -> dict:

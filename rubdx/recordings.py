@@ -1,4 +1,4 @@
-"""Recorded signals (CONTRACT.md "Recorded signals"): one casing-acceleration signal per file.
+"""Recorded signals (docs/contract.md, "Recorded signals"): one casing-acceleration signal per file.
 
 Formats, chosen by extension:
 
@@ -14,6 +14,9 @@ Formats, chosen by extension:
 Raw values are multiplied by ``scale`` into m/s^2. Every refused input raises ``RecordingError``
 naming the file. The metadata CSV (``read_metadata``) gives per file ``file``, ``fs_hz``,
 ``speed_hz`` or ``speed_rpm``, ``n_blades`` (default 12), ``channel`` and ``scale``.
+
+This module is longer than 400 lines for one reason: it is the one reader of every format above
+(each a short function with its own refusals), and the metadata CSV that selects among them.
 """
 from __future__ import annotations
 
@@ -29,20 +32,13 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-DEFAULT_N_BLADES = 12  # paper Sec. 4.1, CONTRACT.md
+from rubdx.errors import RecordingError
+
+DEFAULT_N_BLADES = 12  # paper Sec. 4.1; docs/contract.md
 MIN_SAMPLES = 2
 FS_RELATIVE_TOLERANCE = 1e-3  # a given fs_hz may differ this much from the file's own
 EXTENSIONS = (".csv", ".txt", ".parquet", ".npy", ".wav", ".mat", ".tdms")
 _NAN_WORDS = {"nan", "-nan", "+nan", "inf", "-inf", "+inf", "infinity", "-infinity", "+infinity"}
-
-
-class RecordingError(ValueError):
-    """A recording (or metadata) file that cannot be read as one signal; the message names it."""
-
-    def __init__(self, path: Path | str, reason: str):
-        self.path = Path(path)
-        self.reason = reason
-        super().__init__(f"{path}: {reason}")
 
 
 @dataclass(frozen=True)

@@ -21,8 +21,8 @@ def rig_cfg() -> dict:
 @pytest.fixture(scope="session")
 def train_dataset(tmp_path_factory) -> Path:
     """A small labelled DATASET (12 records per class, 1 s) shared by the training tests."""
-    from datagen.generate import generate
-    from rubdx.cli import compose
+    from rubdx.commands.generate import generate
+    from rubdx.commands.cli import compose
 
     out = tmp_path_factory.mktemp("data") / "train"
     return generate(compose("generate", [f"out={out}", "n_per_class=12", "duration_s=1.0", "seed=3",
@@ -32,8 +32,8 @@ def train_dataset(tmp_path_factory) -> Path:
 @pytest.fixture(scope="session")
 def other_seed_dataset(tmp_path_factory) -> Path:
     """Records of the same distribution drawn with another seed (a test set no model saw)."""
-    from datagen.generate import generate
-    from rubdx.cli import compose
+    from rubdx.commands.generate import generate
+    from rubdx.commands.cli import compose
 
     out = tmp_path_factory.mktemp("data") / "other"
     return generate(compose("generate", [f"out={out}", "n_per_class=6", "duration_s=1.0", "seed=4",

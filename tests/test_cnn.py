@@ -10,12 +10,13 @@ import numpy as np
 import pytest
 import torch
 
-from models.cnn import (Augment, CNNPredictor, DatasetStore, WDCNN, WindowDataset, build_network,
+from rubdx.models.cnn import (Augment, CNNPredictor, DatasetStore, WDCNN, WindowDataset, build_network,
                         fft_resample, model_spec, n_parameters, order_track, window_offsets)
-from models.cnn_train import TrainingHalted, train_cnn
-from models.metrics import classification_metrics
+from rubdx.models.cnn_train import TrainingHalted, train_cnn
+from rubdx.models.domain import TrainingDomain
+from rubdx.models.metrics import classification_metrics
 from rubdx.classes import CLASSES
-from rubdx.cli import compose
+from rubdx.commands.cli import compose
 from rubdx.dataset import Dataset
 
 # Smoke bar: trained on 160 records of 0.5 s (40 per class, seed 0; 20 epochs) and tested on 32
@@ -27,7 +28,7 @@ SMOKE_BAR = 0.62
 
 
 def _generate(path: Path, n_per_class: int, seed: int) -> Path:
-    from datagen.generate import generate
+    from rubdx.commands.generate import generate
 
     generate(compose("generate", [f"out={path}", f"n_per_class={n_per_class}", "duration_s=0.5",
                                   "records_per_part=8", f"seed={seed}"]), log=lambda _: None)
@@ -96,7 +97,7 @@ def test_fft_resample_and_order_tracking():
 
 
 def test_add_noise_at_snr():
-    from datagen.sensor import add_noise_at_snr
+    from rubdx.datagen.sensor import add_noise_at_snr
 
     rng = np.random.default_rng(0)
     x = np.sin(np.linspace(0, 400, 50000)).astype(np.float32)[None].repeat(3, 0) * np.array([[0.1], [1.0], [10.0]])
@@ -220,8 +221,8 @@ def test_resume_equals_unbroken(tiny, work, unbroken):
 
 
 def test_mlflow_model_loads_and_evaluates(tiny, work, unbroken):
-    from models.loading import MODEL_FORMAT, load_model
-    from models.train import evaluate, training_domain
+    from rubdx.models.loading import MODEL_FORMAT, load_model
+    from rubdx.commands.evaluate import evaluate
 
     cfg, uri = unbroken
     assert uri.startswith("runs:/") and uri.endswith("/model")
@@ -230,8 +231,9 @@ def test_mlflow_model_loads_and_evaluates(tiny, work, unbroken):
     assert meta["kind"] == "torch" and meta["model"] == "cnn1d" and meta["rubdx_model_format"] == MODEL_FORMAT
     assert meta["classes"] == list(CLASSES)
     data = Dataset(tiny)
-    ref = training_domain(data.records, np.zeros((len(data.records), 1)), ["log_rms"], data.fs_hz, data.n_samples)
-    assert set(meta["domain"]) == set(ref)
+    ref = TrainingDomain.of_records(data.records["speed_hz"], data.records["n_blades"], np.zeros(len(data.records)),
+                                    data.fs_hz, data.n_samples)
+    assert set(meta["domain"]) == set(ref.to_dict())
     frame = data.frame(data.records.iloc[:5])
     p = model.predict_proba(frame)
     assert p.shape == (5, 4) and np.allclose(p.sum(axis=1), 1.0) and np.all(p >= 0)
@@ -260,7 +262,7 @@ def test_mlflow_model_loads_and_evaluates(tiny, work, unbroken):
 def test_order_tracking_trains_and_predicts(tiny, work):
     cfg = _cfg(tiny, work, "orders", "model.training.epochs=1", "model.order_tracking.enabled=true", "model.threads=1")
     uri = train_cnn(cfg)
-    from models.loading import load_model
+    from rubdx.models.loading import load_model
 
     data = Dataset(tiny)
     frame = data.frame(data.records.iloc[:3])
@@ -280,7 +282,7 @@ def test_smoke_macro_f1(work):
     cfg = _cfg(train, work, "smoke", "model.training.epochs=20", "split.val_fraction=0.2", "split.test_fraction=0.2",
                "model.threads=1")
     uri = train_cnn(cfg)
-    from models.loading import load_model
+    from rubdx.models.loading import load_model
 
     data = Dataset(test)
     m = classification_metrics(data.records["label_id"].to_numpy(),

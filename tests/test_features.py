@@ -7,11 +7,11 @@ import pytest
 from sklearn.pipeline import Pipeline
 from sklearn.preprocessing import StandardScaler
 
-from datagen.rig import rig_params
-from datagen.simulate import simulate_rig
-from features.extract import FeatureSettings, casing_features, line_amplitude
-from features.speed import estimate_speed_hz
-from features.transformer import CasingFeatures
+from rubdx.datagen.rig import rig_params
+from rubdx.datagen.simulate import simulate_rig
+from rubdx.features.extract import FeatureSettings, casing_features, line_amplitude
+from rubdx.features.speed import estimate_speed_hz
+from rubdx.features.transformer import CasingFeatures
 from rubdx.dataset import Dataset
 
 NAMES = FeatureSettings().names()
@@ -167,7 +167,7 @@ def test_synchronous_average_counts_the_touching_blades_under_noise() -> None:
     record's falls to nearly Gaussian, and the synchronous share of the band is the signal's share."""
     fs, n, f_r = 20480.0, 20480, 35.0
     clean = _blade_bursts(fs, n, f_r, 12, [0, 4, 5])
-    from datagen.sensor import add_noise_at_snr
+    from rubdx.datagen.sensor import add_noise_at_snr
 
     noisy = add_noise_at_snr(clean[None], -5.0, np.random.default_rng(4))[0].astype(np.float64)
     f_clean = dict(zip(NAMES, casing_features(clean[None], fs, [f_r], [12])[0]))

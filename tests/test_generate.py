@@ -13,9 +13,9 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from datagen.generate import generate
+from rubdx.commands.generate import generate
 from rubdx.classes import CLASSES, label_of
-from rubdx.cli import compose
+from rubdx.commands.cli import compose
 from rubdx.dataset import Dataset
 
 RUBDX = [sys.executable, "-m", "rubdx"]

@@ -4,7 +4,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from datagen.jeffcott import (JeffcottDimensional, JeffcottParams, integrate_dimensional,
+from rubdx.datagen.jeffcott import (JeffcottDimensional, JeffcottParams, integrate_dimensional,
                               simulate_jeffcott, steady_state_amplitude_phase)
 from tests.conftest import load_conf
 

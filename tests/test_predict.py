@@ -12,10 +12,12 @@ import scipy.io
 import scipy.io.wavfile
 from nptdms import ChannelObject, TdmsWriter
 
-from models.predict import COLUMNS, predict
-from models.train import evaluate, train
+from rubdx.commands.evaluate import evaluate
+from rubdx.commands.predict import predict
+from rubdx.commands.train import train
+from rubdx.models.predict import COLUMNS
 from rubdx.classes import CLASSES
-from rubdx.cli import compose
+from rubdx.commands.cli import compose
 from rubdx.dataset import Dataset
 
 RUBDX = [sys.executable, "-m", "rubdx"]
@@ -194,10 +196,10 @@ def test_another_sampling_rate_is_resampled(model_uri, store, other_seed_dataset
 def test_dataset_rows_with_speeds_estimated_from_the_signal(model_uri, store, other_seed_dataset) -> None:
     """What the evaluation protocol's "speed estimated" condition feeds `predict`: the records
     without their speed, read back from the signal to within 0.5 % for most of them."""
-    from models.loading import load_model
-    from models.predict import prepare_dataset_rows
+    from rubdx.models.loading import load_model
+    from rubdx.models.predict import prepare_dataset_rows
 
-    domain = load_model(model_uri, store).metadata["domain"]
+    domain = load_model(model_uri, store).domain
     rows = prepare_dataset_rows(other_seed_dataset, domain, speed="estimated")
     true = Dataset(other_seed_dataset).records["speed_hz"].to_numpy()
     got = np.array([p.speed_hz for p in rows])

@@ -10,7 +10,8 @@ import pytest
 import scipy.io
 import scipy.io.wavfile
 
-from rubdx.recordings import (RecordingError, meta_for, read_meta_recording,
+from rubdx.errors import RecordingError
+from rubdx.recordings import (meta_for, read_meta_recording,
                               read_metadata, read_recording)
 
 FS = 5000.0

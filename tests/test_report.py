@@ -11,10 +11,11 @@ import pytest
 import scipy.io.wavfile
 from matplotlib.lines import Line2D
 
-import rubdx.cli
-from datagen.generate import generate
+import rubdx.commands.cli
+from rubdx.errors import UsageError
+from rubdx.commands.generate import generate
 from rubdx.dataset import Dataset
-from rubdx.report import (DYNAMICS_FILE, FIGURE_FILES, FigureSettings, ReportInput,
+from rubdx.commands.report import (DYNAMICS_FILE, FIGURE_FILES, FigureSettings, ReportInput,
                           load_input, marker_frequencies, plot_cepstrum, plot_spectrum, report,
                           resimulate)
 
@@ -25,13 +26,13 @@ PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
 @pytest.fixture(scope="module")
 def tiny_dataset(tmp_path_factory) -> Path:
     out = tmp_path_factory.mktemp("ds") / "tiny"
-    cfg = rubdx.cli.compose("generate", [f"out={out}", "n_per_class=1", "duration_s=0.25", "records_per_part=4"])
+    cfg = rubdx.commands.cli.compose("generate", [f"out={out}", "n_per_class=1", "duration_s=0.25", "records_per_part=4"])
     generate(cfg, log=lambda _: None)
     return out
 
 
 def _report_cfg(*overrides: str) -> dict:
-    return rubdx.cli.compose("report", list(overrides))
+    return rubdx.commands.cli.compose("report", list(overrides))
 
 
 def _referenced_files(index: Path) -> list[str]:
@@ -118,9 +119,9 @@ def test_report_takes_the_first_record_and_refuses_unknown_ones(tiny_dataset: Pa
     first = Dataset(tiny_dataset).records.iloc[0]
     assert f"record {first['record_id']}" in inp.title
     assert inp.speed_hz == first["speed_hz"] and inp.n_blades == first["n_blades"]
-    with pytest.raises(rubdx.cli.UsageError, match="no such record"):
+    with pytest.raises(UsageError, match="no such record"):
         load_input({"input": str(tiny_dataset), "record": "nope"})
-    with pytest.raises(rubdx.cli.UsageError, match="meta="):
+    with pytest.raises(UsageError, match="meta="):
         load_input({"input": str(tiny_dataset), "meta": str(tmp_path / "m.csv")})
 
 
@@ -179,8 +180,8 @@ def test_cli_refuses_bad_input_with_exit_code_2(tmp_path: Path) -> None:
 
 
 def test_report_with_a_model_shows_its_prediction(train_dataset: Path, tmp_path: Path) -> None:
-    from models.train import train
-    from rubdx.cli import compose
+    from rubdx.commands.train import train
+    from rubdx.commands.cli import compose
     from rubdx.dataset import Dataset
 
     store = f"sqlite:///{tmp_path / 'mlflow.db'}"

@@ -4,9 +4,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from datagen.rig import natural_frequencies_hz, rig_params
-from datagen.simulate import SimulationDiverged, simulate_rig
-from features.spectral import amplitude_spectrum, band_max, band_median, real_cepstrum
+from rubdx.datagen.rig import natural_frequencies_hz, rig_params
+from rubdx.datagen.simulate import SimulationDiverged, simulate_rig
+from rubdx.features.spectral import amplitude_spectrum, band_max, band_median, real_cepstrum
 
 FS = 20480.0
 SHAFT_HZ = 35.0  # paper Sec. 4.2

@@ -14,10 +14,12 @@ import numpy as np
 import pytest
 from mlflow.tracking import MlflowClient
 
-from models.loading import ModelError, load_model
-from models.train import evaluate, predict_dataset, train
+from rubdx.models.loading import ModelError, load_model
+from rubdx.commands.evaluate import evaluate
+from rubdx.commands.train import train
+from rubdx.models.train import predict_dataset
 from rubdx.classes import CLASSES
-from rubdx.cli import compose
+from rubdx.commands.cli import compose
 from rubdx.dataset import Dataset
 
 RUBDX = [sys.executable, "-m", "rubdx"]
@@ -107,13 +109,18 @@ def test_cli_train_prints_the_model_uri_last(train_dataset, tmp_path) -> None:
     assert (tmp_path / "mlflow.db").is_file()  # the default store: mlflow.db where rubdx started
 
 
-def test_missing_model_fails_at_once(store, tmp_path) -> None:
+def test_missing_model_fails_at_once(store, tmp_path, train_dataset) -> None:
     with pytest.raises(ModelError, match="no such"):
         load_model(str(tmp_path / "nope"), store)
-    res = subprocess.run([*RUBDX, "evaluate", "model=runs:/0123456789abcdef/model", f"data={tmp_path}",
+    res = subprocess.run([*RUBDX, "evaluate", "model=runs:/0123456789abcdef/model", f"data={train_dataset}",
                           f"tracking_uri={store}", f"hydra.run.dir={tmp_path / 'h'}"],
                          capture_output=True, text=True, timeout=120)
     assert res.returncode == 2 and "cannot be found" in res.stderr
+    # a directory that is no DATASET is refused before any model is looked up
+    res = subprocess.run([*RUBDX, "evaluate", "model=runs:/0123456789abcdef/model", f"data={tmp_path}",
+                          f"tracking_uri={store}", f"hydra.run.dir={tmp_path / 'h'}"],
+                         capture_output=True, text=True, timeout=120)
+    assert res.returncode == 2 and "no manifest.json" in res.stderr and "cannot be found" not in res.stderr
 
 
 def _free_port() -> int:
@@ -163,22 +170,22 @@ def test_training_against_a_real_mlflow_server(train_dataset, mlflow_server) -> 
 
 
 def test_noise_augmentation_adds_noisy_copies_of_training_records_only(train_dataset) -> None:
-    from features.transformer import CasingFeatures
-    from models.train import _augmented
+    from rubdx.features.transformer import CasingFeatures
+    from rubdx.models.train import _augmented
 
     data = Dataset(train_dataset)
     rows = data.records.iloc[:8]
     feats = CasingFeatures().fit(data.frame(rows))
     F = feats.transform(data.frame(rows))
     y = rows["label_id"].to_numpy()
-    F2, y2 = _augmented(feats, data, rows, F, y, {"noise_copies": 2, "noise_snr_db": [0.0, 0.0]}, seed=0)
+    F2, y2 = _augmented(feats, data, rows, F, y, 2, (0.0, 0.0), seed=0)
     assert F2.shape == (24, F.shape[1]) and list(y2) == list(y) * 3
     np.testing.assert_array_equal(F2[:8], F)
     names = list(feats.get_feature_names_out())
     rms = names.index("log_rms")
     # noise at 0 dB doubles the power: log10 rms rises by log10(sqrt(2)) = 0.15
     np.testing.assert_allclose(F2[8:16, rms] - F[:, rms], np.log10(np.sqrt(2)), atol=0.03)
-    assert _augmented(feats, data, rows, F, y, {}, seed=0)[0] is F
+    assert _augmented(feats, data, rows, F, y, 0, (0.0, 0.0), seed=0)[0] is F
 
 
 def test_a_model_of_another_rubdx_format_is_refused(store, tmp_path) -> None:

@@ -23,7 +23,6 @@ from __future__ import annotations
 import html
 import io
 import math
-import os
 from dataclasses import dataclass, field, fields
 from pathlib import Path
 from typing import Any
@@ -36,12 +35,11 @@ import numpy as np  # noqa: E402
 from matplotlib.figure import Figure  # noqa: E402
 from scipy.signal import correlate, spectrogram  # noqa: E402
 
-from datagen.draw import ConfigError  # noqa: E402
-from features.spectral import amplitude_spectrum, real_cepstrum  # noqa: E402
 from rubdx import dataset as ds  # noqa: E402
-from rubdx.cli import UsageError  # noqa: E402
-from rubdx.recordings import (DEFAULT_N_BLADES, RecordingError,  # noqa: E402
-                              meta_for, read_metadata, read_recording)
+from rubdx.atomic import save_bytes_atomic, save_text_atomic  # noqa: E402
+from rubdx.errors import ConfigError, DatasetError, RecordingError, UsageError  # noqa: E402
+from rubdx.features.spectral import amplitude_spectrum, real_cepstrum  # noqa: E402
+from rubdx.recordings import DEFAULT_N_BLADES, meta_for, read_metadata, read_recording  # noqa: E402
 
 MIN_REPORT_SAMPLES = 64
 FIGURE_FILES = ("waveform.png", "spectrum.png", "cepstrum.png", "spectrogram.png", "autocorrelation.png")
@@ -389,20 +387,6 @@ def plot_dynamics(disp_m: np.ndarray, fs_hz: float, speed_hz: float, clearance_m
 
 # --- writing ------------------------------------------------------------------------------------
 
-def _write_bytes_atomic(path: Path, data: bytes) -> None:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(f".{path.name}{ds.TMP_MARK}{os.getpid()}")
-    try:
-        with open(tmp, "wb") as fh:
-            fh.write(data)
-            fh.flush()
-            os.fsync(fh.fileno())
-        os.replace(tmp, path)
-    finally:
-        if tmp.exists():
-            tmp.unlink()
-
-
 def save_figure(fig: Figure, path: Path, dpi: int) -> None:
     """Render ``fig`` to PNG at ``dpi`` and write it atomically; closes the figure."""
     buf = io.BytesIO()
@@ -410,7 +394,7 @@ def save_figure(fig: Figure, path: Path, dpi: int) -> None:
         fig.savefig(buf, format="png", dpi=dpi)
     finally:
         plt.close(fig)
-    _write_bytes_atomic(Path(path), buf.getvalue())
+    save_bytes_atomic(Path(path), buf.getvalue())
 
 
 # --- inputs -------------------------------------------------------------------------------------
@@ -461,7 +445,7 @@ def _dataset_input(root: Path, record: str | None, cfg: dict) -> ReportInput:
     data = ds.Dataset(root)
     records = data.records
     if records.empty:
-        raise ds.DatasetError(f"{root}: the dataset has no records")
+        raise DatasetError(f"{root}: the dataset has no records")
     if record is None:
         row = records.iloc[0]
     else:
@@ -537,19 +521,19 @@ def resimulate(inp: ReportInput):
     """Re-run the simulator for a DATASET record from its records.parquet row (``RigParams``
     fields, fs_hz, duration_s, noise_seed) and the manifest's transient_s and oversample; returns
     the ``RigBatchResult`` with the disk displacement."""
-    from datagen.rig import RigParams, rig_params
-    from datagen.simulate import simulate_rig
+    from rubdx.datagen.rig import RigParams, rig_params
+    from rubdx.datagen.simulate import simulate_rig
 
     row = inp.parameters
     names = [f.name for f in fields(RigParams)]
     missing = [n for n in names + ["noise_seed", "duration_s"] if n not in row]
     if missing:
-        raise ds.DatasetError(f"records.parquet lacks column(s) {missing}; cannot re-simulate the record")
+        raise DatasetError(f"records.parquet lacks column(s) {missing}; cannot re-simulate the record")
     config = inp.dataset.manifest.get("config", {})
     try:
         params = rig_params({n: row[n] for n in names})
     except ValueError as exc:
-        raise ds.DatasetError(f"record {row.get('record_id')}: {exc}") from None
+        raise DatasetError(f"record {row.get('record_id')}: {exc}") from None
     return simulate_rig([params], fs_hz=float(row["fs_hz"]), duration_s=float(row["duration_s"]),
                         transient_s=float(config.get("transient_s", 0.5)),
                         oversample=int(config.get("oversample", 4)),
@@ -621,7 +605,7 @@ class SpeedReading:
 def speed_from_signal(x: np.ndarray, fs_hz: float, low_hz: float, high_hz: float) -> SpeedReading | None:
     """Shaft speed (Hz) estimated from the signal in [low_hz, high_hz] by the harmonic comb of
     ``features.speed.estimate_speed_hz``; None when the record is too short or shows no line."""
-    from features.speed import estimate_speed_hz
+    from rubdx.features.speed import estimate_speed_hz
 
     try:
         speed = float(estimate_speed_hz(x, fs_hz, low_hz=low_hz, high_hz=high_hz)[0])
@@ -629,7 +613,7 @@ def speed_from_signal(x: np.ndarray, fs_hz: float, low_hz: float, high_hz: float
         return None
     if not np.isfinite(speed):
         return None
-    return SpeedReading(speed, "harmonic comb", "features.speed.estimate_speed_hz")
+    return SpeedReading(speed, "harmonic comb", "rubdx.features.speed.estimate_speed_hz")
 
 
 def _speed(inp: ReportInput, settings: FigureSettings, notes: list[str]) -> tuple[float, list[tuple[str, str]]]:
@@ -653,13 +637,14 @@ def _speed(inp: ReportInput, settings: FigureSettings, notes: list[str]) -> tupl
 def prediction_rows(model, inp: ReportInput, speed: float, cfg: dict, notes: list[str]) -> list[tuple[str, str]]:
     """The model's label, class probabilities and out-of-domain flags for this signal, as table
     rows (the same preparation and aggregation as ``rubdx predict``)."""
-    from models.predict import Prepared, classify, fit_to_model
     from rubdx.classes import CLASSES
+    from rubdx.commands.predict import margins
+    from rubdx.models.predict import Prepared, classify, fit_to_model
 
     source = inp.speed_source or "estimated"
     prep = fit_to_model(Prepared(file=inp.title, speed_hz=speed, speed_source=source, n_blades=inp.n_blades),
-                        inp.samples, inp.fs_hz, model.metadata["domain"])
-    row = classify(model, [prep], cfg).iloc[0]
+                        inp.samples, inp.fs_hz, model.domain)
+    row = classify(model, [prep], margins(cfg)).iloc[0]
     rows = [("model", str(cfg["model"]))]
     if row["status"] != "ok":
         notes.append(f"The model could not classify this signal: {row['error']}")
@@ -688,7 +673,7 @@ def report(cfg: dict) -> Path:
     notes: list[str] = []
     model = None
     if cfg.get("model") is not None:  # loaded before any figure is drawn: a bad URI fails at once
-        from models.loading import load_model
+        from rubdx.models.loading import load_model
 
         model = load_model(str(cfg["model"]), cfg.get("tracking_uri"))
     speed, speed_rows = _speed(inp, settings, notes)
@@ -725,6 +710,6 @@ def report(cfg: dict) -> Path:
         table += prediction_rows(model, inp, speed, cfg, notes)
     page = render_html(inp.title, table, notes, figures, inp.parameters or None)
     index = out / "index.html"
-    ds.save_text_atomic(index, page)
+    save_text_atomic(index, page)
     print(index)
     return index

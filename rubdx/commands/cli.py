@@ -1,9 +1,10 @@
 """The ``rubdx`` console command: one hydra application per subcommand, all over ``conf/``.
 
-``rubdx SUBCOMMAND [key=value ...] [-m] [--help] [--cfg job]``: the subcommand picks the config
-``conf/SUBCOMMAND.yaml`` and the function that runs it; everything after it is hydra's. The
-functions live with the stage they drive (``datagen.generate.generate`` for ``generate``...) and
-take a plain resolved dict, so tests call them without a command line.
+``rubdx SUBCOMMAND [key=value ...] [-m] [--help] [--cfg job]``: the subcommand picks its config
+(``conf/SUBCOMMAND.yaml``, or ``conf/apply/SUBCOMMAND.yaml`` for the commands that take
+``model=URI``) and the function of ``rubdx.commands.SUBCOMMAND`` that runs it; everything after it
+is hydra's. Those functions take the plain resolved dict, so tests call them without a command
+line (``compose`` gives the dict the command line would).
 
 Exit codes: 0 done, 2 bad usage or a config refused before any work, 1 a failure while working
 (predict adds 3: some files failed, the others written).
@@ -15,18 +16,18 @@ import sys
 from pathlib import Path
 from typing import Callable
 
-CONF_DIR = Path(__file__).resolve().parents[1] / "conf"
+CONF_DIR = Path(__file__).resolve().parents[2] / "conf"  # the checkout's conf/ (editable install)
 # Commands that take `model=URI` read their config from conf/apply, where no `model` config group
 # is in hydra's search path (in conf/, `model=` selects the group conf/model of `rubdx train`).
 APPLY_COMMANDS = {"evaluate", "predict", "report"}
 
 # subcommand -> "module:function" taking the resolved config dict
 COMMANDS: dict[str, str] = {
-    "generate": "datagen.generate:generate",
-    "train": "models.train:train",
-    "evaluate": "models.train:evaluate",
-    "predict": "models.predict:predict",
-    "report": "rubdx.report:report",
+    "generate": "rubdx.commands.generate:generate",
+    "train": "rubdx.commands.train:train",
+    "evaluate": "rubdx.commands.evaluate:evaluate",
+    "predict": "rubdx.commands.predict:predict",
+    "report": "rubdx.commands.report:report",
 }
 
 USAGE = """usage: rubdx SUBCOMMAND [key=value ...] [-m] [--help] [--cfg job]
@@ -38,13 +39,9 @@ subcommands:
   predict    classify recordings: rubdx predict model=URI input=PATH [meta=CSV] out=FILE
   report     the paper's figures, PNGs + HTML: rubdx report input=PATH [record=ID] [meta=CSV] [model=URI] out=DIR
 
-Each subcommand is a hydra application over conf/SUBCOMMAND.yaml; `rubdx SUBCOMMAND --help`
-lists its config groups and keys.
+Each subcommand is a hydra application over conf/SUBCOMMAND.yaml (evaluate, predict and report:
+conf/apply/SUBCOMMAND.yaml); `rubdx SUBCOMMAND --help` lists its config groups and keys.
 """
-
-
-class UsageError(Exception):
-    """Refused input: printed as one line and exit code 2."""
 
 
 def _load(target: str) -> Callable[[dict], object]:
@@ -56,16 +53,16 @@ def _run_task(sub: str, cfg) -> None:
     """Hydra task body: resolve the config, run the stage, map refusals to exit code 2."""
     from omegaconf import OmegaConf
 
-    from models.loading import ModelError
-    from rubdx.dataset import DatasetError
-    from rubdx.errors import ConfigError
+    from rubdx.errors import REFUSALS
 
     plain = OmegaConf.to_container(cfg, resolve=True, throw_on_missing=False)
     try:
-        _load(COMMANDS[sub])(plain)
-    except (ConfigError, DatasetError, ModelError, UsageError) as exc:
+        result = _load(COMMANDS[sub])(plain)
+    except REFUSALS as exc:
         print(f"rubdx {sub}: error: {exc}", file=sys.stderr)
         raise SystemExit(2) from None
+    if isinstance(result, int) and not isinstance(result, bool) and result:
+        raise SystemExit(result)  # a command that returns its exit code (predict: 3)
 
 
 def config_dir(sub: str) -> Path:

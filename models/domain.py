@@ -1,0 +1,75 @@
+"""The training domain: what a model saw, written by training and read by predict and report.
+
+A recording outside it (another sampling rate, blade count, speed or level) is still classified,
+but its row is flagged ``out_of_domain`` with the reasons. The same ranges drive the one rule for
+estimating a missing shaft speed (``speed_search_hz``).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from rubdx.features.spectral import log_rms
+
+SPEED_SEARCH_WIDEN = (0.75, 1.25)  # a missing speed is searched from 0.75x the lowest to 1.25x the highest trained
+
+
+@dataclass(frozen=True)
+class TrainingDomain:
+    """fs_hz (Hz) and n_samples of the training records, their speed range (Hz), blade counts and
+    signal level range (log10 RMS in m/s^2, 0.5 % and 99.5 % quantiles, ``features.spectral.log_rms``)."""
+
+    fs_hz: float
+    n_samples: int
+    speed_hz: tuple[float, float]
+    n_blades: tuple[int, ...]
+    log_rms: tuple[float, float]
+
+    @staticmethod
+    def of_records(speed_hz: np.ndarray, n_blades: np.ndarray, level: np.ndarray, fs_hz: float,
+                   n_samples: int) -> "TrainingDomain":
+        """The domain of training records with these speeds, blade counts and log10-RMS levels."""
+        return TrainingDomain(float(fs_hz), int(n_samples), (float(np.min(speed_hz)), float(np.max(speed_hz))),
+                              tuple(sorted(int(b) for b in np.unique(n_blades))),
+                              (float(np.quantile(level, 0.005)), float(np.quantile(level, 0.995))))
+
+    def to_dict(self) -> dict:
+        """JSON form, as stored in the model's metadata (``domain``)."""
+        return {"fs_hz": self.fs_hz, "n_samples": self.n_samples, "speed_hz": list(self.speed_hz),
+                "n_blades": list(self.n_blades), "log_rms": list(self.log_rms)}
+
+    @staticmethod
+    def from_dict(d: dict) -> "TrainingDomain":
+        return TrainingDomain(float(d["fs_hz"]), int(d["n_samples"]), tuple(float(v) for v in d["speed_hz"]),
+                              tuple(int(b) for b in d["n_blades"]), tuple(float(v) for v in d["log_rms"]))
+
+    @property
+    def duration_s(self) -> float:
+        return self.n_samples / self.fs_hz
+
+    def speed_search_hz(self) -> tuple[float, float]:
+        """Where a missing shaft speed is searched (Hz): the trained range widened by SPEED_SEARCH_WIDEN."""
+        return SPEED_SEARCH_WIDEN[0] * self.speed_hz[0], SPEED_SEARCH_WIDEN[1] * self.speed_hz[1]
+
+    def flags(self, windows: np.ndarray | None, fs_hz: float | None, speed_hz: float | None, n_blades: int,
+              speed_margin: float, level_margin_decades: float) -> list[str]:
+        """Why a recording lies outside this domain; empty when it lies inside. ``windows``: its
+        (n_windows, n_samples) cuts at the model's rate (m/s^2), whose median level is compared
+        with the training records' (the same ``log_rms``, per record of n_samples); ``fs_hz``: the
+        recording's own rate. ``speed_margin`` widens the speed range (a share of it),
+        ``level_margin_decades`` the level range."""
+        out = []
+        lo, hi = self.speed_hz
+        if speed_hz is not None and not lo * (1 - speed_margin) <= speed_hz <= hi * (1 + speed_margin):
+            out.append(f"speed {speed_hz:.3g} Hz outside {lo:.3g}-{hi:.3g}")
+        if fs_hz is not None and fs_hz < self.fs_hz * (1 - 1e-9):
+            out.append(f"fs {fs_hz:g} Hz below the model's {self.fs_hz:g} Hz")
+        if n_blades not in self.n_blades:
+            out.append(f"n_blades {n_blades} not in {list(self.n_blades)}")
+        if windows is not None:
+            level = float(np.median(log_rms(windows, axis=-1)))
+            llo, lhi = self.log_rms
+            if not llo - level_margin_decades <= level <= lhi + level_margin_decades:
+                out.append(f"rms 10^{level:.2f} m/s^2 outside 10^{llo:.2f}-10^{lhi:.2f}")
+        return out

@@ -1,0 +1,28 @@
+"""``rubdx evaluate model=URI data=DIR`` (conf/apply/evaluate.yaml): metrics per class, macro-F1
+and the confusion matrix, printed and logged to MLflow."""
+from __future__ import annotations
+
+from rubdx.classes import CLASSES
+from rubdx.dataset import Dataset
+from rubdx.errors import ConfigError
+from rubdx.models.loading import load_model
+from rubdx.models.train import evaluate_model
+
+
+def evaluate(cfg: dict) -> dict:
+    """Run ``rubdx evaluate``; return the metrics."""
+    for key in ("model", "data"):
+        if cfg.get(key) in (None, "", "???"):
+            raise ConfigError(f"{key}: required, e.g. model=runs:/<run_id>/model data=data/rig_seed1")
+    data = Dataset(cfg["data"])  # a missing dataset fails before the model is loaded
+    model = load_model(str(cfg["model"]), cfg.get("tracking_uri"))
+    m = evaluate_model(model, data, cfg.get("tracking_uri"), str(cfg["experiment"]), cfg.get("run_name"),
+                       str(cfg["model"]))
+    print(f"{'class':<12} {'precision':>9} {'recall':>7} {'f1':>7} {'n':>6}")
+    for c in CLASSES:
+        print(f"{c:<12} {m['precision_' + c]:9.4f} {m['recall_' + c]:7.4f} {m['f1_' + c]:7.4f} {m['support_' + c]:6d}")
+    print(f"macro-F1 {m['macro_f1']:.4f}  accuracy {m['accuracy']:.4f}  log-loss {m['log_loss']:.4f}")
+    print("confusion matrix (rows true, columns predicted, order " + ", ".join(CLASSES) + "):")
+    for row in m["confusion_matrix"]:
+        print("  " + " ".join(f"{v:5d}" for v in row))
+    return m

@@ -1,0 +1,150 @@
+"""``rubdx predict model=URI input=PATH [meta=CSV] out=FILE`` (conf/apply/predict.yaml).
+
+Inputs are streamed in chunks of ``chunk_files``: worker processes read and prepare each file
+(``rubdx.models.predict.prepare_file``), the main process classifies the chunk while the workers
+read the next, and the table is written atomically onto ``out`` at the end. A file that cannot be
+classified becomes an ``error`` row naming the reason; every other file is still classified.
+Exit code 0 when every file was classified, 3 when some failed.
+"""
+from __future__ import annotations
+
+import concurrent.futures as cf
+import glob
+import multiprocessing
+import sys
+from pathlib import Path
+
+import pandas as pd
+
+from rubdx import dataset as ds
+from rubdx.atomic import save_parquet_atomic, save_text_atomic
+from rubdx.classes import CLASSES
+from rubdx.errors import ConfigError, RecordingError
+from rubdx.models.loading import LoadedModel, load_model
+from rubdx.models.predict import (COLUMNS, Defaults, DomainMargins, Prepared, classify, prepare_dataset_rows,
+                                  prepare_file)
+from rubdx.recordings import meta_for, read_metadata
+
+EXIT_SOME_FAILED = 3
+
+
+def expand_inputs(spec: str, exclude: Path | None = None) -> list[Path]:
+    """Files named by ``spec``: a file, a directory (recursive, sorted), or a glob (sorted)."""
+    path = Path(spec)
+    if any(ch in spec for ch in "*?["):
+        files = sorted(Path(p) for p in glob.glob(spec, recursive=True) if Path(p).is_file())
+    elif path.is_dir():
+        files = sorted(p for p in path.rglob("*") if p.is_file() and not p.name.startswith("."))
+    elif path.exists() or path.is_symlink():
+        files = [path]
+    else:
+        raise ConfigError(f"input: {spec} does not exist")
+    if exclude is not None:
+        files = [f for f in files if f.resolve() != exclude.resolve()]
+    if not files:
+        raise ConfigError(f"input: {spec} names no files")
+    return files
+
+
+def _write_table(frame: pd.DataFrame, out: Path) -> None:
+    if out.suffix.lower() == ".parquet":
+        save_parquet_atomic(out, frame)
+    else:
+        save_text_atomic(out, frame.to_csv(index=False))
+
+
+def predict(cfg: dict) -> int:
+    """Run ``rubdx predict``; return the exit code (0 all ok, 3 some failed)."""
+    out = Path(str(cfg["out"]))
+    if out.suffix.lower() not in (".csv", ".parquet"):
+        raise ConfigError(f"out: {out} must end in .csv or .parquet")
+    for key in ("workers", "chunk_files"):
+        if not isinstance(cfg[key], int) or cfg[key] < 1:
+            raise ConfigError(f"{key}: a whole number >= 1, got {cfg[key]!r}")
+    model = load_model(str(cfg["model"]), cfg.get("tracking_uri"))  # before any file is read
+    return predict_with(model, cfg)
+
+
+def margins(cfg: dict) -> DomainMargins:
+    """The out-of-domain margins of conf/apply/predict.yaml."""
+    try:
+        return DomainMargins(float(cfg["speed_margin"]), float(cfg["level_margin_decades"]))
+    except (KeyError, TypeError, ValueError):
+        raise ConfigError("speed_margin, level_margin_decades: numbers (conf/apply/predict.yaml)") from None
+
+
+def predict_with(model: LoadedModel, cfg: dict) -> int:
+    """``predict`` with a model already loaded (the benchmark times this part)."""
+    out = Path(str(cfg["out"]))
+    domain = model.domain
+    limits = margins(cfg)
+    defaults = Defaults(cfg.get("fs_hz"), cfg.get("speed_hz"), int(cfg["n_blades"]), cfg.get("channel"),
+                        float(cfg["scale"]))
+    source = Path(str(cfg["input"]))
+    if (source / ds.MANIFEST).is_file():
+        frame = classify(model, prepare_dataset_rows(source, domain), limits)
+        return _finish(frame, out)
+    meta_path = Path(str(cfg["meta"])) if cfg.get("meta") else None
+    try:
+        metadata = read_metadata(meta_path) if meta_path else {}
+    except RecordingError as exc:
+        raise ConfigError(f"meta: {exc}") from None
+    files = expand_inputs(str(cfg["input"]), exclude=meta_path)
+    listed = {f.resolve() for f in files}
+    missing = [m for m in metadata.values() if m.file not in listed and not m.file.is_file()]
+    frames = []
+    from tqdm import tqdm
+
+    workers = int(cfg["workers"])
+    chunks = [files[i: i + int(cfg["chunk_files"])] for i in range(0, len(files), int(cfg["chunk_files"]))]
+
+    def job(chunk: list[Path]) -> list:
+        return [(f, meta_for(metadata, f), defaults, domain, meta_path is not None) for f in chunk]
+
+    pool = cf.ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("spawn")) if workers > 1 else None
+    try:
+        with tqdm(total=len(files), unit="file", desc="predict", file=sys.stderr, disable=None) as bar:
+            if pool is None:
+                for chunk in chunks:
+                    frames.append(classify(model, [prepare_file(*a) for a in job(chunk)], limits))
+                    bar.update(len(chunk))
+            else:
+                # the workers read chunk k + 1 while this process classifies chunk k
+                pending = _submit(pool, job(chunks[0]), workers)
+                for k, chunk in enumerate(chunks):
+                    preps = [p for fut in pending for p in fut.result()]
+                    if k + 1 < len(chunks):
+                        pending = _submit(pool, job(chunks[k + 1]), workers)
+                    frames.append(classify(model, preps, limits))
+                    bar.update(len(chunk))
+    finally:
+        if pool is not None:
+            pool.shutdown(cancel_futures=True)
+    for m in missing:
+        frames.append(pd.DataFrame([{"file": str(m.file), "status": "error",
+                                     "error": "listed in the metadata CSV but the file does not exist",
+                                     "n_windows": 0, "out_of_domain": ""}], columns=COLUMNS))
+    return _finish(pd.concat(frames, ignore_index=True), out)
+
+
+def _prepare_many(args: list[tuple]) -> list[Prepared]:
+    return [prepare_file(*a) for a in args]
+
+
+def _submit(pool: cf.ProcessPoolExecutor, args: list[tuple], workers: int) -> list[cf.Future]:
+    """One task per slice of ``args``, a few slices per worker (in order)."""
+    step = max(1, -(-len(args) // (4 * workers)))
+    return [pool.submit(_prepare_many, args[i: i + step]) for i in range(0, len(args), step)]
+
+
+def _finish(frame: pd.DataFrame, out: Path) -> int:
+    _write_table(frame, out)
+    ok = frame["status"] == "ok"
+    counts = frame.loc[ok, "label"].value_counts()
+    per_class = ", ".join(f"{c} {int(counts.get(c, 0))}" for c in CLASSES)
+    flagged = int((frame.loc[ok, "out_of_domain"].fillna("") != "").sum())
+    print(f"{out}: {int(ok.sum())} files ok, {int((~ok).sum())} failed, {flagged} out of the training domain; "
+          f"{per_class}")
+    for _, r in frame.loc[~ok].head(20).iterrows():
+        print(f"  error: {r['file']}: {r['error']}", file=sys.stderr)
+    return 0 if ok.all() else EXIT_SOME_FAILED
