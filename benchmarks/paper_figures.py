@@ -4,8 +4,8 @@
   series, orbit, phase plane, spectrum in shaft orders, Poincare map, autocorrelation.
 - Fig. 8: the same rotor with rub (conf/jeffcott/paper_fig8.yaml, Omega = 15.9).
 - Figs. 12-17: the rig's casing acceleration at 35 Hz, 12 blades, light rub (the default
-  conf/rig/paper_rig.yaml), drawn by the ``rubdx report`` figure functions, and Figs. 7-8's
-  orbit / phase plane / Poincare map for the rig's disk.
+  conf/rig/paper_rig.yaml), drawn by the ``rubdx report`` figure functions
+  (``rubdx.report.figures``), and Figs. 7-8's orbit / phase plane / Poincare map for the rig's disk.
 
 Run from the repository root:
     .venv/bin/python benchmarks/paper_figures.py [--out docs/figures] [--duration 1.0]
@@ -26,13 +26,14 @@ from rubdx.datagen.jeffcott import JeffcottParams, simulate_jeffcott  # noqa: E4
 from rubdx.datagen.rig import rig_params  # noqa: E402
 from rubdx.datagen.simulate import simulate_rig  # noqa: E402
 from rubdx.features.spectral import amplitude_spectrum  # noqa: E402
-from rubdx.commands import report as rp  # noqa: E402
+from rubdx.atomic import save_bytes_atomic  # noqa: E402
+from rubdx.report import figures as fg  # noqa: E402
 
 RUN_KEYS = ("n_revs", "keep_revs", "steps_per_rev")
 MAX_BYTES = 150_000
 
 
-def jeffcott_figure(name: str, title: str, settings: rp.FigureSettings):
+def jeffcott_figure(name: str, title: str, settings: fg.FigureSettings):
     """The six panels of the paper's Figs. 7-8 for the Jeffcott preset ``conf/jeffcott/NAME``."""
     cfg = OmegaConf.to_container(OmegaConf.load(ROOT / "conf" / "jeffcott" / f"{name}.yaml"))
     run_cfg = {k: cfg.pop(k) for k in RUN_KEYS}
@@ -41,16 +42,16 @@ def jeffcott_figure(name: str, title: str, settings: rp.FigureSettings):
     spr = run.steps_per_rev
     x, y, vx = run.x, run.y, run.states[:, 2]
     revs = run.tau / (2 * np.pi)
-    fig, axes = rp._figure(settings, 2, 3, height_per_row=3.3)
+    fig, axes = fg.figure_grid(settings, 2, 3, height_per_row=3.3)
     ax = axes[0, 0]
     show = slice(0, 20 * spr)
     ax.plot(revs[show], x[show], lw=0.8)
     ax.set(title="Time series (20 periods)", xlabel="shaft revolutions τ/2π", ylabel="x / δ")
-    rp.draw_orbit(axes[0, 1], x[::2], y[::2], "δ", "Orbit")
+    fg.draw_orbit(axes[0, 1], x[::2], y[::2], "δ", "Orbit")
     circle = np.linspace(0, 2 * np.pi, 361)
     axes[0, 1].plot(np.cos(circle), np.sin(circle), "r--", lw=0.8, label="clearance ν = 1")
     axes[0, 1].legend(loc="upper right", fontsize=7)
-    rp.draw_phase_plane(axes[0, 2], x[::2], vx[::2], "δ", "δ per rad")
+    fg.draw_phase_plane(axes[0, 2], x[::2], vx[::2], "δ", "δ per rad")
     axes[0, 2].set_ylabel("dx/dτ (δ/rad)")
     orders, spec = amplitude_spectrum(x, float(spr))  # sampled spr times per revolution: Hz -> orders
     keep = orders <= 4.0
@@ -59,9 +60,9 @@ def jeffcott_figure(name: str, title: str, settings: rp.FigureSettings):
     ax.set(title="Spectrum in shaft orders", xlabel="order (frequency / shaft frequency)",
            ylabel="amplitude (δ)", xlim=(0, 4))
     xp, vp = x[::spr], vx[::spr]
-    rp.draw_poincare(axes[1, 1], xp, vp, "δ", "δ/rad", like=axes[0, 2])
+    fg.draw_poincare(axes[1, 1], xp, vp, "δ", "δ/rad", like=axes[0, 2])
     axes[1, 1].set_ylabel("dx/dτ (δ/rad)")
-    r = rp.autocorrelation(x)
+    r = fg.autocorrelation(x)
     lag = np.arange(r.size) / spr
     sel = lag <= 10
     ax = axes[1, 2]
@@ -72,7 +73,7 @@ def jeffcott_figure(name: str, title: str, settings: rp.FigureSettings):
     return fig
 
 
-def rig_figures(settings: rp.FigureSettings, duration_s: float) -> dict:
+def rig_figures(settings: fg.FigureSettings, duration_s: float) -> dict:
     """The report figures of the default rig record (35 Hz, 12 blades, light rub)."""
     cfg = OmegaConf.to_container(OmegaConf.load(ROOT / "conf" / "rig" / "paper_rig.yaml"))
     params = rig_params(cfg)
@@ -83,11 +84,11 @@ def rig_figures(settings: rp.FigureSettings, duration_s: float) -> dict:
     f_r, n = params.speed_hz, params.n_blades
     print(f"rig record: {f_r} Hz, {n} blades, contact in {res.contact_fraction[0]:.0%} of the blade passes")
     return {
-        "rig_waveform.png": rp.plot_waveform(x, fs, f_r, settings),
-        "rig_spectrum.png": rp.plot_spectrum(x, fs, f_r, n, settings)[0],
-        "rig_cepstrum.png": rp.plot_cepstrum(x, fs, f_r, n, settings)[0],
-        "rig_spectrogram.png": rp.plot_spectrogram(x, fs, f_r, n, settings),
-        "rig_dynamics.png": rp.plot_dynamics(res.displacement_m[0], fs, f_r, params.blade_clearance_m, settings),
+        "rig_waveform.png": fg.plot_waveform(x, fs, f_r, settings),
+        "rig_spectrum.png": fg.plot_spectrum(x, fs, f_r, n, settings)[0],
+        "rig_cepstrum.png": fg.plot_cepstrum(x, fs, f_r, n, settings)[0],
+        "rig_spectrogram.png": fg.plot_spectrogram(x, fs, f_r, n, settings),
+        "rig_dynamics.png": fg.plot_dynamics(res.displacement_m[0], fs, f_r, params.blade_clearance_m, settings),
     }
 
 
@@ -97,7 +98,7 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--duration", type=float, default=1.0, help="rig record length, s")
     ap.add_argument("--dpi", type=int, default=80)
     args = ap.parse_args(argv)
-    settings = rp.FigureSettings(dpi=args.dpi, width_in=10.0, spectrum_max_hz=6000.0)
+    settings = fg.FigureSettings(dpi=args.dpi, width_in=10.0, spectrum_max_hz=6000.0)
     figures = {
         "fig7_jeffcott_no_rub.png": jeffcott_figure("paper_fig7", "Fig. 7, Jeffcott rotor without rub", settings),
         "fig8_jeffcott_rub.png": jeffcott_figure("paper_fig8", "Fig. 8, Jeffcott rotor with rub", settings),
@@ -106,7 +107,7 @@ def main(argv: list[str] | None = None) -> None:
     for name, fig in figures.items():
         path = args.out / name
         data, dpi = png_within_budget(fig, args.dpi)
-        rp._write_bytes_atomic(path, data)
+        save_bytes_atomic(path, data)
         print(f"{path}: {len(data) / 1000:.0f} kB at {dpi} dpi")
 
 

@@ -9,7 +9,15 @@ misses its class is redrawn with the next attempt.
 The blade clearance is drawn relative to the largest excursion of a blade tip the linear model
 predicts, ``s = |whirl of the disk relative to the casing| + max(tip errors, 0)``, as
 ``clearance_scale * s``: above 1 no blade should touch, between 0 and 1 only the passes near the
-whirl's peak do, below 0 the tips interfere at rest.
+whirl's peak do, below 0 the tips interfere at rest. For the rub classes the predicted interference
+s - clearance is capped at ``interference_cap_m`` (default 0.1 mm): a nylon block or an abradable
+seal is indented or rubbed by tens of um up to about 0.1 mm; deeper incursions cut the block away
+(abradable seal rub tests run incursion depths of 0.02-0.5 mm at the very most, most at <= 0.1-0.2 mm:
+e.g. Bounazef et al., Wear 2004; Fois et al., Wear 2017; a rub rig's own block, paper Sec. 4.1).
+A draw whose capped clearance cannot give its class (a severe rub needs the tips to interfere
+nearly at rest, so a whirl above the cap makes it a light rub) is marked ``feasible=False`` and
+redrawn without being simulated; the simulated ``max_interference_m`` is checked again in
+``datagen.generate``.
 """
 from __future__ import annotations
 
@@ -36,19 +44,21 @@ class Range:
     low: float
     high: float
     log: bool = False
+    choice: bool = False  # draw one of the two bounds, each with probability 1/2
 
     @staticmethod
     def parse(key: str, value) -> "Range":
         if isinstance(value, dict):
-            unknown = set(value) - {"low", "high", "log"}
+            unknown = set(value) - {"low", "high", "log", "choice"}
             if unknown:
-                raise ConfigError(f"{key}: unknown field(s) {sorted(unknown)} (use low, high, log)")
+                raise ConfigError(f"{key}: unknown field(s) {sorted(unknown)} (use low, high, log, choice)")
             low, high, log = value.get("low"), value.get("high"), bool(value.get("log", False))
+            choice = bool(value.get("choice", False))
         elif isinstance(value, (list, tuple)) and len(value) == 2:
-            (low, high), log = value, False
+            (low, high), log, choice = value, False, False
         elif isinstance(value, (int, float)) and not isinstance(value, bool):
             low = high = value
-            log = False
+            log, choice = False, False
         else:
             raise ConfigError(f"{key}: expected [low, high], {{low, high, log}} or a number, got {value!r}")
         try:
@@ -61,11 +71,13 @@ class Range:
             raise ConfigError(f"{key}: empty range [{low}, {high}] (low > high)")
         if log and low <= 0:
             raise ConfigError(f"{key}: a log-uniform range needs low > 0, got {low}")
-        return Range(key, low, high, log)
+        return Range(key, low, high, log, choice)
 
     def draw(self, rng: np.random.Generator) -> float:
         if self.low == self.high:
             return self.low
+        if self.choice:
+            return self.low if rng.uniform() < 0.5 else self.high
         if self.log:
             return float(math.exp(rng.uniform(math.log(self.low), math.log(self.high))))
         return float(rng.uniform(self.low, self.high))
@@ -94,9 +106,11 @@ class DrawSpec:
     n_blades: int
     randomize: tuple[Range, ...]
     classes: dict
+    interference_cap_m: float = 1.0e-4
 
     @staticmethod
-    def from_config(rig: dict, speed_hz, n_blades, randomize: dict, classes: dict) -> "DrawSpec":
+    def from_config(rig: dict, speed_hz, n_blades, randomize: dict, classes: dict,
+                    interference_cap_m: float = 1.0e-4) -> "DrawSpec":
         base = dict(rig)
         try:
             rig_params(base, n_blades=n_blades)  # the fixed rig itself must be valid
@@ -141,7 +155,10 @@ class DrawSpec:
                 _check_grade_range(name, g)
             parsed[name] = ClassDraw(grade_ranges, Range.parse(f"classes.{name}.clearance_scale",
                                                                c.get("clearance_scale")))
-        return DrawSpec(base, speed, n_blades, tuple(ranges), parsed)
+        if (isinstance(interference_cap_m, bool) or not isinstance(interference_cap_m, (int, float))
+                or not math.isfinite(interference_cap_m) or interference_cap_m <= 0):
+            raise ConfigError(f"interference_cap_m: must be a number > 0 (m), got {interference_cap_m!r}")
+        return DrawSpec(base, speed, n_blades, tuple(ranges), parsed, float(interference_cap_m))
 
 
 def _check_grade_range(name: str, g: Range) -> None:
@@ -179,6 +196,7 @@ class RecordDraw:
     clearance_scale: float
     tip_error_std_m: float
     noise_seed: int
+    feasible: bool = True  # False: the capped clearance cannot give the target class; redraw unsimulated
 
 
 def draw_record(spec: DrawSpec, seed: int, index: int, attempt: int) -> RecordDraw:
@@ -197,5 +215,13 @@ def draw_record(spec: DrawSpec, seed: int, index: int, attempt: int) -> RecordDr
     base = {k: v for k, v in spec.base.items() if k not in RIG_CONFIG_ONLY_KEYS}
     p = rig_params(base, **values, speed_hz=speed, n_blades=spec.n_blades, unbalance_grade_mm_s=grade,
                    tip_errors_m=tips, blade_clearance_m=1.0)
-    p = replace(p, blade_clearance_m=scale * tip_excursion_scale_m(p))
-    return RecordDraw(index, attempt, target, p, scale, float(tip_std), noise_seed)
+    s = tip_excursion_scale_m(p)
+    clearance = scale * s
+    feasible = True
+    if target in ("light_rub", "severe_rub"):
+        # the interference the linear orbit predicts, s - clearance, at most the cap
+        clearance = max(clearance, s - spec.interference_cap_m)
+        if target == "severe_rub" and clearance > 0.0:
+            feasible = False  # more than half of the blades touch only with tips interfering at rest
+    p = replace(p, blade_clearance_m=clearance)
+    return RecordDraw(index, attempt, target, p, scale, float(tip_std), noise_seed, feasible)

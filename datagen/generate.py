@@ -5,6 +5,11 @@ parallelism and of resumption. A worker simulates its part's records (redrawing 
 outcome misses their class), then writes the part's signals and records atomically; only the
 main process writes ``manifest.json``, after each part completes. A killed job restarted with the
 same command skips the complete parts and ends with the same bytes as an uninterrupted run.
+
+A draw is redrawn (next attempt) when its outcome misses its class, when the simulation ran away,
+when the bearing unloaded completely at some instant (a rattling ring is a simulator defect, never
+an ``unbalance`` record: CONTRACT.md), or when a blade penetrated the block deeper than
+``interference_cap_m``.
 """
 from __future__ import annotations
 
@@ -49,6 +54,8 @@ class GenerateSpec:
     oversample: int
     draw: DrawSpec
     config: dict  # the resolved config that defines the dataset's content
+    transient_time_constants: float = 5.0
+    max_transient_s: float = 4.0
 
     @property
     def n_records(self) -> int:
@@ -103,15 +110,22 @@ class GenerateSpec:
         if duration_s * fs_hz < 64:
             raise ConfigError(f"duration_s: {duration_s} s at {fs_hz} Hz is under 64 samples")
         draw = DrawSpec.from_config(cfg.get("rig") or {}, cfg.get("speed_hz"), cfg.get("n_blades"),
-                                    cfg.get("randomize") or {}, cfg.get("classes") or {})
+                                    cfg.get("randomize") or {}, cfg.get("classes") or {},
+                                    cfg.get("interference_cap_m", 1.0e-4))
+        n_tau = cfg.get("transient_time_constants", 5.0)
+        if isinstance(n_tau, bool) or not isinstance(n_tau, (int, float)) or not n_tau >= 0:
+            raise ConfigError(f"transient_time_constants: must be a number >= 0, got {n_tau!r}")
+        max_tr = cfg.get("max_transient_s", 4.0)
+        if isinstance(max_tr, bool) or not isinstance(max_tr, (int, float)) or not max_tr >= transient:
+            raise ConfigError(f"max_transient_s: must be a number >= transient_s, got {max_tr!r}")
         content = {k: v for k, v in cfg.items() if k not in EXECUTION_KEYS and k != "hydra"}
         return GenerateSpec(Path(cfg["out"]), seed, n_per_class, workers, executor,
                             cfg.get("dask_address"), records_per_part, max_attempts, fs_hz, duration_s,
-                            float(transient), oversample, draw, content)
+                            float(transient), oversample, draw, content, float(n_tau), float(max_tr))
 
 
 def _record_row(d: RecordDraw, spec: GenerateSpec, part: int, row: int, label: str,
-                contact: np.ndarray, fraction: float, peak: float) -> dict:
+                contact: np.ndarray, fraction: float, peak: float, extra: dict) -> dict:
     p = d.params
     out = {
         "record_id": f"s{spec.seed}-r{d.index:07d}",
@@ -133,6 +147,7 @@ def _record_row(d: RecordDraw, spec: GenerateSpec, part: int, row: int, label: s
         "eccentricity_m": p.eccentricity_m,
         "noise_seed": d.noise_seed,
     }
+    out.update(extra)
     out.update(p.as_columns())
     return out
 
@@ -146,30 +161,57 @@ def simulate_part(spec: GenerateSpec, part: int) -> tuple[np.ndarray, pd.DataFra
     while len(accepted) < len(indices):
         pending = [i for i in indices if i not in accepted]
         draws = [draw_record(spec.draw, spec.seed, i, attempts[i]) for i in pending]
+        for d in [d for d in draws if not d.feasible]:  # redrawn without simulating
+            _count_miss(spec, d, attempts, "its capped clearance cannot give the class", 0.0)
+            redraws += 1
+        draws = [d for d in draws if d.feasible]
+        if not draws:
+            continue
         res = simulate_rig([d.params for d in draws], fs_hz=spec.fs_hz, duration_s=spec.duration_s,
                            transient_s=spec.transient_s, oversample=spec.oversample,
                            rngs=[np.random.default_rng(d.noise_seed) for d in draws],
-                           raise_on_divergence=False)
+                           raise_on_divergence=False,
+                           transient_time_constants=spec.transient_time_constants,
+                           max_transient_s=spec.max_transient_s)
         for j, d in enumerate(draws):
-            label = None if res.diverged[j] else label_of(res.contact_fraction[j], d.params.unbalance_grade_mm_s)
+            if res.diverged[j]:
+                label = "diverged"
+            elif res.bearing_unloaded[j]:
+                label = "bearing unloaded (rattle)"
+            elif res.max_interference_m[j] > spec.draw.interference_cap_m:
+                label = f"interference {res.max_interference_m[j]:.3g} m over the cap"
+            else:
+                label = label_of(res.contact_fraction[j], d.params.unbalance_grade_mm_s)
             if label == d.target:
+                extra = {
+                    "n_revolutions": int(res.n_revolutions[j]),
+                    "blades_in_contact": int(res.blades_in_contact[j]),
+                    "max_interference_m": float(res.max_interference_m[j]),
+                    "rub_work_j_per_rev": float(res.rub_work_j_per_rev[j]),
+                    "bearing_min_loaded_balls": int(res.min_loaded_balls[j]),
+                    "transient_s": float(res.transient_s[j]),
+                }
                 accepted[d.index] = (d, res.acceleration_m_s2[j], res.contact_passes[j],
-                                     float(res.contact_fraction[j]), float(res.peak_contact_force_n[j]))
+                                     float(res.contact_fraction[j]), float(res.peak_contact_force_n[j]), extra)
                 continue
-            attempts[d.index] += 1
+            _count_miss(spec, d, attempts, label, float(res.contact_fraction[j]))
             redraws += 1
-            if attempts[d.index] >= spec.max_attempts:
-                raise RuntimeError(
-                    f"record {d.index}: {spec.max_attempts} draws for class {d.target!r} all missed it "
-                    f"(last outcome {label!r}, contact fraction {res.contact_fraction[j]:.3f}); widen "
-                    f"classes.{d.target}.clearance_scale")
     signals = np.empty((len(indices), spec.n_samples), dtype=np.float32)
     rows = []
     for row, i in enumerate(indices):
-        d, sig, contact, fraction, peak = accepted[i]
+        d, sig, contact, fraction, peak, extra = accepted[i]
         signals[row] = sig
-        rows.append(_record_row(d, spec, part, row, d.target, contact, fraction, peak))
+        rows.append(_record_row(d, spec, part, row, d.target, contact, fraction, peak, extra))
     return signals, pd.DataFrame(rows), redraws
+
+
+def _count_miss(spec: GenerateSpec, d: RecordDraw, attempts: dict, outcome, fraction: float) -> None:
+    attempts[d.index] += 1
+    if attempts[d.index] >= spec.max_attempts:
+        raise RuntimeError(
+            f"record {d.index}: {spec.max_attempts} draws for class {d.target!r} all missed it "
+            f"(last outcome {outcome!r}, contact fraction {fraction:.3f}); widen "
+            f"classes.{d.target}.clearance_scale")
 
 
 def write_part(spec: GenerateSpec, part: int) -> dict:

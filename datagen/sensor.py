@@ -1,14 +1,57 @@
-"""The accelerometer and data-acquisition chain of CONTRACT.md.
+"""The accelerometer and data-acquisition chain of CONTRACT.md, and the casing's background.
 
-The casing x-acceleration computed at the integration rate is anti-alias filtered and decimated
-to ``fs_hz`` (polyphase FIR, Kaiser window, as ``scipy.signal.resample_poly``: a delta-sigma DAQ's
-digital anti-alias filter in spirit), scaled by the sensor's sensitivity ratio (actual over nominal)
-and given a white sensor noise floor (RMS over the band 0..fs/2, m/s^2).
+Anti-alias filter: the casing x-acceleration computed at the integration rate is low-pass filtered
+and decimated to ``fs_hz`` by a linear-phase FIR (Kaiser window, ``scipy.signal.resample_poly``)
+designed as a delta-sigma DAQ's digital filter is specified: flat (ripple < 0.001 dB) to
+``AA_PASSBAND`` = 0.45 fs, stop band from ``AA_STOPBAND`` = 0.55 fs at ``AA_ATTENUATION_DB`` = 90 dB,
+-6 dB at fs/2; so 0-0.45 fs is alias-free (e.g. NI PXIe-4497 / TI ADS127L01 data sheets: alias-free
+bandwidth 0.45 fs, 0.55 fs stop band, ~100 dB).
+
+Background (what a real casing signal carries besides the rig's deterministic response):
+- broadband structural response: white random forcing (flow, turbulence, the drive) filtered by
+  two structural resonances ``background_mode_a_hz``, ``background_mode_b_hz`` of damping ratio
+  ``background_damping_ratio`` (velocity-shaped band-pass, falling as 1/f either side), RMS
+  ``background_rms_m_s2`` (Randall, Vibration-based Condition Monitoring, Wiley 2011, Sec. 2.2-2.3:
+  random excitation of structural resonances is the casing signal's background);
+- electrical lines: the mains frequency ``mains_hz`` (50 or 60 Hz, grid deviation +-0.2 %) and
+  harmonics 2-5 of random amplitude (odd ones stronger, as non-linear loads and drives make them)
+  picked up by ground loops in the sensor cable (Bruel & Kjaer, Piezoelectric Accelerometers and
+  Vibration Preamplifiers, 1987, Ch. 8 "ground loops"); the fundamental's amplitude is
+  ``mains_line_m_s2``. It enters after the sensor gain (it is electrical, not mechanical);
+- white sensor noise ``sensor_noise_rms_m_s2`` (RMS over 0..fs/2).
 """
 from __future__ import annotations
 
+from functools import lru_cache
+
 import numpy as np
-from scipy.signal import resample_poly
+from scipy.signal import firwin, freqz, kaiserord, resample_poly
+
+AA_PASSBAND = 0.45  # of the output rate fs: flat below
+AA_STOPBAND = 0.55  # of fs: attenuated by AA_ATTENUATION_DB above
+AA_ATTENUATION_DB = 90.0
+MAINS_HARMONICS = 5  # lines at k * mains_hz, k = 1..5
+# amplitude of harmonic k relative to the fundamental: uniform in [low, high] per record
+MAINS_HARMONIC_RANGES = ((1.0, 1.0), (0.0, 0.3), (0.1, 0.6), (0.0, 0.2), (0.05, 0.4))
+
+
+@lru_cache(maxsize=8)
+def antialias_taps(factor: int) -> np.ndarray:
+    """FIR taps (at the input rate, DC gain 1) of the anti-alias filter for decimation by ``factor``."""
+    if factor < 2:
+        return np.ones(1)
+    width = (AA_STOPBAND - AA_PASSBAND) * 2.0 / factor  # transition width / input Nyquist
+    numtaps, beta = kaiserord(AA_ATTENUATION_DB, width)
+    numtaps += 1 - numtaps % 2  # odd: a whole-sample delay
+    return firwin(numtaps, 1.0 / factor, window=("kaiser", beta))
+
+
+def antialias_response(factor: int, freqs_hz: np.ndarray, fs_out_hz: float) -> np.ndarray:
+    """|H(f)| of the anti-alias filter at output frequencies ``freqs_hz``."""
+    if factor < 2:
+        return np.ones_like(freqs_hz, dtype=np.float64)
+    _, h = freqz(antialias_taps(factor), worN=np.asarray(freqs_hz, dtype=np.float64), fs=fs_out_hz * factor)
+    return np.abs(h)
 
 
 def decimate(signal: np.ndarray, factor: int, axis: int = -1) -> np.ndarray:
@@ -17,18 +60,66 @@ def decimate(signal: np.ndarray, factor: int, axis: int = -1) -> np.ndarray:
         raise ValueError(f"decimation factor must be >= 1, got {factor}")
     if factor == 1:
         return np.asarray(signal, dtype=np.float64)
-    return resample_poly(signal, 1, factor, axis=axis)
+    return resample_poly(signal, 1, factor, axis=axis, window=antialias_taps(factor))
 
 
 def fir_half_length(factor: int) -> int:
-    """Output samples at each edge disturbed by the zero padding of ``resample_poly``'s filter
-    (its default filter has 10*factor taps each side at the input rate, i.e. 10 output samples)."""
-    return 10 if factor > 1 else 0
+    """Output samples at each edge disturbed by the zero padding of the anti-alias filter
+    (half its length at the input rate, in output samples, plus one)."""
+    if factor < 2:
+        return 0
+    return -(-(len(antialias_taps(factor)) // 2) // factor) + 1
+
+
+def structural_background(n: int, fs_hz: float, rms: float, mode_a_hz: float, mode_b_hz: float,
+                          zeta: float, rng: np.random.Generator, factor: int = 1) -> np.ndarray:
+    """Random broadband response of two structural resonances, RMS ``rms`` (m/s^2), through the
+    anti-alias filter of decimation ``factor``."""
+    if rms <= 0 or n < 2:
+        return np.zeros(n)
+    f = np.fft.rfftfreq(n, 1.0 / fs_hz)
+    shape = np.zeros_like(f)
+    for fn in (mode_a_hz, mode_b_hz):
+        r = f / fn
+        shape += 2.0 * zeta * r / np.sqrt((1.0 - r * r) ** 2 + (2.0 * zeta * r) ** 2)
+    shape *= antialias_response(factor, f, fs_hz)
+    spec = (rng.standard_normal(f.size) + 1j * rng.standard_normal(f.size)) * shape
+    spec[0] = 0.0
+    x = np.fft.irfft(spec, n)
+    sd = x.std()
+    return x * (rms / sd) if sd > 0 else x
+
+
+def mains_lines(n: int, fs_hz: float, mains_hz: float, fundamental_m_s2: float,
+                rng: np.random.Generator) -> np.ndarray:
+    """Mains pick-up: the line frequency (with a grid deviation) and harmonics 2..5."""
+    if fundamental_m_s2 <= 0 or n < 1:
+        return np.zeros(n)
+    t = np.arange(n) / fs_hz
+    f0 = mains_hz * (1.0 + rng.uniform(-0.002, 0.002))
+    out = np.zeros(n)
+    for k, (lo, hi) in enumerate(MAINS_HARMONIC_RANGES[:MAINS_HARMONICS], start=1):
+        if k * f0 >= 0.45 * fs_hz:
+            break
+        amp = fundamental_m_s2 * rng.uniform(lo, hi)
+        out += amp * np.cos(2.0 * np.pi * k * f0 * t + rng.uniform(0.0, 2.0 * np.pi))
+    return out
 
 
 def add_sensor(signal: np.ndarray, gain: float, noise_rms: float, rng: np.random.Generator) -> np.ndarray:
     """Sensitivity ratio times the true acceleration plus white noise of RMS ``noise_rms``."""
     return gain * signal + noise_rms * rng.standard_normal(signal.shape)
+
+
+def sensor_chain(true_acc: np.ndarray, p, fs_hz: float, rng: np.random.Generator, factor: int = 1) -> np.ndarray:
+    """What the DAQ records for rig parameters ``p`` (``RigParams``): gain x (true + structural
+    background) + mains lines + white noise, in m/s^2."""
+    n = true_acc.shape[-1]
+    noise = p.sensor_noise_rms_m_s2 * rng.standard_normal(n)
+    bg = structural_background(n, fs_hz, p.background_rms_m_s2, p.background_mode_a_hz,
+                               p.background_mode_b_hz, p.background_damping_ratio, rng, factor)
+    lines = mains_lines(n, fs_hz, p.mains_hz, p.mains_line_m_s2, rng)
+    return p.sensor_gain * (true_acc + bg) + lines + noise
 
 
 def add_noise_at_snr(signals: np.ndarray, snr_db: float | np.ndarray, rng: np.random.Generator,

@@ -1,10 +1,20 @@
 """Batch simulation of the test rig: casing acceleration records with their contact statistics.
 
 ``simulate_rig`` integrates each record with fixed-step RK4 (``datagen.integrator``) at
-``fs_hz * oversample`` from the linear steady state, discards ``transient_s``, runs the record and
-passes the casing x-acceleration through the sensor chain (``datagen.sensor``). The records of a
-batch run one after another in one compiled call (one core); parallelism is by processes, one batch
-each (``datagen.generate``), so a record's bits never depend on how the work was split.
+``fs_hz * oversample`` from the linear steady state, discards a transient sized per record, runs
+the record and passes the casing x-acceleration through the sensor chain (``datagen.sensor``).
+The discarded transient is ``transient_time_constants`` time constants of the record's least-damped
+mode (1 / min(-Re lambda) of the linearised rig: 5 of them leave e^-5 = 0.7 % of the start's
+mismatch; 1.6 s at zeta = 0.02 on the 24.8 Hz mode), at least ``transient_s`` and at most
+``max_transient_s``. The records of a batch run one after another in one compiled call (one core);
+parallelism is by processes, one batch each (``datagen.generate``), so a record's bits never
+depend on how the work was split.
+
+Contact is counted over the record's whole revolutions (CONTRACT.md, Classes): R = floor(f_r T)
+revolutions from the first sample (f_r the mean speed, ``speed_hz``; with the speed fluctuation the
+shaft turns exactly f_r T revolutions in the record), N R blade passes, a pass being the blade whose
+crossing of the block centre falls in those revolutions. The bearing's loaded balls are watched:
+a record during which every ball unloads (the ring floats: rattling) is flagged ``bearing_unloaded``.
 """
 from __future__ import annotations
 
@@ -16,12 +26,15 @@ import numba as nb
 import numpy as np
 
 from rubdx.datagen.integrator import make_rk4
-from rubdx.datagen.rig import (IX2_ACC, I_NBL, I_TH0, I_W, N_DOF, N_STATE, RigParams, linearized_matrices,
-                         max_eigen_rate, parameter_vector, rig_rhs, static_equilibrium, steady_state_initial)
-from rubdx.datagen.sensor import add_sensor, decimate, fir_half_length
+from rubdx.datagen.rig import (IX2_ACC, I_NBL, I_TH0, N_DOF, N_STATE, RigParams, linearized_matrices,
+                               max_eigen_rate, parameter_vector, rig_rhs, slowest_decay_rate,
+                               static_equilibrium, steady_state_initial)
+from rubdx.datagen.sensor import decimate, fir_half_length, sensor_chain
 
 RK4_STABILITY_LIMIT = 2.78  # |lambda h| bound of classical RK4 on the imaginary axis (2*sqrt(2))
 STABILITY_MARGIN = 0.5  # use at most half of it, so accuracy rather than stability sets the step
+TRANSIENT_TIME_CONSTANTS = 5.0  # default: time constants of the slowest mode discarded
+MAX_TRANSIENT_S = 4.0  # default upper bound of the discarded transient (s)
 
 
 rig_step, rig_integrate_states = make_rk4(rig_rhs)
@@ -36,12 +49,19 @@ class RigBatchResult:
     """Outputs of ``simulate_rig`` for n records of n_samples at fs_hz."""
 
     acceleration_m_s2: np.ndarray  # (n, n_samples) float32, casing x, through the sensor chain
-    contact_passes: list[np.ndarray]  # per record, bool per blade pass of the record
-    contact_fraction: np.ndarray  # (n,)
+    contact_passes: list[np.ndarray]  # per record, bool per blade pass of the whole revolutions
+    contact_fraction: np.ndarray  # (n,) share of the passes of the whole revolutions with contact
     peak_contact_force_n: np.ndarray  # (n,)
     fs_hz: float
     displacement_m: np.ndarray | None = None  # (n, 2, n_samples) disk x, y about equilibrium
     diverged: np.ndarray | None = None  # (n,) bool, True where the record ran away (NaN signal)
+    n_revolutions: np.ndarray | None = None  # (n,) R, whole revolutions counted
+    blades_in_contact: np.ndarray | None = None  # (n,) distinct blades that touched in them
+    max_interference_m: np.ndarray | None = None  # (n,) largest tip penetration into the block
+    rub_work_j_per_rev: np.ndarray | None = None  # (n,) friction work at the block per revolution
+    bearing_unloaded: np.ndarray | None = None  # (n,) bool, every ball unloaded at some instant
+    min_loaded_balls: np.ndarray | None = None  # (n,) fewest loaded balls per row during the record
+    transient_s: np.ndarray | None = None  # (n,) simulated time discarded before each record
 
     @property
     def n_passes(self) -> np.ndarray:
@@ -49,8 +69,9 @@ class RigBatchResult:
 
 
 @nb.njit(cache=True)
-def _integrate_batch(P, tips, Y0, h, n_steps, s_rec0, s_rec1, s_out0, pass0, n_pass, keep_every,
-                     q_eq, runaway_m, acc_out, disp_out, contact_out, peak_out, status_out):
+def _integrate_batch(P, tips, Y0, h, n_acc, s_rec0, s_rec1, s_out0, pass0, n_pass, keep_every,
+                     q_eq, runaway_m, acc_out, disp_out, contact_out, peak_out, pen_out, work_out,
+                     loaded_out, status_out):
     n_rec = P.shape[0]
     for r in range(n_rec):
         p = P[r]
@@ -61,24 +82,32 @@ def _integrate_batch(P, tips, Y0, h, n_steps, s_rec0, s_rec1, s_out0, pass0, n_p
         k3 = np.empty(N_STATE)
         k4 = np.empty(N_STATE)
         ytmp = np.empty(N_STATE)
-        pitch = 2.0 * math.pi / p[I_NBL]
         peak = 0.0
+        pen_max = 0.0
+        work = 0.0
+        min_loaded = 1 << 30
         status = 0
+        r0, r1, o0 = s_rec0[r], s_rec1[r], s_out0[r]
+        n_steps = o0 + n_acc
         for s in range(n_steps):
             t = s * h
-            fn = rig_rhs(t, y, p, ex, k1)
-            if s >= s_out0:
-                acc_out[r, s - s_out0] = k1[IX2_ACC]
-            if s >= s_rec0 and s < s_rec1:
+            fn, npass, pen, power, loaded = rig_rhs(t, y, p, ex, k1)
+            if s >= o0:
+                acc_out[r, s - o0] = k1[IX2_ACC]
+            if s >= r0 and s < r1:
+                if loaded < min_loaded:
+                    min_loaded = loaded
                 if fn > 0.0:
-                    g = (p[I_TH0] + p[I_W] * t) / pitch
-                    idx = int(math.floor(g + 0.5)) - pass0[r]
+                    idx = int(npass) - pass0[r]
                     if idx >= 0 and idx < n_pass[r]:
                         contact_out[r, idx] = 1
+                        work += power * h
                     if fn > peak:
                         peak = fn
-                if keep_every > 0 and (s - s_rec0) % keep_every == 0:
-                    j = (s - s_rec0) // keep_every
+                    if pen > pen_max:
+                        pen_max = pen
+                if keep_every > 0 and (s - r0) % keep_every == 0:
+                    j = (s - r0) // keep_every
                     if j < disp_out.shape[2]:
                         disp_out[r, 0, j] = y[0] - q_eq[r, 0]
                         disp_out[r, 1, j] = y[1] - q_eq[r, 1]
@@ -88,18 +117,38 @@ def _integrate_batch(P, tips, Y0, h, n_steps, s_rec0, s_rec1, s_out0, pass0, n_p
                 break
             rig_step(t, y, h, p, ex, k1, k2, k3, k4, ytmp)
         peak_out[r] = peak
+        pen_out[r] = pen_max
+        work_out[r] = work
+        loaded_out[r] = min_loaded
         status_out[r] = status
 
 
-def _pass_grid(p: RigParams, t_start: float, duration_s: float) -> tuple[int, int]:
-    """First global blade-pass index centred in the record and the number of passes in it."""
+def whole_revolutions(speed_hz: float, duration_s: float) -> int:
+    """R = floor(f_r T), the whole revolutions of a record (CONTRACT.md), robust to rounding."""
+    return int(math.floor(speed_hz * duration_s + 1e-9))
+
+
+def _pass_grid(p: RigParams, vec: np.ndarray, t_start: float, duration_s: float) -> tuple[int, int, int]:
+    """First global blade-pass index of the record's whole revolutions, their pass count N R and R.
+
+    A pass belongs to them when its blade crosses the block centre at a shaft angle in
+    [theta(t_start), theta(t_start) + 2 pi R); the tolerance keeps a crossing that falls on the
+    edge (up to rounding) on the same side every time."""
+    from rubdx.datagen.rig import shaft_angle
+
     pitch = 2 * math.pi / p.n_blades
-    g0 = (p.blade_phase_rad + p.omega_rad_s * t_start) / pitch
-    g1 = (p.blade_phase_rad + p.omega_rad_s * (t_start + duration_s)) / pitch
-    # a pass belongs to the record when its centre lies in [start, end); the tolerance keeps a
-    # centre that falls on an edge (up to rounding) on the same side every time
-    first = math.ceil(g0 - 1e-9)
-    return first, math.ceil(g1 - 1e-9) - first
+    theta0, _ = shaft_angle(t_start, vec)
+    g0 = (vec[I_TH0] + theta0) / pitch
+    n_rev = whole_revolutions(p.speed_hz, duration_s)
+    return math.ceil(g0 - 1e-9), n_rev * int(vec[I_NBL]), n_rev
+
+
+def record_transient_s(p: RigParams, matrices, transient_s: float, time_constants: float,
+                       max_transient_s: float) -> float:
+    """Discarded time: ``time_constants`` / (slowest decay rate), within [transient_s, max_transient_s]."""
+    rate = slowest_decay_rate(p, matrices)
+    want = time_constants / rate if rate > 0 else max_transient_s
+    return float(min(max(transient_s, want), max(transient_s, max_transient_s)))
 
 
 def simulate_rig(
@@ -112,12 +161,17 @@ def simulate_rig(
     return_displacement: bool = False,
     runaway_m: float = 0.01,
     raise_on_divergence: bool = True,
+    transient_time_constants: float = TRANSIENT_TIME_CONSTANTS,
+    max_transient_s: float = MAX_TRANSIENT_S,
 ) -> RigBatchResult:
     """Simulate one casing-acceleration record per parameter set.
 
     fs_hz: output sampling rate (Hz); the RK4 step is 1 / (fs_hz * oversample) s.
-    transient_s: simulated time discarded before the record starts (s).
-    rngs: one generator per record for the sensor noise (defaults to seed 0 for each).
+    transient_s: the least simulated time discarded before the record starts (s); the discarded
+    time is ``transient_time_constants`` time constants of the record's least-damped mode, between
+    ``transient_s`` and ``max_transient_s`` (``transient_time_constants=0`` discards exactly
+    ``transient_s``).
+    rngs: one generator per record for the background and sensor noise (defaults to seed 0 each).
     runaway_m: a disk excursion beyond this (m) is a divergence (10 mm is ten times any clearance
     of the rig, so no physical record reaches it).
     Raises ``SimulationDiverged`` naming the record's parameters (or, with
@@ -127,8 +181,9 @@ def simulate_rig(
     params = list(params)
     if not params:
         raise ValueError("simulate_rig needs at least one parameter set")
-    if fs_hz <= 0 or duration_s <= 0 or transient_s < 0 or oversample < 1:
-        raise ValueError("need fs_hz > 0, duration_s > 0, transient_s >= 0, oversample >= 1")
+    if fs_hz <= 0 or duration_s <= 0 or transient_s < 0 or oversample < 1 or transient_time_constants < 0:
+        raise ValueError("need fs_hz > 0, duration_s > 0, transient_s >= 0, oversample >= 1, "
+                         "transient_time_constants >= 0")
     if rngs is None:
         rngs = [np.random.default_rng(0) for _ in params]
     if len(rngs) != len(params):
@@ -137,10 +192,7 @@ def simulate_rig(
     h = 1.0 / (fs_hz * oversample)
     n_out = int(round(duration_s * fs_hz))
     pad = fir_half_length(oversample)
-    s_rec0 = int(round(transient_s * fs_hz)) * oversample
-    s_rec1 = s_rec0 + n_out * oversample
-    s_out0 = max(0, s_rec0 - pad * oversample)
-    n_steps = s_rec1 + pad * oversample
+    n_acc = (n_out + 2 * pad) * oversample
     n_blades_max = max(p.n_blades for p in params)
 
     P = np.empty((n, len(parameter_vector(params[0]))))
@@ -149,6 +201,9 @@ def simulate_rig(
     q_eq = np.empty((n, N_DOF))
     pass0 = np.empty(n, dtype=np.int64)
     n_pass = np.empty(n, dtype=np.int64)
+    n_rev = np.empty(n, dtype=np.int64)
+    s_rec0 = np.empty(n, dtype=np.int64)
+    trans = np.empty(n)
     for i, p in enumerate(params):
         q = static_equilibrium(p)
         matrices = linearized_matrices(p, q)  # once per record: the stability check and the start
@@ -157,20 +212,29 @@ def simulate_rig(
             raise ValueError(
                 f"record {i}: step {h:.3g} s too long for the stiffest mode ({rate / (2 * np.pi):.0f} Hz,"
                 f" |lambda h| = {rate * h:.2f}); raise oversample")
+        tr = transient_s if transient_time_constants == 0 else record_transient_s(
+            p, matrices, transient_s, transient_time_constants, max_transient_s)
+        s_rec0[i] = max(int(round(tr * fs_hz)), pad) * oversample
+        trans[i] = s_rec0[i] * h
         q_eq[i] = q
-        P[i] = parameter_vector(p, equilibrium_offset_x_m=q[0] - q[2])
+        P[i] = parameter_vector(p, equilibrium_offset_x_m=q[0] - q[2], window=(s_rec0[i] * h, n_out / fs_hz))
         tips[i, : p.n_blades] = p.tip_errors_m
         Y0[i] = steady_state_initial(p, q, matrices)
-        pass0[i], n_pass[i] = _pass_grid(p, s_rec0 * h, n_out / fs_hz)
+        pass0[i], n_pass[i], n_rev[i] = _pass_grid(p, P[i], s_rec0[i] * h, n_out / fs_hz)
+    s_rec1 = s_rec0 + n_out * oversample
+    s_out0 = s_rec0 - pad * oversample
 
-    acc = np.zeros((n, n_steps - s_out0))
+    acc = np.zeros((n, n_acc))
     keep_every = oversample if return_displacement else 0
     disp = np.zeros((n, 2, n_out if return_displacement else 0))
-    contact = np.zeros((n, int(n_pass.max())), dtype=np.uint8)
+    contact = np.zeros((n, max(1, int(n_pass.max()))), dtype=np.uint8)
     peak = np.zeros(n)
+    pen = np.zeros(n)
+    work = np.zeros(n)
+    loaded = np.zeros(n, dtype=np.int64)
     status = np.zeros(n, dtype=np.int64)
-    _integrate_batch(P, tips, Y0, h, n_steps, s_rec0, s_rec1, s_out0, pass0, n_pass, keep_every,
-                     q_eq, runaway_m, acc, disp, contact, peak, status)
+    _integrate_batch(P, tips, Y0, h, n_acc, s_rec0, s_rec1, s_out0, pass0, n_pass, keep_every,
+                     q_eq, runaway_m, acc, disp, contact, peak, pen, work, loaded, status)
     bad = np.flatnonzero(status)
     if bad.size and raise_on_divergence:
         i = int(bad[0])
@@ -179,14 +243,15 @@ def simulate_rig(
             f"with parameters {params[i]}")
 
     dec = decimate(acc, oversample, axis=-1)
-    start = (s_rec0 - s_out0) // oversample
-    true_acc = dec[:, start: start + n_out]
+    true_acc = dec[:, pad: pad + n_out]
     signals = np.empty((n, n_out), dtype=np.float32)
     for i, p in enumerate(params):
-        signals[i] = add_sensor(true_acc[i], p.sensor_gain, p.sensor_noise_rms_m_s2, rngs[i])
+        signals[i] = sensor_chain(true_acc[i], p, fs_hz, rngs[i], oversample)
     signals[bad] = np.nan
     passes = [contact[i, : n_pass[i]].astype(bool) for i in range(n)]
     fraction = np.array([c.mean() if c.size else 0.0 for c in passes])
+    blades = np.array([len({int((-(pass0[i] + j)) % params[i].n_blades) for j in np.flatnonzero(passes[i])})
+                       for i in range(n)], dtype=np.int64)
     return RigBatchResult(
         acceleration_m_s2=signals,
         contact_passes=passes,
@@ -195,4 +260,11 @@ def simulate_rig(
         fs_hz=fs_hz,
         displacement_m=disp if return_displacement else None,
         diverged=status.astype(bool),
+        n_revolutions=n_rev,
+        blades_in_contact=blades,
+        max_interference_m=pen,
+        rub_work_j_per_rev=np.where(n_rev > 0, work / np.maximum(n_rev, 1), 0.0),
+        bearing_unloaded=loaded == 0,
+        min_loaded_balls=loaded,
+        transient_s=trans,
     )

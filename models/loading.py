@@ -1,8 +1,11 @@
 """Load a trained rubdx model from an MLflow URI or a local path, with its rubdx metadata."""
 from __future__ import annotations
 
+import os
 from dataclasses import dataclass
 from pathlib import Path
+from urllib.parse import urlparse
+from urllib.request import url2pathname
 
 import numpy as np
 import pandas as pd
@@ -33,20 +36,52 @@ class LoadedModel:
         return np.asarray(self.estimator.predict_proba(frame), dtype=float)
 
 
-def load_model(uri: str, tracking: str | None = None) -> LoadedModel:
-    """Resolve ``uri`` (runs:/, models:/ or a local directory) and check its rubdx format."""
-    import mlflow
+def resolve_model_dir(uri: str, tracking: str | None = None) -> Path:
+    """The local directory holding the model's ``MLmodel`` file.
 
+    A local path is used as it is, without any tracking store, so a model directory copied to
+    another folder or machine loads there. ``runs:/`` and ``models:/`` URIs are looked up in the
+    tracking store (``tracking``, default ``./mlflow.db``); a SQLite store that does not exist is
+    refused, never created. A store whose artifacts are local files is read in place."""
     from rubdx.models.tracking import tracking_uri
 
-    mlflow.set_tracking_uri(tracking_uri(tracking))
-    if not uri.startswith(("runs:/", "models:/")) and not Path(uri).exists():
-        raise ModelError(f"model {uri!r}: no such MLflow URI or local path")
+    if not uri.startswith(("runs:/", "models:/")):
+        path = Path(uri)
+        if not (path / "MLmodel").is_file():
+            what = "is a directory without an MLmodel file" if path.is_dir() else "does not exist"
+            raise ModelError(f"model {uri!r}: no such MLflow URI or model directory (the path {what})")
+        return path
+    store = tracking_uri(tracking)
+    if store.startswith("sqlite:///") and not Path(store[len("sqlite:///"):]).is_file():
+        raise ModelError(f"model {uri!r}: the tracking store {store} does not exist (the default is "
+                         "mlflow.db in the directory rubdx starts in); run from the folder that holds the "
+                         "mlflow.db that logged the model, or give tracking_uri=sqlite:////path/to/mlflow.db "
+                         "or tracking_uri=http://host:port, or model=<the model's local directory>")
+    import mlflow
+
+    os.environ.setdefault("MLFLOW_ENABLE_ARTIFACTS_PROGRESS_BAR", "false")  # no bars for a local copy
+    mlflow.set_tracking_uri(store)
     try:
         info = mlflow.models.get_model_info(uri)
-    except Exception as exc:  # mlflow raises several types for a missing model
-        raise ModelError(f"model {uri!r}: cannot be found ({type(exc).__name__}: {str(exc)[:200]})") from None
-    meta = dict(info.metadata or {})
+        location = info.artifact_path if "://" in str(info.artifact_path) else None
+        if location is None or not location.startswith("file://"):
+            return Path(mlflow.artifacts.download_artifacts(artifact_uri=uri))
+    except Exception as exc:  # mlflow raises several types for a missing run or model
+        raise ModelError(f"model {uri!r}: cannot be found in the tracking store {store} "
+                         f"({type(exc).__name__}: {str(exc)[:200]}); give tracking_uri= to search another") from None
+    return Path(url2pathname(urlparse(location).path))
+
+
+def load_model(uri: str, tracking: str | None = None) -> LoadedModel:
+    """Load a rubdx model from ``uri`` (runs:/, models:/ or a local model directory), after
+    checking its rubdx format and class order (before anything is unpickled or imported)."""
+    from mlflow.models import Model
+
+    path = resolve_model_dir(uri, tracking)
+    try:
+        meta = dict(Model.load(str(path)).metadata or {})
+    except Exception as exc:
+        raise ModelError(f"model {uri!r}: unreadable MLmodel ({type(exc).__name__}: {str(exc)[:200]})") from None
     fmt = meta.get("rubdx_model_format")
     if fmt != MODEL_FORMAT:
         raise ModelError(f"model {uri!r}: rubdx model format {fmt!r}, this rubdx reads format {MODEL_FORMAT} "
@@ -57,12 +92,12 @@ def load_model(uri: str, tracking: str | None = None) -> LoadedModel:
     if kind == "sklearn":
         import mlflow.sklearn
 
-        est = mlflow.sklearn.load_model(uri)
+        est = mlflow.sklearn.load_model(str(path))
     elif kind == "torch":
         import mlflow.pyfunc
 
         # a pyfunc from code (rubdx/models/cnn_pyfunc.py): weights read with torch.load(weights_only=True)
-        est = mlflow.pyfunc.load_model(uri).unwrap_python_model()
+        est = mlflow.pyfunc.load_model(str(path)).unwrap_python_model()
     else:
         raise ModelError(f"model {uri!r}: unknown kind {kind!r}")
     return LoadedModel(uri, kind, meta, est)

@@ -1,4 +1,4 @@
-"""Classification metrics in the class order of CONTRACT.md, and the confusion-matrix figure."""
+"""Classification metrics in the class order of docs/contract.md, and the confusion-matrix figure."""
 from __future__ import annotations
 
 import numpy as np

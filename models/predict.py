@@ -9,7 +9,7 @@ The command (``rubdx.commands.predict``) streams files through a process pool an
 """
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from fractions import Fraction
 from pathlib import Path
 
@@ -23,7 +23,7 @@ from rubdx.errors import RecordingError
 from rubdx.features.speed import estimate_record_speed
 from rubdx.models.domain import TrainingDomain
 from rubdx.models.loading import LoadedModel
-from rubdx.recordings import RecordingMeta, read_recording
+from rubdx.recordings import RecordingMeta, read_meta_recording
 
 COLUMNS = ["file", "status", "error", "label", *[f"p_{c}" for c in CLASSES], "speed_hz", "speed_source",
            "n_windows", "out_of_domain", "fs_hz", "record_id"]
@@ -39,6 +39,17 @@ class Defaults:
     n_blades: int
     channel: str | None
     scale: float
+
+
+def resolve_meta(path: Path, meta: RecordingMeta | None, defaults: Defaults) -> RecordingMeta:
+    """How to read ``path``: its metadata row when it has one (the command line's fs_hz and
+    speed_hz filling the cells it leaves empty), else the command-line ``defaults``; read it
+    with ``rubdx.recordings.read_meta_recording``. ``rubdx predict`` and ``rubdx report`` share it."""
+    if meta is None:
+        return RecordingMeta(file=Path(path), fs_hz=defaults.fs_hz, speed_hz=defaults.speed_hz,
+                             n_blades=defaults.n_blades, channel=defaults.channel, scale=defaults.scale)
+    return replace(meta, file=Path(path), fs_hz=meta.fs_hz or defaults.fs_hz,
+                   speed_hz=meta.speed_hz or defaults.speed_hz)
 
 
 @dataclass(frozen=True)
@@ -96,16 +107,15 @@ def fit_to_model(prep: Prepared, samples: np.ndarray, fs_hz: float, domain: Trai
 def prepare_file(path: Path, meta: RecordingMeta | None, defaults: Defaults, domain: TrainingDomain,
                  meta_given: bool) -> Prepared:
     """Read one file and bring it to what the model was trained on (runs in a worker)."""
-    prep = Prepared(file=str(path), n_blades=meta.n_blades if meta else defaults.n_blades)
+    how = resolve_meta(path, meta, defaults)
+    prep = Prepared(file=str(path), n_blades=how.n_blades)
     try:
         if meta is None and meta_given and defaults.fs_hz is None and path.suffix.lower() not in (".wav", ".tdms"):
             raise RecordingError(path, "no row in the metadata CSV, and its format carries no sampling rate")
-        rec = read_recording(path, channel=meta.channel if meta else defaults.channel,
-                             scale=meta.scale if meta else defaults.scale,
-                             fs_hz=meta.fs_hz if meta and meta.fs_hz else defaults.fs_hz)
+        rec = read_meta_recording(how)
         if rec.fs_hz is None:
             raise RecordingError(path, "no sampling rate: give fs_hz in the metadata CSV or fs_hz=")
-        speed = meta.speed_hz if meta and meta.speed_hz else defaults.speed_hz
+        speed = how.speed_hz
         fit_to_model(prep, rec.samples, rec.fs_hz, domain)
         if prep.error:
             raise RecordingError(path, prep.error)

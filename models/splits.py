@@ -1,6 +1,6 @@
 """Train / validation / test splits by record, stratified by class, seeded.
 
-Every window of a record goes with its record (CONTRACT.md): the split is made on records."""
+Every window of a record goes with its record (docs/contract.md, "Dataset layout"): the split is made on records."""
 from __future__ import annotations
 
 import numpy as np

@@ -9,7 +9,7 @@ import numpy as np
 
 from rubdx.dataset import Dataset
 
-DEFAULT_STORE = "mlflow.db"  # SQLite store in the directory rubdx starts in (CONTRACT.md)
+DEFAULT_STORE = "mlflow.db"  # SQLite store in the directory rubdx starts in (docs/contract.md)
 
 
 def tracking_uri(configured: str | None) -> str:

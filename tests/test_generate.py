@@ -21,7 +21,8 @@ from rubdx.dataset import Dataset
 RUBDX = [sys.executable, "-m", "rubdx"]
 TINY = ["n_per_class=2", "duration_s=0.25", "records_per_part=2", "seed=11"]
 CONTRACT_COLUMNS = ["record_id", "part", "row", "label", "label_id", "fs_hz", "speed_hz", "n_blades",
-                    "duration_s", "unbalance_grade_mm_s", "contact_fraction", "peak_contact_force_n", "seed"]
+                    "duration_s", "unbalance_grade_mm_s", "contact_fraction", "peak_contact_force_n", "seed",
+                    "n_revolutions", "blades_in_contact", "max_interference_m", "rub_work_j_per_rev"]
 
 
 def _gen(out: Path, *extra: str) -> Path:
@@ -70,8 +71,17 @@ def test_every_label_follows_contact_and_unbalance_grade(reference: Path) -> Non
         assert r["contact_fraction"] == pytest.approx(r["n_contact_passes"] / r["n_passes"])
         assert not 2.5 < r["unbalance_grade_mm_s"] < 6.3
         assert r["unbalance_grade_mm_s"] <= 40.0
+        # passes are counted over the whole revolutions only (CONTRACT.md)
+        assert r["n_revolutions"] == int(np.floor(r["speed_hz"] * r["duration_s"] + 1e-9))
+        assert r["n_passes"] == r["n_blades"] * r["n_revolutions"]
+        assert 0 <= r["blades_in_contact"] <= r["n_blades"]
+        assert (r["blades_in_contact"] > 0) == (r["contact_fraction"] > 0)
+        assert r["max_interference_m"] <= 1e-4  # interference_cap_m
+        assert r["bearing_min_loaded_balls"] > 0  # never a rattling bearing
+        assert r["bearing_clearance_m"] < 0  # preloaded
     no_contact = rec[rec["label"].isin(["normal", "unbalance"])]
     assert (no_contact["peak_contact_force_n"] == 0).all()
+    assert (no_contact["rub_work_j_per_rev"] == 0).all() and (no_contact["max_interference_m"] == 0).all()
     assert (rec.loc[rec["label"] == "severe_rub", "contact_fraction"] > 0.5).all()
 
 
@@ -162,4 +172,4 @@ def test_multirun_sweep_writes_one_dataset_per_value(tmp_path: Path) -> None:
     for n in (9, 16):
         rec = pd.read_parquet(tmp_path / f"blades_{n}" / "records.parquet")
         assert (rec["n_blades"] == n).all() and len(rec) == 4
-        assert ((rec["n_passes"] - rec["speed_hz"] * n * 0.25).abs() <= 1).all()
+        assert (rec["n_passes"] == n * np.floor(rec["speed_hz"] * 0.25 + 1e-9)).all()

@@ -210,3 +210,23 @@ def test_dataset_rows_with_speeds_estimated_from_the_signal(model_uri, store, ot
     assert [p.speed_hz for p in given] == list(true) and {p.speed_source for p in given} == {"given"}
     with pytest.raises(ValueError, match="speed"):
         prepare_dataset_rows(other_seed_dataset, domain, speed="guessed")
+
+
+def test_a_dc_offset_does_not_move_a_recording_out_of_the_level_domain(train_dataset) -> None:
+    """The domain's level is the training feature's: RMS about the mean, so a sensor's DC offset
+    (a bias voltage left in the file) does not flag a good file, while a level 100x too high does."""
+    from rubdx.features.spectral import log_rms
+    from rubdx.models.domain import TrainingDomain
+
+    data = Dataset(train_dataset)
+    x = data.signals(data.records.iloc[:8]).astype(np.float64)
+    level = log_rms(x, axis=1)
+    domain = TrainingDomain.of_records(data.records["speed_hz"].iloc[:8], data.records["n_blades"].iloc[:8],
+                                       level, data.fs_hz, data.n_samples)
+    w = x[3:4]
+    speed, blades = float(data.records["speed_hz"].iloc[3]), int(data.records["n_blades"].iloc[3])
+    assert domain.flags(w, data.fs_hz, speed, blades, 0.1, 0.5) == []
+    offset = w + 50 * np.sqrt(np.mean(w ** 2))  # a bias 50x the signal's RMS
+    assert domain.flags(offset, data.fs_hz, speed, blades, 0.1, 0.5) == []
+    loud = w * 100.0
+    assert any("rms" in f for f in domain.flags(loud, data.fs_hz, speed, blades, 0.1, 0.5))

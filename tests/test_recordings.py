@@ -1,4 +1,4 @@
-"""Recording readers (CONTRACT.md "Recorded signals"): every format written by its own library
+"""Recording readers (docs/contract.md, "Recorded signals"): every format written by its own library
 reads back to the same samples and sampling rate; every bad input is refused naming the file."""
 from __future__ import annotations
 

@@ -1,7 +1,9 @@
 """``rubdx report``: figures and the HTML page for a DATASET record and for a recording file."""
 from __future__ import annotations
 
+import base64
 import re
+import shutil
 import subprocess
 import sys
 from pathlib import Path
@@ -12,12 +14,12 @@ import scipy.io.wavfile
 from matplotlib.lines import Line2D
 
 import rubdx.commands.cli
-from rubdx.errors import UsageError
 from rubdx.commands.generate import generate
+from rubdx.commands.report import ReportInput, load_input, report, resimulate
 from rubdx.dataset import Dataset
-from rubdx.commands.report import (DYNAMICS_FILE, FIGURE_FILES, FigureSettings, ReportInput,
-                          load_input, marker_frequencies, plot_cepstrum, plot_spectrum, report,
-                          resimulate)
+from rubdx.errors import ConfigError, UsageError
+from rubdx.report.figures import FigureSettings, marker_frequencies, plot_cepstrum, plot_spectrum
+from rubdx.report.page import DYNAMICS_FILE, FIGURE_FILES, render_html
 
 ROOT = Path(__file__).resolve().parents[1]
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
@@ -35,8 +37,22 @@ def _report_cfg(*overrides: str) -> dict:
     return rubdx.commands.cli.compose("report", list(overrides))
 
 
-def _referenced_files(index: Path) -> list[str]:
-    return re.findall(r'(?:src|href)="([^"]+)"', index.read_text())
+def _references(page: str) -> list[str]:
+    """Every src= / href= / url(...) target of an HTML page."""
+    return re.findall(r'(?:src|href)\s*=\s*["\']?([^"\'\s>]+)', page) + re.findall(r"url\(([^)]*)\)", page)
+
+
+def _embedded_figures(index: Path) -> list[str]:
+    """The figures ``index`` embeds, by name; fails on any reference to another file, and checks
+    that each embedded PNG is the file written beside the page."""
+    page = index.read_text()
+    refs = _references(page)
+    assert refs and all(r.startswith("data:image/png;base64,") for r in refs), [r[:40] for r in refs]
+    names = re.findall(r'<img src="data:image/png;base64,([A-Za-z0-9+/=]+)" alt="([^"]+)"', page)
+    assert len(names) == len(refs)
+    for data, name in names:
+        assert base64.b64decode(data) == (index.parent / name).read_bytes(), name
+    return [name for _, name in names]
 
 
 # --- marker frequencies -----------------------------------------------------------------------------
@@ -94,6 +110,62 @@ def test_cepstrum_marks_the_rahmonics_of_the_shaft_period() -> None:
         assert min(abs(np.array(drawn_ms) - r * 1e3)) < 1e-9
 
 
+def test_figure_settings_refuse_bad_values_with_a_config_error() -> None:
+    assert FigureSettings.from_config({"dpi": 120, "speed_search_hz": [10, 40]}).speed_search_hz == (10.0, 40.0)
+    for bad, key in (({"dpi": 0}, "figures.dpi"), ({"rahmonics": 1.5}, "figures.rahmonics"),
+                     ({"speed_search_hz": [40, 10]}, "figures.speed_search_hz"), ({"colour": 1}, "unknown"),
+                     ({"spectrogram_overlap": 1.0}, "figures.spectrogram_overlap")):
+        with pytest.raises(ConfigError, match=key):
+            FigureSettings.from_config(bad)
+
+
+def test_the_page_embeds_its_figures_and_links_no_file() -> None:
+    """index.html stands alone (issue 16): figures as data URIs, nothing fetched from disk."""
+    pngs = [(name, PNG_MAGIC + bytes([i]) * 10) for i, name in enumerate(FIGURE_FILES)]
+    page = render_html('a <b>"title"</b>', [("speed (Hz)", "35 (given)")], ["a note"], pngs, {"seed": 3})
+    refs = _references(page)
+    assert len(refs) == len(FIGURE_FILES) and all(r.startswith("data:image/png;base64,") for r in refs)
+    assert [base64.b64decode(r.split(",", 1)[1]) for r in refs] == [png for _, png in pngs]
+    assert "<b>" not in page and "&lt;b&gt;" in page and "<th>seed</th><td>3</td>" in page
+
+
+def _pulse_train(fs: float, f_r: float, n_blades: int, seconds: float) -> np.ndarray:
+    """A shaft line at f_r and an impact every blade pass, amplitude-modulated once per revolution."""
+    t = np.arange(int(fs * seconds)) / fs
+    x = 0.5 * np.sin(2 * np.pi * f_r * t)
+    passes = np.arange(0, t[-1], 1 / (n_blades * f_r))
+    for tp in passes:
+        i = int(tp * fs)
+        x[i: i + 8] += (1 + np.cos(2 * np.pi * f_r * tp)) * np.exp(-np.arange(min(8, x.size - i)) / 2)
+    return x + 0.01 * np.random.default_rng(0).standard_normal(x.size)
+
+
+def test_report_on_a_csv_recording_with_a_metadata_row(tmp_path: Path) -> None:
+    """fs_hz, speed, blades and scale from the meta= row (the reading rule ``rubdx predict`` uses,
+    ``rubdx.models.predict.resolve_meta``); the page, moved alone, still shows every figure."""
+    fs, f_r, n_blades = 5000.0, 30.0, 7
+    x = _pulse_train(fs, f_r, n_blades, 0.5)
+    rec = tmp_path / "rec.csv"
+    rec.write_text("acc\n" + "\n".join(f"{v * 100:.6f}" for v in x) + "\n")  # raw units: m/s^2 * 100
+    meta = tmp_path / "meta.csv"
+    meta.write_text(f"file,fs_hz,speed_rpm,n_blades,scale\nrec.csv,{fs},{f_r * 60},{n_blades},0.01\n")
+    out = tmp_path / "rep"
+    index = report(_report_cfg(f"input={rec}", f"meta={meta}", f"out={out}", "speed_hz=99", "n_blades=3"))
+    assert _embedded_figures(index) == list(FIGURE_FILES)
+    page = index.read_text()
+    assert "<th>speed (Hz)</th><td>30 (metadata CSV)</td>" in page and "<th>blades</th><td>7</td>" in page
+    rms = float(re.search(r"<th>RMS \(m/s²\)</th><td>([0-9.e+-]+)</td>", page).group(1))
+    assert rms == pytest.approx(np.sqrt(np.mean((x - x.mean()) ** 2)), rel=1e-5)  # scale 0.01 applied
+    alone = tmp_path / "elsewhere" / "index.html"
+    alone.parent.mkdir()
+    shutil.copy(index, alone)
+    assert all(r.startswith("data:") for r in _references(alone.read_text()))
+    with pytest.raises(UsageError, match="no row for"):
+        report(_report_cfg(f"input={tmp_path / 'meta.csv'}", f"meta={meta}", f"out={out}"))
+    with pytest.raises(ConfigError, match="fs_hz"):
+        load_input({"input": str(rec), "fs_hz": -1})
+
+
 # --- a DATASET record -------------------------------------------------------------------------------
 
 def test_report_on_a_dataset_record(tiny_dataset: Path, tmp_path: Path) -> None:
@@ -104,9 +176,7 @@ def test_report_on_a_dataset_record(tiny_dataset: Path, tmp_path: Path) -> None:
     assert index == out / "index.html"
     for name in (*FIGURE_FILES, DYNAMICS_FILE):
         assert (out / name).read_bytes()[:8] == PNG_MAGIC, name
-    refs = _referenced_files(index)
-    assert sorted(refs) == sorted([*FIGURE_FILES, DYNAMICS_FILE])
-    assert all((out / r).is_file() for r in refs)  # the page references only files that exist
+    assert _embedded_figures(index) == [*FIGURE_FILES, DYNAMICS_FILE]
     page = index.read_text()
     assert row["record_id"] in page and row["label"] in page
     assert f"{row['contact_fraction']:.6g}" in page
@@ -159,11 +229,10 @@ def test_report_on_a_wav_recording_via_the_cli(tiny_dataset: Path, tmp_path: Pat
     assert proc.returncode == 0, proc.stderr
     index = out / "index.html"
     assert proc.stdout.strip().splitlines()[-1] == str(index)
-    refs = _referenced_files(index)
-    assert sorted(refs) == sorted(FIGURE_FILES)  # no dynamics for a recording
-    assert all((out / r).is_file() for r in refs)
+    assert _embedded_figures(index) == list(FIGURE_FILES)  # no dynamics for a recording
     page = index.read_text()
     assert "ESTIMATED" in page and "(estimated)" in page
+    assert "estimate_record_speed" in page and "figures.speed_search_hz" in page  # the one rule, no model
     assert "the file&#x27;s header" in page  # fs came from the WAV header
     speed = float(re.search(r"<th>speed \(Hz\)</th><td>([0-9.]+) \(estimated\)", page).group(1))
     assert speed == pytest.approx(row["speed_hz"], rel=0.02)
@@ -196,6 +265,7 @@ def test_report_with_a_model_shows_its_prediction(train_dataset: Path, tmp_path:
     probs = [float(v) for v in re.findall(r"<th>p\((?:normal|unbalance|light_rub|severe_rub)\)</th><td>([0-9.]+)</td>", page)]
     assert label in ("normal", "unbalance", "light_rub", "severe_rub") and len(probs) == 4
     assert sum(probs) == pytest.approx(1.0, abs=1e-3)
+    assert "the model&#x27;s training domain" in page  # the comparison estimate searched the model's range
     bad = _run_cli(f"input={train_dataset}", "model=runs:/0123456789abcdef/model", f"tracking_uri={store}",
                    f"out={tmp_path / 'bad'}", f"hydra.run.dir={tmp_path / 'h2'}", cwd=tmp_path)
     assert bad.returncode == 2 and "cannot be found" in bad.stderr

@@ -100,7 +100,9 @@ def test_same_seed_same_bits_and_seed_changes_only_the_noise(rig_cfg) -> None:
     assert a.acceleration_m_s2.tobytes() == b.acceleration_m_s2.tobytes()
     assert np.array_equal(a.contact_passes[0], b.contact_passes[0])
     diff = (a.acceleration_m_s2 - c.acceleration_m_s2).std()
-    assert diff == pytest.approx(np.sqrt(2) * rig_cfg["sensor_noise_rms_m_s2"], rel=0.1)
+    # the seed draws the sensor noise and the random background (structural response, mains phases)
+    random_rms = np.hypot(rig_cfg["sensor_noise_rms_m_s2"], rig_cfg["background_rms_m_s2"])
+    assert diff == pytest.approx(np.sqrt(2) * random_rms, rel=0.15)
 
 
 def test_contact_is_counted_per_blade_pass(rig_cfg) -> None:

@@ -7,7 +7,7 @@ meta: null                  # metadata CSV: file, fs_hz, speed_hz | speed_rpm, n
 out: ???
 fs_hz: null                 # sampling rate (Hz) for files that carry none and have no metadata row
 speed_hz: null              # shaft speed (Hz) for files without one in the metadata (else estimated)
-n_blades: 12                # default blade count (CONTRACT.md)
+n_blades: 12                # default blade count (docs/contract.md)
 channel: null               # default channel / column / variable for files without metadata
 scale: 1.0                  # default raw -> m/s^2 factor
 workers: 2                  # processes reading and preparing files

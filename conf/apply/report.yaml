@@ -1,5 +1,5 @@
 # rubdx report: the paper's figures for one recording file, or one record of a DATASET, as PNGs
-# and one self-contained HTML page (index.html) in out=DIR.
+# and one self-contained HTML page (index.html, the PNGs embedded in it) in out=DIR.
 #   rubdx report input=PATH [record=ID] [meta=CSV] [model=URI] out=DIR
 input: ???                  # a recording (.csv .txt .npy .wav .mat .tdms .parquet) or a DATASET directory (required)
 record: null                # record_id of the DATASET record to draw (null: the first record)
@@ -10,10 +10,11 @@ speed_margin: 0.05          # as rubdx predict: a speed this far outside the tra
 level_margin_decades: 0.5   # as rubdx predict: an RMS level this far outside the training range
 out: ???                    # output directory (required)
 
-# for a recording without a meta= CSV (a meta row, when given, takes precedence)
+# for a recording without a meta= CSV; a meta row, when given, takes precedence, these filling only its
+# empty fs_hz and speed cells (the rule rubdx predict uses: rubdx.models.predict.resolve_meta)
 n_blades: 12                # blade count (paper Sec. 4.1); BPF = n_blades * shaft speed
 fs_hz: null                 # sampling rate, Hz, for formats that carry none (CSV, NPY, MAT, Parquet)
-speed_hz: null              # shaft speed, Hz; null: estimated from the signal and marked "estimated"
+speed_hz: null              # shaft speed, Hz; null: estimated from the signal (features.speed.estimate_record_speed), marked "estimated"
 channel: null               # column / variable / "group/channel" / WAV channel index; null: the only one
 scale: 1.0                  # multiplies raw values into m/s^2
 
@@ -32,7 +33,8 @@ figures:
   spectrogram_overlap: 0.75     # STFT segment overlap, fraction
   autocorr_revolutions: 5.0 # autocorrelation lag range, shaft periods
   dynamics_revolutions: 10.0    # disk displacement time series shown, revolutions (dataset records)
-  speed_search_hz: [15.0, 60.0] # shaft speeds searched when the speed is estimated, Hz
+  speed_search_hz: [15.0, 60.0] # shaft speeds searched when the speed is estimated without model=, Hz
+                                # (with model=: its training range, 0.75x-1.25x, as rubdx predict)
 
 hydra:
   job:

@@ -16,13 +16,18 @@ bearing_contact_angle_deg: 35.0     # alpha_0 (Table 3)
 bearing_ball_diameter_m: 11.1125e-3 # 7/16 in ball, usual for a 60 mm pitch-diameter (3208-size) bearing; not in the paper
 bearing_balls_per_row: 12           # Z (Table 3)
 bearing_rows: 2                     # double row (paper Sec. 2.1)
-bearing_clearance_m: 0.0            # radial internal clearance; angular-contact pairs are mounted without play
-bearing_damping_n_s_m: 1000.0       # ball bearing damping (0.25-2.5)e-5 s times its ~1e8 N/m stiffness (Kramer, Dynamics of Rotors and Foundations, 1993)
+bearing_clearance_m: -1.0e-6        # internal clearance ALONG THE CONTACT NORMAL, m; negative = preload: each ball compressed 1 um at rest,
+                                    # as the axial preload of a mounted angular-contact pair does (Harris 2001, Ch. 8). A positive c is a
+                                    # radial play of c / cos(35 deg) = 1.22 c per side. Radial stiffness at 1 um: ~3e8 N/m (tests/test_realism.py)
+bearing_damping_n_s_m: 1000.0       # radial damping with every ball loaded, (0.25-2.5)e-5 s times its ~1e8 N/m stiffness (Kramer, Dynamics
+                                    # of Rotors and Foundations, 1993); spread over the balls, acting only on loaded ones (datagen/bearing.py)
+bearing_cage_slip: 0.01             # cage speed 1 % below kinematic: rolling elements slip 1-2 % (Randall & Antoni, MSSP 25, 2011)
 ring_stiffness_n_m: 7.0e8           # Kt: bearing (support) stiffness 7e8 N/m (Table 1)
 ring_damping_ratio: 0.02            # Ct as a ratio. Table 1's 2.5e7 N s/m on a 0.3 kg ring would be a 1e8 1/s overdamped mode (a 30 ns step): not used
-pedestal_stiffness_n_m: 2.0e7       # Kf: bolted pedestal on a rig bed plate (assumed; puts the foundation mode near 160 Hz)
+pedestal_stiffness_n_m: 2.0e7       # Kf: bolted pedestal on a rig bed plate (assumed); the pedestal-foundation mode of the model is at ~193 Hz
 pedestal_damping_ratio: 0.05        # Cf as a ratio: bolted joints 0.02-0.07 (Beards, Structural Vibration, 1996)
-casing_mode_hz: 3000.0              # Kc from M2 and this: local shell mode of a 1-2 mm casing, kHz range (paper Sec. 1, Fig. 13 ringing)
+casing_mode_hz: 3000.0              # sets Kc = M2 (2 pi f)^2: the casing's local shell mode on a RIGID pedestal, kHz range (paper Sec. 1,
+                                    # Fig. 13 ringing); on the model's own pedestal the mode lands ~1.095x higher (3285 Hz for 3000)
 casing_damping_ratio: 0.02          # thin welded/riveted sheet structure 0.01-0.03 (Beards, 1996)
 unbalance_grade_mm_s: 6.3           # ISO 1940-1 grade G6.3 (e * Omega in mm/s)
 unbalance_phase_rad: 0.0            # angle of the unbalance from blade 0
@@ -37,3 +42,12 @@ block_half_width_deg: 10.0          # angular half-width of the nylon rub block 
 blade_phase_rad: 0.0                # angle of blade 0 at t = 0
 sensor_noise_rms_m_s2: 0.002        # broadband noise of an ICP accelerometer, 0.00015-0.0005 g rms (PCB 352C33 datasheet)
 sensor_gain: 1.0                    # actual / nominal sensitivity (calibrated: within a few percent)
+speed_fluctuation_frac: 0.001       # peak relative speed fluctuation within a record (0.1 %); speed_hz stays the record's mean speed
+speed_fluctuation_hz: 1.5           # its frequency, Hz: slow drive/load wander of a nominally constant-speed machine (assumed)
+speed_fluctuation_phase_rad: 0.0
+background_rms_m_s2: 0.005          # broadband structural response to flow/turbulence/drive forcing, RMS m/s^2 (datagen/sensor.py)
+background_mode_a_hz: 800.0         # two structural resonances that shape it (casing/frame modes, assumed)
+background_mode_b_hz: 2500.0
+background_damping_ratio: 0.03
+mains_hz: 50.0                      # electrical line frequency picked up by the sensor cable (50 or 60 Hz)
+mains_line_m_s2: 0.001              # amplitude of the mains fundamental, m/s^2 equivalent; harmonics 2-5 random (datagen/sensor.py)

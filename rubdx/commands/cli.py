@@ -55,6 +55,13 @@ def _run_task(sub: str, cfg) -> None:
 
     from rubdx.errors import REFUSALS
 
+    missing = sorted(k for k in OmegaConf.missing_keys(cfg) if not str(k).startswith("hydra"))
+    if missing:
+        from rubdx.commands.help import missing_key_message
+
+        for key in missing:
+            print(f"rubdx {sub}: error: {missing_key_message(sub, str(key))}", file=sys.stderr)
+        raise SystemExit(2)
     plain = OmegaConf.to_container(cfg, resolve=True, throw_on_missing=False)
     try:
         result = _load(COMMANDS[sub])(plain)
@@ -81,7 +88,47 @@ def compose(sub: str, overrides: list[str] | None = None) -> dict:
     return OmegaConf.to_container(cfg, resolve=True)
 
 
+def _check_overrides(sub: str, rest: list[str]) -> None:
+    """Refuse a misspelt key before hydra does, naming the closest real keys (hydra would only
+    suggest ``+key=`` to add it). Sweeps (``-m``) and hydra's own flags are left to hydra."""
+    if any(a.startswith("-") for a in rest):
+        return
+    overrides = [a for a in rest if "=" in a and not a.startswith(("+", "~", "hydra."))]
+    if not overrides:
+        return
+    from hydra.errors import HydraException
+    from omegaconf.errors import OmegaConfBaseException
+
+    from rubdx.commands.help import dotted_keys, unknown_key_message
+
+    try:
+        compose(sub, overrides)
+    except (HydraException, OmegaConfBaseException) as exc:
+        text = str(exc)
+        for a in overrides:
+            key = a.split("=", 1)[0]
+            if f"'{key}'" in text and ("Could not override" in text or "not in struct" in text
+                                        or "Could not find" in text):
+                groups = [a2.split("=", 1)[0] for a2 in overrides if a2 != a]
+                known = dotted_keys(compose(sub, [o for o in overrides if o.split("=", 1)[0] in groups]))
+                print(f"rubdx {sub}: error: {unknown_key_message(key, known)}", file=sys.stderr)
+                raise SystemExit(2) from None
+        print(f"rubdx {sub}: error: {text.splitlines()[0] if text else type(exc).__name__}", file=sys.stderr)
+        raise SystemExit(2) from None
+
+
 def main(argv: list[str] | None = None) -> None:
+    """``rubdx SUBCOMMAND ...``; a closed stdout (``rubdx train --help | head``) ends quietly."""
+    try:
+        _main(argv)
+    except BrokenPipeError:
+        import os
+
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())  # no second error at exit
+        raise SystemExit(0) from None
+
+
+def _main(argv: list[str] | None) -> None:
     argv = list(sys.argv[1:] if argv is None else argv)
     if not argv or argv[0] in ("-h", "--help", "help"):
         print(USAGE)
@@ -90,6 +137,14 @@ def main(argv: list[str] | None = None) -> None:
     if sub not in COMMANDS:
         print(f"rubdx: unknown subcommand {sub!r}\n\n{USAGE}", file=sys.stderr)
         raise SystemExit(2)
+    if "--help" in rest or "-h" in rest:
+        from rubdx.commands.help import command_help
+
+        usage = next(line.strip() for line in USAGE.splitlines() if line.strip().startswith(sub + " "))
+        sys.stdout.write(command_help(config_dir(sub), sub, f"rubdx {usage}"))
+        sys.stdout.flush()
+        raise SystemExit(0)
+    _check_overrides(sub, rest)
     import hydra
 
     started = {"task": False}
