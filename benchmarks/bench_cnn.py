@@ -1,4 +1,4 @@
-"""Benchmarks and measurements of the 1D CNN (models/cnn.py). Prints results; asserts nothing.
+"""Benchmarks and measurements of the 1D CNN (models/cnn_*.py). Prints results; asserts nothing.
 
     python benchmarks/bench_cnn.py speed [--data DIR] [--threads 2]
         training windows/s end to end (windows read from the dataset's memory maps, augmented as
@@ -9,7 +9,7 @@
         with the machine's load). Targets: >= 5000 training and >= 25000 inference windows/s.
     python benchmarks/bench_cnn.py noise --model URI --data DIR [--snr 10 0 -5]
         macro-F1 of any rubdx model on DIR clean and with white noise at each SNR (dB, relative
-        to each record's rms: datagen.sensor.add_noise_at_snr).
+        to each record's rms: datagen.sensor.add_noise_at_snr, ``add_noise_frame``).
     python benchmarks/bench_cnn.py compare --train DIR --test DIR [--seeds 0 1 2] [--set KEY=VALUE ...]
         the CNN trained with and without order tracking, macro-F1 on the test DATASET.
 """
@@ -39,6 +39,16 @@ def _dataset(path: str | None) -> Path:
     return out
 
 
+def add_noise_frame(frame, snr_db: float, seed: int):
+    """A copy of a model-input frame (column ``signal``) with noise at ``snr_db`` on every record."""
+    from rubdx.datagen.sensor import add_noise_at_snr
+
+    rng = np.random.default_rng(seed)
+    out = frame.copy()
+    out["signal"] = [add_noise_at_snr(np.asarray(x)[None], snr_db, rng)[0] for x in frame["signal"]]
+    return out
+
+
 def _rate(fn, n_items: int, repeat: int, trials: int = 3) -> float:
     """Items per second of ``fn``: the best of ``trials`` timings of ``repeat`` calls (the best,
     since other load on the machine only ever slows a trial down)."""
@@ -56,15 +66,18 @@ def speed(args) -> None:
     import torch
     from torch.utils.data import BatchSampler, DataLoader, RandomSampler
 
-    from rubdx.models.cnn import Augment, CNNPredictor, DatasetStore, WindowDataset, build_network, model_spec, n_parameters
     from rubdx.commands.cli import compose
+    from rubdx.commands.train import cnn_settings
     from rubdx.dataset import Dataset
+    from rubdx.models.cnn_data import DatasetStore, WindowDataset
+    from rubdx.models.cnn_inference import CNNPredictor
+    from rubdx.models.cnn_net import build_network, n_parameters
 
     torch.set_num_threads(args.threads)
     torch.use_deterministic_algorithms(True)
     data = Dataset(_dataset(args.data))
-    model_cfg = compose("train", ["data=x", "model=cnn1d"])["model"]
-    spec = model_spec(model_cfg, data.fs_hz)
+    settings = cnn_settings(compose("train", ["data=x", "model=cnn1d"]))
+    spec = settings.model_spec(data.fs_hz)
     W, B = spec["window"], args.batch
     torch.manual_seed(0)
     net = build_network(spec)
@@ -86,7 +99,7 @@ def speed(args) -> None:
 
     g = torch.Generator().manual_seed(0)
     ds = WindowDataset(DatasetStore(data, data.records), data.records["label_id"].to_numpy(), W,
-                       int(model_cfg["training"]["train_hop"]), Augment.from_config(model_cfg["training"]["augment"]), g)
+                       settings.training.train_hop, settings.augment, g)
     loader = DataLoader(ds, sampler=BatchSampler(RandomSampler(ds, generator=g), B, drop_last=False),
                         batch_size=None, num_workers=0, generator=g)
 
@@ -129,7 +142,6 @@ def speed(args) -> None:
 
 
 def noise(args) -> None:
-    from rubdx.models.cnn import add_noise_frame
     from rubdx.models.loading import load_model
     from rubdx.models.metrics import classification_metrics
     from rubdx.dataset import Dataset
@@ -156,6 +168,7 @@ def compare(args) -> None:
     from rubdx.models.loading import load_model
     from rubdx.models.metrics import classification_metrics
     from rubdx.commands.cli import compose
+    from rubdx.commands.train import cnn_settings
     from rubdx.dataset import Dataset
 
     test = Dataset(args.test)
@@ -169,7 +182,7 @@ def compare(args) -> None:
                                     f"model.order_tracking.enabled={ot}", f"model.run_dir={work}/ot{ot}-{seed}",
                                     *args.overrides])
             t = time.perf_counter()
-            uri = train_cnn(cfg)
+            uri = train_cnn(cnn_settings(cfg))
             dt = time.perf_counter() - t
             model = load_model(uri, uri_db)
             proba = np.vstack([model.predict_proba(test.frame(test.records.iloc[a:a + 256]))

@@ -3,8 +3,9 @@
 Logged as a model from code (``mlflow.pyfunc.log_model(python_model=<this file>)``): MLflow copies
 this file into the model and runs it when loading, so nothing is unpickled: the weights are read
 with ``torch.load(weights_only=True)`` and the architecture and preprocessing from JSON. The
-network and preprocessing code is ``models.cnn`` of the installed rubdx.
-``models.loading.load_model`` unwraps the python model and calls ``predict_proba``.
+network and preprocessing code is ``rubdx.models.cnn_inference`` (with ``cnn_net`` and
+``cnn_input``) of the installed rubdx.
+``rubdx.models.loading.load_model`` unwraps the python model and calls ``predict_proba``.
 """
 from __future__ import annotations
 
@@ -27,7 +28,7 @@ with warnings.catch_warnings():
         """Frame with columns signal, fs_hz, speed_hz, n_blades -> (n, 4) probabilities, CLASSES order."""
 
         def load_context(self, context) -> None:
-            from rubdx.models.cnn import CNNPredictor
+            from rubdx.models.cnn_inference import CNNPredictor
 
             with open(context.artifacts[SPEC]) as fh:
                 spec = json.load(fh)

@@ -1,4 +1,9 @@
-"""``rubdx train model=cnn1d``: train the WDCNN-style CNN (models/cnn.py) on CPU, track it in MLflow.
+"""``rubdx train model=cnn1d``: train the WDCNN-style CNN on CPU, track it in MLflow.
+
+The command layer (``rubdx.commands.train.cnn_settings``) parses conf/model/cnn1d.yaml into a
+``CNNTrainSettings``; ``train_cnn`` takes it. The network is ``cnn_net``, the signal preparation
+``cnn_input``, the window stores and augmentation ``cnn_data``, the spec and inference
+``cnn_inference``.
 
 - Split by record with ``models.splits.split_records`` exactly as the baselines (same seed and
   fractions, so the same held-out test records).
@@ -18,28 +23,17 @@
 The model is logged as an MLflow pyfunc (``models/cnn_pyfunc.py``, from code): a state_dict saved
 with ``torch.save`` (read back with ``weights_only=True``) and a JSON spec; no pickle.
 
-Order tracking, measured (``benchmarks/bench_cnn.py compare --train /tmp/cnn_small --test
-/tmp/cnn_test``: trained on ``rubdx generate n_per_class=40 seed=2`` (160 records, 1 s), tested on
-the 200 records of ``n_per_class=50 seed=1``; ``model.threads=1``), test macro-F1 / log-loss:
-
-| recipe                                    | order tracking off         | on (512 samples/rev)       |
-|-------------------------------------------|----------------------------|----------------------------|
-| weight decay 1e-4, no smoothing, 6 seeds  | 0.874 (0.831-0.909) / 0.59 | 0.860 (0.828-0.876) / 0.70 |
-| weight decay 0.01, smoothing 0.1, 3 seeds | 0.865 (0.838-0.909) / 0.43 | 0.834 (0.765-0.879) / 0.54 |
-
-Off is as good or better with both recipes, so it is the default. A plausible reason: the rub
-impacts ring the casing's own modes (2-5 kHz, fixed in Hz), which order tracking spreads over
-orders that change with speed. Off also spares inference the resampling and a recording's speed
-estimate. The second recipe is the default (same macro-F1, better calibrated).
+Order tracking (``model.order_tracking.enabled``) is off by default: it measured as good or
+worse with both training recipes tried (``benchmarks/results/cnn_order_tracking.md``).
 """
 from __future__ import annotations
 
 import json
-import os
 import random
 import shutil
 import tempfile
 import time
+from dataclasses import dataclass
 from pathlib import Path
 
 import mlflow
@@ -47,11 +41,13 @@ import numpy as np
 import torch
 from torch.utils.data import BatchSampler, DataLoader, RandomSampler
 
-from rubdx.models import tracking
-from rubdx.models.cnn import (Augment, CNNPredictor, DatasetStore, Preprocessing, WindowDataset, build_flat_store,
-                        build_network, model_spec, n_parameters)
-from rubdx.atomic import write_atomic
+from rubdx.atomic import save_json_atomic, write_atomic
 from rubdx.features.spectral import log_rms
+from rubdx.models import tracking
+from rubdx.models.cnn_data import Augment, DatasetStore, WindowDataset, build_flat_store
+from rubdx.models.cnn_inference import CNNPredictor, model_spec
+from rubdx.models.cnn_input import OrderTracking, Preprocessing
+from rubdx.models.cnn_net import Architecture, build_network, n_parameters
 from rubdx.models.domain import TrainingDomain
 from rubdx.models.loading import MODEL_FORMAT
 from rubdx.models.metrics import classification_metrics
@@ -70,38 +66,67 @@ class TrainingHalted(RuntimeError):
     """Raised by ``halt_after_epoch`` (tests): the run stops as if killed after a checkpoint."""
 
 
-def _check(model_cfg: dict) -> None:
-    t = model_cfg.get("training") or {}
-    need = {"window": model_cfg.get("window"), "training.epochs": t.get("epochs"),
-            "training.batch_size": t.get("batch_size"), "training.train_hop": t.get("train_hop"),
-            "training.eval_hop": t.get("eval_hop")}
-    for k, v in need.items():
-        if not isinstance(v, int) or v < 1:
-            raise ConfigError(f"model.{k}: a positive integer, got {v!r}")
-    if t.get("schedule") not in ("onecycle", "cosine"):
-        raise ConfigError(f"model.training.schedule: onecycle or cosine, got {t.get('schedule')!r}")
-    if t.get("optimizer", "adamw") != "adamw":
-        raise ConfigError(f"model.training.optimizer: adamw, got {t.get('optimizer')!r}")
-    if model_cfg["input"]["scale"] not in ("signed_log", "linear") or not float(model_cfg["input"]["a0_m_s2"]) > 0:
-        raise ConfigError(f"model.input: scale signed_log|linear and a0_m_s2 > 0, got {model_cfg['input']}")
-    if model_cfg["order_tracking"]["speed"] not in ("known", "estimated"):
-        raise ConfigError("model.order_tracking.speed: known or estimated, got "
-                          f"{model_cfg['order_tracking']['speed']!r}")
-    if not float(model_cfg["order_tracking"]["samples_per_rev"]) > 0:
-        raise ConfigError("model.order_tracking.samples_per_rev must be > 0")
+@dataclass(frozen=True)
+class TrainingParams:
+    """``model.training`` without its augmentation: epochs and early stopping, batches, window
+    hops (samples), AdamW and its learning-rate schedule (per batch)."""
+
+    epochs: int
+    patience: int  # epochs without a better validation score before stopping
+    batch_size: int
+    train_hop: int
+    eval_hop: int
+    lr: float  # peak learning rate
+    weight_decay: float
+    schedule: str  # onecycle | cosine
+    pct_start: float = 0.3  # onecycle's warm-up share
+    label_smoothing: float = 0.0
 
 
-def run_hash(cfg: dict, data: Dataset) -> str:
-    model_cfg = {k: v for k, v in cfg["model"].items() if k not in VOLATILE}
-    return config_hash({"data": data.identity()["manifest_sha256"], "seed": cfg["seed"], "split": cfg["split"],
-                        "model": model_cfg})[:12]
+@dataclass(frozen=True)
+class CNNTrainSettings:
+    """One CNN training run (conf/train.yaml with model=cnn1d), parsed and checked at the edge.
+
+    ``identity`` is what the run folder's hash covers (seed, split and the model config without
+    the ``VOLATILE`` keys, as resolved); ``params`` the run's MLflow parameters (the resolved
+    config, flattened)."""
+
+    data: Path
+    seed: int
+    val_fraction: float
+    test_fraction: float
+    name: str
+    window: int
+    scale: str  # input scaling: signed_log | linear (cnn_net.SignedLog)
+    a0_m_s2: float
+    architecture: Architecture
+    order_tracking: OrderTracking
+    training: TrainingParams
+    augment: Augment | None
+    threads: int
+    deterministic: bool
+    checkpoint_dir: Path
+    run_dir: Path | None  # None: CHECKPOINT_DIR/NAME-<hash>
+    resume: bool
+    halt_after_epoch: int | None
+    tracking_uri: str | None
+    experiment: str
+    run_name: str | None
+    identity: dict
+    params: dict
+
+    def model_spec(self, fs_hz: float, speed_search_hz: tuple[float, float] | None = None) -> dict:
+        """The model spec of this run on data at ``fs_hz`` (``cnn_inference.model_spec``)."""
+        return model_spec(self.window, self.training.eval_hop, fs_hz, self.scale, self.a0_m_s2, self.architecture,
+                          self.order_tracking, speed_search_hz)
 
 
-def run_folder(cfg: dict, h: str) -> Path:
-    m = cfg["model"]
-    if m.get("run_dir"):
-        return Path(m["run_dir"])
-    return Path(m.get("checkpoint_dir") or "cnn_runs") / f"{m['name']}-{h}"
+def run_hash(s: CNNTrainSettings, data: Dataset) -> str:
+    return config_hash({"data": data.identity()["manifest_sha256"], **s.identity})[:12]
+
+
+def run_folder(s: CNNTrainSettings, h: str) -> Path:
+    return s.run_dir if s.run_dir else s.checkpoint_dir / f"{s.name}-{h}"
 
 
 def _rng_state(g: torch.Generator) -> dict:
@@ -123,10 +148,10 @@ def _save_atomic(obj, path: Path) -> None:
     write_atomic(path, lambda tmp: torch.save(obj, tmp))
 
 
-def _scheduler(opt, t: dict, total_steps: int):
-    if t["schedule"] == "onecycle":
-        return torch.optim.lr_scheduler.OneCycleLR(opt, max_lr=float(t["lr"]), total_steps=max(total_steps, 1),
-                                                   pct_start=float(t.get("pct_start", 0.3)))
+def _scheduler(opt, t: TrainingParams, total_steps: int):
+    if t.schedule == "onecycle":
+        return torch.optim.lr_scheduler.OneCycleLR(opt, max_lr=t.lr, total_steps=max(total_steps, 1),
+                                                   pct_start=t.pct_start)
     return torch.optim.lr_scheduler.CosineAnnealingLR(opt, T_max=max(total_steps, 1))
 
 
@@ -153,25 +178,27 @@ def _window_metrics(y: np.ndarray, pred: np.ndarray) -> tuple[float, float]:
     return float(np.mean(y == pred)), float(f1_score(y, pred, labels=labels, average="macro", zero_division=0))
 
 
-def train_cnn(cfg: dict) -> str:
-    """Train ``cfg['model']`` (kind torch) on ``cfg['data']``; return (and print last) the model URI."""
-    model_cfg = cfg["model"]
-    _check(model_cfg)
-    t = model_cfg["training"]
-    seed = int(cfg["seed"])
-    torch.set_num_threads(int(model_cfg.get("threads") or 1))
-    if model_cfg.get("deterministic", True):
+def training_domain(data: Dataset, train_rows) -> TrainingDomain:
+    """The domain of the training records (speeds, blade counts, ``log_rms`` levels, rate, length)."""
+    return TrainingDomain.of_records(train_rows["speed_hz"].to_numpy(), train_rows["n_blades"].to_numpy(),
+                                     record_log_rms(data, train_rows), data.fs_hz, data.n_samples)
+
+
+def train_cnn(s: CNNTrainSettings) -> str:
+    """Train the CNN of ``s`` on ``s.data``; return the model URI (the command prints it)."""
+    t = s.training
+    seed = s.seed
+    torch.set_num_threads(s.threads)
+    if s.deterministic:
         torch.use_deterministic_algorithms(True)
-    data = Dataset(cfg["data"])
-    splits = split_records(data.records, cfg["split"]["val_fraction"], cfg["split"]["test_fraction"], seed)
-    spec = model_spec(model_cfg, data.fs_hz)
-    prep = Preprocessing.from_spec(spec)
-    h = run_hash(cfg, data)
-    run_dir = run_folder(cfg, h)
+    data = Dataset(s.data)
+    splits = split_records(data.records, s.val_fraction, s.test_fraction, seed)
+    h = run_hash(s, data)
+    run_dir = run_folder(s, h)
     ckpt_path = run_dir / CHECKPOINT
     run_file = run_dir / RUN_FILE
     state = None
-    if model_cfg.get("resume") and ckpt_path.is_file():
+    if s.resume and ckpt_path.is_file():
         state = torch.load(ckpt_path, map_location="cpu", weights_only=True)
         if state.get("config_hash") != h:
             raise ConfigError(f"model.resume: {run_dir} holds a run of another config or dataset "
@@ -182,22 +209,26 @@ def train_cnn(cfg: dict) -> str:
             return info["model_uri"]
         print(f"{run_dir}: resuming after epoch {state['epoch']}")
     else:
-        if model_cfg.get("resume"):
+        if s.resume:
             print(f"{run_dir}: no checkpoint to resume; starting afresh")
         for f in (ckpt_path, run_file):
             f.unlink(missing_ok=True)
     run_dir.mkdir(parents=True, exist_ok=True)
 
-    # data: training windows from the memory maps (or the order-tracked memmap), labels by record
+    # data: training windows from the memory maps (or the order-tracked memmap), labels by record;
+    # a missing (or, with speed: estimated, every) speed is searched in the training domain's range
     train_rows = splits["train"]
+    domain = training_domain(data, train_rows)
+    spec = s.model_spec(data.fs_hz, domain.speed_search_hz())
+    prep = Preprocessing.from_spec(spec)
     if prep.order_tracking:
         store = build_flat_store(run_dir / "order_tracked_train.npy", data, train_rows, prep)
     else:
         store = DatasetStore(data, train_rows)
     g = torch.Generator().manual_seed(seed)
-    train_ds = WindowDataset(store, train_rows["label_id"].to_numpy(), spec["window"], int(t["train_hop"]),
-                             Augment.from_config(t.get("augment")), generator=g)
-    sampler = BatchSampler(RandomSampler(train_ds, generator=g), int(t["batch_size"]), drop_last=False)
+    train_ds = WindowDataset(store, train_rows["label_id"].to_numpy(), spec["window"], t.train_hop, s.augment,
+                             generator=g)
+    sampler = BatchSampler(RandomSampler(train_ds, generator=g), t.batch_size, drop_last=False)
     loader = DataLoader(train_ds, sampler=sampler, batch_size=None, num_workers=0, generator=g)
     steps_per_epoch = len(sampler)
 
@@ -205,10 +236,10 @@ def train_cnn(cfg: dict) -> str:
     random.seed(seed)
     np.random.seed(seed % 2**32)
     net = build_network(spec)
-    opt = torch.optim.AdamW(net.parameters(), lr=float(t["lr"]), weight_decay=float(t["weight_decay"]))
-    sched = _scheduler(opt, t, int(t["epochs"]) * steps_per_epoch)
-    loss_fn = torch.nn.CrossEntropyLoss(label_smoothing=float(t.get("label_smoothing") or 0.0))
-    epochs, patience = int(t["epochs"]), int(t.get("patience") or t["epochs"])
+    opt = torch.optim.AdamW(net.parameters(), lr=t.lr, weight_decay=t.weight_decay)
+    sched = _scheduler(opt, t, t.epochs * steps_per_epoch)
+    loss_fn = torch.nn.CrossEntropyLoss(label_smoothing=t.label_smoothing)
+    epochs, patience = t.epochs, t.patience
     start_epoch, best, bad, history, stopped = 0, None, 0, [], False
     if state is not None:
         net.load_state_dict(state["model"])
@@ -218,18 +249,14 @@ def train_cnn(cfg: dict) -> str:
         start_epoch, best, bad, history, stopped = (state["epoch"], state["best"], state["bad_epochs"],
                                                     state["history"], state["stopped"])
 
-    tracking.start(cfg.get("tracking_uri"), cfg["experiment"])
-    run_name = cfg.get("run_name") or f"{model_cfg['name']} on {Path(cfg['data']).name}"
+    tracking.start(s.tracking_uri, s.experiment)
+    run_name = s.run_name or f"{s.name} on {Path(s.data).name}"
     run_id = _existing_run(run_file) if state is not None else None
     with mlflow.start_run(run_id=run_id, run_name=None if run_id else run_name) as run:
         if run_id is None:
-            _save_json(run_file, {"mlflow_run_id": run.info.run_id, "config_hash": h})
-            # the baselines' feature and augmentation settings do not apply to the CNN (its own
-            # augmentation is model.training.augment)
-            top = {k: v for k, v in cfg.items() if k not in ("data", "features", "augment", "model")}
-            mlflow.log_params(tracking.flatten(top))
-            mlflow.log_params(tracking.flatten({k: v for k, v in model_cfg.items() if k not in VOLATILE}, "model."))
-            mlflow.log_params({"data": str(cfg["data"]), **{f"n_{k}": len(v) for k, v in splits.items()},
+            save_json_atomic(run_file, {"mlflow_run_id": run.info.run_id, "config_hash": h})
+            mlflow.log_params(s.params)
+            mlflow.log_params({"data": str(s.data), **{f"n_{k}": len(v) for k, v in splits.items()},
                                "n_parameters": n_parameters(net), "n_train_windows": len(train_ds),
                                "run_dir": str(run_dir.resolve())})
             tracking.log_dataset(data, "training")
@@ -277,7 +304,7 @@ def train_cnn(cfg: dict) -> str:
             print(f"epoch {epoch + 1:3d}  loss {rec['train_loss']:.4f}  train acc {acc:.3f}  "
                   f"val macro-F1 {m['macro_f1']:.4f}  val log-loss {m['log_loss']:.4f}"
                   f"  ({n / t_train:.0f} windows/s)" + ("  *" if best["epoch"] == epoch + 1 else ""), flush=True)
-            if model_cfg.get("halt_after_epoch") is not None and epoch + 1 >= int(model_cfg["halt_after_epoch"]):
+            if s.halt_after_epoch is not None and epoch + 1 >= s.halt_after_epoch:
                 raise TrainingHalted(f"halted after epoch {epoch + 1} (halt_after_epoch)")
 
         net.load_state_dict(best["state"])
@@ -287,19 +314,13 @@ def train_cnn(cfg: dict) -> str:
             rows = splits[part]
             if len(rows):
                 m = classification_metrics(rows["label_id"].to_numpy(), predict_rows(predictor, data, rows))
-                tracking.log_evaluation(m, f"{part}_", f"{model_cfg['name']}: {part} split")
+                tracking.log_evaluation(m, f"{part}_", f"{s.name}: {part} split")
                 print(f"{part}: macro-F1 {m['macro_f1']:.4f}  accuracy {m['accuracy']:.4f}  (n={m['n']})")
         mlflow.log_text("\n".join(splits["test"]["record_id"]), "test_record_ids.txt")
-        uri = _log_model(predictor, spec, data, splits, model_cfg, run.info.run_id)
+        uri = _log_model(predictor, spec, data, splits["train"], domain, s.name, run.info.run_id)
         info = json.loads(run_file.read_text())
-        _save_json(run_file, {**info, "model_uri": uri})
+        save_json_atomic(run_file, {**info, "model_uri": uri})
     return uri
-
-
-def _save_json(path: Path, obj: dict) -> None:
-    from rubdx.atomic import save_json_atomic
-
-    save_json_atomic(path, obj)
 
 
 def _existing_run(run_file: Path) -> str | None:
@@ -325,15 +346,12 @@ def _log_history(run_id: str, history: list[dict]) -> None:
             mlflow.log_metrics({f"epoch_{k}": float(v) for k, v in rec.items() if k != "epoch"}, step=int(rec["epoch"]))
 
 
-def _log_model(predictor: CNNPredictor, spec: dict, data: Dataset, splits: dict, model_cfg: dict, run_id: str) -> str:
+def _log_model(predictor: CNNPredictor, spec: dict, data: Dataset, train_rows, domain: TrainingDomain, name: str,
+               run_id: str) -> str:
     from rubdx.models import cnn_pyfunc
 
-    train_rows = splits["train"]
-    level = record_log_rms(data, train_rows)
-    domain = TrainingDomain.of_records(train_rows["speed_hz"].to_numpy(), train_rows["n_blades"].to_numpy(),
-                                       level, data.fs_hz, data.n_samples)
     metadata = {"rubdx_model_format": MODEL_FORMAT, "kind": "torch", "classes": list(CLASSES),
-                "model": model_cfg["name"], "domain": domain.to_dict(),
+                "model": name, "domain": domain.to_dict(),
                 "order_tracking": bool(spec["order_tracking"]["enabled"]), "window": spec["window"]}
     example = data.frame(train_rows.iloc[:1])
     example["signal"] = [np.asarray(s, dtype=np.float64) for s in example["signal"]]

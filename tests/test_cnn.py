@@ -1,5 +1,5 @@
-"""The 1D CNN (models/cnn.py, models/cnn_train.py, models/cnn_pyfunc.py): shapes, preprocessing,
-overfitting a tiny batch, resume == unbroken, MLflow model round trip, a smoke-level macro-F1."""
+"""The 1D CNN (models/cnn_*.py): shapes, preprocessing, the settings parser, overfitting a tiny
+batch, resume == unbroken, MLflow model round trip, a smoke-level macro-F1."""
 from __future__ import annotations
 
 import json
@@ -10,14 +10,18 @@ import numpy as np
 import pytest
 import torch
 
-from rubdx.models.cnn import (Augment, CNNPredictor, DatasetStore, WDCNN, WindowDataset, build_network,
-                        fft_resample, model_spec, n_parameters, order_track, window_offsets)
+from rubdx.classes import CLASSES
+from rubdx.commands.cli import compose
+from rubdx.commands.train import cnn_settings
+from rubdx.dataset import Dataset
+from rubdx.errors import ConfigError
+from rubdx.models.cnn_data import Augment, DatasetStore, WindowDataset
+from rubdx.models.cnn_inference import CNNPredictor
+from rubdx.models.cnn_input import Preprocessing, fft_resample, order_track, window_offsets
+from rubdx.models.cnn_net import WDCNN, build_network, n_parameters
 from rubdx.models.cnn_train import TrainingHalted, train_cnn
 from rubdx.models.domain import TrainingDomain
 from rubdx.models.metrics import classification_metrics
-from rubdx.classes import CLASSES
-from rubdx.commands.cli import compose
-from rubdx.dataset import Dataset
 
 # Smoke bar: trained on 160 records of 0.5 s (40 per class, seed 0; 20 epochs) and tested on 32
 # fresh records (8 per class, seed 1), the CNN measured macro-F1 0.71-0.75 (training seeds 0-4
@@ -51,11 +55,39 @@ def _cfg(data: Path, work: Path, run: str, *extra: str) -> dict:
                              *extra])
 
 
+def _train(cfg: dict) -> str:
+    return train_cnn(cnn_settings(cfg))
+
+
 @pytest.fixture(scope="module")
 def unbroken(tiny, work):
     """A 3-epoch run on the tiny dataset, never interrupted."""
     cfg = _cfg(tiny, work, "unbroken", "model.training.epochs=3")
-    return cfg, train_cnn(cfg)
+    return cfg, _train(cfg)
+
+
+@pytest.mark.parametrize("override, key", [
+    ("model.training.epochs=0", "model.training.epochs"), ("model.window=-2", "model.window"),
+    ("model.training.schedule=step", "model.training.schedule"), ("model.input.scale=log", "model.input.scale"),
+    ("model.input.a0_m_s2=0", "model.input.a0_m_s2"), ("model.order_tracking.speed=guess", "model.order_tracking.speed"),
+    ("model.order_tracking.samples_per_rev=0", "model.order_tracking.samples_per_rev"),
+    ("model.training.lr=fast", "model.training.lr"), ("model.architecture.channels=[16]", "model.architecture.channels"),
+    ("model.training.augment.stretch=[1.5,1.0]", "model.training.augment")])
+def test_settings_refuse_a_bad_key_before_any_work(override, key, tmp_path):
+    """The parser names the key; no dataset is opened (``data`` does not exist), no run folder made."""
+    cfg = _cfg(tmp_path / "no-such-data", tmp_path, "run", override)
+    with pytest.raises(ConfigError, match=key.replace(".", r"\.")):
+        cnn_settings(cfg)
+    assert not (tmp_path / "run").exists()
+
+
+def test_settings_carry_the_config():
+    s = cnn_settings(compose("train", ["data=x", "model=cnn1d", "model.training.epochs=3", "model.resume=true"]))
+    assert (s.training.epochs, s.window, s.resume, s.run_dir, s.augment.stretch) == (3, 2048, True, None, (0.7, 1.6))
+    assert s.identity["model"]["training"]["epochs"] == 3 and "resume" not in s.identity["model"]
+    assert s.params["model.training.epochs"] == "3" and "model.resume" not in s.params and "data" not in s.params
+    off = cnn_settings(compose("train", ["data=x", "model=cnn1d", "model.training.augment.enabled=false"]))
+    assert off.augment is None
 
 
 def test_network_shapes_and_size():
@@ -177,7 +209,7 @@ def _overfit(tiny) -> None:
     rows = data.records.groupby("label_id").head(2)
     ds = WindowDataset(DatasetStore(data, rows), rows["label_id"].to_numpy(), 2048, 2048)
     x, y = ds[list(range(0, len(ds), 2))]  # 16 windows, 4 classes
-    spec = model_spec(compose("train", ["data=x", "model=cnn1d"])["model"], data.fs_hz)
+    spec = cnn_settings(compose("train", ["data=x", "model=cnn1d"])).model_spec(data.fs_hz)
     spec["architecture"]["dropout"] = 0.0
     net = build_network(spec)
     opt = torch.optim.AdamW(net.parameters(), lr=3e-3)
@@ -194,12 +226,12 @@ def test_resume_equals_unbroken(tiny, work, unbroken):
     cfg_full, _ = unbroken
     cfg = _cfg(tiny, work, "killed", "model.training.epochs=3", "model.halt_after_epoch=1")
     with pytest.raises(TrainingHalted):
-        train_cnn(cfg)
+        _train(cfg)
     killed = torch.load(work / "killed" / "checkpoint.pt", weights_only=True)
     assert killed["epoch"] == 1
     cfg["model"]["halt_after_epoch"] = None
     cfg["model"]["resume"] = True
-    uri = train_cnn(cfg)
+    uri = _train(cfg)
     a = torch.load(work / "unbroken" / "checkpoint.pt", weights_only=True)
     b = torch.load(work / "killed" / "checkpoint.pt", weights_only=True)
     assert a["epoch"] == b["epoch"] == 3
@@ -217,7 +249,7 @@ def test_resume_equals_unbroken(tiny, work, unbroken):
     assert json.loads((work / "killed" / "run.json").read_text())["mlflow_run_id"] == run_id
     hist = mlflow.MlflowClient().get_metric_history(run_id, "epoch_val_macro_f1")
     assert sorted(m.step for m in hist) == [1, 2, 3]
-    assert train_cnn(cfg) == uri  # a finished run resumed again: nothing to do
+    assert _train(cfg) == uri  # a finished run resumed again: nothing to do
 
 
 def test_mlflow_model_loads_and_evaluates(tiny, work, unbroken):
@@ -241,7 +273,8 @@ def test_mlflow_model_loads_and_evaluates(tiny, work, unbroken):
     assert np.allclose(np.asarray(mlflow.pyfunc.load_model(uri).predict(frame)), p, atol=1e-6)
     run_dir = Path(cfg["model"]["run_dir"])
     ckpt = torch.load(run_dir / "checkpoint.pt", weights_only=True)
-    spec = model_spec(cfg["model"], data.fs_hz)
+    spec = model.estimator.predictor.spec  # the model's own spec.json
+    assert spec == cnn_settings(cfg).model_spec(data.fs_hz, TrainingDomain.from_dict(meta["domain"]).speed_search_hz())
     net = build_network(spec)
     net.load_state_dict(ckpt["best"]["state"])
     assert np.allclose(CNNPredictor(net, spec).predict_proba(frame), p)
@@ -261,7 +294,8 @@ def test_mlflow_model_loads_and_evaluates(tiny, work, unbroken):
 
 def test_order_tracking_trains_and_predicts(tiny, work):
     cfg = _cfg(tiny, work, "orders", "model.training.epochs=1", "model.order_tracking.enabled=true", "model.threads=1")
-    uri = train_cnn(cfg)
+    uri = _train(cfg)
+    from rubdx.features.speed import estimate_record_speed
     from rubdx.models.loading import load_model
 
     data = Dataset(tiny)
@@ -269,9 +303,19 @@ def test_order_tracking_trains_and_predicts(tiny, work):
     model = load_model(uri, cfg["tracking_uri"])
     p = model.predict_proba(frame)
     assert p.shape == (3, 4) and np.allclose(p.sum(1), 1)
-    # a missing speed is estimated from the signal
+    # a missing speed is estimated from the signal by the one rule, in the training domain's range
     frame.loc[frame.index[0], "speed_hz"] = np.nan
     assert np.all(np.isfinite(model.predict_proba(frame)))
+    search = model.domain.speed_search_hz()
+    prep = model.estimator.predictor.prep
+    assert prep.speed_search_hz == search
+    x = np.asarray(frame["signal"].iloc[0], np.float32)
+    got = prep.speeds([x], frame["fs_hz"].to_numpy(float)[:1], np.array([np.nan]))[0]
+    assert got == estimate_record_speed(x[None], float(frame["fs_hz"].iloc[0]), search)
+    assert search[0] <= got <= search[1]
+    old = Preprocessing(data.fs_hz, order_tracking=True)  # a spec without speed_search_hz: refused, clearly
+    with pytest.raises(ValueError, match="speed_search_hz"):
+        old.speeds([x], np.array([data.fs_hz]), np.array([np.nan]))
     assert (Path(cfg["model"]["run_dir"]) / "order_tracked_train.npy").is_file()
 
 
@@ -281,7 +325,7 @@ def test_smoke_macro_f1(work):
     # one thread: on a 2-core machine shared with other jobs, 2 OpenMP threads slow down ~10x
     cfg = _cfg(train, work, "smoke", "model.training.epochs=20", "split.val_fraction=0.2", "split.test_fraction=0.2",
                "model.threads=1")
-    uri = train_cnn(cfg)
+    uri = _train(cfg)
     from rubdx.models.loading import load_model
 
     data = Dataset(test)

@@ -8,8 +8,7 @@ rahmonics: 3                           # cepstral peaks at k / f_r (paper Fig. 1
 envelope_band_hz: [1000.0, 8000.0]     # casing-mode band (kHz modes): its envelope and its time-synchronous average
 # band energies relative to the total: shaft orders (< 200 Hz) | blade pass and sidebands |
 # casing modes (> 1 kHz, one band: splitting it at fixed kHz ties the feature to one casing's
-# mode and cost logreg/svm 0.69/0.77 macro-F1 on an unseen 6-8 kHz casing mode, against 0.96/0.95
-# with one band; benchmarks/results/evaluation_defaults.md)
+# mode and generalises worse to an unseen casing mode: benchmarks/results/evaluation_defaults.md)
 band_edges_hz: [0.0, 200.0, 1000.0, 10240.0]
 chunk_size: 64
 workers: 2

@@ -1,4 +1,4 @@
-# 1D CNN on raw casing acceleration, WDCNN-style (models/cnn.py, models/cnn_train.py), on CPU.
+# 1D CNN on raw casing acceleration, WDCNN-style (models/cnn_*.py), on CPU.
 #   rubdx train data=DIR model=cnn1d [model.order_tracking.enabled=true] [model.resume=true]
 name: cnn1d
 kind: torch
@@ -9,9 +9,10 @@ input:                      # first, fixed layer of the network; no per-window s
   a0_m_s2: 0.01             # m/s^2: linear below (sensor noise is 1e-3..2e-2 m/s^2 rms), logarithmic above
 
 order_tracking:             # resample each record to a fixed number of samples per shaft revolution
-  enabled: false            # measured (models/cnn_train.py docstring): off is better on the simulated rig
+  enabled: false            # off: as good or worse, benchmarks/results/cnn_order_tracking.md
   samples_per_rev: 512      # 2048-sample window = 4 revolutions; 20-50 Hz -> x0.5 .. x1.25 of 20480 Hz
   speed: known              # known: the record's speed_hz (estimated where missing) | estimated: always estimate
+                            # (estimates: features/speed.py estimate_record_speed, in the training domain's speed_search_hz)
 
 architecture:
   first_kernel: 64          # wide first kernel: a learned filter bank over 64 samples (3.1 ms at 20480 Hz)
@@ -32,7 +33,7 @@ training:
   weight_decay: 0.01        # AdamW's decoupled decay (its default)
   schedule: onecycle        # onecycle (per batch, over epochs) | cosine (per batch, to 0 at the last epoch)
   pct_start: 0.3            # onecycle: share of steps spent warming up
-  label_smoothing: 0.1      # with weight_decay 0.01: held-out log-loss 0.43 vs 0.61 (1e-4, no smoothing), same macro-F1
+  label_smoothing: 0.1      # with weight_decay 0.01: better calibrated, same macro-F1 (benchmarks/results/cnn_order_tracking.md)
   augment:                  # training side only
     enabled: true
     gain: 0.03              # x *= 1 + U(-0.03, 0.03): the sensors' calibration tolerance
@@ -40,8 +41,8 @@ training:
     snr_db: [-5.0, 40.0]    # ...at an SNR uniform in this range, relative to the window's rms (down to the protocol's -5 dB)
     jitter: true            # each window moves by U(-train_hop/2, +train_hop/2) samples
     stretch_prob: 0.5       # share of windows resampled in time, x(a t): speed, BPF and casing modes x a
-    stretch: [0.7, 1.6]     # a, log-uniform (another machine's size and speed): unseen 6-8 kHz casing
-                            # mode 0.614 -> 0.869 macro-F1 (benchmarks/results/evaluation_cnn1d_stretch_n500.md)
+    stretch: [0.7, 1.6]     # a, log-uniform (another machine's size and speed); what it does to an unseen
+                            # casing mode: benchmarks/results/evaluation_cnn1d_stretch_n500.md
 
 threads: 2                  # torch.set_num_threads (CPU)
 deterministic: true         # torch.use_deterministic_algorithms(True)

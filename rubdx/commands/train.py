@@ -1,7 +1,9 @@
-"""``rubdx train data=DIR model=M`` (conf/train.yaml): parse the config, pick the trainer by the
-model's kind (``sklearn`` baselines or the ``torch`` CNN), print the model URI last."""
+"""``rubdx train data=DIR model=M`` (conf/train.yaml): parse the config (``settings``, and for
+the CNN ``cnn_settings``), pick the trainer by the model's kind (``sklearn`` baselines or the
+``torch`` CNN), print the model URI last."""
 from __future__ import annotations
 
+import copy
 from pathlib import Path
 
 from rubdx.errors import ConfigError
@@ -44,13 +46,119 @@ def settings(cfg: dict) -> TrainSettings:
                          experiment=str(cfg["experiment"]), run_name=cfg.get("run_name"), params=cfg)
 
 
+def _get(cfg: dict, key: str):
+    """``cfg`` at the dotted ``key``; None where it is missing."""
+    v = cfg
+    for part in key.split("."):
+        v = v.get(part) if isinstance(v, dict) else None
+    return v
+
+
+def _positive_int(cfg: dict, key: str, value=None) -> int:
+    v = _get(cfg, key) if value is None else value
+    if isinstance(v, bool) or not isinstance(v, int) or v < 1:
+        raise ConfigError(f"{key}: a positive integer, got {v!r}")
+    return v
+
+
+def _float(cfg: dict, key: str, default: float) -> float:
+    """The number at ``key``, ``default`` where it is missing or null."""
+    return float(default) if _get(cfg, key) is None else _number(cfg, key)
+
+
+def _pair(cfg: dict, key: str, default=None) -> tuple[float, float]:
+    v = _get(cfg, key)
+    v = default if v is None else v
+    if not (isinstance(v, (list, tuple)) and len(v) == 2
+            and all(isinstance(x, (int, float)) and not isinstance(x, bool) for x in v)):
+        raise ConfigError(f"{key}: [low, high], got {v!r}")
+    return float(v[0]), float(v[1])
+
+
+def _cnn_augment(cfg: dict):
+    """``model.training.augment`` as an ``Augment``, or None when it is off."""
+    from rubdx.models.cnn_data import Augment
+
+    a = _get(cfg, "model.training.augment")
+    if not a or not a.get("enabled", True):
+        return None
+    key = "model.training.augment"
+    values = (_number(cfg, f"{key}.gain"), _number(cfg, f"{key}.noise_prob"), _pair(cfg, f"{key}.snr_db"),
+              bool(a.get("jitter")), _float(cfg, f"{key}.stretch_prob", 0.0), _pair(cfg, f"{key}.stretch", (1.0, 1.0)))
+    try:
+        return Augment(*values)
+    except ValueError as exc:  # Augment's own check of the stretch
+        raise ConfigError(f"model.training.{exc}") from None
+
+
+def cnn_settings(cfg: dict, base: TrainSettings | None = None):
+    """``CNNTrainSettings`` from the resolved conf/train.yaml with a torch model (conf/model/cnn1d.yaml):
+    every key checked before any work, a ``ConfigError`` naming the key otherwise."""
+    from rubdx.models.cnn_input import OrderTracking
+    from rubdx.models.cnn_net import SCALES, Architecture
+    from rubdx.models.cnn_train import VOLATILE, CNNTrainSettings, TrainingParams
+    from rubdx.models.tracking import flatten
+
+    base = base or settings(cfg)
+    m = base.model
+    for k in ("window", "training.epochs", "training.batch_size", "training.train_hop", "training.eval_hop"):
+        _positive_int(cfg, f"model.{k}")
+    t = m["training"]
+    if t.get("schedule") not in ("onecycle", "cosine"):
+        raise ConfigError(f"model.training.schedule: onecycle or cosine, got {t.get('schedule')!r}")
+    if t.get("optimizer", "adamw") != "adamw":
+        raise ConfigError(f"model.training.optimizer: adamw, got {t.get('optimizer')!r}")
+    if _get(cfg, "model.input.scale") not in SCALES:
+        raise ConfigError(f"model.input.scale: signed_log or linear, got {_get(cfg, 'model.input.scale')!r}")
+    if not _number(cfg, "model.input.a0_m_s2") > 0:
+        raise ConfigError(f"model.input.a0_m_s2: must be > 0, got {_get(cfg, 'model.input.a0_m_s2')!r}")
+    ot = (bool(_get(cfg, "model.order_tracking.enabled")), _number(cfg, "model.order_tracking.samples_per_rev"),
+          str(_get(cfg, "model.order_tracking.speed")))
+    try:
+        order = OrderTracking(*ot)
+    except ValueError as exc:  # its own check of speed and samples_per_rev
+        raise ConfigError(f"model.{exc}") from None
+    channels = _get(cfg, "model.architecture.channels")
+    if not isinstance(channels, (list, tuple)) or len(channels) < 2:
+        raise ConfigError(f"model.architecture.channels: at least two convolutions' filters, got {channels!r}")
+    arch = Architecture(*(_positive_int(cfg, f"model.architecture.{k}") for k in ("first_kernel", "first_stride")),
+                        tuple(_positive_int(cfg, "model.architecture.channels", c) for c in channels),
+                        _positive_int(cfg, "model.architecture.kernel"), _positive_int(cfg, "model.architecture.fc"),
+                        _number(cfg, "model.architecture.dropout"))
+    if not 0 <= arch.dropout <= 1:
+        raise ConfigError(f"model.architecture.dropout: in [0, 1], got {arch.dropout}")
+    epochs = t["epochs"]
+    training = TrainingParams(
+        epochs=epochs, patience=_positive_int(cfg, "model.training.patience", t.get("patience") or epochs),
+        batch_size=t["batch_size"], train_hop=t["train_hop"], eval_hop=t["eval_hop"],
+        lr=_number(cfg, "model.training.lr"), weight_decay=_number(cfg, "model.training.weight_decay"),
+        schedule=t["schedule"], pct_start=_float(cfg, "model.training.pct_start", 0.3),
+        label_smoothing=_float(cfg, "model.training.label_smoothing", 0.0))
+    halt = m.get("halt_after_epoch")
+    model = {k: v for k, v in m.items() if k not in VOLATILE}
+    # the baselines' feature and augmentation settings do not apply to the CNN (its own
+    # augmentation is model.training.augment)
+    top = {k: v for k, v in cfg.items() if k not in ("data", "features", "augment", "model")}
+    return CNNTrainSettings(
+        data=base.data, seed=base.seed, val_fraction=base.val_fraction, test_fraction=base.test_fraction,
+        name=str(m["name"]), window=m["window"], scale=str(m["input"]["scale"]),
+        a0_m_s2=float(m["input"]["a0_m_s2"]), architecture=arch, order_tracking=order, training=training,
+        augment=_cnn_augment(cfg), threads=_positive_int(cfg, "model.threads", m.get("threads") or 1),
+        deterministic=bool(m.get("deterministic", True)), checkpoint_dir=Path(m.get("checkpoint_dir") or "cnn_runs"),
+        run_dir=Path(m["run_dir"]) if m.get("run_dir") else None, resume=bool(m.get("resume")),
+        halt_after_epoch=None if halt is None else _positive_int(cfg, "model.halt_after_epoch"),
+        tracking_uri=base.tracking_uri, experiment=base.experiment, run_name=base.run_name,
+        identity=copy.deepcopy({"seed": cfg["seed"], "split": cfg["split"], "model": model}),
+        params={**flatten(top), **flatten(model, "model.")})
+
+
 def train(cfg: dict) -> str:
     """Run ``rubdx train``; return (and print last) the model URI."""
     s = settings(cfg)
     if s.model["kind"] == "torch":
         from rubdx.models.cnn_train import train_cnn  # torch only when asked for
 
-        uri = train_cnn(cfg)
+        uri = train_cnn(cnn_settings(cfg, s))
     else:
         uri = train_baseline(s)
     print(uri)

@@ -1,0 +1,101 @@
+"""The CNN's inference: the model spec (everything besides the weights) and ``CNNPredictor``.
+
+A record's prediction aggregates its windows: the mean of the windows' log-probabilities,
+renormalised (the normalised geometric mean of their probabilities). Treating the windows as
+independent looks at the same record, their evidence adds in log space; a class that some
+windows find nearly impossible loses more than under an arithmetic mean, and the result does not
+depend on how many windows the record has (a mean, not a sum). ``predict_log_proba`` returns it.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+import pandas as pd
+import torch
+
+from rubdx.classes import CLASSES
+from rubdx.models.cnn_input import OrderTracking, Preprocessing, window_offsets
+from rubdx.models.cnn_net import WDCNN, Architecture, build_network
+
+# version of the JSON spec written beside the weights (2: order_tracking.speed_search_hz)
+FORMAT = "rubdx-cnn1d/2"
+
+
+def model_spec(window: int, eval_hop: int, fs_hz: float, scale: str, a0_m_s2: float, architecture: Architecture,
+               order_tracking: OrderTracking, speed_search_hz: tuple[float, float] | None = None) -> dict:
+    """Everything besides the weights that inference needs (written as JSON beside them):
+    ``window`` and ``eval_hop`` in samples, the training rate ``fs_hz``, the input scaling
+    (``cnn_net.SignedLog``), the network's sizes, and the preprocessing (``cnn_input``) with
+    where a missing speed is searched (the training domain's ``speed_search_hz``)."""
+    ot = order_tracking
+    return {"format": FORMAT, "classes": list(CLASSES), "window": int(window),
+            "fs_hz": float(fs_hz), "eval_hop": int(eval_hop),
+            "input": {"scale": str(scale), "a0_m_s2": float(a0_m_s2)},
+            "order_tracking": {"enabled": bool(ot.enabled), "samples_per_rev": float(ot.samples_per_rev),
+                               "speed": str(ot.speed),
+                               "speed_search_hz": None if speed_search_hz is None
+                               else [float(v) for v in speed_search_hz]},
+            "architecture": architecture.to_dict(),
+            "aggregation": "mean_log_proba"}
+
+
+@dataclass
+class CNNPredictor:
+    """A trained network with its spec: model-input frame -> (n, 4) probabilities per record."""
+
+    net: WDCNN
+    spec: dict
+    batch: int = 256
+    prep: Preprocessing = field(init=False)
+
+    def __post_init__(self):
+        self.prep = Preprocessing.from_spec(self.spec)
+        self.net.eval()
+
+    @classmethod
+    def load(cls, weights_path, spec: dict) -> "CNNPredictor":
+        net = build_network(spec)
+        net.load_state_dict(torch.load(weights_path, map_location="cpu", weights_only=True))
+        return cls(net, spec)
+
+    def windows(self, frame: pd.DataFrame) -> tuple[np.ndarray, np.ndarray]:
+        """All windows (n_windows, window) of the frame's records and each record's window count."""
+        signals = [np.asarray(s, dtype=np.float32) for s in frame["signal"]]
+        fs = frame["fs_hz"].to_numpy(float)
+        speed = self.prep.speeds(signals, fs, frame["speed_hz"].to_numpy(float)) \
+            if self.prep.order_tracking else frame["speed_hz"].to_numpy(float)
+        W, hop = int(self.spec["window"]), int(self.spec["eval_hop"])
+        chunks, counts = [], []
+        for x, f, s in zip(signals, fs, speed):
+            x = self.prep.apply(x, f, s)
+            offs = window_offsets(len(x), W, hop)
+            if len(x) < W:
+                x = np.pad(x, (0, W - len(x)))
+            view = np.lib.stride_tricks.sliding_window_view(x, W)
+            chunks.append(view[offs])
+            counts.append(len(offs))
+        if not chunks:
+            return np.zeros((0, W), np.float32), np.zeros(0, np.int64)
+        return np.concatenate(chunks), np.asarray(counts, dtype=np.int64)
+
+    @torch.inference_mode()
+    def window_log_proba(self, windows: np.ndarray) -> np.ndarray:
+        out = np.empty((len(windows), len(self.spec["classes"])), dtype=np.float64)
+        for a in range(0, len(windows), self.batch):
+            xb = torch.from_numpy(np.ascontiguousarray(windows[a:a + self.batch]))
+            out[a:a + self.batch] = torch.log_softmax(self.net(xb), dim=1).double().numpy()
+        return out
+
+    def predict_log_proba(self, frame: pd.DataFrame) -> np.ndarray:
+        """(n, 4) normalised log-probabilities: the mean of each record's window log-probabilities."""
+        win, counts = self.windows(frame)
+        if len(counts) == 0:
+            return np.zeros((0, len(self.spec["classes"])))
+        lp = self.window_log_proba(win)
+        starts = np.concatenate([[0], np.cumsum(counts)[:-1]])
+        mean = np.add.reduceat(lp, starts, axis=0) / counts[:, None]
+        return mean - np.logaddexp.reduce(mean, axis=1, keepdims=True)
+
+    def predict_proba(self, frame: pd.DataFrame) -> np.ndarray:
+        return np.exp(self.predict_log_proba(frame))
