@@ -5,7 +5,9 @@ log(S(h f) / floor) - log(THRESHOLD), with S the Hann amplitude spectrum (the la
 bins around h f, since a line leaks into its neighbours) and floor its running median: harmonics
 above THRESHOLD times the floor add, those in the noise subtract, so f/2 loses on its odd
 multiples and 2f on the odd harmonics of f it skips; every candidate is judged over the same
-span of frequencies (a harmonic comb / sieve, Duifhuis, Willems & Sluyter, JASA 1982). The winner is refined
+span of frequencies (a harmonic comb / sieve, Duifhuis, Willems & Sluyter, JASA 1982). Bins on
+the harmonics of 50 and 60 Hz count for nothing: mains pick-up is a perfect comb of its own, so a
+shaft turning at exactly the mains frequency cannot be told from it (give its speed). The winner is refined
 to the interpolated frequency of the 1X line when that line stands out, else to the
 amplitude-weighted mean of (line frequency / h) over the first harmonics.
 
@@ -28,12 +30,34 @@ THRESHOLD = 2.0  # a harmonic counts when it stands at twice the local floor (6 
 REFINE_BAND = 0.025  # the refined line must lie within +-2.5 % of the comb's harmonic
 CEPS_Z_MIN = 6.0  # a rahmonic this many floor standard deviations up is the shaft period
 CEPS_BAND = 0.02  # +-2 %: one cepstral bin at 50 Hz is 0.25 %, plus the peak's own width
+MAINS_HZ = (50.0, 60.0)  # grid frequencies (IEC 60038)
+MAINS_TOLERANCE_HZ = 0.5  # grids hold their frequency within +-0.2 Hz (EN 50160: 50 Hz +-1 % for 99.5 % of a year)
+CONFIDENT_1X = 8.0  # ... or when its 1X stands 8x (18 dB) over the floor (noise: below 5x, tests/test_features.py)
 CEPS_SCORE_SHARE = 0.7  # ... and its comb score is at least this share of the comb's best
 
 
+def mains_bins(n_bins: int, df: float) -> np.ndarray:
+    """Boolean mask of the spectrum bins (spacing ``df`` Hz) within MAINS_TOLERANCE_HZ (at least
+    1.5 bins) of a harmonic of 50 or 60 Hz: the grid's lines a sensor cable picks up (IEC 60038)."""
+    f = np.arange(n_bins) * df
+    tol = max(MAINS_TOLERANCE_HZ, 1.5 * df)
+    mask = np.zeros(n_bins, dtype=bool)
+    for mains in MAINS_HZ:
+        k = np.rint(f / mains)
+        mask |= (k >= 1) & (np.abs(f - k * mains) <= tol)
+    return mask
+
+
 def estimate_speed_hz(signals: np.ndarray, fs_hz: float, low_hz: float = 15.0, high_hz: float = 60.0,
-                      max_hz: float = 400.0, step_hz: float = 0.01, floor_bins: int = 41) -> np.ndarray:
-    """Shaft frequency (Hz) of each row of ``signals`` (m/s^2 at ``fs_hz``) within [low, high]."""
+                      max_hz: float = 400.0, step_hz: float = 0.01, floor_bins: int = 41,
+                      return_confidence: bool = False) -> np.ndarray | tuple[np.ndarray, np.ndarray]:
+    """Shaft frequency (Hz) of each row of ``signals`` (m/s^2 at ``fs_hz``) within [low, high].
+
+    With ``return_confidence`` also a boolean per row: the estimate rests on evidence, either a
+    1X line standing THRESHOLD times over its floor at the estimate or the cepstral shaft period
+    agreeing with the comb; without either, the comb's best guess in noise is no speed. The 1X
+    threshold is CONFIDENT_1X, not THRESHOLD: in white noise the largest of three bins reaches 2-5x
+    the running median at some candidate (measured on 400 noise records: tests/test_features.py)."""
     x = np.ascontiguousarray(signals, dtype=np.float32)
     if x.ndim == 1:
         x = x[None]
@@ -51,6 +75,7 @@ def estimate_speed_hz(signals: np.ndarray, fs_hz: float, low_hz: float = 15.0, h
     tiny = np.finfo(float).tiny
     peak3 = np.maximum(np.maximum(spec[:, :-2], spec[:, 1:-1]), spec[:, 2:])
     gain = np.log(np.maximum(peak3, tiny) / np.maximum(floor[:, 1:-1], tiny)) - np.log(THRESHOLD)
+    gain[:, mains_bins(spec.shape[1], df)[1:-1]] = 0.0  # mains pick-up is neither for nor against a speed
     cands = np.arange(low_hz, high_hz + step_hz / 2, step_hz)
     freq = cands[:, None] * np.arange(1, int(max_hz // low_hz) + 1)[None, :]
     in_span = freq <= max_hz
@@ -75,7 +100,9 @@ def estimate_speed_hz(signals: np.ndarray, fs_hz: float, low_hz: float = 15.0, h
         est += np.where(ok, a * f / k, 0.0)
         weight += np.where(ok, a, 0.0)
     mean_h = np.where(weight > 0, est / np.maximum(weight, tiny), best)
-    return np.where(strong_1x, f1, mean_h)
+    speed = np.where(strong_1x, f1, mean_h)
+    clear_1x = np.isfinite(a1) & (a1 > CONFIDENT_1X * floor1)
+    return (speed, clear_1x | take) if return_confidence else speed
 
 
 def _cepstral_shaft_hz(X: np.ndarray, fs_hz: float, low_hz: float, high_hz: float) -> np.ndarray:
@@ -92,11 +119,13 @@ def _cepstral_shaft_hz(X: np.ndarray, fs_hz: float, low_hz: float, high_hz: floa
 
 def estimate_record_speed(windows: np.ndarray, fs_hz: float, search_hz: tuple[float, float]) -> float | None:
     """The one rule for a recording's missing speed (Hz): the median of ``estimate_speed_hz`` over
-    its windows (rows, m/s^2 at ``fs_hz``), searched in ``search_hz``; None when no window gives one.
-    With a model the search range is its training domain's (``TrainingDomain.speed_search_hz``)."""
+    its windows (rows, m/s^2 at ``fs_hz``) whose estimate is confident, searched in ``search_hz``;
+    None when no window gives a confident one. With a model the search range is its training
+    domain's (``TrainingDomain.speed_search_hz``)."""
     try:
-        est = estimate_speed_hz(windows, fs_hz, low_hz=search_hz[0], high_hz=search_hz[1])
+        est, confident = estimate_speed_hz(windows, fs_hz, low_hz=search_hz[0], high_hz=search_hz[1],
+                                           return_confidence=True)
     except ValueError:  # too short to resolve the range
         return None
-    est = est[np.isfinite(est)]
+    est = est[np.isfinite(est) & confident]
     return float(np.median(est)) if est.size else None

@@ -4,6 +4,14 @@ Input: a pandas DataFrame with one row per record and the columns ``signal`` (a 
 in m/s^2), ``fs_hz``, ``speed_hz`` and ``n_blades`` (``rubdx.records_frame`` builds it from a
 DATASET or from recordings). Output: the features of ``features.extract.casing_features`` in the
 order of ``get_feature_names_out()``. Records are processed in chunks of equal length and rate.
+
+``level="relative"`` expresses every absolute level (log RMS, log peak, the shaft-order and
+blade-pass amplitudes) against the machine's healthy 1X at the record's speed, in decades: the
+frame's ``healthy_1x_m_s2`` column where it has one (simulated records know theirs), else the
+``baseline`` law measured on the machine's healthy recordings (``rubdx adapt``):
+log10 A_1X,healthy(f) = log10_1x_at_ref + slope * log10(f / speed_ref_hz). "Unbalance" then means
+1X grown past this machine's healthy level, as vibration practice judges it (ISO 20816-1: changes
+from a baseline), not past one rig's absolute level.
 """
 from __future__ import annotations
 
@@ -15,6 +23,20 @@ from sklearn.utils.validation import check_is_fitted
 from rubdx.features.extract import FeatureSettings, casing_features
 
 REQUIRED_COLUMNS = ("signal", "fs_hz", "speed_hz", "n_blades")
+HEALTHY_1X_COLUMN = "healthy_1x_m_s2"
+LEVELS = ("absolute", "relative")
+BASELINE_KEYS = ("log10_1x_at_ref", "slope", "speed_ref_hz")
+
+
+def is_absolute_level(name: str) -> bool:
+    """Features that are log10 of a level in m/s^2 (the rest are ratios or shapes)."""
+    return name in ("log_rms", "log_peak") or (name.startswith("log_amp_") and "_rel_" not in name)
+
+
+def healthy_1x_law(baseline: dict, speed_hz: np.ndarray) -> np.ndarray:
+    """The healthy 1X (m/s^2) at ``speed_hz`` of a ``baseline`` law (see the module docstring)."""
+    return 10.0 ** (float(baseline["log10_1x_at_ref"])
+                    + float(baseline["slope"]) * np.log10(np.asarray(speed_hz, float) / float(baseline["speed_ref_hz"])))
 
 
 class CasingFeatures(TransformerMixin, BaseEstimator):
@@ -27,7 +49,8 @@ class CasingFeatures(TransformerMixin, BaseEstimator):
 
     def __init__(self, orders=(0.5, 1.0, 1.5, 2.0, 3.0), order_tolerance=0.02, bpf_harmonics=3,
                  n_sidebands=3, floor_snr=3.0, rahmonics=3, envelope_band_hz=(1000.0, 8000.0),
-                 band_edges_hz=(0.0, 200.0, 1000.0, 10240.0), chunk_size=64, workers=2):
+                 band_edges_hz=(0.0, 200.0, 1000.0, 10240.0), chunk_size=64, workers=2, level="absolute",
+                 baseline=None):
         self.orders = orders
         self.order_tolerance = order_tolerance
         self.bpf_harmonics = bpf_harmonics
@@ -38,6 +61,8 @@ class CasingFeatures(TransformerMixin, BaseEstimator):
         self.band_edges_hz = band_edges_hz
         self.chunk_size = chunk_size
         self.workers = workers
+        self.level = level
+        self.baseline = baseline
 
     def settings(self) -> FeatureSettings:
         return FeatureSettings(tuple(self.orders), float(self.order_tolerance), int(self.bpf_harmonics),
@@ -48,7 +73,14 @@ class CasingFeatures(TransformerMixin, BaseEstimator):
         _check_frame(X)
         if int(self.chunk_size) < 1:
             raise ValueError(f"chunk_size must be >= 1, got {self.chunk_size}")
-        self.feature_names_out_ = np.asarray(self.settings().names(), dtype=object)
+        if self.level not in LEVELS:
+            raise ValueError(f"level must be one of {LEVELS}, got {self.level!r}")
+        if self.baseline is not None and sorted(self.baseline) != sorted(BASELINE_KEYS):
+            raise ValueError(f"baseline must have the keys {BASELINE_KEYS}, got {sorted(self.baseline)}")
+        names = self.settings().names()
+        if self.level == "relative":
+            names = [f"{n}_re_healthy_1x" if is_absolute_level(n) else n for n in names]
+        self.feature_names_out_ = np.asarray(names, dtype=object)
         self.n_features_in_ = len(REQUIRED_COLUMNS)
         self.feature_names_in_ = np.asarray(REQUIRED_COLUMNS, dtype=object)
         return self
@@ -68,7 +100,23 @@ class CasingFeatures(TransformerMixin, BaseEstimator):
                 rows = idx[start: start + int(self.chunk_size)]
                 batch = np.stack([np.asarray(X["signal"].iloc[i], dtype=np.float32) for i in rows])
                 out[rows] = casing_features(batch, float(rate), speed[rows], blades[rows], settings)
+        if self.level == "relative":
+            ref = np.log10(self._healthy_1x(X, speed))
+            absolute = [i for i, n in enumerate(settings.names()) if is_absolute_level(n)]
+            out[:, absolute] -= ref[:, None]
         return out
+
+    def _healthy_1x(self, X: pd.DataFrame, speed: np.ndarray) -> np.ndarray:
+        if HEALTHY_1X_COLUMN in X.columns:
+            ref = X[HEALTHY_1X_COLUMN].to_numpy(dtype=float)
+        elif self.baseline is not None:
+            ref = healthy_1x_law(self.baseline, speed)
+        else:
+            raise ValueError(f"CasingFeatures(level='relative') needs the column {HEALTHY_1X_COLUMN!r} or a "
+                             "baseline (rubdx adapt measures one from healthy recordings)")
+        if not np.all(np.isfinite(ref) & (ref > 0)):
+            raise ValueError(f"CasingFeatures: {HEALTHY_1X_COLUMN} must be finite and > 0")
+        return ref
 
     def get_feature_names_out(self, input_features=None) -> np.ndarray:
         check_is_fitted(self, "feature_names_out_")

@@ -178,10 +178,12 @@ def _window_metrics(y: np.ndarray, pred: np.ndarray) -> tuple[float, float]:
     return float(np.mean(y == pred)), float(f1_score(y, pred, labels=labels, average="macro", zero_division=0))
 
 
-def training_domain(data: Dataset, train_rows) -> TrainingDomain:
-    """The domain of the training records (speeds, blade counts, ``log_rms`` levels, rate, length)."""
+def training_domain(data: Dataset, train_rows, window: int) -> TrainingDomain:
+    """The domain of the training records (speeds, blade counts, ``log_rms`` levels, rate, length);
+    the shortest input is one ``window``."""
     return TrainingDomain.of_records(train_rows["speed_hz"].to_numpy(), train_rows["n_blades"].to_numpy(),
-                                     record_log_rms(data, train_rows), data.fs_hz, data.n_samples)
+                                     record_log_rms(data, train_rows), data.fs_hz, data.n_samples,
+                                     min_samples=window)
 
 
 def train_cnn(s: CNNTrainSettings) -> str:
@@ -218,7 +220,7 @@ def train_cnn(s: CNNTrainSettings) -> str:
     # data: training windows from the memory maps (or the order-tracked memmap), labels by record;
     # a missing (or, with speed: estimated, every) speed is searched in the training domain's range
     train_rows = splits["train"]
-    domain = training_domain(data, train_rows)
+    domain = training_domain(data, train_rows, s.window)
     spec = s.model_spec(data.fs_hz, domain.speed_search_hz())
     prep = Preprocessing.from_spec(spec)
     if prep.order_tracking:

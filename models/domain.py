@@ -6,12 +6,13 @@ estimating a missing shaft speed (``speed_search_hz``).
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
 from rubdx.features.spectral import log_rms
 
+MIN_FEATURE_SAMPLES = 256  # features.extract.casing_features needs 256 samples at least
 SPEED_SEARCH_WIDEN = (0.75, 1.25)  # a missing speed is searched from 0.75x the lowest to 1.25x the highest trained
 
 
@@ -25,24 +26,32 @@ class TrainingDomain:
     speed_hz: tuple[float, float]
     n_blades: tuple[int, ...]
     log_rms: tuple[float, float]
+    min_samples: int = MIN_FEATURE_SAMPLES  # the shortest input the model takes (the CNN: one window)
 
     @staticmethod
     def of_records(speed_hz: np.ndarray, n_blades: np.ndarray, level: np.ndarray, fs_hz: float,
-                   n_samples: int) -> "TrainingDomain":
+                   n_samples: int, min_samples: int = MIN_FEATURE_SAMPLES) -> "TrainingDomain":
         """The domain of training records with these speeds, blade counts and log10-RMS levels."""
         return TrainingDomain(float(fs_hz), int(n_samples), (float(np.min(speed_hz)), float(np.max(speed_hz))),
                               tuple(sorted(int(b) for b in np.unique(n_blades))),
-                              (float(np.quantile(level, 0.005)), float(np.quantile(level, 0.995))))
+                              (float(np.quantile(level, 0.005)), float(np.quantile(level, 0.995))),
+                              int(min_samples))
+
+    def widened(self, log_rms: tuple[float, float]) -> "TrainingDomain":
+        """The same domain with its level range widened to cover ``log_rms``."""
+        lo, hi = self.log_rms
+        return replace(self, log_rms=(min(lo, log_rms[0]), max(hi, log_rms[1])))
 
     def to_dict(self) -> dict:
         """JSON form, as stored in the model's metadata (``domain``)."""
         return {"fs_hz": self.fs_hz, "n_samples": self.n_samples, "speed_hz": list(self.speed_hz),
-                "n_blades": list(self.n_blades), "log_rms": list(self.log_rms)}
+                "n_blades": list(self.n_blades), "log_rms": list(self.log_rms), "min_samples": self.min_samples}
 
     @staticmethod
     def from_dict(d: dict) -> "TrainingDomain":
         return TrainingDomain(float(d["fs_hz"]), int(d["n_samples"]), tuple(float(v) for v in d["speed_hz"]),
-                              tuple(int(b) for b in d["n_blades"]), tuple(float(v) for v in d["log_rms"]))
+                              tuple(int(b) for b in d["n_blades"]), tuple(float(v) for v in d["log_rms"]),
+                              int(d.get("min_samples", MIN_FEATURE_SAMPLES)))
 
     @property
     def duration_s(self) -> float:

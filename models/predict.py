@@ -25,6 +25,7 @@ from rubdx.models.domain import TrainingDomain
 from rubdx.models.loading import LoadedModel
 from rubdx.recordings import RecordingMeta, read_meta_recording
 
+MIN_REVOLUTIONS = 8  # docs/contract.md: a recording shorter than the training records needs 8 revolutions
 COLUMNS = ["file", "status", "error", "label", *[f"p_{c}" for c in CLASSES], "speed_hz", "speed_source",
            "n_windows", "out_of_domain", "fs_hz", "record_id"]
 MAX_RESAMPLE_DENOMINATOR = 1000  # rational approximation of the rate ratio for resample_poly
@@ -90,18 +91,35 @@ def _windows(x: np.ndarray, n: int) -> np.ndarray:
 
 
 def fit_to_model(prep: Prepared, samples: np.ndarray, fs_hz: float, domain: TrainingDomain) -> Prepared:
-    """Resample ``samples`` (m/s^2 at ``fs_hz``) to the model's rate and cut them into its record
-    length, into ``prep.windows``; or set ``prep.error`` when the signal is too short."""
+    """Resample ``samples`` (m/s^2 at ``fs_hz``) to the model's rate into ``prep.windows``: cut into
+    the model's record length when longer, else kept whole as one shorter window (features do not
+    depend on the record length beyond their resolution); ``prep.error`` when it is too short for
+    the model at all (``domain.min_samples``). ``check_revolutions`` applies the 8-revolution rule
+    once the speed is known."""
     prep.fs_hz = fs_hz
     x = _resample(samples, fs_hz, domain.fs_hz)
     n = domain.n_samples
-    if x.size < n:
-        prep.error = (f"{samples.size} samples ({samples.size / fs_hz:.3g} s) is shorter than one window "
-                      f"of the model ({domain.duration_s:.3g} s)")
-        prep.windows = None
-    else:
+    if x.size >= n:
         prep.windows = _windows(x, n)
+    elif x.size >= domain.min_samples:
+        prep.windows = np.ascontiguousarray(x[None, :], dtype=np.float32)
+    else:
+        prep.error = (f"{samples.size} samples ({samples.size / fs_hz:.3g} s) is shorter than the "
+                      f"{domain.min_samples / domain.fs_hz:.3g} s the model needs")
+        prep.windows = None
     return prep
+
+
+def check_revolutions(prep: Prepared, domain: TrainingDomain) -> str:
+    """Why ``prep`` is too short to classify (fewer than MIN_REVOLUTIONS shaft revolutions in a
+    recording shorter than the model's records, docs/contract.md), or ''."""
+    if prep.windows is None or prep.speed_hz is None or prep.windows.shape[1] >= domain.n_samples:
+        return ""
+    revs = prep.windows.shape[1] / domain.fs_hz * prep.speed_hz
+    if revs < MIN_REVOLUTIONS:
+        return (f"{prep.windows.shape[1] / domain.fs_hz:.3g} s holds {revs:.1f} shaft revolutions at "
+                f"{prep.speed_hz:.3g} Hz; a recording shorter than the model's records needs {MIN_REVOLUTIONS}")
+    return ""
 
 
 def prepare_file(path: Path, meta: RecordingMeta | None, defaults: Defaults, domain: TrainingDomain,
@@ -123,6 +141,9 @@ def prepare_file(path: Path, meta: RecordingMeta | None, defaults: Defaults, dom
             prep.speed_hz, prep.speed_source = float(speed), "given"
         elif not estimate_speed(prep, domain):
             raise RecordingError(path, "no shaft speed given and none could be estimated from the signal")
+        short = check_revolutions(prep, domain)
+        if short:
+            raise RecordingError(path, short)
     except RecordingError as exc:
         prep.error = exc.reason
         prep.windows = None
@@ -156,6 +177,9 @@ def prepare_dataset_rows(root: Path, domain: TrainingDomain, speed: str = "given
         fit_to_model(p, sig, p.fs_hz, domain)
         if speed == "estimated" and p.windows is not None and not estimate_speed(p, domain):
             p.error, p.windows = "no shaft speed could be estimated from the signal", None
+        short = check_revolutions(p, domain)
+        if short:
+            p.error, p.windows = short, None
         out.append(p)
     return out
 

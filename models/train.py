@@ -5,7 +5,7 @@ calls ``train_baseline``; the CNN has its own trainer (``rubdx.models.cnn_train`
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import mlflow
@@ -45,13 +45,21 @@ class TrainSettings:
     experiment: str
     run_name: str | None
     params: dict
+    extra_metadata: dict = field(default_factory=dict)  # merged into the model's metadata (rubdx adapt: the machine)
+    artifacts: dict = field(default_factory=dict)  # artifact name -> text, logged with the run
+    level_log_rms: tuple[float, float] | None = None  # levels the domain must cover too (the machine's recordings)
 
 
 def baseline_domain(records: pd.DataFrame, features: np.ndarray, names: list[str], fs_hz: float,
-                    n_samples: int) -> TrainingDomain:
-    """The training domain of the baselines' training records (level: their ``log_rms`` feature)."""
+                    n_samples: int, healthy_1x: pd.Series | None = None) -> TrainingDomain:
+    """The training domain of the baselines' training records; level: their ``log_rms`` feature
+    (with relative levels, ``log_rms_re_healthy_1x`` plus the records' ``healthy_1x``)."""
+    if healthy_1x is None:
+        level = features[:, names.index("log_rms")]
+    else:
+        level = features[:, names.index("log_rms_re_healthy_1x")] + np.log10(healthy_1x.loc[records.index].to_numpy())
     return TrainingDomain.of_records(records["speed_hz"].to_numpy(), records["n_blades"].to_numpy(),
-                                     features[:, names.index("log_rms")], fs_hz, n_samples)
+                                     level, fs_hz, n_samples)
 
 
 def train_baseline(s: TrainSettings) -> str:
@@ -60,11 +68,14 @@ def train_baseline(s: TrainSettings) -> str:
     data = Dataset(s.data)
     splits = split_records(data.records, s.val_fraction, s.test_fraction, s.seed)
     clf = classifier_pipeline(model_cfg, s.seed)  # validates the model config before any work
-    feats = CasingFeatures(**s.features).fit(data.frame(splits["train"].iloc[:1]))
+    feats = CasingFeatures(**s.features)
+    healthy_1x = healthy_reference(data) if feats.level == "relative" else None
+    frame = model_frame_reader(data, healthy_1x)
+    feats.fit(frame(splits["train"].iloc[:1]))
     names = list(feats.get_feature_names_out())
-    F = {k: feats.transform(data.frame(rows)) for k, rows in splits.items() if len(rows)}
+    F = {k: feats.transform(frame(rows)) for k, rows in splits.items() if len(rows)}
     y = {k: rows["label_id"].to_numpy() for k, rows in splits.items()}
-    F_fit, y_fit = _augmented(feats, data, splits["train"], F["train"], y["train"], s.noise_copies,
+    F_fit, y_fit = _augmented(feats, frame, splits["train"], F["train"], y["train"], s.noise_copies,
                               s.noise_snr_db, s.seed)
     clf.fit(F_fit, y_fit)
     pipe = full_pipeline(feats, clf)
@@ -82,10 +93,15 @@ def train_baseline(s: TrainSettings) -> str:
                 print(f"{part}: macro-F1 {m['macro_f1']:.4f}  accuracy {m['accuracy']:.4f}  (n={m['n']})")
         _log_importances(clf, F.get("val", F["train"]), y["val"] if "val" in F else y["train"], names, s.seed)
         mlflow.log_text("\n".join(splits["test"]["record_id"]), "test_record_ids.txt")
-        domain = baseline_domain(splits["train"], F["train"], names, data.fs_hz, data.n_samples)
+        domain = baseline_domain(splits["train"], F["train"], names, data.fs_hz, data.n_samples, healthy_1x)
+        if s.level_log_rms is not None:
+            domain = domain.widened(s.level_log_rms)
+        for name, text in s.artifacts.items():
+            mlflow.log_text(text, name)
         metadata = {"rubdx_model_format": MODEL_FORMAT, "kind": "sklearn", "classes": list(CLASSES),
-                    "model": model_cfg["name"], "feature_settings": dict(s.features), "domain": domain.to_dict()}
-        example = data.frame(splits["train"].iloc[:1])
+                    "model": model_cfg["name"], "feature_settings": dict(s.features), "domain": domain.to_dict(),
+                    **s.extra_metadata}
+        example = data.frame(splits["train"].iloc[:1])  # what predict hands the model: no healthy_1x column
         example["signal"] = [np.asarray(v, dtype=np.float64) for v in example["signal"]]
         signature = mlflow.models.infer_signature(example, pipe.predict_proba(example))
         mlflow.sklearn.log_model(pipe, name="model", signature=signature, input_example=example,
@@ -95,7 +111,30 @@ def train_baseline(s: TrainSettings) -> str:
     return uri
 
 
-def _augmented(feats: CasingFeatures, data: Dataset, rows: pd.DataFrame, F: np.ndarray, y: np.ndarray,
+def healthy_reference(data: Dataset) -> pd.Series:
+    """Each simulated record's own healthy 1X (m/s^2; ``datagen.reference``: the record's rig at the
+    reference grade), indexed like ``data.records``."""
+    from rubdx.datagen.reference import healthy_1x_of_records
+
+    return pd.Series(healthy_1x_of_records(data.records), index=data.records.index)
+
+
+def model_frame_reader(data: Dataset, healthy_1x: pd.Series | None):
+    """``rows -> model input frame`` of ``data``, with each record's ``healthy_1x`` as the column
+    relative-level features read (``features.transformer.HEALTHY_1X_COLUMN``) when given."""
+    if healthy_1x is None:
+        return data.frame
+    from rubdx.features.transformer import HEALTHY_1X_COLUMN
+
+    def frame(rows: pd.DataFrame) -> pd.DataFrame:
+        out = data.frame(rows)
+        out[HEALTHY_1X_COLUMN] = healthy_1x.loc[rows.index].to_numpy()
+        return out
+
+    return frame
+
+
+def _augmented(feats: CasingFeatures, frame, rows: pd.DataFrame, F: np.ndarray, y: np.ndarray,
                copies: int, snr_db: tuple[float, float], seed: int) -> tuple[np.ndarray, np.ndarray]:
     """The training features plus ``copies`` noisy copies of every training record, each with
     white noise at an SNR drawn uniformly from ``snr_db`` (dB re. the record's RMS). Training side
@@ -108,10 +147,10 @@ def _augmented(feats: CasingFeatures, data: Dataset, rows: pd.DataFrame, F: np.n
     rng = np.random.default_rng([seed, 7])
     out_F, out_y = [F], [y]
     for _ in range(copies):
-        frame = data.frame(rows)
-        snr = rng.uniform(lo, hi, len(frame))
-        frame["signal"] = list(add_noise_at_snr(np.stack(frame["signal"].to_numpy()), snr, rng))
-        out_F.append(feats.transform(frame))
+        noisy = frame(rows)
+        snr = rng.uniform(lo, hi, len(noisy))
+        noisy["signal"] = list(add_noise_at_snr(np.stack(noisy["signal"].to_numpy()), snr, rng))
+        out_F.append(feats.transform(noisy))
         out_y.append(y)
     return np.vstack(out_F), np.concatenate(out_y)
 

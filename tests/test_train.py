@@ -178,14 +178,14 @@ def test_noise_augmentation_adds_noisy_copies_of_training_records_only(train_dat
     feats = CasingFeatures().fit(data.frame(rows))
     F = feats.transform(data.frame(rows))
     y = rows["label_id"].to_numpy()
-    F2, y2 = _augmented(feats, data, rows, F, y, 2, (0.0, 0.0), seed=0)
+    F2, y2 = _augmented(feats, data.frame, rows, F, y, 2, (0.0, 0.0), seed=0)
     assert F2.shape == (24, F.shape[1]) and list(y2) == list(y) * 3
     np.testing.assert_array_equal(F2[:8], F)
     names = list(feats.get_feature_names_out())
     rms = names.index("log_rms")
     # noise at 0 dB doubles the power: log10 rms rises by log10(sqrt(2)) = 0.15
     np.testing.assert_allclose(F2[8:16, rms] - F[:, rms], np.log10(np.sqrt(2)), atol=0.03)
-    assert _augmented(feats, data, rows, F, y, 0, (0.0, 0.0), seed=0)[0] is F
+    assert _augmented(feats, data.frame, rows, F, y, 0, (0.0, 0.0), seed=0)[0] is F
 
 
 def test_a_model_of_another_rubdx_format_is_refused(store, tmp_path) -> None:

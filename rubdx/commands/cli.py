@@ -28,6 +28,7 @@ COMMANDS: dict[str, str] = {
     "evaluate": "rubdx.commands.evaluate:evaluate",
     "predict": "rubdx.commands.predict:predict",
     "report": "rubdx.commands.report:report",
+    "adapt": "rubdx.commands.adapt:adapt",
 }
 
 USAGE = """usage: rubdx SUBCOMMAND [key=value ...] [-m] [--help] [--cfg job]
@@ -38,6 +39,7 @@ subcommands:
   evaluate   score a model on a DATASET: rubdx evaluate model=URI data=DIR
   predict    classify recordings: rubdx predict model=URI input=PATH [meta=CSV] out=FILE
   report     the paper's figures, PNGs + HTML: rubdx report input=PATH [record=ID] [meta=CSV] [model=URI] out=DIR
+  adapt      a model for a new machine from its healthy recordings: rubdx adapt healthy=DIR [meta=CSV] out=DIR [model=M]
 
 Each subcommand is a hydra application over conf/SUBCOMMAND.yaml (evaluate, predict and report:
 conf/apply/SUBCOMMAND.yaml); `rubdx SUBCOMMAND --help` lists its config groups and keys.
@@ -81,10 +83,19 @@ def compose(sub: str, overrides: list[str] | None = None) -> dict:
     notebooks: the same config files and override grammar as the command line)."""
     from hydra import compose as hydra_compose
     from hydra import initialize_config_dir
+    from hydra.core.global_hydra import GlobalHydra
     from omegaconf import OmegaConf
 
-    with initialize_config_dir(config_dir=str(config_dir(sub)), version_base="1.3", job_name=sub):
-        cfg = hydra_compose(config_name=sub, overrides=list(overrides or []))
+    # inside a running command (rubdx adapt composes generate's config) hydra is already set up:
+    # set it aside for this composition and put it back after
+    running = GlobalHydra.instance().hydra if GlobalHydra.instance().is_initialized() else None
+    GlobalHydra.instance().clear()
+    try:
+        with initialize_config_dir(config_dir=str(config_dir(sub)), version_base="1.3", job_name=sub):
+            cfg = hydra_compose(config_name=sub, overrides=list(overrides or []))
+    finally:
+        if running is not None:
+            GlobalHydra.instance().initialize(running)
     return OmegaConf.to_container(cfg, resolve=True)
 
 

@@ -1,0 +1,36 @@
+# rubdx adapt healthy=DIR [meta=CSV] out=DIR [model=M]: a model for a new machine from a few of its
+# healthy recordings: its profile (out/machine.yaml), a matched dataset (out/data), a model (MLflow).
+defaults:
+  - model: hgb              # trained on the matched dataset (conf/model): logreg | svm | rf | hgb
+  - features@features: default
+  - _self_
+
+healthy: ???                # folder (or file or glob) of healthy recordings of the machine, any format predict reads
+meta: null                  # metadata CSV: file, fs_hz, speed_hz | speed_rpm, n_blades, channel, scale
+out: ???                    # output folder: machine.yaml, conf/{rig,dataset}/machine.yaml, data/
+fs_hz: null                 # sampling rate (Hz) for files that carry none and have no metadata row
+speed_hz: null              # shaft speed (Hz) for files without one in the metadata (else estimated)
+speed_search_hz: [5.0, 120.0]  # where a missing speed is searched, Hz
+n_blades: 12                # blade count for files without a metadata row
+channel: null
+scale: 1.0                  # raw -> m/s^2 for files without a metadata row
+min_recordings: 3           # fewer healthy recordings than this are refused (5 or more recommended)
+n_per_class: 60             # matched dataset: records per class (4 x 60 = 240 records)
+seed: 0                     # matched dataset and training seed
+workers: 2                  # generation processes
+split:
+  val_fraction: 0.15
+  test_fraction: 0.15
+augment:
+  noise_copies: 2           # as rubdx train (conf/train.yaml)
+  noise_snr_db: [-5.0, 20.0]
+tracking_uri: null          # null: sqlite mlflow.db in the directory rubdx starts in
+experiment: rubdx-adapt
+run_name: null              # default: MODEL for MACHINE-FOLDER
+
+hydra:
+  job:
+    name: adapt
+    chdir: false
+  run:
+    dir: outputs/adapt/${now:%Y-%m-%d_%H-%M-%S}

@@ -1,0 +1,181 @@
+"""A machine profile from a few of its healthy recordings, and the rig that mimics it.
+
+``rubdx adapt`` measures what healthy recordings can tell about a machine (sampling rate, record
+length, blade count, speeds, the healthy 1X level against speed, the broadband background and the
+resonances it excites), and randomises widely what they cannot tell (casing mode, critical speed,
+contact stiffness). Every value of the profile carries where it came from.
+
+The healthy 1X law is log10 A_1X(f) = log10_1x_at_ref + slope * log10(f / speed_ref_hz): the
+unbalance force grows as e Omega^2 = G Omega at a fixed grade G, so with a flat transfer the slope
+is 1 (SLOPE_PRIOR); it is fitted only when the speeds seen span at least SLOPE_FIT_SPAN and there
+are SLOPE_FIT_MIN recordings, else the prior is used and the profile says so.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+import scipy.fft as sfft
+from scipy.ndimage import median_filter
+
+from rubdx.features.extract import line_amplitude
+from rubdx.features.spectral import hann_spectrum, log_rms
+
+SLOPE_PRIOR = 1.0  # A_1X ~ G Omega at a fixed grade and a flat transfer (see the module docstring)
+SLOPE_FIT_SPAN = 1.6  # fit the slope only when max/min speed seen is at least this
+SLOPE_FIT_MIN = 4  # ... over at least this many recordings
+SLOPE_RANGE = (-1.0, 3.0)  # a fitted slope is clipped to this (resonances inside the range bend the law)
+SPEED_MARGIN = 0.15  # the matched dataset covers the speeds seen widened by 15 % each way
+IMPULSIVE_EXCESS_KURTOSIS = 3.0  # a healthy casing signal is near-Gaussian (issue 13: normal records < 3)
+LINE_TOLERANCE = 0.02  # 1X is read within +-2 % of the given speed (features.extract's order tolerance)
+RESONANCE_MIN_HZ = 300.0  # resonances of the background are searched above the shaft orders...
+RESONANCE_TOP_SHARE = 0.45  # ... up to 0.45 fs (the anti-alias filter's flat band)
+RESONANCE_PROMINENCE = 3.0  # a resonance stands 3x above the smoothed background around it
+
+
+@dataclass(frozen=True)
+class HealthyRecording:
+    """One healthy recording: casing acceleration (m/s^2) at ``fs_hz``, its speed (Hz) and where it
+    came from (``speed_source``: given or estimated)."""
+
+    name: str
+    samples: np.ndarray
+    fs_hz: float
+    speed_hz: float
+    speed_source: str
+    n_blades: int
+
+
+@dataclass(frozen=True)
+class Measured:
+    """What one healthy recording shows: 1X amplitude (m/s^2), log10 RMS, excess kurtosis."""
+
+    name: str
+    speed_hz: float
+    amp_1x_m_s2: float
+    log_rms: float
+    excess_kurtosis: float
+
+
+def measure(rec: HealthyRecording) -> Measured:
+    """The 1X line amplitude (window-corrected peak in +-2 % of the speed), level and kurtosis."""
+    x = np.asarray(rec.samples, dtype=np.float64)
+    x = x - x.mean()
+    n = x.size
+    spec = hann_spectrum(sfft.rfft(x)[None, :], n)
+    amp, _ = line_amplitude(spec, rec.fs_hz / n, np.array([rec.speed_hz]), np.array([LINE_TOLERANCE * rec.speed_hz]))
+    var = float(np.mean(x**2))
+    kurt = float(np.mean(x**4) / var**2 - 3.0) if var > 0 else float("nan")
+    return Measured(rec.name, rec.speed_hz, float(amp[0]), float(log_rms(x)), kurt)
+
+
+def fit_healthy_law(speeds: np.ndarray, amps: np.ndarray) -> tuple[dict, str]:
+    """The healthy 1X law (``CasingFeatures``'s baseline) and how its slope was chosen."""
+    f = np.asarray(speeds, float)
+    y = np.log10(np.asarray(amps, float))
+    f_ref = float(np.exp(np.mean(np.log(f))))
+    x = np.log10(f / f_ref)
+    if f.size >= SLOPE_FIT_MIN and f.max() / f.min() >= SLOPE_FIT_SPAN:
+        slope = float(np.clip(np.polyfit(x, y, 1)[0], *SLOPE_RANGE))
+        how = f"least squares over {f.size} recordings spanning {f.min():.3g}-{f.max():.3g} Hz, clipped to {SLOPE_RANGE}"
+    else:
+        slope = SLOPE_PRIOR
+        how = (f"prior {SLOPE_PRIOR} (force G*Omega, flat transfer): {f.size} recordings spanning "
+               f"{f.min():.3g}-{f.max():.3g} Hz are too few or too close to fit it")
+    intercept = float(np.median(y - slope * x))
+    return {"log10_1x_at_ref": intercept, "slope": slope, "speed_ref_hz": f_ref}, how
+
+
+def background_resonances(recs: list[HealthyRecording], count: int = 2) -> list[float]:
+    """The ``count`` most prominent peaks (Hz) of the recordings' mean amplitude spectrum between
+    RESONANCE_MIN_HZ and 0.45 fs: structural resonances the background excites."""
+    n = min(r.samples.size for r in recs)
+    fs = recs[0].fs_hz
+    spec = np.mean([hann_spectrum(sfft.rfft(np.asarray(r.samples[:n], float) - np.mean(r.samples[:n]))[None, :], n)[0]
+                    for r in recs], axis=0)
+    df = fs / n
+    width = max(5, int(round(50.0 / df)))  # ~50 Hz smoothing: lines drop out, resonance humps stay
+    smooth = median_filter(spec, size=width, mode="nearest")
+    wide = median_filter(smooth, size=max(15, int(round(1500.0 / df))), mode="nearest")
+    lo, hi = int(RESONANCE_MIN_HZ / df), int(RESONANCE_TOP_SHARE * fs / df)
+    ratio = smooth[lo:hi] / np.maximum(wide[lo:hi], np.finfo(float).tiny)
+    peaks = []
+    order = np.argsort(ratio)[::-1]
+    for i in order:
+        if ratio[i] < RESONANCE_PROMINENCE or len(peaks) == count:
+            break
+        f = (lo + i) * df
+        if all(abs(f - p) > 0.2 * p for p in peaks):
+            peaks.append(float(f))
+    return sorted(peaks)
+
+
+@dataclass
+class MachineProfile:
+    """The machine as its healthy recordings show it; ``sources`` says where each value came from."""
+
+    fs_hz: float
+    duration_s: float
+    n_blades: int
+    speeds_seen_hz: tuple[float, float]
+    speed_range_hz: tuple[float, float]
+    baseline: dict
+    level_log_rms: tuple[float, float]
+    background_rms_m_s2: float
+    resonances_hz: list[float]
+    recordings: list[Measured]
+    sources: dict[str, str] = field(default_factory=dict)
+
+    def to_dict(self) -> dict:
+        """The YAML form of ``machine.yaml``: each value with its source beside it."""
+        def entry(key: str, value) -> dict:
+            return {"value": value, "source": self.sources.get(key, "")}
+
+        return {
+            "fs_hz": entry("fs_hz", self.fs_hz),
+            "duration_s": entry("duration_s", self.duration_s),
+            "n_blades": entry("n_blades", self.n_blades),
+            "speeds_seen_hz": entry("speeds_seen_hz", list(self.speeds_seen_hz)),
+            "speed_range_hz": entry("speed_range_hz", list(self.speed_range_hz)),
+            "healthy_1x": entry("healthy_1x", dict(self.baseline)),
+            "level_log10_rms_m_s2": entry("level_log_rms", list(self.level_log_rms)),
+            "background_rms_m_s2": entry("background_rms_m_s2", self.background_rms_m_s2),
+            "resonances_hz": entry("resonances_hz", list(self.resonances_hz)),
+            "recordings": [{"file": m.name, "speed_hz": m.speed_hz, "amp_1x_m_s2": m.amp_1x_m_s2,
+                            "log10_rms_m_s2": m.log_rms, "excess_kurtosis": m.excess_kurtosis}
+                           for m in self.recordings],
+        }
+
+
+def profile(recs: list[HealthyRecording]) -> MachineProfile:
+    """Measure the machine of ``recs`` (one fs and blade count, checked by the caller)."""
+    meas = [measure(r) for r in recs]
+    speeds = np.array([m.speed_hz for m in meas])
+    amps = np.array([m.amp_1x_m_s2 for m in meas])
+    if not np.all(np.isfinite(amps) & (amps > 0)):
+        bad = [m.name for m in meas if not (np.isfinite(m.amp_1x_m_s2) and m.amp_1x_m_s2 > 0)]
+        raise ValueError(f"no 1X line could be read in {bad}")
+    law, how = fit_healthy_law(speeds, amps)
+    durations = np.array([r.samples.size / r.fs_hz for r in recs])
+    levels = np.array([m.log_rms for m in meas])
+    lo, hi = float(speeds.min()), float(speeds.max())
+    res = background_resonances(recs)
+    given = sum(r.speed_source == "given" for r in recs)
+    sources = {
+        "fs_hz": "the recordings (file header or metadata CSV)",
+        "duration_s": f"median length of the {len(recs)} healthy recordings",
+        "n_blades": "the metadata CSV (or n_blades=)",
+        "speeds_seen_hz": f"{given} given, {len(recs) - given} estimated from the signal",
+        "speed_range_hz": f"speeds seen widened by {SPEED_MARGIN:.0%} each way",
+        "healthy_1x": f"1X line of each healthy recording; slope: {how}",
+        "level_log_rms": "log10 RMS of the healthy recordings, min and max",
+        "background_rms_m_s2": "median RMS of the healthy recordings (their 1X is a small share of it)",
+        "resonances_hz": (f"peaks of the healthy recordings' mean spectrum {RESONANCE_MIN_HZ:g} Hz-0.45 fs standing "
+                          f"{RESONANCE_PROMINENCE:g}x above the smoothed background"),
+    }
+    return MachineProfile(
+        fs_hz=float(recs[0].fs_hz), duration_s=float(np.median(durations)), n_blades=int(recs[0].n_blades),
+        speeds_seen_hz=(lo, hi), speed_range_hz=(lo * (1 - SPEED_MARGIN), hi * (1 + SPEED_MARGIN)),
+        baseline=law, level_log_rms=(float(levels.min()), float(levels.max())),
+        background_rms_m_s2=float(np.median(10.0 ** levels)), resonances_hz=res, recordings=meas,
+        sources=sources)

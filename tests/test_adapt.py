@@ -1,0 +1,164 @@
+"""``rubdx adapt`` (issue 14): machines unlike the paper's rig, five healthy recordings each, and the
+adapted model classifying that machine's labelled recordings; bad healthy sets refused by name
+before any simulation."""
+from __future__ import annotations
+
+import importlib.util
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+import yaml
+
+from rubdx.classes import CLASSES
+from rubdx.commands.adapt import adapt
+from rubdx.commands.cli import compose
+from rubdx.commands.predict import predict
+from rubdx.errors import ConfigError
+from rubdx.models.loading import load_model
+
+ROOT = Path(__file__).resolve().parents[1]
+_spec = importlib.util.spec_from_file_location("adapt_machines", ROOT / "benchmarks" / "adapt_machines.py")
+machines = importlib.util.module_from_spec(_spec)
+sys.modules["adapt_machines"] = machines
+_spec.loader.exec_module(machines)
+
+RUBDX = [sys.executable, "-m", "rubdx"]
+N_TEST_PER_CLASS = 10
+N_MATCHED_PER_CLASS = 30  # the default is 60; small enough for the suite, large enough for >= 0.9
+
+
+def macro_f1(pred: pd.DataFrame, truth: pd.DataFrame) -> float:
+    from sklearn.metrics import f1_score
+
+    m = pred.merge(truth[["record_id", "label"]], on="record_id", suffixes=("", "_true"))
+    assert len(m) == len(truth) and (m["status"] == "ok").all()
+    return float(f1_score(m["label_true"], m["label"], labels=list(CLASSES), average="macro"))
+
+
+@pytest.fixture(scope="module")
+def work(tmp_path_factory) -> Path:
+    return tmp_path_factory.mktemp("adapt")
+
+
+@pytest.fixture(scope="module")
+def store(work) -> str:
+    return f"sqlite:///{work / 'mlflow.db'}"
+
+
+@pytest.fixture(scope="module", params=["fan20", "comp8"])
+def adapted(request, work, store):
+    """(machine, healthy folder, test DATASET, out folder, model URI) for each machine."""
+    m = machines.MACHINES[request.param]
+    healthy, test = machines.make_machine(m, work, n_healthy=5, n_test_per_class=N_TEST_PER_CLASS)
+    out = work / f"{m.name}_adapted"
+    uri = adapt(compose("adapt", [f"healthy={healthy}", f"meta={healthy / 'meta.csv'}", f"out={out}",
+                                  f"n_per_class={N_MATCHED_PER_CLASS}", f"tracking_uri={store}"]))
+    return m, healthy, test, out, uri
+
+
+def test_an_adapted_model_classifies_its_machine(adapted, store, work) -> None:
+    """Blade counts 20 and 8, speeds 12-55 Hz, 25.6 and 12.8 kHz, 0.5 and 2 s records, their own
+    casings, critical speeds and transfer paths: macro-F1 >= 0.90 from five healthy recordings."""
+    m, _, test, out, uri = adapted
+    table = work / f"{m.name}_pred.csv"
+    assert predict(compose("predict", [f"model={uri}", f"input={test}", f"out={table}",
+                                       f"tracking_uri={store}"])) == 0
+    truth = pd.read_parquet(test / "records.parquet")
+    assert macro_f1(pd.read_csv(table), truth) >= 0.90
+
+
+def test_the_profile_and_presets_describe_the_machine(adapted, store) -> None:
+    m, healthy, _, out, uri = adapted
+    prof = yaml.safe_load((out / "machine.yaml").read_text())
+    assert prof["fs_hz"]["value"] == m.fs_hz and prof["n_blades"]["value"] == m.n_blades
+    assert prof["duration_s"]["value"] == pytest.approx(m.duration_s)
+    lo, hi = prof["speed_range_hz"]["value"]
+    seen = pd.read_csv(healthy / "meta.csv")["speed_hz"]
+    assert lo < seen.min() and hi > seen.max()
+    assert all(prof[k]["source"] for k in ("fs_hz", "healthy_1x", "speed_range_hz", "background_rms_m_s2"))
+    assert any("NOT measurable" in note for note in prof["matched_dataset"])
+    # the model carries the machine's healthy 1X law and its training domain is the machine's
+    model = load_model(uri, store)
+    assert model.metadata["machine"]["healthy_1x"] == prof["healthy_1x"]["value"]
+    assert model.domain.n_blades == (m.n_blades,) and model.domain.fs_hz == m.fs_hz
+    rig = yaml.safe_load((out / "conf" / "rig" / "machine.yaml").read_text())
+    assert rig["n_blades"] == m.n_blades and rig["block_half_width_deg"] < 180.0 / m.n_blades
+    import mlflow
+
+    mlflow.set_tracking_uri(store)
+    run = mlflow.get_run(uri.split("/")[1])
+    arts = {a.path for a in mlflow.MlflowClient().list_artifacts(run.info.run_id)}
+    assert {"machine.yaml", "healthy_recordings.txt"} <= arts
+
+
+def test_the_presets_work_with_rubdx_generate(adapted, tmp_path) -> None:
+    m, _, _, out, _ = adapted
+    if m.name != "fan20":
+        pytest.skip("one machine is enough")
+    res = subprocess.run([*RUBDX, "generate", "-cd", str(out / "conf"), "rig=machine", "dataset=machine",
+                          f"out={tmp_path / 'd'}", "n_per_class=1", f"hydra.run.dir={tmp_path / 'h'}"],
+                         capture_output=True, text=True, timeout=600)
+    assert res.returncode == 0, res.stderr
+    rec = pd.read_parquet(tmp_path / "d" / "records.parquet")
+    assert (rec["n_blades"] == m.n_blades).all() and (rec["fs_hz"] == m.fs_hz).all()
+
+
+# --- bad healthy sets: refused, naming the file, before any simulation ---------------------------
+
+def _healthy_copy(adapted, tmp_path: Path) -> tuple[Path, pd.DataFrame]:
+    _, healthy, _, _, _ = adapted
+    folder = tmp_path / "healthy"
+    folder.mkdir()
+    meta = pd.read_csv(healthy / "meta.csv")
+    for f in meta["file"]:
+        (folder / f).write_bytes((healthy / f).read_bytes())
+    return folder, meta
+
+
+def _refused(folder: Path, tmp_path: Path, match: str, meta: pd.DataFrame | None = None) -> None:
+    args = [f"healthy={folder}", f"out={tmp_path / 'out'}"]
+    if meta is not None:
+        meta.to_csv(folder / "meta.csv", index=False)
+        args.append(f"meta={folder / 'meta.csv'}")
+    with pytest.raises(ConfigError, match=match):
+        adapt(compose("adapt", args))
+    assert not (tmp_path / "out" / "data").exists()  # nothing simulated
+
+
+def test_no_healthy_recording_is_refused(tmp_path) -> None:
+    (tmp_path / "empty").mkdir()
+    _refused(tmp_path / "empty", tmp_path, "names no files")
+
+
+def test_recordings_of_two_sampling_rates_are_refused_by_name(adapted, tmp_path) -> None:
+    folder, meta = _healthy_copy(adapted, tmp_path)
+    meta.loc[1, "fs_hz"] = meta.loc[1, "fs_hz"] * 2
+    _refused(folder, tmp_path, f"fs_hz.*{meta.loc[1, 'file']}", meta)
+
+
+def test_recordings_of_two_blade_counts_are_refused_by_name(adapted, tmp_path) -> None:
+    folder, meta = _healthy_copy(adapted, tmp_path)
+    meta.loc[2, "n_blades"] = meta.loc[2, "n_blades"] + 1
+    _refused(folder, tmp_path, f"n_blades.*{meta.loc[2, 'file']}", meta)
+
+
+def test_an_impulsive_healthy_recording_is_refused_by_name(adapted, tmp_path) -> None:
+    folder, meta = _healthy_copy(adapted, tmp_path)
+    bad = folder / meta.loc[0, "file"]
+    x = np.load(bad)
+    x[:: 997] += 40 * x.std()  # impacts: a rub, not a healthy record
+    np.save(bad, x)
+    _refused(folder, tmp_path, f"impulsive.*{meta.loc[0, 'file']}", meta)
+
+
+def test_a_recording_without_a_speed_that_cannot_be_estimated_is_refused_by_name(adapted, tmp_path) -> None:
+    folder, meta = _healthy_copy(adapted, tmp_path)
+    noise = folder / "noise.npy"
+    np.save(noise, np.random.default_rng(0).normal(0.0, 0.01, 20000))
+    meta = pd.concat([meta, pd.DataFrame([{"file": "noise.npy", "fs_hz": meta.loc[0, "fs_hz"],
+                                           "n_blades": meta.loc[0, "n_blades"]}])], ignore_index=True)
+    _refused(folder, tmp_path, "noise.npy: no speed given and none could be estimated", meta)
