@@ -116,7 +116,7 @@ def _predict_score(model, data_dir: Path, speed: str = "given") -> tuple[dict, f
     proba = np.nan_to_num(table[[f"p_{c}" for c in CLASSES]].to_numpy(), nan=0.25)  # error rows: uniform
     m = classification_metrics(y, proba)
     m["ece"] = expected_calibration_error(y, proba)
-    flagged = float((table["out_of_domain"].fillna("") != "").mean())
+    flagged = float(table["out_of_domain"].astype(bool).mean())
     return m, flagged
 
 

@@ -9,7 +9,7 @@ The command (``rubdx.commands.predict``) streams files through a process pool an
 """
 from __future__ import annotations
 
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, replace
 from fractions import Fraction
 from pathlib import Path
 
@@ -27,7 +27,7 @@ from rubdx.recordings import RecordingMeta, read_meta_recording
 
 MIN_REVOLUTIONS = 8  # docs/contract.md: a recording shorter than the training records needs 8 revolutions
 COLUMNS = ["file", "status", "error", "label", *[f"p_{c}" for c in CLASSES], "speed_hz", "speed_source",
-           "n_windows", "out_of_domain", "fs_hz", "record_id"]
+           "n_windows", "out_of_domain", "ood_reasons", "fs_hz", "record_id"]
 MAX_RESAMPLE_DENOMINATOR = 1000  # rational approximation of the rate ratio for resample_poly
 
 
@@ -73,7 +73,6 @@ class Prepared:
     speed_source: str | None = None
     n_blades: int = 12
     error: str = ""
-    out_of_domain: list[str] = field(default_factory=list)
     record_id: str | None = None
 
 
@@ -208,12 +207,13 @@ def classify(model: LoadedModel, preps: list[Prepared], margins: DomainMargins) 
         row = {"file": p.file, "record_id": p.record_id, "speed_hz": p.speed_hz, "speed_source": p.speed_source,
                "fs_hz": p.fs_hz, "n_windows": 0 if p.windows is None else len(p.windows)}
         if p.windows is None:
-            row.update(status="error", error=p.error, label=None, out_of_domain="")
+            row.update(status="error", error=p.error, label=None, out_of_domain=False, ood_reasons="")
             row.update({f"p_{c}": np.nan for c in CLASSES})
         else:
             pr = proba_by_file[id(p)]
             flags = domain.flags(p.windows, p.fs_hz, p.speed_hz, p.n_blades, margins.speed, margins.level_decades)
-            row.update(status="ok", error="", label=CLASSES[int(np.argmax(pr))], out_of_domain="; ".join(flags))
+            row.update(status="ok", error="", label=CLASSES[int(np.argmax(pr))], out_of_domain=bool(flags),
+                       ood_reasons="; ".join(flags))
             row.update({f"p_{c}": float(v) for c, v in zip(CLASSES, pr)})
         rows.append(row)
     return pd.DataFrame(rows, columns=COLUMNS)

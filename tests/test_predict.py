@@ -190,7 +190,7 @@ def test_another_sampling_rate_is_resampled(model_uri, store, other_seed_dataset
     res = _run(model_uri, store, path, out, "fs_hz=25600", f"speed_hz={r['speed_hz']}")
     assert res.returncode == 0, res.stderr
     row = pd.read_csv(out, keep_default_na=False).iloc[0]
-    assert row["label"] == r["label"] and row["out_of_domain"] == ""
+    assert row["label"] == r["label"] and not row["out_of_domain"] and row["ood_reasons"] == ""
 
 
 def test_dataset_rows_with_speeds_estimated_from_the_signal(model_uri, store, other_seed_dataset) -> None:
@@ -230,3 +230,27 @@ def test_a_dc_offset_does_not_move_a_recording_out_of_the_level_domain(train_dat
     assert domain.flags(offset, data.fs_hz, speed, blades, 0.1, 0.5) == []
     loud = w * 100.0
     assert any("rms" in f for f in domain.flags(loud, data.fs_hz, speed, blades, 0.1, 0.5))
+
+
+def test_a_recording_shorter_than_the_training_records_is_classified_from_8_revolutions(
+        model_uri, store, other_seed_dataset, tmp_path) -> None:
+    """docs/contract.md: shorter than the model's 1 s records but holding >= 8 revolutions is
+    classified (one window of its own length); fewer revolutions is an error row that says so."""
+    data = Dataset(other_seed_dataset)
+    r = data.records.iloc[0]
+    x = data.signal(r["record_id"]).astype(np.float64)
+    keep = int(FS * 10.5 / r["speed_hz"])  # 10.5 revolutions
+    few = int(FS * 5.0 / r["speed_hz"])  # 5 revolutions
+    np.save(tmp_path / "short.npy", x[:keep])
+    np.save(tmp_path / "too_short.npy", x[:few])
+    pd.DataFrame([{"file": f, "fs_hz": FS, "speed_hz": r["speed_hz"], "n_blades": 12}
+                  for f in ("short.npy", "too_short.npy")]).to_csv(tmp_path / "meta.csv", index=False)
+    out = tmp_path / "pred.csv"
+    code = predict(compose("predict", [f"model={model_uri}", f"input={tmp_path}", f"meta={tmp_path / 'meta.csv'}",
+                                       f"out={out}", f"tracking_uri={store}"]))
+    table = pd.read_csv(out).set_index(pd.read_csv(out)["file"].map(lambda f: Path(f).name))
+    assert code == 3  # one file failed, the other written
+    assert table.loc["short.npy", "status"] == "ok" and table.loc["short.npy", "n_windows"] == 1
+    assert np.isclose(table.loc["short.npy", [f"p_{c}" for c in CLASSES]].sum(), 1.0)
+    assert table.loc["too_short.npy", "status"] == "error"
+    assert "5.0 shaft revolutions" in table.loc["too_short.npy", "error"] and "8" in table.loc["too_short.npy", "error"]

@@ -123,7 +123,7 @@ def predict_with(model: LoadedModel, cfg: dict) -> int:
     for m in missing:
         frames.append(pd.DataFrame([{"file": str(m.file), "status": "error",
                                      "error": "listed in the metadata CSV but the file does not exist",
-                                     "n_windows": 0, "out_of_domain": ""}], columns=COLUMNS))
+                                     "n_windows": 0, "out_of_domain": False, "ood_reasons": ""}], columns=COLUMNS))
     return _finish(pd.concat(frames, ignore_index=True), out)
 
 
@@ -142,7 +142,7 @@ def _finish(frame: pd.DataFrame, out: Path) -> int:
     ok = frame["status"] == "ok"
     counts = frame.loc[ok, "label"].value_counts()
     per_class = ", ".join(f"{c} {int(counts.get(c, 0))}" for c in CLASSES)
-    flagged = int((frame.loc[ok, "out_of_domain"].fillna("") != "").sum())
+    flagged = int(frame.loc[ok, "out_of_domain"].astype(bool).sum())
     print(f"{out}: {int(ok.sum())} files ok, {int((~ok).sum())} failed, {flagged} out of the training domain; "
           f"{per_class}")
     for _, r in frame.loc[~ok].head(20).iterrows():

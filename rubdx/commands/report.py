@@ -236,8 +236,8 @@ def prediction_rows(model: LoadedModel, prep: Prepared, cfg: dict, notes: list[s
     rows.append(("predicted class", f"{row['label']} ({int(row['n_windows'])} window(s), speed {prep.speed_source})"))
     rows += [(f"p({c})", f"{row[f'p_{c}']:.4f}") for c in CLASSES]
     if row["out_of_domain"]:
-        notes.append(f"Outside the model's training domain: {row['out_of_domain']}. Do not trust the label.")
-    rows.append(("outside the training domain", row["out_of_domain"] or "no"))
+        notes.append(f"Outside the model's training domain: {row['ood_reasons']}. Do not trust the label.")
+    rows.append(("outside the training domain", row["ood_reasons"] if row["out_of_domain"] else "no"))
     return rows
 
 

@@ -1,0 +1,91 @@
+"""``rubdx adapt`` on machines unlike the paper's rig: macro-F1 before (a paper-rig model) and after
+adaptation, and the wall time of ``adapt``.
+
+    .venv/bin/python benchmarks/bench_adapt.py --work /tmp/bench_adapt --before-model URI \\
+        [--machines fan20,comp8,blisk24] [--n-test 50] [--n-per-class 60] [--out benchmarks/results/adapt.md]
+
+Each machine of ``benchmarks/adapt_machines.py`` gets 5 healthy recordings and a labelled test
+set of ``--n-test`` records per class (another seed). "Before" classifies the test set with
+``--before-model`` (e.g. hgb trained on ``dataset=paper_rig``); a recording it refuses counts as
+wrong. "After" runs ``rubdx adapt`` on the healthy recordings alone and classifies the same set.
+Everything goes through the command functions a user's command line reaches.
+"""
+from __future__ import annotations
+
+import argparse
+import importlib.util
+import sys
+import time
+from pathlib import Path
+
+import pandas as pd
+from sklearn.metrics import f1_score
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def _benchmark_module(name: str):
+    spec = importlib.util.spec_from_file_location(name, ROOT / "benchmarks" / f"{name}.py")
+    module = importlib.util.module_from_spec(spec)
+    sys.modules[name] = module
+    spec.loader.exec_module(module)
+    return module
+
+
+machines = _benchmark_module("adapt_machines")
+markdown_table = _benchmark_module("evaluation_protocol").markdown_table
+
+from rubdx.atomic import save_text_atomic  # noqa: E402
+from rubdx.classes import CLASSES  # noqa: E402
+from rubdx.commands.adapt import adapt  # noqa: E402
+from rubdx.commands.cli import compose  # noqa: E402
+from rubdx.commands.predict import predict  # noqa: E402
+
+
+def score(model: str, test: Path, table: Path, store: str) -> tuple[float, int]:
+    """(macro-F1 with refused records counted wrong, number refused) of ``model`` on ``test``."""
+    predict(compose("predict", [f"model={model}", f"input={test}", f"out={table}", f"tracking_uri={store}"]))
+    pred = pd.read_csv(table)
+    truth = pd.read_parquet(test / "records.parquet")[["record_id", "label"]]
+    m = truth.merge(pred, on="record_id", how="left", suffixes=("_true", ""))
+    label = m["label"].where(m["status"] == "ok", "refused")
+    return float(f1_score(m["label_true"], label, labels=list(CLASSES), average="macro")), int((m["status"] != "ok").sum())
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--work", type=Path, required=True)
+    ap.add_argument("--before-model", required=True, help="a paper-rig model URI (before adaptation)")
+    ap.add_argument("--machines", default=",".join(machines.MACHINES))
+    ap.add_argument("--n-test", type=int, default=50, help="test records per class")
+    ap.add_argument("--n-per-class", type=int, default=60, help="adapt's matched dataset, records per class")
+    ap.add_argument("--out", type=Path, default=None)
+    a = ap.parse_args()
+    a.work.mkdir(parents=True, exist_ok=True)
+    store = f"sqlite:///{(a.work / 'mlflow.db').resolve()}"
+    rows = []
+    for name in a.machines.split(","):
+        m = machines.MACHINES[name]
+        healthy, test = machines.make_machine(m, a.work, n_healthy=5, n_test_per_class=a.n_test)
+        before, refused = score(a.before_model, test, a.work / f"{name}_before.csv", store)
+        out = a.work / f"{name}_adapted"
+        started = time.perf_counter()
+        uri = adapt(compose("adapt", [f"healthy={healthy}", f"meta={healthy / 'meta.csv'}", f"out={out}",
+                                      f"n_per_class={a.n_per_class}", f"tracking_uri={store}"]))
+        wall = time.perf_counter() - started
+        after, _ = score(uri, test, a.work / f"{name}_after.csv", store)
+        rows.append({"machine": name, "blades": m.n_blades, "speeds (Hz)": f"{m.speed_hz[0]:g}-{m.speed_hz[1]:g}",
+                     "fs (kHz)": m.fs_hz / 1000, "record (s)": m.duration_s, "before": round(before, 3),
+                     "refused before": refused, "after": round(after, 3), "adapt wall (s)": round(wall)})
+        print(rows[-1], flush=True)
+    table = pd.DataFrame(rows)
+    text = (f"`{' '.join(sys.argv)}`\n\n{markdown_table(table, index=False)}\n\n"
+            f"{a.n_test} test records per class per machine (another seed than its healthy recordings); "
+            f"adapt's matched dataset {a.n_per_class} records per class; 2 cores.\n")
+    print(text)
+    if a.out:
+        save_text_atomic(a.out, text)
+
+
+if __name__ == "__main__":
+    main()
