@@ -8,8 +8,9 @@ order of ``get_feature_names_out()``. Records are processed in chunks of equal l
 ``level="relative"`` expresses every absolute level (log RMS, log peak, the shaft-order and
 blade-pass amplitudes) against the machine's healthy 1X at the record's speed, in decades: the
 frame's ``healthy_1x_m_s2`` column where it has one (simulated records know theirs), else the
-``baseline`` law measured on the machine's healthy recordings (``rubdx adapt``):
-log10 A_1X,healthy(f) = log10_1x_at_ref + slope * log10(f / speed_ref_hz). "Unbalance" then means
+``baseline`` curve measured on the machine's healthy recordings (``rubdx adapt``): log10 of the
+healthy 1X (m/s^2) at the knots ``speed_hz``, interpolated linearly in log10 speed and held
+constant beyond the end knots. "Unbalance" then means
 1X grown past this machine's healthy level, as vibration practice judges it (ISO 20816-1: changes
 from a baseline), not past one rig's absolute level.
 """
@@ -25,7 +26,7 @@ from rubdx.features.extract import FeatureSettings, casing_features
 REQUIRED_COLUMNS = ("signal", "fs_hz", "speed_hz", "n_blades")
 HEALTHY_1X_COLUMN = "healthy_1x_m_s2"
 LEVELS = ("absolute", "relative")
-BASELINE_KEYS = ("log10_1x_at_ref", "slope", "speed_ref_hz")
+BASELINE_KEYS = ("speed_hz", "log10_1x")
 
 
 def is_absolute_level(name: str) -> bool:
@@ -34,9 +35,9 @@ def is_absolute_level(name: str) -> bool:
 
 
 def healthy_1x_law(baseline: dict, speed_hz: np.ndarray) -> np.ndarray:
-    """The healthy 1X (m/s^2) at ``speed_hz`` of a ``baseline`` law (see the module docstring)."""
-    return 10.0 ** (float(baseline["log10_1x_at_ref"])
-                    + float(baseline["slope"]) * np.log10(np.asarray(speed_hz, float) / float(baseline["speed_ref_hz"])))
+    """The healthy 1X (m/s^2) at ``speed_hz`` of a ``baseline`` curve (see the module docstring)."""
+    knots = np.log10(np.asarray(baseline["speed_hz"], float))
+    return 10.0 ** np.interp(np.log10(np.asarray(speed_hz, float)), knots, np.asarray(baseline["log10_1x"], float))
 
 
 class CasingFeatures(TransformerMixin, BaseEstimator):

@@ -5,10 +5,9 @@ length, blade count, speeds, the healthy 1X level against speed, the broadband b
 resonances it excites), and randomises widely what they cannot tell (casing mode, critical speed,
 contact stiffness). Every value of the profile carries where it came from.
 
-The healthy 1X law is log10 A_1X(f) = log10_1x_at_ref + slope * log10(f / speed_ref_hz): the
-unbalance force grows as e Omega^2 = G Omega at a fixed grade G, so with a flat transfer the slope
-is 1 (SLOPE_PRIOR); it is fitted only when the speeds seen span at least SLOPE_FIT_SPAN and there
-are SLOPE_FIT_MIN recordings, else the prior is used and the profile says so.
+The healthy 1X of each recording is measured here; the curve of healthy 1X against speed comes
+from fitting the rig model to those lines (``models.matched_rig.fit_transfer``), because near a
+critical speed it is no power law.
 """
 from __future__ import annotations
 
@@ -21,10 +20,6 @@ from scipy.ndimage import median_filter
 from rubdx.features.extract import line_amplitude
 from rubdx.features.spectral import hann_spectrum, log_rms
 
-SLOPE_PRIOR = 1.0  # A_1X ~ G Omega at a fixed grade and a flat transfer (see the module docstring)
-SLOPE_FIT_SPAN = 1.6  # fit the slope only when max/min speed seen is at least this
-SLOPE_FIT_MIN = 4  # ... over at least this many recordings
-SLOPE_RANGE = (-1.0, 3.0)  # a fitted slope is clipped to this (resonances inside the range bend the law)
 SPEED_MARGIN = 0.15  # the matched dataset covers the speeds seen widened by 15 % each way
 IMPULSIVE_EXCESS_KURTOSIS = 3.0  # a healthy casing signal is near-Gaussian (issue 13: normal records < 3)
 LINE_TOLERANCE = 0.02  # 1X is read within +-2 % of the given speed (features.extract's order tolerance)
@@ -69,23 +64,6 @@ def measure(rec: HealthyRecording) -> Measured:
     return Measured(rec.name, rec.speed_hz, float(amp[0]), float(log_rms(x)), kurt)
 
 
-def fit_healthy_law(speeds: np.ndarray, amps: np.ndarray) -> tuple[dict, str]:
-    """The healthy 1X law (``CasingFeatures``'s baseline) and how its slope was chosen."""
-    f = np.asarray(speeds, float)
-    y = np.log10(np.asarray(amps, float))
-    f_ref = float(np.exp(np.mean(np.log(f))))
-    x = np.log10(f / f_ref)
-    if f.size >= SLOPE_FIT_MIN and f.max() / f.min() >= SLOPE_FIT_SPAN:
-        slope = float(np.clip(np.polyfit(x, y, 1)[0], *SLOPE_RANGE))
-        how = f"least squares over {f.size} recordings spanning {f.min():.3g}-{f.max():.3g} Hz, clipped to {SLOPE_RANGE}"
-    else:
-        slope = SLOPE_PRIOR
-        how = (f"prior {SLOPE_PRIOR} (force G*Omega, flat transfer): {f.size} recordings spanning "
-               f"{f.min():.3g}-{f.max():.3g} Hz are too few or too close to fit it")
-    intercept = float(np.median(y - slope * x))
-    return {"log10_1x_at_ref": intercept, "slope": slope, "speed_ref_hz": f_ref}, how
-
-
 def background_resonances(recs: list[HealthyRecording], count: int = 2) -> list[float]:
     """The ``count`` most prominent peaks (Hz) of the recordings' mean amplitude spectrum between
     RESONANCE_MIN_HZ and 0.45 fs: structural resonances the background excites."""
@@ -119,12 +97,12 @@ class MachineProfile:
     n_blades: int
     speeds_seen_hz: tuple[float, float]
     speed_range_hz: tuple[float, float]
-    baseline: dict
     level_log_rms: tuple[float, float]
     background_rms_m_s2: float
     resonances_hz: list[float]
     recordings: list[Measured]
     sources: dict[str, str] = field(default_factory=dict)
+    baseline: dict = field(default_factory=dict)  # the healthy 1X curve, set by fit_transfer's result
 
     def to_dict(self) -> dict:
         """The YAML form of ``machine.yaml``: each value with its source beside it."""
@@ -155,7 +133,6 @@ def profile(recs: list[HealthyRecording]) -> MachineProfile:
     if not np.all(np.isfinite(amps) & (amps > 0)):
         bad = [m.name for m in meas if not (np.isfinite(m.amp_1x_m_s2) and m.amp_1x_m_s2 > 0)]
         raise ValueError(f"no 1X line could be read in {bad}")
-    law, how = fit_healthy_law(speeds, amps)
     durations = np.array([r.samples.size / r.fs_hz for r in recs])
     levels = np.array([m.log_rms for m in meas])
     lo, hi = float(speeds.min()), float(speeds.max())
@@ -167,7 +144,7 @@ def profile(recs: list[HealthyRecording]) -> MachineProfile:
         "n_blades": "the metadata CSV (or n_blades=)",
         "speeds_seen_hz": f"{given} given, {len(recs) - given} estimated from the signal",
         "speed_range_hz": f"speeds seen widened by {SPEED_MARGIN:.0%} each way",
-        "healthy_1x": f"1X line of each healthy recording; slope: {how}",
+        "healthy_1x": "the rig model fitted to the 1X line of each healthy recording (matched_dataset says how well)",
         "level_log_rms": "log10 RMS of the healthy recordings, min and max",
         "background_rms_m_s2": "median RMS of the healthy recordings (their 1X is a small share of it)",
         "resonances_hz": (f"peaks of the healthy recordings' mean spectrum {RESONANCE_MIN_HZ:g} Hz-0.45 fs standing "
@@ -176,6 +153,6 @@ def profile(recs: list[HealthyRecording]) -> MachineProfile:
     return MachineProfile(
         fs_hz=float(recs[0].fs_hz), duration_s=float(np.median(durations)), n_blades=int(recs[0].n_blades),
         speeds_seen_hz=(lo, hi), speed_range_hz=(lo * (1 - SPEED_MARGIN), hi * (1 + SPEED_MARGIN)),
-        baseline=law, level_log_rms=(float(levels.min()), float(levels.max())),
+        level_log_rms=(float(levels.min()), float(levels.max())),
         background_rms_m_s2=float(np.median(10.0 ** levels)), resonances_hz=res, recordings=meas,
         sources=sources)

@@ -1,12 +1,21 @@
 """The rig and dataset presets that make ``rubdx generate`` write a machine's matched dataset.
 
 From a ``MachineProfile``: the machine's sampling rate, record length, blade count and speed range;
-a rub block that fits the blade count; the simulated transfer scaled so the simulated healthy 1X
-meets the machine's (a sensor-gain range about the measured ratio); the background level and the
-resonances it excites. What healthy recordings cannot tell is randomised widely, and the preset
-says so in a comment: the casing mode, the critical speed (shaft stiffness), contact stiffness.
+a rub block that fits the blade count; the background level and the resonances it excites.
+
+The healthy 1X against speed is the machine's transfer path, and the rig model can be fitted to
+it: the linearised rig (``datagen.reference``) with its shaft stiffness scaled by s (which moves
+the first critical speed by sqrt(s)) and its sensor gain g, log10 A_1X(f) = log10 g +
+log10 L(f; s), is fitted to the healthy recordings' 1X lines (s on a grid over /CRITICAL_SPAN..
+xCRITICAL_SPAN, g in closed form as the mean log ratio; least squares in log10). The fitted curve
+is the machine's healthy 1X baseline, and the matched dataset draws s and g about the fit. The
+healthy recordings' own grades are unknown (G0.4-G2.5): their scatter, about 0.2 decades, is the
+fit's residual. What healthy recordings cannot tell is randomised widely, and the preset says so:
+the casing mode, contact stiffness and friction.
 """
 from __future__ import annotations
+
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -18,7 +27,10 @@ BLOCK_PITCH_SHARE = 0.6  # the block's half-width is at most 0.6 of half the bla
 GAIN_SPREAD = 2.0  # the sensor gain spans /2..x2 about the measured transfer ratio
 BACKGROUND_SPREAD = 2.0  # the background RMS spans /2..x2 about the healthy recordings'
 RESONANCE_SPREAD = 1.25  # a background resonance spans /1.25..x1.25 about the one found
-CRITICAL_SPAN = 3.0  # shaft stiffness log-uniform over /3..x3: the first critical over /1.7..x1.7
+CRITICAL_SPAN = 4.0  # the fit searches the shaft stiffness over /4..x4 of the rig's (first critical /2..x2)
+STIFFNESS_GRID = 41  # log-spaced stiffness scales tried
+STIFFNESS_SPREAD = 1.3  # the matched dataset draws the stiffness /1.3..x1.3 about the fit
+BASELINE_KNOTS = 24  # knots of the healthy 1X curve over the profile's speed range
 CASING_MODE_LOW_HZ = 1000.0  # the casing mode, unknown, log-uniform from 1 kHz to 0.4 fs
 CASING_MODE_TOP_SHARE = 0.4
 
@@ -29,45 +41,84 @@ def block_half_width_deg(n_blades: int, default_deg: float) -> float:
     return float(min(default_deg, BLOCK_PITCH_SHARE * 180.0 / n_blades))
 
 
-def transfer_ratio(prof: MachineProfile, rig: dict) -> float:
-    """Median over the healthy recordings of measured 1X / the default rig's linear 1X at the
-    reference grade and the same speed: how much louder the machine's transfer path is."""
-    ratios = []
-    for m in prof.recordings:
-        p = rig_params(rig, speed_hz=m.speed_hz, n_blades=prof.n_blades,
-                       block_half_width_deg=block_half_width_deg(prof.n_blades, rig["block_half_width_deg"]))
-        ratios.append(m.amp_1x_m_s2 / linear_casing_1x_m_s2(p, REFERENCE_GRADE_MM_S))
-    return float(np.median(ratios))
+@dataclass(frozen=True)
+class TransferFit:
+    """The rig fitted to a machine's healthy 1X: shaft-stiffness scale, sensor gain, the residual
+    (decades RMS) and the healthy 1X curve at BASELINE_KNOTS speeds over the profile's range."""
+
+    stiffness_scale: float
+    gain: float
+    residual_decades: float
+    baseline: dict
 
 
-def matched_presets(prof: MachineProfile, rig: dict, randomize: dict) -> tuple[dict, dict, list[str]]:
+def _linear_1x(rig: dict, prof: MachineProfile, speeds: np.ndarray, scale: float) -> np.ndarray:
+    """log10 of the unit-gain linear rig's 1X at G_ref, shaft stiffness x ``scale``, per speed."""
+    half = block_half_width_deg(prof.n_blades, float(rig["block_half_width_deg"]))
+    base = {**rig, "sensor_gain": 1.0, "shaft_stiffness_n_m": float(rig["shaft_stiffness_n_m"]) * scale,
+            "n_blades": prof.n_blades, "block_half_width_deg": half, "tip_errors_m": None}
+    return np.log10([linear_casing_1x_m_s2(rig_params(base, speed_hz=float(f)), REFERENCE_GRADE_MM_S)
+                     for f in speeds])
+
+
+def fit_transfer(prof: MachineProfile, rig: dict) -> TransferFit:
+    """Fit the rig's shaft stiffness and sensor gain to the healthy recordings' 1X (module docstring)."""
+    f = np.array([m.speed_hz for m in prof.recordings])
+    y = np.log10([m.amp_1x_m_s2 for m in prof.recordings])
+    best = None
+    for scale in np.geomspace(1.0 / CRITICAL_SPAN, CRITICAL_SPAN, STIFFNESS_GRID):
+        r = y - _linear_1x(rig, prof, f, scale)
+        res = float(np.sqrt(np.mean((r - r.mean()) ** 2)))
+        if best is None or res < best[0]:
+            best = (res, float(scale), float(r.mean()))
+    res, scale, log_gain = best
+    knots = np.geomspace(prof.speed_range_hz[0], prof.speed_range_hz[1], BASELINE_KNOTS)
+    curve = log_gain + _linear_1x(rig, prof, knots, scale)
+    return TransferFit(scale, 10.0 ** log_gain, res,
+                       {"speed_hz": [round(float(v), 4) for v in knots], "log10_1x": [float(v) for v in curve]})
+
+
+def matched_presets(prof: MachineProfile, rig: dict, randomize: dict,
+                    fit: TransferFit) -> tuple[dict, dict, list[str]]:
     """(rig preset, dataset preset, notes): the rig ``rig`` (conf/rig) and the default
-    ``randomize`` ranges (conf/generate.yaml) moved to the machine of ``prof``."""
+    ``randomize`` ranges (conf/generate.yaml) moved to the machine of ``prof`` and its ``fit``."""
     half_width = block_half_width_deg(prof.n_blades, float(rig["block_half_width_deg"]))
+    k1 = float(rig["shaft_stiffness_n_m"]) * fit.stiffness_scale
     rig_out = {**rig, "n_blades": prof.n_blades, "speed_hz": float(np.mean(prof.speeds_seen_hz)),
-               "block_half_width_deg": half_width}
-    k = transfer_ratio(prof, rig)
+               "block_half_width_deg": half_width, "shaft_stiffness_n_m": k1, "sensor_gain": fit.gain}
+    k = fit.gain
     ref_bg = prof.background_rms_m_s2
     rand = dict(randomize)
     rand["sensor_gain"] = {"low": k / GAIN_SPREAD, "high": k * GAIN_SPREAD, "log": True}
     rand["background_rms_m_s2"] = {"low": ref_bg / BACKGROUND_SPREAD, "high": ref_bg * BACKGROUND_SPREAD, "log": True}
     for key, f in zip(("background_mode_a_hz", "background_mode_b_hz"), prof.resonances_hz):
         rand[key] = {"low": f / RESONANCE_SPREAD, "high": min(f * RESONANCE_SPREAD, 0.45 * prof.fs_hz), "log": True}
-    k1 = float(rig["shaft_stiffness_n_m"])
-    rand["shaft_stiffness_n_m"] = {"low": k1 / CRITICAL_SPAN, "high": k1 * CRITICAL_SPAN, "log": True}
+    rand["shaft_stiffness_n_m"] = {"low": k1 / STIFFNESS_SPREAD, "high": k1 * STIFFNESS_SPREAD, "log": True}
     rand["casing_mode_hz"] = {"low": CASING_MODE_LOW_HZ, "high": CASING_MODE_TOP_SHARE * prof.fs_hz, "log": True}
     dataset = {"fs_hz": prof.fs_hz, "duration_s": round(prof.duration_s, 6), "n_blades": prof.n_blades,
                "speed_hz": [round(v, 4) for v in prof.speed_range_hz], "randomize": rand}
     notes = [
-        f"transfer: the machine's healthy 1X is {k:.3g}x the default rig's at the same speeds and G{REFERENCE_GRADE_MM_S:g}; "
-        f"sensor_gain drawn {k / GAIN_SPREAD:.3g}-{k * GAIN_SPREAD:.3g}",
+        f"transfer fitted to the healthy 1X: shaft stiffness x{fit.stiffness_scale:.3g} of the rig's (first critical "
+        f"x{fit.stiffness_scale ** 0.5:.3g}), sensor gain {k:.3g}, residual {fit.residual_decades:.2f} decades; drawn "
+        f"/{STIFFNESS_SPREAD:g}..x{STIFFNESS_SPREAD:g} and {k / GAIN_SPREAD:.3g}-{k * GAIN_SPREAD:.3g}",
         f"rub block half-width {half_width:.3g} deg for {prof.n_blades} blades (below half the pitch, "
         f"{180 / prof.n_blades:.3g} deg)",
         f"background RMS drawn {ref_bg / BACKGROUND_SPREAD:.3g}-{ref_bg * BACKGROUND_SPREAD:.3g} m/s^2 about the healthy recordings'",
         ("background resonances drawn about " + ", ".join(f"{f:.0f} Hz" for f in prof.resonances_hz))
         if prof.resonances_hz else "no background resonance found: the default ranges are kept",
         f"NOT measurable from healthy recordings, randomised widely: casing mode {CASING_MODE_LOW_HZ:g}-"
-        f"{CASING_MODE_TOP_SHARE * prof.fs_hz:.0f} Hz, shaft stiffness /{CRITICAL_SPAN:g}..x{CRITICAL_SPAN:g} "
-        "(first critical /1.7..x1.7), contact stiffness and friction as conf/generate.yaml, masses as the rig",
+        f"{CASING_MODE_TOP_SHARE * prof.fs_hz:.0f} Hz, contact stiffness and friction as conf/generate.yaml, "
+        "masses as the rig",
     ]
     return rig_out, dataset, notes
+
+
+def matched_features(prof: MachineProfile, features: dict) -> dict:
+    """The feature settings (conf/features) moved to the machine: the enveloped / synchronously
+    averaged band spans the casing modes the matched rig may have (CASING_MODE_LOW_HZ to 0.4 fs)
+    instead of the paper rig's 1-8 kHz, and the band energies split at half the lowest
+    blade-passing frequency (below it: shaft orders; up to 1 kHz: blade pass) and at Nyquist."""
+    top = CASING_MODE_TOP_SHARE * prof.fs_hz
+    orders_top = min(float(features["band_edges_hz"][1]), 0.5 * prof.n_blades * prof.speed_range_hz[0])
+    return {**features, "envelope_band_hz": [CASING_MODE_LOW_HZ, top],
+            "band_edges_hz": [0.0, orders_top, CASING_MODE_LOW_HZ, prof.fs_hz / 2]}

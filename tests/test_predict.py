@@ -254,3 +254,15 @@ def test_a_recording_shorter_than_the_training_records_is_classified_from_8_revo
     assert np.isclose(table.loc["short.npy", [f"p_{c}" for c in CLASSES]].sum(), 1.0)
     assert table.loc["too_short.npy", "status"] == "error"
     assert "5.0 shaft revolutions" in table.loc["too_short.npy", "error"] and "8" in table.loc["too_short.npy", "error"]
+
+
+def test_more_than_20_failures_end_the_console_list_with_the_count(model_uri, store, tmp_path) -> None:
+    root = tmp_path / "many"
+    root.mkdir()
+    for k in range(25):
+        (root / f"empty{k:02d}.csv").write_text("")
+    out = tmp_path / "pred.csv"
+    res = _run(model_uri, store, root, out, f"fs_hz={FS}")
+    assert res.returncode == 3
+    assert res.stderr.count("  error: ") == 20 and "... and 5 more" in res.stderr
+    assert len(pd.read_csv(out)) == 25

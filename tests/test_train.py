@@ -199,3 +199,21 @@ def test_a_model_of_another_rubdx_format_is_refused(store, tmp_path) -> None:
                                                   "classes": list(CLASSES)})
     with pytest.raises(ModelError, match="format 0"):
         load_model(info.model_uri, store)
+
+
+def test_splits_that_leave_a_class_out_are_refused_before_training(train_dataset, tmp_path) -> None:
+    """issue 16: a dataset without one class, or fractions that empty a class of training records,
+    are refused (exit 2, the key named) before any feature is computed."""
+    from rubdx.errors import ConfigError
+    from rubdx.models.splits import split_records
+
+    records = Dataset(train_dataset).records
+    with pytest.raises(ConfigError, match="no record of class"):
+        split_records(records[records["label"] != "severe_rub"], 0.15, 0.15, 0)
+    few = records.groupby("label").head(3)  # 3 per class: 0.34 + 0.34 leaves none to train on
+    with pytest.raises(ConfigError, match="leave a class without training records"):
+        split_records(few, 0.34, 0.34, 0)
+    res = subprocess.run([*RUBDX, "train", f"data={train_dataset}", "model=logreg", "split.val_fraction=0.45",
+                          "split.test_fraction=0.5", f"hydra.run.dir={tmp_path / 'h'}"],
+                         capture_output=True, text=True, timeout=300, cwd=tmp_path)
+    assert res.returncode == 2 and "split" in res.stderr, res.stderr

@@ -8,7 +8,7 @@ machine from a few of its healthy recordings.
    (``rubdx.models.matched_rig``), usable as ``rubdx generate -cd OUT/conf rig=machine
    dataset=machine out=...``.
 3. The matched dataset ``out/data`` (``rubdx generate`` with those presets).
-4. Model M trained on it with levels relative to the machine's healthy 1X (``CasingFeatures
+4. Model M trained on it, its feature bands moved to the machine (``matched_features``), levels relative to the machine's healthy 1X (``CasingFeatures
    (level="relative")``: each simulated record against its own rig's healthy 1X, recordings
    against the machine's law), logged to MLflow with the profile and the healthy recordings' ids
    as artifacts; its URI printed last, ready for ``rubdx predict``.
@@ -29,7 +29,7 @@ from rubdx.commands.train import settings as train_settings
 from rubdx.errors import ConfigError, RecordingError
 from rubdx.features.speed import estimate_record_speed
 from rubdx.models.machine import IMPULSIVE_EXCESS_KURTOSIS, HealthyRecording, MachineProfile, measure, profile
-from rubdx.models.matched_rig import matched_presets
+from rubdx.models.matched_rig import fit_transfer, matched_features, matched_presets
 from rubdx.models.predict import Defaults, resolve_meta
 from rubdx.models.train import train_baseline
 from rubdx.recordings import meta_for, read_meta_recording, read_metadata
@@ -144,7 +144,9 @@ def adapt(cfg: dict) -> str:
     out = Path(str(cfg["out"]))
     gen_base = compose("generate", [f"out={out / 'data'}"])
     prof = profile(recs)
-    rig, dataset, notes = matched_presets(prof, gen_base["rig"], gen_base["randomize"])
+    fit = fit_transfer(prof, gen_base["rig"])
+    prof.baseline = fit.baseline
+    rig, dataset, notes = matched_presets(prof, gen_base["rig"], gen_base["randomize"], fit)
     write_profile(out, prof, rig, dataset, notes)
     _log(f"{len(recs)} healthy recordings: {prof.fs_hz:g} Hz, {prof.duration_s:.3g} s, {prof.n_blades} blades, "
          f"{prof.speeds_seen_hz[0]:.4g}-{prof.speeds_seen_hz[1]:.4g} Hz; profile in {out / 'machine.yaml'}")
@@ -153,7 +155,8 @@ def adapt(cfg: dict) -> str:
     data_dir = generate(gen, log=_log)
     train_cfg = {k: cfg[k] for k in ("model", "seed", "split", "augment", "tracking_uri", "experiment")}
     train_cfg["data"] = str(data_dir)
-    train_cfg["features"] = {**cfg["features"], "level": "relative", "baseline": dict(prof.baseline)}
+    train_cfg["features"] = {**matched_features(prof, cfg["features"]), "level": "relative",
+                             "baseline": dict(prof.baseline)}
     train_cfg["run_name"] = cfg.get("run_name") or f"{cfg['model']['name']} for {out.name}"
     healthy_ids = "\n".join(r.name for r in recs) + "\n"
     s = replace(train_settings(train_cfg), params={**train_cfg, "healthy": str(cfg["healthy"]), "out": str(out)},

@@ -26,6 +26,7 @@ from rubdx.models.predict import (COLUMNS, Defaults, DomainMargins, Prepared, cl
 from rubdx.recordings import meta_for, read_metadata
 
 EXIT_SOME_FAILED = 3
+MAX_LISTED_ERRORS = 20  # failed files listed on the console; the table has them all
 
 
 def expand_inputs(spec: str, exclude: Path | None = None) -> list[Path]:
@@ -145,6 +146,9 @@ def _finish(frame: pd.DataFrame, out: Path) -> int:
     flagged = int(frame.loc[ok, "out_of_domain"].astype(bool).sum())
     print(f"{out}: {int(ok.sum())} files ok, {int((~ok).sum())} failed, {flagged} out of the training domain; "
           f"{per_class}")
-    for _, r in frame.loc[~ok].head(20).iterrows():
+    failed = frame.loc[~ok]
+    for _, r in failed.head(MAX_LISTED_ERRORS).iterrows():
         print(f"  error: {r['file']}: {r['error']}", file=sys.stderr)
+    if len(failed) > MAX_LISTED_ERRORS:
+        print(f"  ... and {len(failed) - MAX_LISTED_ERRORS} more (every one is a row of {out})", file=sys.stderr)
     return 0 if ok.all() else EXIT_SOME_FAILED
