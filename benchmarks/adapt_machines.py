@@ -55,6 +55,14 @@ MACHINES = {
                         "disk_mass_kg": 4.0, "background_mode_a_hz": 900.0, "background_mode_b_hz": 7000.0,
                         "mains_hz": 50.0}),
 }
+# held out of every choice made while building adapt (its figures were measured once, at the end)
+HELD_OUT = {
+    # a 16-blade ring at 55-70 Hz, far above its critical, 32.768 kHz, 0.75 s records
+    "ring16": Machine("ring16", 16, (55.0, 70.0), 32768.0, 0.75,
+                      {"shaft_stiffness_n_m": 2.5e5, "disk_mass_kg": 8.0, "casing_mode_hz": 4500.0,
+                       "sensor_gain": 0.8, "pedestal_stiffness_n_m": 3.0e7, "block_half_width_deg": 6.0,
+                       "background_mode_a_hz": 700.0, "background_mode_b_hz": 3500.0, "mains_hz": 50.0}),
+}
 
 
 def machine_config(m: Machine, out: Path, n_per_class: int, seed: int, workers: int = 2) -> dict:

@@ -56,7 +56,7 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--work", type=Path, required=True)
     ap.add_argument("--before-model", required=True, help="a paper-rig model URI (before adaptation)")
-    ap.add_argument("--machines", default=",".join(machines.MACHINES))
+    ap.add_argument("--machines", default=",".join([*machines.MACHINES, *machines.HELD_OUT]))
     ap.add_argument("--n-test", type=int, default=50, help="test records per class")
     ap.add_argument("--n-per-class", type=int, default=60, help="adapt's matched dataset, records per class")
     ap.add_argument("--out", type=Path, default=None)
@@ -65,7 +65,7 @@ def main() -> None:
     store = f"sqlite:///{(a.work / 'mlflow.db').resolve()}"
     rows = []
     for name in a.machines.split(","):
-        m = machines.MACHINES[name]
+        m = {**machines.MACHINES, **machines.HELD_OUT}[name]
         healthy, test = machines.make_machine(m, a.work, n_healthy=5, n_test_per_class=a.n_test)
         before, refused = score(a.before_model, test, a.work / f"{name}_before.csv", store)
         out = a.work / f"{name}_adapted"
@@ -74,7 +74,7 @@ def main() -> None:
                                       f"n_per_class={a.n_per_class}", f"tracking_uri={store}"]))
         wall = time.perf_counter() - started
         after, _ = score(uri, test, a.work / f"{name}_after.csv", store)
-        rows.append({"machine": name, "blades": m.n_blades, "speeds (Hz)": f"{m.speed_hz[0]:g}-{m.speed_hz[1]:g}",
+        rows.append({"machine": name + (" (held out)" if name in machines.HELD_OUT else ""), "blades": m.n_blades, "speeds (Hz)": f"{m.speed_hz[0]:g}-{m.speed_hz[1]:g}",
                      "fs (kHz)": m.fs_hz / 1000, "record (s)": m.duration_s, "before": round(before, 3),
                      "refused before": refused, "after": round(after, 3), "adapt wall (s)": round(wall)})
         print(rows[-1], flush=True)

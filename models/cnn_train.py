@@ -357,7 +357,8 @@ def _log_model(predictor: CNNPredictor, spec: dict, data: Dataset, train_rows, d
                 "order_tracking": bool(spec["order_tracking"]["enabled"]), "window": spec["window"]}
     example = data.frame(train_rows.iloc[:1])
     example["signal"] = [np.asarray(s, dtype=np.float64) for s in example["signal"]]
-    signature = mlflow.models.infer_signature(example, predictor.predict_proba(example))
+    with tracking.quiet_mlflow():
+        signature = mlflow.models.infer_signature(example, predictor.predict_proba(example))
     tmp = Path(tempfile.mkdtemp(prefix="rubdx-cnn-"))
     try:
         weights, spec_path = tmp / "weights.pt", tmp / "spec.json"
@@ -366,10 +367,11 @@ def _log_model(predictor: CNNPredictor, spec: dict, data: Dataset, train_rows, d
         reqs = [f"torch=={torch.__version__.split('+')[0]}", f"mlflow=={mlflow.__version__}",
                 f"numpy=={np.__version__}", f"scipy=={__import__('scipy').__version__}",
                 f"pandas=={__import__('pandas').__version__}"]
-        mlflow.pyfunc.log_model(name="model", python_model=str(Path(cnn_pyfunc.__file__)),
-                                artifacts={cnn_pyfunc.WEIGHTS: str(weights), cnn_pyfunc.SPEC: str(spec_path)},
-                                signature=signature, input_example=example, metadata=metadata,
-                                pip_requirements=reqs)
+        with tracking.quiet_mlflow():
+            mlflow.pyfunc.log_model(name="model", python_model=str(Path(cnn_pyfunc.__file__)),
+                                    artifacts={cnn_pyfunc.WEIGHTS: str(weights), cnn_pyfunc.SPEC: str(spec_path)},
+                                    signature=signature, input_example=example, metadata=metadata,
+                                    pip_requirements=reqs)
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
     return f"runs:/{run_id}/model"

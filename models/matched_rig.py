@@ -78,6 +78,14 @@ def fit_transfer(prof: MachineProfile, rig: dict) -> TransferFit:
                        {"speed_hz": [round(float(v), 4) for v in knots], "log10_1x": [float(v) for v in curve]})
 
 
+def _range_like(base, low: float, high: float, log: bool) -> list | dict:
+    """A randomize range in the form ``base`` has in conf/generate.yaml ([low, high], or
+    {low, high, log}), so the preset merges onto it (hydra cannot merge a mapping onto a list)."""
+    if isinstance(base, (list, tuple)):
+        return [float(low), float(high)]
+    return {"low": float(low), "high": float(high), "log": bool(log)}
+
+
 def matched_presets(prof: MachineProfile, rig: dict, randomize: dict,
                     fit: TransferFit) -> tuple[dict, dict, list[str]]:
     """(rig preset, dataset preset, notes): the rig ``rig`` (conf/rig) and the default
@@ -89,12 +97,14 @@ def matched_presets(prof: MachineProfile, rig: dict, randomize: dict,
     k = fit.gain
     ref_bg = prof.background_rms_m_s2
     rand = dict(randomize)
-    rand["sensor_gain"] = {"low": k / GAIN_SPREAD, "high": k * GAIN_SPREAD, "log": True}
-    rand["background_rms_m_s2"] = {"low": ref_bg / BACKGROUND_SPREAD, "high": ref_bg * BACKGROUND_SPREAD, "log": True}
+    ranges = {"sensor_gain": (k / GAIN_SPREAD, k * GAIN_SPREAD),
+              "background_rms_m_s2": (ref_bg / BACKGROUND_SPREAD, ref_bg * BACKGROUND_SPREAD),
+              "shaft_stiffness_n_m": (k1 / STIFFNESS_SPREAD, k1 * STIFFNESS_SPREAD),
+              "casing_mode_hz": (CASING_MODE_LOW_HZ, CASING_MODE_TOP_SHARE * prof.fs_hz)}
     for key, f in zip(("background_mode_a_hz", "background_mode_b_hz"), prof.resonances_hz):
-        rand[key] = {"low": f / RESONANCE_SPREAD, "high": min(f * RESONANCE_SPREAD, 0.45 * prof.fs_hz), "log": True}
-    rand["shaft_stiffness_n_m"] = {"low": k1 / STIFFNESS_SPREAD, "high": k1 * STIFFNESS_SPREAD, "log": True}
-    rand["casing_mode_hz"] = {"low": CASING_MODE_LOW_HZ, "high": CASING_MODE_TOP_SHARE * prof.fs_hz, "log": True}
+        ranges[key] = (f / RESONANCE_SPREAD, min(f * RESONANCE_SPREAD, 0.45 * prof.fs_hz))
+    for key, (low, high) in ranges.items():
+        rand[key] = _range_like(randomize.get(key, {}), low, high, log=True)
     dataset = {"fs_hz": prof.fs_hz, "duration_s": round(prof.duration_s, 6), "n_blades": prof.n_blades,
                "speed_hz": [round(v, 4) for v in prof.speed_range_hz], "randomize": rand}
     notes = [

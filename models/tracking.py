@@ -2,7 +2,10 @@
 from __future__ import annotations
 
 import json
+import warnings
+from contextlib import contextmanager
 from pathlib import Path
+from typing import Iterator
 
 import mlflow
 import numpy as np
@@ -47,13 +50,30 @@ def flatten(cfg: dict, prefix: str = "") -> dict[str, str]:
     return out
 
 
+# MLflow's advice that does not apply to rubdx's inputs: a dataset path that two registered source
+# classes (the same local-artifact class) both accept, and integer columns in a signature whose
+# inputs never carry missing values (blade counts, record parts)
+_BENIGN = (r"The specified dataset source can be interpreted in multiple ways",
+           r"Hint: Inferred schema contains integer column")
+
+
+@contextmanager
+def quiet_mlflow() -> Iterator[None]:
+    """Silence MLflow's benign warnings (``_BENIGN``) while logging; other warnings still show."""
+    with warnings.catch_warnings():
+        for message in _BENIGN:
+            warnings.filterwarnings("ignore", message=message, category=UserWarning)
+        yield
+
+
 def log_dataset(data: Dataset, context: str) -> None:
     """Log the DATASET as an MLflow dataset input named by its path and manifest hash."""
     ident = data.identity()
     frame = data.records.drop(columns=[c for c in ("tip_errors_m",) if c in data.records.columns])
-    ds = mlflow.data.from_pandas(frame, source=ident["path"], name=Path(ident["path"]).name,
-                                 digest=ident["manifest_sha256"][:16])
-    mlflow.log_input(ds, context=context)
+    with quiet_mlflow():
+        ds = mlflow.data.from_pandas(frame, source=ident["path"], name=Path(ident["path"]).name,
+                                     digest=ident["manifest_sha256"][:16])
+        mlflow.log_input(ds, context=context)
     mlflow.log_params({f"{context}.dataset.{k}": str(v) for k, v in ident.items()})
 
 

@@ -103,10 +103,11 @@ def train_baseline(s: TrainSettings) -> str:
                     **s.extra_metadata}
         example = data.frame(splits["train"].iloc[:1])  # what predict hands the model: no healthy_1x column
         example["signal"] = [np.asarray(v, dtype=np.float64) for v in example["signal"]]
-        signature = mlflow.models.infer_signature(example, pipe.predict_proba(example))
-        mlflow.sklearn.log_model(pipe, name="model", signature=signature, input_example=example,
-                                 serialization_format="skops", skops_trusted_types=trusted_types(pipe),
-                                 metadata=metadata, pip_requirements=runtime_requirements())
+        with tracking.quiet_mlflow():
+            signature = mlflow.models.infer_signature(example, pipe.predict_proba(example))
+            mlflow.sklearn.log_model(pipe, name="model", signature=signature, input_example=example,
+                                     serialization_format="skops", skops_trusted_types=trusted_types(pipe),
+                                     metadata=metadata, pip_requirements=runtime_requirements())
         uri = f"runs:/{run.info.run_id}/model"
     return uri
 

@@ -19,6 +19,7 @@ from rubdx.models.predict import COLUMNS
 from rubdx.classes import CLASSES
 from rubdx.commands.cli import compose
 from rubdx.dataset import Dataset
+from rubdx.errors import ConfigError
 
 RUBDX = [sys.executable, "-m", "rubdx"]
 FS = 20480.0
@@ -266,3 +267,27 @@ def test_more_than_20_failures_end_the_console_list_with_the_count(model_uri, st
     assert res.returncode == 3
     assert res.stderr.count("  error: ") == 20 and "... and 5 more" in res.stderr
     assert len(pd.read_csv(out)) == 25
+
+
+def test_a_dask_cluster_writes_the_same_table_byte_for_byte(model_uri, store, recordings, tmp_path) -> None:
+    """issue 16: executor=dask (a LocalCluster here) prepares the files on the cluster; the table
+    is the local run's, byte for byte."""
+    root, _ = recordings
+    cfg = [f"model={model_uri}", f"input={root}", f"meta={root / 'meta.csv'}", f"tracking_uri={store}"]
+    assert predict(compose("predict", [*cfg, f"out={tmp_path / 'local.csv'}", "workers=1"])) == 0
+    assert predict(compose("predict", [*cfg, f"out={tmp_path / 'dask.csv'}", "executor=dask", "workers=2"])) == 0
+    assert (tmp_path / "dask.csv").read_bytes() == (tmp_path / "local.csv").read_bytes()
+    with pytest.raises(ConfigError, match="dask_address"):
+        predict(compose("predict", [*cfg, f"out={tmp_path / 'x.csv'}", "dask_address=tcp://127.0.0.1:1"]))
+
+
+def test_bad_inputs_fail_before_the_model_is_loaded(store, tmp_path) -> None:
+    """issue 16: a missing input or a bad metadata CSV is refused before any model lookup (the
+    model URI here does not exist: the input error must come first)."""
+    base = ["model=runs:/0123456789abcdef/model", f"tracking_uri={store}", f"out={tmp_path / 'p.csv'}"]
+    with pytest.raises(ConfigError, match="does not exist"):
+        predict(compose("predict", [*base, f"input={tmp_path / 'nope'}"]))
+    (tmp_path / "bad_meta.csv").write_text("")
+    np.save(tmp_path / "x.npy", np.zeros(100))
+    with pytest.raises(ConfigError, match="meta"):
+        predict(compose("predict", [*base, f"input={tmp_path / 'x.npy'}", f"meta={tmp_path / 'bad_meta.csv'}"]))

@@ -107,6 +107,8 @@ def test_cli_train_prints_the_model_uri_last(train_dataset, tmp_path) -> None:
     last = res.stdout.strip().splitlines()[-1]
     assert last.startswith("runs:/") and last.endswith("/model")
     assert (tmp_path / "mlflow.db").is_file()  # the default store: mlflow.db where rubdx started
+    assert "Warning" not in res.stderr, res.stderr  # issue 16: a clean run prints no library warnings
+    assert "\x1b[" not in res.stderr  # nor raw terminal codes into a captured stream
 
 
 def test_missing_model_fails_at_once(store, tmp_path, train_dataset) -> None:

@@ -26,6 +26,7 @@ from rubdx.models.predict import (COLUMNS, Defaults, DomainMargins, Prepared, cl
 from rubdx.recordings import meta_for, read_metadata
 
 EXIT_SOME_FAILED = 3
+EXECUTORS = ("local", "dask")
 MAX_LISTED_ERRORS = 20  # failed files listed on the console; the table has them all
 
 
@@ -55,15 +56,56 @@ def _write_table(frame: pd.DataFrame, out: Path) -> None:
 
 
 def predict(cfg: dict) -> int:
-    """Run ``rubdx predict``; return the exit code (0 all ok, 3 some failed)."""
+    """Run ``rubdx predict``; return the exit code (0 all ok, 3 some failed). Every input is checked
+    (out, workers, executor, the input paths, the metadata CSV) before the model is loaded."""
     out = Path(str(cfg["out"]))
     if out.suffix.lower() not in (".csv", ".parquet"):
         raise ConfigError(f"out: {out} must end in .csv or .parquet")
     for key in ("workers", "chunk_files"):
         if not isinstance(cfg[key], int) or cfg[key] < 1:
             raise ConfigError(f"{key}: a whole number >= 1, got {cfg[key]!r}")
-    model = load_model(str(cfg["model"]), cfg.get("tracking_uri"))  # before any file is read
-    return predict_with(model, cfg)
+    if cfg.get("executor", "local") not in EXECUTORS:
+        raise ConfigError(f"executor: one of {EXECUTORS}, got {cfg.get('executor')!r}")
+    if cfg.get("dask_address") and cfg.get("executor") != "dask":
+        raise ConfigError("dask_address: only used with executor=dask")
+    inputs = resolve_inputs(cfg)
+    model = load_model(str(cfg["model"]), cfg.get("tracking_uri"))
+    return predict_with(model, cfg, inputs)
+
+
+def resolve_inputs(cfg: dict) -> tuple[Path | None, list[Path], dict, Path | None]:
+    """(DATASET root or None, files, metadata rows, metadata CSV path) that ``cfg`` names."""
+    source = Path(str(cfg["input"]))
+    if (source / ds.MANIFEST).is_file():
+        return source, [], {}, None
+    meta_path = Path(str(cfg["meta"])) if cfg.get("meta") else None
+    try:
+        metadata = read_metadata(meta_path) if meta_path else {}
+    except RecordingError as exc:
+        raise ConfigError(f"meta: {exc} (its file cells resolve against the CSV's own folder)") from None
+    return None, expand_inputs(str(cfg["input"]), exclude=meta_path), metadata, meta_path
+
+
+def _executor(cfg: dict, workers: int):
+    """(pool with ``submit``, closer) for preparing files: a process pool on this machine, a dask
+    cluster (``executor=dask``: ``dask_address`` or a LocalCluster), or None for one process."""
+    if cfg.get("executor", "local") == "dask":
+        from distributed import Client, LocalCluster
+
+        cluster = None if cfg.get("dask_address") else LocalCluster(
+            n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None)
+        client = Client(cfg.get("dask_address") or cluster)
+
+        def close() -> None:
+            client.close()
+            if cluster is not None:
+                cluster.close()
+
+        return client.get_executor(), close
+    if workers == 1:
+        return None, lambda: None
+    pool = cf.ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("spawn"))
+    return pool, lambda: pool.shutdown(cancel_futures=True)
 
 
 def margins(cfg: dict) -> DomainMargins:
@@ -74,23 +116,17 @@ def margins(cfg: dict) -> DomainMargins:
         raise ConfigError("speed_margin, level_margin_decades: numbers (conf/apply/predict.yaml)") from None
 
 
-def predict_with(model: LoadedModel, cfg: dict) -> int:
+def predict_with(model: LoadedModel, cfg: dict, inputs: tuple | None = None) -> int:
     """``predict`` with a model already loaded (the benchmark times this part)."""
     out = Path(str(cfg["out"]))
     domain = model.domain
     limits = margins(cfg)
     defaults = Defaults(cfg.get("fs_hz"), cfg.get("speed_hz"), int(cfg["n_blades"]), cfg.get("channel"),
                         float(cfg["scale"]))
-    source = Path(str(cfg["input"]))
-    if (source / ds.MANIFEST).is_file():
-        frame = classify(model, prepare_dataset_rows(source, domain), limits)
+    dataset, files, metadata, meta_path = resolve_inputs(cfg) if inputs is None else inputs
+    if dataset is not None:
+        frame = classify(model, prepare_dataset_rows(dataset, domain), limits)
         return _finish(frame, out)
-    meta_path = Path(str(cfg["meta"])) if cfg.get("meta") else None
-    try:
-        metadata = read_metadata(meta_path) if meta_path else {}
-    except RecordingError as exc:
-        raise ConfigError(f"meta: {exc}") from None
-    files = expand_inputs(str(cfg["input"]), exclude=meta_path)
     listed = {f.resolve() for f in files}
     missing = [m for m in metadata.values() if m.file not in listed and not m.file.is_file()]
     frames = []
@@ -102,9 +138,9 @@ def predict_with(model: LoadedModel, cfg: dict) -> int:
     def job(chunk: list[Path]) -> list:
         return [(f, meta_for(metadata, f), defaults, domain, meta_path is not None) for f in chunk]
 
-    pool = cf.ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("spawn")) if workers > 1 else None
+    pool, close = _executor(cfg, workers)
     try:
-        with tqdm(total=len(files), unit="file", desc="predict", file=sys.stderr, disable=None) as bar:
+        with tqdm(total=len(files), unit="file", desc="predict", file=sys.stderr, disable=None, delay=1.0) as bar:
             if pool is None:
                 for chunk in chunks:
                     frames.append(classify(model, [prepare_file(*a) for a in job(chunk)], limits))
@@ -119,8 +155,7 @@ def predict_with(model: LoadedModel, cfg: dict) -> int:
                     frames.append(classify(model, preps, limits))
                     bar.update(len(chunk))
     finally:
-        if pool is not None:
-            pool.shutdown(cancel_futures=True)
+        close()
     for m in missing:
         frames.append(pd.DataFrame([{"file": str(m.file), "status": "error",
                                      "error": "listed in the metadata CSV but the file does not exist",
