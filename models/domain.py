@@ -16,6 +16,21 @@ MIN_FEATURE_SAMPLES = 256  # features.extract.casing_features needs 256 samples 
 SPEED_SEARCH_WIDEN = (0.75, 1.25)  # a missing speed is searched from 0.75x the lowest to 1.25x the highest trained
 
 
+# a level that lands in the domain once multiplied by one of these was recorded in another unit
+UNIT_FACTORS = (("g", 9.80665),  # standard gravity (CGPM 1901): a signal in g
+                ("mm/s^2", 1e-3))
+
+
+def unit_hint(level: float, span: tuple[float, float]) -> str:
+    """'' or why a level outside ``span`` (log10 m/s^2) looks like another unit, and the scale= that fixes it."""
+    for unit, factor in UNIT_FACTORS:
+        if span[0] <= level + np.log10(factor) <= span[1]:
+            return f" (looks like {unit}: scale={factor:g} would bring it into the domain)"
+    if level > span[1] + 2:
+        return " (100x or more above: raw counts or volts? give the channel's scale= to m/s^2)"
+    return ""
+
+
 @dataclass(frozen=True)
 class TrainingDomain:
     """fs_hz (Hz) and n_samples of the training records, their speed range (Hz), blade counts and
@@ -80,5 +95,6 @@ class TrainingDomain:
             level = float(np.median(log_rms(windows, axis=-1)))
             llo, lhi = self.log_rms
             if not llo - level_margin_decades <= level <= lhi + level_margin_decades:
-                out.append(f"rms 10^{level:.2f} m/s^2 outside 10^{llo:.2f}-10^{lhi:.2f}")
+                out.append(f"rms 10^{level:.2f} m/s^2 outside 10^{llo:.2f}-10^{lhi:.2f}"
+                           + unit_hint(level, (llo - level_margin_decades, lhi + level_margin_decades)))
         return out

@@ -27,7 +27,7 @@ from rubdx.recordings import RecordingMeta, read_meta_recording
 
 MIN_REVOLUTIONS = 8  # docs/contract.md: a recording shorter than the training records needs 8 revolutions
 COLUMNS = ["file", "status", "error", "label", *[f"p_{c}" for c in CLASSES], "speed_hz", "speed_source",
-           "n_windows", "out_of_domain", "ood_reasons", "fs_hz", "record_id"]
+           "n_windows", "out_of_domain", "ood_reasons", "fs_hz", "scaling", "record_id"]
 MAX_RESAMPLE_DENOMINATOR = 1000  # rational approximation of the rate ratio for resample_poly
 
 
@@ -74,6 +74,7 @@ class Prepared:
     n_blades: int = 12
     error: str = ""
     record_id: str | None = None
+    scaling: str = "none"  # what turned the file's raw values into m/s^2 (rubdx.recordings.Recording)
 
 
 def _resample(x: np.ndarray, fs_in: float, fs_out: float) -> np.ndarray:
@@ -131,6 +132,7 @@ def prepare_file(path: Path, meta: RecordingMeta | None, defaults: Defaults, dom
             raise RecordingError(path, "no row in the metadata CSV (its file cells resolve against the CSV's own "
                                         "folder), and its format carries no sampling rate")
         rec = read_meta_recording(how)
+        prep.scaling = rec.scaling
         if rec.fs_hz is None:
             raise RecordingError(path, "no sampling rate: give fs_hz in the metadata CSV or fs_hz=")
         speed = how.speed_hz
@@ -206,7 +208,7 @@ def classify(model: LoadedModel, preps: list[Prepared], margins: DomainMargins) 
     rows = []
     for p in preps:
         row = {"file": p.file, "record_id": p.record_id, "speed_hz": p.speed_hz, "speed_source": p.speed_source,
-               "fs_hz": p.fs_hz, "n_windows": 0 if p.windows is None else len(p.windows)}
+               "fs_hz": p.fs_hz, "scaling": p.scaling, "n_windows": 0 if p.windows is None else len(p.windows)}
         if p.windows is None:
             row.update(status="error", error=p.error, label=None, out_of_domain=False, ood_reasons="")
             row.update({f"p_{c}": np.nan for c in CLASSES})

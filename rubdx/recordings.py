@@ -48,6 +48,7 @@ class Recording:
     samples: float64 1-D, raw values times ``scale`` (m/s^2 when ``scale`` calibrates them).
     fs_hz: sampling rate (Hz), or None when neither the file nor the caller gave it.
     fs_source: ``"file"`` (WAV, TDMS), ``"given"`` (the caller / metadata CSV), or None.
+    scaling: what was applied to the raw values, e.g. ``"int16 PCM / 32768, x 100"``, or ``"none"``.
     """
 
     samples: np.ndarray
@@ -55,6 +56,7 @@ class Recording:
     fs_source: str | None
     path: Path
     channel: str | None = None
+    scaling: str = "none"  # what turned the raw values into these samples (WAV PCM, scale=)
 
     @property
     def duration_s(self) -> float | None:
@@ -249,13 +251,15 @@ def _read_npy(path: Path, channel: str | None) -> tuple[np.ndarray, str | None, 
     return _as_vector(path, arr, "array"), None, None
 
 
-def _wav_to_float(data: np.ndarray) -> np.ndarray:
-    """Integer PCM to [-1, 1) (uint8 is offset binary); float WAV data as it is."""
+def _wav_to_float(data: np.ndarray) -> tuple[np.ndarray, str]:
+    """Integer PCM to [-1, 1) (uint8 is offset binary), with a note of the scaling applied; float
+    WAV data as it is."""
     if data.dtype == np.uint8:
-        return (data.astype(np.float64) - 128.0) / 128.0
+        return (data.astype(np.float64) - 128.0) / 128.0, "uint8 PCM (x - 128) / 128"
     if data.dtype.kind == "i":
-        return data.astype(np.float64) / float(2 ** (8 * data.dtype.itemsize - 1))
-    return data.astype(np.float64)
+        full = 2 ** (8 * data.dtype.itemsize - 1)
+        return data.astype(np.float64) / float(full), f"{data.dtype} PCM / {full}"
+    return data.astype(np.float64), ""
 
 
 def _read_wav(path: Path, channel: str | None) -> tuple[np.ndarray, str | None, float | None]:
@@ -281,7 +285,7 @@ def _read_wav(path: Path, channel: str | None) -> tuple[np.ndarray, str | None, 
             raise RecordingError(path, f"channel {channel!r}: WAV has channels 0..{data.shape[1] - 1}")
         else:
             data = data[:, int(channel)]
-    return _wav_to_float(data), channel, float(rate)
+    return data, channel, float(rate)
 
 
 def _mat_candidates(variables: dict) -> list[str]:
@@ -401,9 +405,13 @@ def read_recording(path: Path | str, channel: str | None = None, scale: float = 
         raw, used_channel, file_fs = _READERS[ext](path, channel)
     except OSError as exc:
         raise RecordingError(path, f"cannot read the file ({exc.strerror or exc})") from None
+    pcm = ""
+    if ext == ".wav":
+        raw, pcm = _wav_to_float(raw)
     samples = _check_samples(path, raw) * float(scale)
     fs, source = _resolve_fs(path, file_fs, fs_hz)
-    return Recording(samples=samples, fs_hz=fs, fs_source=source, path=path, channel=used_channel)
+    scaling = ", ".join(part for part in (pcm, f"x {float(scale):g}" if scale != 1 else "") if part) or "none"
+    return Recording(samples=samples, fs_hz=fs, fs_source=source, path=path, channel=used_channel, scaling=scaling)
 
 
 def read_meta_recording(meta: RecordingMeta) -> Recording:

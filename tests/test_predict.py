@@ -291,3 +291,42 @@ def test_bad_inputs_fail_before_the_model_is_loaded(store, tmp_path) -> None:
     np.save(tmp_path / "x.npy", np.zeros(100))
     with pytest.raises(ConfigError, match="meta"):
         predict(compose("predict", [*base, f"input={tmp_path / 'x.npy'}", f"meta={tmp_path / 'bad_meta.csv'}"]))
+
+
+def test_every_row_says_what_scaling_turned_its_values_into_m_s2(model_uri, store, other_seed_dataset,
+                                                                    tmp_path) -> None:
+    """issue 16: an int16 WAV's PCM division and the metadata's scale are reported per row."""
+    data = Dataset(other_seed_dataset)
+    r = data.records.iloc[1]
+    x = data.signal(r["record_id"]).astype(np.float64)
+    np.save(tmp_path / "plain.npy", x)
+    peak = np.abs(x).max()
+    scipy.io.wavfile.write(tmp_path / "pcm.wav", int(FS), np.round(x / peak * 30000).astype(np.int16))
+    meta = [{"file": "plain.npy", "fs_hz": FS, "speed_hz": r["speed_hz"], "scale": 1.0},
+            {"file": "pcm.wav", "fs_hz": "", "speed_hz": r["speed_hz"], "scale": peak * 32768 / 30000}]
+    pd.DataFrame(meta).to_csv(tmp_path / "meta.csv", index=False)
+    out = tmp_path / "pred.csv"
+    assert predict(compose("predict", [f"model={model_uri}", f"input={tmp_path}", f"meta={tmp_path / 'meta.csv'}",
+                                       f"out={out}", f"tracking_uri={store}"])) == 0
+    t = pd.read_csv(out, keep_default_na=False)
+    t.index = t["file"].map(lambda f: Path(f).name)
+    assert t.loc["pcm.wav", "scaling"].startswith("int16 PCM / 32768, x ")
+    assert t.loc["plain.npy", "scaling"] == "none"
+    assert t.loc["pcm.wav", "label"] == t.loc["plain.npy", "label"]
+
+
+def test_a_level_outside_the_domain_names_the_unit_it_looks_like() -> None:
+    """A level that a factor of g or 1000 would bring into the domain is flagged with that scale=."""
+    from rubdx.models.domain import TrainingDomain
+
+    d = TrainingDomain(20480.0, 20480, (30.0, 40.0), (12,), (-1.0, 0.0))
+    rng = np.random.default_rng(0)
+
+    def flags(rms: float) -> str:
+        w = rng.normal(0.0, rms, (1, 4096))
+        return "; ".join(d.flags(w, 20480.0, 35.0, 12, 0.05, 0.1))
+
+    assert flags(10 ** -0.5) == ""
+    assert "looks like g" in flags(10 ** -0.5 / 9.80665)
+    assert "looks like mm/s^2" in flags(10 ** -0.5 * 1000)
+    assert "raw counts" in flags(10 ** 4)
