@@ -17,18 +17,22 @@ for ``workers=1`` and ``workers=2``, and reports in one process:
    (``draw_attempts`` > 1), per class;
 4. a check that both runs wrote the same dataset bytes (records/signals hashes), since how the
    work is split must not change a record;
-5. the fixed cost of a ``workers>1`` job, timed separately: spawning the pool and, in each
-   worker, importing the job and loading the kernels; and the two-worker ratio without it (the
-   rate a long job tends to). The redraws by part show how unevenly the parts' work fell.
+5. the fixed cost of a ``workers>1`` job, timed separately: the job's own start-up (kernels
+   loaded in the main process, workers forked from it, so they start with everything loaded),
+   and for comparison a spawned pool, whose workers each import the job and load the kernels; and
+   the two-worker ratio without the start-up (the rate a long job tends to). The redraws by part
+   show how unevenly the parts' work fell.
 
 Nothing here asserts on time. A warm-up job of one record per class runs first, so that the
 numba cache on disk is current and the one-worker run does not pay a compilation the two-worker
-run would then load; the one-worker run reuses the already loaded kernels of this process, while
-each worker of the two-worker run imports and loads them again (as every ``rubdx generate`` does).
-With the default 32 records per part, 64 records are 2 parts: one per worker.
+run would then load; both runs then reuse the kernels already loaded in this process (the
+one-worker run calls them here, the two-worker run forks its workers from here; a fresh
+``rubdx generate`` loads them once in either case). With the default 32 records per part, 64
+records are 2 parts (one per worker), 256 records 8 parts.
 
 Run from the repository root:
     .venv/bin/python benchmarks/bench_generate.py [--n-per-class 16] [--repeats 1] [--seed 0]
+    (issue 18's 256-record job: --n-per-class 64)
 """
 from __future__ import annotations
 
@@ -113,7 +117,7 @@ def run_generate(tmp: Path, tag: str, n_per_class: int, seed: int, workers: int,
 
 def _worker_start(_: int) -> float:
     """In a fresh worker: import the generation job and load the simulator's kernels, as a
-    ``write_part`` call does before its first record; return the seconds it took."""
+    task does before its first record; return the seconds it took."""
     t0 = time.perf_counter()
     import rubdx.datagen.generate  # noqa: F401
     from rubdx.datagen.rig import rig_params
@@ -125,16 +129,69 @@ def _worker_start(_: int) -> float:
     return time.perf_counter() - t0
 
 
-def pool_start_up(workers: int) -> tuple[float, float, list[float]]:
-    """Wall and CPU seconds to spawn a pool of ``workers`` processes that have each imported the
-    job and loaded the kernels (the fixed cost of every ``workers>1`` job), and each worker's own
-    wall seconds."""
+def pool_start_up(workers: int, n_per_class: int, seed: int) -> tuple[float, float, list[float]]:
+    """Wall and CPU seconds of the job's own pool start-up (``datagen.generate._Executor``: load
+    the kernels here, fork the workers, which then have them), and each worker's wall seconds to
+    be ready for its first record (import and kernel load: ~0 when forked)."""
+    from rubdx.commands.cli import compose
+    from rubdx.datagen.generate import GenerateSpec, _Executor
+
+    spec = GenerateSpec.from_config(compose("generate", overrides(Path("/unused"), n_per_class, seed,
+                                                                  workers, None)))
+    c0, t0 = cpu_seconds(), time.perf_counter()
+    with _Executor(spec) as ex:
+        per_worker = list(ex._pool.map(_worker_start, range(workers)))
+        wall = time.perf_counter() - t0
+    return wall, cpu_seconds() - c0, per_worker
+
+
+def spawn_start_up(workers: int) -> tuple[float, float, list[float]]:
+    """The same with spawned workers (the start method before issue 18, and where fork is not
+    available): each worker imports the job and loads the kernels itself."""
     c0, t0 = cpu_seconds(), time.perf_counter()
     with cf.ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("spawn")) as pool:
         # as many tasks as workers, each taking seconds, so each worker normally runs one (a
         # worker that ran two shows up as a near-zero share)
         per_worker = list(pool.map(_worker_start, range(workers)))
     return time.perf_counter() - t0, cpu_seconds() - c0, per_worker
+
+
+def _spin(seconds: float) -> float:
+    """Busy-loop for ``seconds`` of wall time; return the CPU seconds this process got."""
+    c0, t0 = time.process_time(), time.perf_counter()
+    x = 0
+    while time.perf_counter() - t0 < seconds:
+        x += 1
+    return time.process_time() - c0
+
+
+def core_capacity(workers: int, seconds: float = 2.0) -> float:
+    """Cores this job can get right now: ``workers`` busy processes at once, their CPU seconds over
+    the wall seconds (2.0 on an idle 2-core machine; other users' jobs lower it, and so the best
+    workers=2 / workers=1 ratio that can be measured)."""
+    with cf.ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("fork")) as pool:
+        return sum(pool.map(_spin, [seconds] * workers)) / seconds
+
+
+def projected_ratio(r1: GenRun, r2: GenRun, start_wall: float, start_cpu: float) -> float:
+    """workers=2 / workers=1 rate on an idle 2-core machine, from this run's measurements: each part
+    costs (records + redraws) simulations at the one-worker run's CPU s per simulation, times the
+    two-worker run's extra CPU per record (without the start-up's), split evenly over the part's
+    tasks (chunks of ``batch_size`` records, ``datagen.generate.part_tasks``; the manifest has the
+    redraws per part only); the tasks go to whichever worker is free, in order (as the pool hands
+    them out); the two-worker job also pays the pool start-up measured above."""
+    from rubdx.datagen.simulate import DEFAULT_BATCH_SIZE
+
+    n_rec = r1.n_records / r1.n_parts
+    chunks = -(-int(n_rec) // DEFAULT_BATCH_SIZE)
+    work = [(n_rec + d) / chunks for d in r1.redraws_by_part for _ in range(chunks)]
+    per_sim = r1.cpu_s / sum(work)
+    extra = max(1.0, ((r2.cpu_s - start_cpu) / r2.n_records) / (r1.cpu_s / r1.n_records))  # never below 1
+    free = [0.0] * max(WORKER_COUNTS)
+    for w in work:
+        k = free.index(min(free))
+        free[k] += w * per_sim * extra
+    return r1.cpu_s / (start_wall + max(free))
 
 
 def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
@@ -165,6 +222,8 @@ def main(argv: list[str] | None = None) -> None:
           f"wall clock, fastest of {args.repeats} job(s) per worker count; load average at start "
           f"{os.getloadavg()[0]:.2f} on {multiprocessing.cpu_count()} cores\n")
 
+    cap0 = core_capacity(max(WORKER_COUNTS))
+    print(f"cores available to {max(WORKER_COUNTS)} busy processes at start: {cap0:.2f}")
     runs: dict[int, list[GenRun]] = {w: [] for w in WORKER_COUNTS}
     with tempfile.TemporaryDirectory(prefix="bench_generate_") as tmp_name:
         tmp = Path(tmp_name)
@@ -177,10 +236,16 @@ def main(argv: list[str] | None = None) -> None:
                 runs[w].append(r)
                 print(f"  job {rep + 1}, workers={w}: {r.wall_s:7.2f} s  ({r.per_minute:7.1f} records/min)")
 
-    start_wall, start_cpu, per_worker = pool_start_up(max(WORKER_COUNTS))
-    print(f"  pool start-up alone (spawn {max(WORKER_COUNTS)}, import, load kernels): {start_wall:.2f} s wall, "
-          f"{start_cpu:.2f} CPU s (per worker {', '.join(f'{t:.2f}' for t in per_worker)} s wall)")
-    print(f"  load average at end {os.getloadavg()[0]:.2f}")
+    start_wall, start_cpu, per_worker = pool_start_up(max(WORKER_COUNTS), args.n_per_class, args.seed)
+    print(f"  pool start-up alone, as the job does it (load kernels here, fork {max(WORKER_COUNTS)}): "
+          f"{start_wall:.2f} s wall, {start_cpu:.2f} CPU s (per worker ready in "
+          f"{', '.join(f'{t:.2f}' for t in per_worker)} s wall)")
+    sp_wall, sp_cpu, sp_per_worker = spawn_start_up(max(WORKER_COUNTS))
+    print(f"  for comparison, a spawned pool (import, load kernels in each worker): {sp_wall:.2f} s wall, "
+          f"{sp_cpu:.2f} CPU s (per worker {', '.join(f'{t:.2f}' for t in sp_per_worker)} s wall)")
+    cap1 = core_capacity(max(WORKER_COUNTS))
+    print(f"  load average at end {os.getloadavg()[0]:.2f}; cores available to {max(WORKER_COUNTS)} busy "
+          f"processes at end: {cap1:.2f}")
 
     best = {w: min(rs, key=lambda r: r.wall_s) for w, rs in runs.items()}
     print(f"\n{'workers':>7} {'records':>7} {'parts':>5} {'wall s':>8} {'records/min':>11} {'s/record':>9} "
@@ -195,6 +260,8 @@ def main(argv: list[str] | None = None) -> None:
     print("\nRATIOS (same process)")
     print(f"  rate workers=2 / rate workers=1        x{speedup:6.2f}")
     print(f"  parallel efficiency (ratio / 2)        {speedup / 2:7.1%}")
+    print(f"  cores available to 2 busy processes    {0.5 * (cap0 + cap1):7.2f}  (mean of start and end; 2.00 idle)")
+    print(f"  projected on an idle 2-core machine    x{projected_ratio(r1, r2, start_wall, start_cpu):6.2f}  (see projected_ratio)")
     steady = r2.n_records / max(r2.wall_s - start_wall, 1e-9) * 60.0
     print(f"  the same without the pool start-up     x{steady / r1.per_minute:6.2f}, efficiency "
           f"{steady / r1.per_minute / 2:.1%}  (workers=2 wall minus the start-up measured above)")

@@ -1,6 +1,15 @@
-"""CPU cost of the rig simulator, against scipy's adaptive RK45 on the same right-hand side.
+"""CPU cost of the rig simulator: the batched kernel against the scalar one, and against scipy's
+adaptive RK45 on the same right-hand side.
 
 Measures, in one process and on one thread (time.process_time):
+0. the default dataset draw (conf/generate.yaml, seed 0: every class, random speeds, per-record
+   transients): CPU s per labelled 1-s record of ``simulate_rig`` with the scalar reference kernel
+   (``batch_size=0``, one record at a time, as before issue 18) and with the batched, vectorised
+   kernel (``datagen.rig_batch``) at batch sizes 1/4/8/16/32, on the same records in the same run;
+   the ratio batched / scalar; and their agreement: the largest relative RMS difference of a
+   record's acceleration (the float32 signal written to the dataset) and whether every record's
+   per-pass contact pattern (hence its counts and label) is identical (and that every batch size
+   gives the same bytes); interleaved rounds, the fastest of each kernel counts;
 1. the production path ``datagen.simulate.simulate_rig`` on a batch of default-rig records, after a
    warm-up call that loads the numba cache: CPU seconds per simulated second (record seconds only,
    and all seconds integrated: transient + record + FIR pad) and records per minute on one core;
@@ -16,13 +25,14 @@ Measures, in one process and on one thread (time.process_time):
 
 Run from the repository root:
     .venv/bin/python benchmarks/bench_simulator.py [--duration 1.0] [--records 8] [--span 0.2]
+        [--draw-records 32] [--only-batched]
 """
 from __future__ import annotations
 
 import os
 
 # One thread everywhere, so process_time is the CPU time of a single core. Must be set before
-# numpy / numba are imported. (simulate_rig's batch loop is serial today; this also pins BLAS.)
+# numpy / numba are imported. (simulate_rig runs on one thread; this also pins BLAS.)
 for _var in ("NUMBA_NUM_THREADS", "OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
     os.environ.setdefault(_var, "1")
 
@@ -331,20 +341,87 @@ def print_ratios(runs: list[Run], errors: list[tuple[float, float]], span_s: flo
             print(f"   {r.label:<26} vs {runs[j].label:<13} x{r.timed.cpu_s / runs[j].timed.cpu_s:7.1f}")
 
 
+BATCH_SIZES = (1, 4, 8, 16, 32)
+
+
+def default_draws(n: int) -> list:
+    """The first ``n`` feasible records of the default dataset (conf/generate.yaml), seed 0."""
+    from rubdx.commands.cli import compose
+    from rubdx.datagen.draw import draw_record
+    from rubdx.datagen.generate import GenerateSpec
+
+    spec = GenerateSpec.from_config(compose("generate", ["out=/unused"]))
+    draws, i = [], 0
+    while len(draws) < n:
+        d = draw_record(spec.draw, spec.seed, i, 0)
+        i += 1
+        if d.feasible:
+            draws.append(d)
+    return draws
+
+
+def bench_batched(n_records: int, duration_s: float, rounds: int) -> None:
+    """Section 0: scalar vs batched simulate_rig on the default dataset draw, same records, same run;
+    ``rounds`` interleaved rounds over all kernels, the fastest round of each counts."""
+    draws = default_draws(n_records)
+    params = [d.params for d in draws]
+
+    def run(batch_size: int):
+        return simulate_rig(params, fs_hz=FS_HZ, duration_s=duration_s, oversample=OVERSAMPLE,
+                            rngs=[np.random.default_rng(d.noise_seed) for d in draws], batch_size=batch_size)
+
+    for b in (0, 1):  # warm-up: load both kernels
+        simulate_rig(params[:1], fs_hz=FS_HZ, duration_s=WARMUP_DURATION_S, transient_s=0.0, batch_size=b)
+    kernels = (0, *BATCH_SIZES)
+    cpu = {b: np.inf for b in kernels}
+    results = {}
+    for _ in range(rounds):
+        for b in kernels:
+            c0 = time.process_time()
+            results[b] = run(b)
+            cpu[b] = min(cpu[b], (time.process_time() - c0) / n_records)
+    ref = results[0]
+    print(f"0. default dataset draw: {n_records} records x {duration_s:g} s (seed 0, classes "
+          f"{sorted({d.target for d in draws})}), mean transient {float(np.mean(ref.transient_s)):.2f} s, "
+          f"fs {FS_HZ:g} Hz x {OVERSAMPLE}; CPU s per labelled record (the whole simulate_rig: setup, "
+          f"integration, sensor chain), fastest of {rounds} interleaved round(s)")
+    print(f"   {'kernel':<22} {'CPU s/record':>12} {'ratio to scalar':>15} {'max rel RMS diff':>17} "
+          f"{'contacts identical':>18}")
+    print(f"   {'scalar (batch_size=0)':<22} {cpu[0]:12.4f} {1.0:15.3f} {'-':>17} {'-':>18}")
+    for b in BATCH_SIZES:
+        res = results[b]
+        diff = max(relative_rms(res.acceleration_m_s2[i].astype(np.float64),
+                                ref.acceleration_m_s2[i].astype(np.float64)) for i in range(n_records))
+        same = all(np.array_equal(a, c) for a, c in zip(res.contact_passes, ref.contact_passes))
+        same_bytes = results[b].acceleration_m_s2.tobytes() == results[BATCH_SIZES[0]].acceleration_m_s2.tobytes()
+        print(f"   {f'batched, batch {b}':<22} {cpu[b]:12.4f} {cpu[b] / cpu[0]:15.3f} {diff:17.2e} "
+              f"{'yes' if same else 'NO':>18}" + ("" if same_bytes else "   (bytes differ from batch 1!)"))
+    print()
+
+
 def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--duration", type=float, default=1.0, help="production record length (s)")
     parser.add_argument("--records", type=int, default=8, help="records in the production batch")
     parser.add_argument("--span", type=float, default=0.2,
                         help="simulated time (s) of the RK4 / RK45 comparison")
+    parser.add_argument("--draw-records", type=int, default=32,
+                        help="records of the default dataset draw in the scalar / batched comparison")
+    parser.add_argument("--rounds", type=int, default=2,
+                        help="interleaved timing rounds of the scalar / batched comparison (fastest counts)")
+    parser.add_argument("--only-batched", action="store_true",
+                        help="run only the scalar / batched comparison (section 0)")
     args = parser.parse_args(argv)
-    if args.duration <= 0 or args.records < 1 or args.span <= 0:
-        parser.error("need --duration > 0, --records >= 1, --span > 0")
+    if args.duration <= 0 or args.records < 1 or args.span <= 0 or args.draw_records < 1 or args.rounds < 1:
+        parser.error("need --duration > 0, --records >= 1, --span > 0, --draw-records >= 1, --rounds >= 1")
     return args
 
 
 def main(argv: list[str] | None = None) -> None:
     args = parse_args(argv)
+    bench_batched(args.draw_records, args.duration, args.rounds)
+    if args.only_batched:
+        return
     rig = load_default_rig()
     production = bench_production(rig.params, args.records, args.duration)
     production_cpu_per_s = print_production(production, args.records, args.duration)

@@ -1,4 +1,4 @@
-# rubdx generate: simulate a labelled DATASET (CONTRACT.md layout).
+# rubdx generate: simulate a labelled DATASET (docs/contract.md layout).
 #   rubdx generate out=DIR n_per_class=N seed=S [workers=W] [dataset=smoke|paper_rig]
 defaults:
   - rig: paper_rig          # the fixed rig every record starts from (conf/rig)
@@ -18,7 +18,7 @@ interference_cap_m: 1.0e-4  # largest tip penetration into the block, m: tens of
                             # abradable seal takes (abradable rub tests: Bounazef et al., Wear 2004; Fois et al., Wear 2017);
                             # rub draws are capped at it and a record that exceeds it is redrawn
 
-# record shape (top level, CONTRACT.md)
+# record shape (top level, docs/contract.md)
 speed_hz: [20.0, 50.0]      # shaft speed range, Hz: sub- and super-critical around the 24.8 Hz critical (Table 2)
 n_blades: 12                # paper Sec. 4.1
 fs_hz: 20480.0              # output sampling rate, Hz
@@ -58,7 +58,7 @@ randomize:
                                               # sensor's mounting position, which varies by machine and mount (assumed)
 
 # per-class draws: unbalance grade (ISO 1940 e*Omega, mm/s) and blade clearance as a multiple of
-# the predicted tip excursion (datagen/draw.py). Labels follow the simulated outcome (CONTRACT.md).
+# the predicted tip excursion (datagen/draw.py). Labels follow the simulated outcome (docs/contract.md).
 classes:
   normal:
     unbalance_grade_mm_s: [0.4, 2.5]

@@ -1,39 +1,45 @@
 """The dataset generation job behind ``rubdx generate`` (docs/contract.md layout, ``rubdx.dataset``).
 
-The dataset is cut into parts of ``records_per_part`` records; a part is the unit of work, of
-parallelism and of resumption. A worker simulates its part's records (redrawing those whose
-outcome misses their class), then writes the part's signals and records atomically; only the
-main process writes ``manifest.json``, after each part completes. A killed job restarted with the
+The dataset is cut into parts of ``records_per_part`` records; a part is the unit of storage and of
+resumption. The unit of parallel work is a chunk of ``batch_size`` records of a part (finer than a
+part, so that the workers' loads even out although the redraws fall unevenly): a worker simulates
+the chunk's records (redrawing those whose outcome misses their class) and returns them; the main
+process writes a part's signals and records atomically once all its chunks are back, then
+``manifest.json``. A killed job restarted with the
 same command skips the complete parts and ends with the same bytes as an uninterrupted run.
+A part's records are simulated in lock-step batches of ``batch_size`` (an execution setting, like
+``workers``: a record's bytes depend neither on it nor on the records it is batched with). A local
+pool of ``workers > 1`` is forked (where the platform can) after this process has loaded the
+simulator's kernels, so its start-up is paid once, not once per worker.
 
 A draw is redrawn (next attempt) when its outcome misses its class, when the simulation ran away,
 when the bearing unloaded completely at some instant (a rattling ring is a simulator defect, never
-an ``unbalance`` record: CONTRACT.md), or when a blade penetrated the block deeper than
+an ``unbalance`` record: docs/contract.md, Classes), or when a blade penetrated the block deeper than
 ``interference_cap_m``.
 """
 from __future__ import annotations
 
-import concurrent.futures as cf
-import multiprocessing
 import sys
 import time
 from dataclasses import asdict, dataclass
 from datetime import datetime, timezone
 from pathlib import Path
-from typing import Callable, Iterator
+from typing import Callable
 
 import numpy as np
 import pandas as pd
 
 import rubdx
 from rubdx.datagen.draw import DrawSpec, RecordDraw, draw_record
-from rubdx.datagen.simulate import simulate_rig
+from rubdx.datagen.executor import JobExecutor
+from rubdx.datagen.simulate import DEFAULT_BATCH_SIZE, simulate_rig
 from rubdx import dataset as ds
 from rubdx.atomic import save_json_atomic, save_npy_atomic, save_parquet_atomic
 from rubdx.classes import CLASS_ID, CLASSES, label_of
 from rubdx.errors import ConfigError
 
-EXECUTION_KEYS = ("out", "workers", "executor", "dask_address")  # do not change the dataset's bytes
+# do not change the dataset's bytes
+EXECUTION_KEYS = ("out", "workers", "executor", "dask_address", "batch_size")
 
 
 @dataclass(frozen=True)
@@ -56,6 +62,7 @@ class GenerateSpec:
     config: dict  # the resolved config that defines the dataset's content
     transient_time_constants: float = 5.0
     max_transient_s: float = 4.0
+    batch_size: int = DEFAULT_BATCH_SIZE  # records per lock-step batch of the simulator (bytes do not depend on it)
 
     @property
     def n_records(self) -> int:
@@ -118,10 +125,14 @@ class GenerateSpec:
         max_tr = cfg.get("max_transient_s", 4.0)
         if isinstance(max_tr, bool) or not isinstance(max_tr, (int, float)) or not max_tr >= transient:
             raise ConfigError(f"max_transient_s: must be a number >= transient_s, got {max_tr!r}")
+        batch_size = cfg.get("batch_size", DEFAULT_BATCH_SIZE)
+        if isinstance(batch_size, bool) or not isinstance(batch_size, (int, np.integer)) or batch_size < 1:
+            raise ConfigError(f"batch_size: must be a whole number >= 1, got {batch_size!r}")
         content = {k: v for k, v in cfg.items() if k not in EXECUTION_KEYS and k != "hydra"}
         return GenerateSpec(Path(cfg["out"]), seed, n_per_class, workers, executor,
                             cfg.get("dask_address"), records_per_part, max_attempts, fs_hz, duration_s,
-                            float(transient), oversample, draw, content, float(n_tau), float(max_tr))
+                            float(transient), oversample, draw, content, float(n_tau), float(max_tr),
+                            int(batch_size))
 
 
 def _record_row(d: RecordDraw, spec: GenerateSpec, part: int, row: int, label: str,
@@ -152,9 +163,11 @@ def _record_row(d: RecordDraw, spec: GenerateSpec, part: int, row: int, label: s
     return out
 
 
-def simulate_part(spec: GenerateSpec, part: int) -> tuple[np.ndarray, pd.DataFrame, int]:
-    """Signals (rows, n_samples) float32 and records of one part; the number of redraws made."""
-    indices = list(spec.part_indices(part))
+def simulate_records(spec: GenerateSpec, part: int, indices: list[int]) -> tuple[np.ndarray, list[dict], int]:
+    """Signals (len(indices), n_samples) float32 and record rows of records ``indices`` of ``part``
+    (a task: all or a chunk of a part; a record's outcome does not depend on which), and the number
+    of redraws made."""
+    first = spec.part_indices(part).start
     accepted: dict[int, tuple] = {}
     attempts = {i: 0 for i in indices}
     redraws = 0
@@ -172,7 +185,7 @@ def simulate_part(spec: GenerateSpec, part: int) -> tuple[np.ndarray, pd.DataFra
                            rngs=[np.random.default_rng(d.noise_seed) for d in draws],
                            raise_on_divergence=False,
                            transient_time_constants=spec.transient_time_constants,
-                           max_transient_s=spec.max_transient_s)
+                           max_transient_s=spec.max_transient_s, batch_size=spec.batch_size)
         for j, d in enumerate(draws):
             if res.diverged[j]:
                 label = "diverged"
@@ -198,11 +211,30 @@ def simulate_part(spec: GenerateSpec, part: int) -> tuple[np.ndarray, pd.DataFra
             redraws += 1
     signals = np.empty((len(indices), spec.n_samples), dtype=np.float32)
     rows = []
-    for row, i in enumerate(indices):
+    for k, i in enumerate(indices):
         d, sig, contact, fraction, peak, extra = accepted[i]
-        signals[row] = sig
-        rows.append(_record_row(d, spec, part, row, d.target, contact, fraction, peak, extra))
+        signals[k] = sig
+        rows.append(_record_row(d, spec, part, i - first, d.target, contact, fraction, peak, extra))
+    return signals, rows, redraws
+
+
+def simulate_part(spec: GenerateSpec, part: int) -> tuple[np.ndarray, pd.DataFrame, int]:
+    """Signals (rows, n_samples) float32 and records of one part; the number of redraws made."""
+    signals, rows, redraws = simulate_records(spec, part, list(spec.part_indices(part)))
     return signals, pd.DataFrame(rows), redraws
+
+
+def part_tasks(spec: GenerateSpec, part: int) -> list[tuple[int, int, int]]:
+    """The units of parallel work of a part: (part, first, stop) chunks of ``batch_size`` records
+    (finer than parts, so that the workers' loads even out although redraws fall unevenly)."""
+    r = spec.part_indices(part)
+    return [(part, a, min(a + spec.batch_size, r.stop)) for a in range(r.start, r.stop, spec.batch_size)]
+
+
+def simulate_task(spec: GenerateSpec, task: tuple[int, int, int]) -> tuple[tuple, np.ndarray, list[dict], int]:
+    """Run one ``part_tasks`` task (in a worker): the task, its signals, record rows and redraws."""
+    part, first, stop = task
+    return (task, *simulate_records(spec, part, list(range(first, stop))))
 
 
 def _count_miss(spec: GenerateSpec, d: RecordDraw, attempts: dict, outcome, fraction: float) -> None:
@@ -215,8 +247,12 @@ def _count_miss(spec: GenerateSpec, d: RecordDraw, attempts: dict, outcome, frac
 
 
 def write_part(spec: GenerateSpec, part: int) -> dict:
-    """Simulate and atomically write one part; return its manifest entry (run in a worker)."""
-    signals, records, redraws = simulate_part(spec, part)
+    """Simulate and atomically write one part; return its manifest entry."""
+    return save_part(spec, part, *simulate_part(spec, part))
+
+
+def save_part(spec: GenerateSpec, part: int, signals: np.ndarray, records: pd.DataFrame, redraws: int) -> dict:
+    """Atomically write one part's signals and records; return its manifest entry."""
     sig_path = ds.signals_path(spec.out, part)
     rec_path = ds.part_records_path(spec.out, part)
     save_npy_atomic(sig_path, signals)
@@ -289,51 +325,13 @@ def _open_output(spec: GenerateSpec) -> dict:
     return _new_manifest(spec)
 
 
-class _Executor:
-    """Submit/as-completed over a local process pool or a dask cluster (same call path)."""
-
-    def __init__(self, spec: GenerateSpec):
-        self.spec = spec
-        self._pool = None
-        self._client = None
-        self._cluster = None
-
-    def __enter__(self) -> "_Executor":
-        if self.spec.executor == "dask":
-            from distributed import Client, LocalCluster
-
-            if self.spec.dask_address:
-                self._client = Client(self.spec.dask_address)
-            else:
-                self._cluster = LocalCluster(n_workers=self.spec.workers, threads_per_worker=1,
-                                             processes=True, dashboard_address=None)
-                self._client = Client(self._cluster)
-        elif self.spec.workers > 1:
-            self._pool = cf.ProcessPoolExecutor(self.spec.workers, mp_context=multiprocessing.get_context("spawn"))
-        return self
-
-    def __exit__(self, *exc) -> None:
-        if self._pool is not None:
-            self._pool.shutdown(cancel_futures=True)
-        if self._client is not None:
-            self._client.close()
-        if self._cluster is not None:
-            self._cluster.close()
-
-    def map_unordered(self, fn: Callable, items: list) -> Iterator:
-        if self._client is not None:
-            from distributed import as_completed
-
-            futures = [self._client.submit(fn, self.spec, item, pure=False) for item in items]
-            for fut in as_completed(futures):
-                yield fut.result()
-        elif self._pool is not None:
-            futures = [self._pool.submit(fn, self.spec, item) for item in items]
-            for fut in cf.as_completed(futures):
-                yield fut.result()
-        else:
-            for item in items:
-                yield fn(self.spec, item)
+def _warm_up(spec: GenerateSpec) -> None:
+    """Load (or compile) the simulator's kernels in this process: a few steps of the job's first
+    record (nothing is written; the result is discarded)."""
+    d = draw_record(spec.draw, spec.seed, 0, 0)
+    simulate_rig([d.params], fs_hz=spec.fs_hz, duration_s=64 / spec.fs_hz, transient_s=0.0,
+                 oversample=spec.oversample, raise_on_divergence=False, transient_time_constants=0.0,
+                 batch_size=spec.batch_size)
 
 
 def _finish(spec: GenerateSpec, manifest: dict) -> None:
@@ -365,12 +363,23 @@ def run_generation(spec: GenerateSpec, log: Callable[[str], None] = print) -> Pa
 
     started = time.perf_counter()
     n_todo = sum(len(spec.part_indices(k)) for k in todo)
-    with _Executor(spec) as ex, tqdm(total=n_todo, unit="rec", desc="generate", file=sys.stderr,
+    tasks = [t for k in todo for t in part_tasks(spec, k)]
+    waiting = {k: len(part_tasks(spec, k)) for k in todo}
+    pieces: dict[int, list] = {k: [] for k in todo}
+    with JobExecutor(spec.executor, spec.workers, spec.dask_address, lambda: _warm_up(spec)) as ex, tqdm(total=n_todo, unit="rec", desc="generate", file=sys.stderr,
                                      disable=None) as bar:
-        for entry in ex.map_unordered(write_part, todo):
-            manifest["parts"][ds.part_name(entry["part"])] = entry
+        for (part, first, _), signals, rows, redraws in ex.map_unordered(spec, simulate_task, tasks):
+            pieces[part].append((first, signals, rows, redraws))
+            bar.update(len(rows))
+            waiting[part] -= 1
+            if waiting[part]:
+                continue
+            done_pieces = sorted(pieces.pop(part), key=lambda piece: piece[0])
+            entry = save_part(spec, part, np.concatenate([piece[1] for piece in done_pieces]),
+                              pd.DataFrame([row for piece in done_pieces for row in piece[2]]),
+                              sum(piece[3] for piece in done_pieces))
+            manifest["parts"][ds.part_name(part)] = entry
             save_json_atomic(spec.out / ds.MANIFEST, manifest)
-            bar.update(entry["records"])
     _finish(spec, manifest)
     elapsed = time.perf_counter() - started
     log(f"{spec.out}: {spec.n_records} records ({n_todo} simulated in {elapsed:.1f} s), "

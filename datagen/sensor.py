@@ -1,4 +1,4 @@
-"""The accelerometer and data-acquisition chain of CONTRACT.md, and the casing's background.
+"""The accelerometer and data-acquisition chain of docs/contract.md, and the casing's background.
 
 Anti-alias filter: the casing x-acceleration computed at the integration rate is low-pass filtered
 and decimated to ``fs_hz`` by a linear-phase FIR (Kaiser window, ``scipy.signal.resample_poly``)
@@ -25,7 +25,8 @@ from __future__ import annotations
 from functools import lru_cache
 
 import numpy as np
-from scipy.signal import firwin, freqz, kaiserord, resample_poly
+import numba as nb
+from scipy.signal import firwin, freqz, kaiserord
 
 AA_PASSBAND = 0.45  # of the output rate fs: flat below
 AA_STOPBAND = 0.55  # of fs: attenuated by AA_ATTENUATION_DB above
@@ -55,12 +56,67 @@ def antialias_response(factor: int, freqs_hz: np.ndarray, fs_out_hz: float) -> n
 
 
 def decimate(signal: np.ndarray, factor: int, axis: int = -1) -> np.ndarray:
-    """Anti-alias filter and keep every ``factor``-th sample along ``axis``."""
+    """Anti-alias filter and keep every ``factor``-th sample along ``axis``: the output of
+    ``scipy.signal.resample_poly(signal, 1, factor, window=antialias_taps(factor))`` (same length,
+    same alignment, zero outside the signal), computed by a compiled polyphase FIR (to rounding:
+    each output sums the taps in order)."""
     if factor < 1:
         raise ValueError(f"decimation factor must be >= 1, got {factor}")
+    x = np.asarray(signal, dtype=np.float64)
     if factor == 1:
-        return np.asarray(signal, dtype=np.float64)
-    return resample_poly(signal, 1, factor, axis=axis, window=antialias_taps(factor))
+        return x
+    x = np.moveaxis(x, axis, -1)
+    shape = x.shape
+    flat = np.ascontiguousarray(x.reshape(-1, shape[-1]))
+    h = antialias_taps(factor)
+    half_len = (h.size - 1) // 2
+    n_pre_pad = factor - half_len % factor
+    n_pre_remove = (half_len + n_pre_pad) // factor
+    n_in = shape[-1]
+    n_out = n_in // factor + bool(n_in % factor)
+    out = _polyphase_decimate(flat, h, factor, n_pre_remove * factor - n_pre_pad, n_out)
+    return np.moveaxis(out.reshape(*shape[:-1], n_out), -1, axis)
+
+
+@nb.njit(cache=True, error_model="numpy", boundscheck=False)
+def _polyphase_decimate(x, h, factor, off, n_out):
+    """out[r, k] = sum_i h[i] x[r, k factor + off - i] (x zero outside), the taps in order."""
+    n_rec, n_in = x.shape
+    n_taps = h.shape[0]
+    pad = n_taps // factor + 2
+    n_ph = n_in // factor + 1 + 2 * pad
+    out = np.zeros((n_rec, n_out))
+    phase = np.zeros((factor, n_ph))  # phase[p, m + pad] = x[m factor + p]
+    tile = 512  # outputs accumulated at once (kept in L1 over the taps)
+    acc = np.zeros(tile)
+    for r in range(n_rec):
+        phase[:] = 0.0
+        for p in range(factor):
+            for m in range((n_in - p + factor - 1) // factor):
+                phase[p, m + pad] = x[r, m * factor + p]
+        for k0 in range(0, n_out, tile):
+            nk = min(tile, n_out - k0)
+            acc[:] = 0.0
+            for i in range(n_taps):
+                d = off - i  # k factor + d = (k + q) factor + p
+                q = d // factor
+                p = d - q * factor
+                hi = h[i]
+                row = phase[p, k0 + q + pad: k0 + q + pad + nk]
+                for k in range(nk):
+                    acc[k] += hi * row[k]
+            for k in range(nk):
+                out[r, k0 + k] = acc[k]
+    return out
+
+
+@lru_cache(maxsize=8)
+def _rfft_antialias_response(factor: int, n: int, fs_hz: float) -> np.ndarray:
+    """``antialias_response`` at the rfft frequencies of n samples at fs_hz (the same for every record
+    of a dataset, so computed once); read-only."""
+    out = antialias_response(factor, np.fft.rfftfreq(n, 1.0 / fs_hz), fs_hz)
+    out.setflags(write=False)
+    return out
 
 
 def fir_half_length(factor: int) -> int:
@@ -82,7 +138,7 @@ def structural_background(n: int, fs_hz: float, rms: float, mode_a_hz: float, mo
     for fn in (mode_a_hz, mode_b_hz):
         r = f / fn
         shape += 2.0 * zeta * r / np.sqrt((1.0 - r * r) ** 2 + (2.0 * zeta * r) ** 2)
-    shape *= antialias_response(factor, f, fs_hz)
+    shape *= _rfft_antialias_response(factor, n, fs_hz)
     spec = (rng.standard_normal(f.size) + 1j * rng.standard_normal(f.size)) * shape
     spec[0] = 0.0
     x = np.fft.irfft(spec, n)

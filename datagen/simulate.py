@@ -6,11 +6,15 @@ the record and passes the casing x-acceleration through the sensor chain (``data
 The discarded transient is ``transient_time_constants`` time constants of the record's least-damped
 mode (1 / min(-Re lambda) of the linearised rig: 5 of them leave e^-5 = 0.7 % of the start's
 mismatch; 1.6 s at zeta = 0.02 on the 24.8 Hz mode), at least ``transient_s`` and at most
-``max_transient_s``. The records of a batch run one after another in one compiled call (one core);
-parallelism is by processes, one batch each (``datagen.generate``), so a record's bits never
-depend on how the work was split.
+``max_transient_s``. The records are integrated on one core in lock-step batches of ``batch_size`` by
+the vectorised kernel of ``datagen.rig_batch`` (ordered by decreasing step count, so a batch's
+records need similar numbers of steps); parallelism is by processes (``datagen.generate``). A
+record's bits depend neither on the batch size nor on the records beside it (no fast-math, no
+libm calls in the vector loops: see ``datagen.rig_batch``), so never on how the work was split.
+``batch_size=0`` selects the scalar reference kernel (``_integrate_batch``, one record at a time
+over ``rig.rig_rhs``), kept as the benchmark's baseline and the batched kernel's check.
 
-Contact is counted over the record's whole revolutions (CONTRACT.md, Classes): R = floor(f_r T)
+Contact is counted over the record's whole revolutions (docs/contract.md, Classes): R = floor(f_r T)
 revolutions from the first sample (f_r the mean speed, ``speed_hz``; with the speed fluctuation the
 shaft turns exactly f_r T revolutions in the record), N R blade passes, a pass being the blade whose
 crossing of the block centre falls in those revolutions. The bearing's loaded balls are watched:
@@ -29,12 +33,14 @@ from rubdx.datagen.integrator import make_rk4
 from rubdx.datagen.rig import (IX2_ACC, I_NBL, I_TH0, N_DOF, N_STATE, RigParams, linearized_matrices,
                                max_eigen_rate, parameter_vector, rig_rhs, slowest_decay_rate,
                                static_equilibrium, steady_state_initial)
+from rubdx.datagen.rig_batch import LANES, batch_parameters, integrate_batch, lane_tips, workspace
 from rubdx.datagen.sensor import decimate, fir_half_length, sensor_chain
 
 RK4_STABILITY_LIMIT = 2.78  # |lambda h| bound of classical RK4 on the imaginary axis (2*sqrt(2))
 STABILITY_MARGIN = 0.5  # use at most half of it, so accuracy rather than stability sets the step
 TRANSIENT_TIME_CONSTANTS = 5.0  # default: time constants of the slowest mode discarded
 MAX_TRANSIENT_S = 4.0  # default upper bound of the discarded transient (s)
+DEFAULT_BATCH_SIZE = 16  # records per lock-step batch of the vectorised kernel
 
 
 rig_step, rig_integrate_states = make_rk4(rig_rhs)
@@ -123,8 +129,23 @@ def _integrate_batch(P, tips, Y0, h, n_acc, s_rec0, s_rec1, s_out0, pass0, n_pas
         status_out[r] = status
 
 
+def _integrate_batched(P, tips, Y0, h, n_acc, s_rec0, s_rec1, s_out0, pass0, n_pass, keep_every, q_eq,
+                       runaway_m, acc, disp, contact, peak, pen, work, loaded, status, batch_size):
+    """``_integrate_batch``'s outputs from the batched kernel: records ordered by decreasing step
+    count (then by position, so the order is deterministic), cut into batches of ``batch_size``."""
+    n_steps = s_out0 + n_acc
+    order = np.lexsort((np.arange(len(n_steps)), -n_steps))
+    batch_size = min(batch_size, LANES)
+    for first in range(0, len(order), batch_size):
+        idx = order[first: first + batch_size]
+        integrate_batch(workspace(batch_parameters(P[idx]), Y0[idx].T), lane_tips(tips[idx].T), idx,
+                        h, n_acc, n_steps[idx], s_rec0[idx], s_rec1[idx], s_out0[idx], pass0[idx],
+                        n_pass[idx], keep_every, q_eq[idx], runaway_m, acc, disp, contact, peak, pen, work,
+                        loaded, status)
+
+
 def whole_revolutions(speed_hz: float, duration_s: float) -> int:
-    """R = floor(f_r T), the whole revolutions of a record (CONTRACT.md), robust to rounding."""
+    """R = floor(f_r T), the whole revolutions of a record (docs/contract.md), robust to rounding."""
     return int(math.floor(speed_hz * duration_s + 1e-9))
 
 
@@ -163,6 +184,7 @@ def simulate_rig(
     raise_on_divergence: bool = True,
     transient_time_constants: float = TRANSIENT_TIME_CONSTANTS,
     max_transient_s: float = MAX_TRANSIENT_S,
+    batch_size: int = DEFAULT_BATCH_SIZE,
 ) -> RigBatchResult:
     """Simulate one casing-acceleration record per parameter set.
 
@@ -174,6 +196,10 @@ def simulate_rig(
     rngs: one generator per record for the background and sensor noise (defaults to seed 0 each).
     runaway_m: a disk excursion beyond this (m) is a divergence (10 mm is ten times any clearance
     of the rig, so no physical record reaches it).
+    batch_size: records integrated in lock-step by the vectorised kernel (``datagen.rig_batch``);
+    a record's bytes do not depend on it, nor on the other records of the call. ``batch_size=0``
+    runs the scalar reference kernel instead, one record at a time (the benchmark's baseline; it
+    agrees with the batched one to rounding, not to the bit).
     Raises ``SimulationDiverged`` naming the record's parameters (or, with
     ``raise_on_divergence=False``, flags the record in ``diverged`` and fills its signal with NaN),
     and ``ValueError`` on a step that would make RK4 unstable.
@@ -184,6 +210,8 @@ def simulate_rig(
     if fs_hz <= 0 or duration_s <= 0 or transient_s < 0 or oversample < 1 or transient_time_constants < 0:
         raise ValueError("need fs_hz > 0, duration_s > 0, transient_s >= 0, oversample >= 1, "
                          "transient_time_constants >= 0")
+    if isinstance(batch_size, bool) or not isinstance(batch_size, (int, np.integer)) or batch_size < 0:
+        raise ValueError(f"batch_size must be a whole number >= 0, got {batch_size!r}")
     if rngs is None:
         rngs = [np.random.default_rng(0) for _ in params]
     if len(rngs) != len(params):
@@ -233,8 +261,12 @@ def simulate_rig(
     work = np.zeros(n)
     loaded = np.zeros(n, dtype=np.int64)
     status = np.zeros(n, dtype=np.int64)
-    _integrate_batch(P, tips, Y0, h, n_acc, s_rec0, s_rec1, s_out0, pass0, n_pass, keep_every,
-                     q_eq, runaway_m, acc, disp, contact, peak, pen, work, loaded, status)
+    if batch_size == 0:
+        _integrate_batch(P, tips, Y0, h, n_acc, s_rec0, s_rec1, s_out0, pass0, n_pass, keep_every,
+                         q_eq, runaway_m, acc, disp, contact, peak, pen, work, loaded, status)
+    else:
+        _integrate_batched(P, tips, Y0, h, n_acc, s_rec0, s_rec1, s_out0, pass0, n_pass, keep_every,
+                           q_eq, runaway_m, acc, disp, contact, peak, pen, work, loaded, status, batch_size)
     bad = np.flatnonzero(status)
     if bad.size and raise_on_divergence:
         i = int(bad[0])

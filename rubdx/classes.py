@@ -1,4 +1,4 @@
-"""The four classes of CONTRACT.md and the rule that reads a label off a simulated outcome."""
+"""The four classes of docs/contract.md and the rule that reads a label off a simulated outcome."""
 from __future__ import annotations
 
 import math
@@ -6,7 +6,7 @@ import math
 CLASSES: tuple[str, ...] = ("normal", "unbalance", "light_rub", "severe_rub")
 CLASS_ID: dict[str, int] = {name: i for i, name in enumerate(CLASSES)}
 
-# ISO 1940-1 balance quality grades, e * Omega in mm/s (CONTRACT.md)
+# ISO 1940-1 balance quality grades, e * Omega in mm/s (docs/contract.md)
 NORMAL_MAX_GRADE_MM_S = 2.5  # G2.5
 UNBALANCE_MIN_GRADE_MM_S = 6.3  # G6.3
 UNBALANCE_MAX_GRADE_MM_S = 40.0  # G40

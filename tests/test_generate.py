@@ -71,7 +71,7 @@ def test_every_label_follows_contact_and_unbalance_grade(reference: Path) -> Non
         assert r["contact_fraction"] == pytest.approx(r["n_contact_passes"] / r["n_passes"])
         assert not 2.5 < r["unbalance_grade_mm_s"] < 6.3
         assert r["unbalance_grade_mm_s"] <= 40.0
-        # passes are counted over the whole revolutions only (CONTRACT.md)
+        # passes are counted over the whole revolutions only (docs/contract.md)
         assert r["n_revolutions"] == int(np.floor(r["speed_hz"] * r["duration_s"] + 1e-9))
         assert r["n_passes"] == r["n_blades"] * r["n_revolutions"]
         assert 0 <= r["blades_in_contact"] <= r["n_blades"]
