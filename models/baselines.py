@@ -40,9 +40,10 @@ def classifier_pipeline(model_cfg: dict, seed: int) -> Pipeline:
     return Pipeline(steps + [("clf", est)])
 
 
-def full_pipeline(features: CasingFeatures, classifier: Pipeline) -> Pipeline:
-    """Signals in, probabilities out: the fitted feature transformer followed by the classifier."""
-    return Pipeline([("features", features), *classifier.steps])
+def full_pipeline(features: CasingFeatures, model) -> Pipeline:
+    """Signals in, probabilities out: the fitted feature transformer followed by the fitted model
+    (a ``severity.SeverityClassifier``: the classifier and its severity regressors)."""
+    return Pipeline([("features", features), ("model", model)])
 
 
 def trusted_types(pipeline: Pipeline) -> list[str]:

@@ -15,8 +15,9 @@ from rubdx.errors import ModelError
 from rubdx.models.domain import TrainingDomain
 
 # bump when what predict needs from a model changes (2: the TSA features; 3: one import namespace,
-# rubdx.features / rubdx.models, so a format-2 model's pickled type names no longer resolve)
-MODEL_FORMAT = 3
+# rubdx.features / rubdx.models, so a format-2 model's pickled type names no longer resolve;
+# 4: CasingFeatures' level and baseline, the domain's min_samples)
+MODEL_FORMAT = 4
 
 
 @dataclass
@@ -34,6 +35,19 @@ class LoadedModel:
     def predict_proba(self, frame: pd.DataFrame) -> np.ndarray:
         """(n, 4) probabilities in CLASSES order for a CasingFeatures-style frame."""
         return np.asarray(self.estimator.predict_proba(frame), dtype=float)
+
+    def predict_explained(self, frame: pd.DataFrame) -> tuple[np.ndarray, pd.DataFrame | None, np.ndarray | None]:
+        """(probabilities, the features the model read as a named frame, raw severity estimates
+        (n, 2): contact fraction and blades in contact). Features and severity are None for a
+        model without them (the CNN)."""
+        steps = getattr(self.estimator, "steps", None)
+        if not steps or not hasattr(steps[-1][1], "severity"):
+            return self.predict_proba(frame), None, None
+        features, model = steps[0][1], steps[-1][1]
+        F = features.transform(frame)
+        proba = np.asarray(model.predict_proba(F), dtype=float)
+        severity = np.column_stack(model.severity(F))
+        return proba, pd.DataFrame(F, columns=list(features.get_feature_names_out())), severity
 
 
 def resolve_model_dir(uri: str, tracking: str | None = None) -> Path:

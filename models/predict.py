@@ -23,11 +23,13 @@ from rubdx.errors import RecordingError
 from rubdx.features.speed import estimate_record_speed
 from rubdx.models.domain import TrainingDomain
 from rubdx.models.loading import LoadedModel
+from rubdx.models.severity import consistent_severity, evidence
 from rubdx.recordings import RecordingMeta, read_meta_recording
 
 MIN_REVOLUTIONS = 8  # docs/contract.md: a recording shorter than the training records needs 8 revolutions
 COLUMNS = ["file", "status", "error", "label", *[f"p_{c}" for c in CLASSES], "speed_hz", "speed_source",
-           "n_windows", "out_of_domain", "ood_reasons", "fs_hz", "scaling", "record_id"]
+           "n_windows", "out_of_domain", "ood_reasons", "est_contact_fraction", "est_blades_in_contact", "evidence",
+           "fs_hz", "scaling", "record_id"]
 MAX_RESAMPLE_DENOMINATOR = 1000  # rational approximation of the rate ratio for resample_poly
 
 
@@ -187,36 +189,46 @@ def prepare_dataset_rows(root: Path, domain: TrainingDomain, speed: str = "given
 
 
 def classify(model: LoadedModel, preps: list[Prepared], margins: DomainMargins) -> pd.DataFrame:
-    """Rows of the predictions table for ``preps`` (in their order)."""
+    """Rows of the predictions table for ``preps`` (in their order): label and probabilities (the
+    normalised mean of the windows' log-probabilities), the domain flags, the severity estimates
+    (mean over the windows, bounded by the label: ``severity.consistent_severity``) and the
+    evidence (median features over the windows: ``severity.evidence``)."""
     domain = model.domain
     ok = [p for p in preps if p.windows is not None]
-    proba_by_file: dict[int, np.ndarray] = {}
+    per_file: dict[int, tuple] = {}
     if ok:
         frame = pd.DataFrame({
             "signal": [w for p in ok for w in p.windows],
             "fs_hz": [domain.fs_hz for p in ok for _ in p.windows],
             "speed_hz": [p.speed_hz for p in ok for _ in p.windows],
             "n_blades": [p.n_blades for p in ok for _ in p.windows]})
-        proba = model.predict_proba(frame)
+        proba, features, severity = model.predict_explained(frame)
         start = 0
         for p in ok:
             k = len(p.windows)
             logp = np.log(np.clip(proba[start: start + k], 1e-12, 1.0)).mean(axis=0)
             e = np.exp(logp - logp.max())
-            proba_by_file[id(p)] = e / e.sum()
+            feats = None if features is None else features.iloc[start: start + k].median().to_dict()
+            sev = None if severity is None else severity[start: start + k].mean(axis=0)
+            per_file[id(p)] = (e / e.sum(), feats, sev)
             start += k
     rows = []
     for p in preps:
         row = {"file": p.file, "record_id": p.record_id, "speed_hz": p.speed_hz, "speed_source": p.speed_source,
                "fs_hz": p.fs_hz, "scaling": p.scaling, "n_windows": 0 if p.windows is None else len(p.windows)}
         if p.windows is None:
-            row.update(status="error", error=p.error, label=None, out_of_domain=False, ood_reasons="")
+            row.update(status="error", error=p.error, label=None, out_of_domain=False, ood_reasons="",
+                       est_contact_fraction=np.nan, est_blades_in_contact=np.nan, evidence="")
             row.update({f"p_{c}": np.nan for c in CLASSES})
         else:
-            pr = proba_by_file[id(p)]
+            pr, feats, sev = per_file[id(p)]
+            label_id = int(np.argmax(pr))
             flags = domain.flags(p.windows, p.fs_hz, p.speed_hz, p.n_blades, margins.speed, margins.level_decades)
-            row.update(status="ok", error="", label=CLASSES[int(np.argmax(pr))], out_of_domain=bool(flags),
-                       ood_reasons="; ".join(flags))
+            fraction, blades = (np.nan, np.nan) if sev is None else consistent_severity(
+                label_id, sev[0], sev[1], p.n_blades)
+            row.update(status="ok", error="", label=CLASSES[label_id], out_of_domain=bool(flags),
+                       ood_reasons="; ".join(flags), est_contact_fraction=fraction, est_blades_in_contact=blades,
+                       evidence="" if feats is None else evidence(feats, p.n_blades))
             row.update({f"p_{c}": float(v) for c, v in zip(CLASSES, pr)})
         rows.append(row)
     return pd.DataFrame(rows, columns=COLUMNS)

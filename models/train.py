@@ -14,12 +14,14 @@ import pandas as pd
 
 from rubdx.classes import CLASSES
 from rubdx.dataset import Dataset
+from rubdx.errors import DatasetError
 from rubdx.features.transformer import CasingFeatures
 from rubdx.models import tracking
 from rubdx.models.baselines import classifier_pipeline, full_pipeline, trusted_types
 from rubdx.models.domain import TrainingDomain
 from rubdx.models.loading import MODEL_FORMAT, LoadedModel
 from rubdx.models.metrics import classification_metrics
+from rubdx.models.severity import RUB_IDS, SeverityClassifier, fit_severity, severity_metrics
 from rubdx.models.splits import split_records
 
 
@@ -66,6 +68,10 @@ def train_baseline(s: TrainSettings) -> str:
     """Fit the baseline ``s.model`` on ``s.data``, log one MLflow run; return the model URI."""
     model_cfg = s.model
     data = Dataset(s.data)
+    missing = [c for c in ("contact_fraction", "blades_in_contact") if c not in data.records.columns]
+    if missing:
+        raise DatasetError(f"{s.data}: records lack {missing} (written by rubdx generate since issue 13); "
+                           "generate the dataset again")
     splits = split_records(data.records, s.val_fraction, s.test_fraction, s.seed)
     clf = classifier_pipeline(model_cfg, s.seed)  # validates the model config before any work
     feats = CasingFeatures(**s.features)
@@ -78,7 +84,11 @@ def train_baseline(s: TrainSettings) -> str:
     F_fit, y_fit = _augmented(feats, frame, splits["train"], F["train"], y["train"], s.noise_copies,
                               s.noise_snr_db, s.seed)
     clf.fit(F_fit, y_fit)
-    pipe = full_pipeline(feats, clf)
+    copies = len(y_fit) // len(y["train"])  # the training rows and their noisy copies, in that order
+    train = splits["train"]
+    model = fit_severity(clf, F_fit, y_fit, np.tile(train["contact_fraction"].to_numpy(), copies),
+                         np.tile(train["blades_in_contact"].to_numpy(), copies), s.seed)
+    pipe = full_pipeline(feats, model)
 
     tracking.start(s.tracking_uri, s.experiment)
     run_name = s.run_name or f"{model_cfg['name']} on {Path(s.data).name}"
@@ -92,6 +102,7 @@ def train_baseline(s: TrainSettings) -> str:
                 tracking.log_evaluation(m, f"{part}_", f"{model_cfg['name']}: {part} split")
                 print(f"{part}: macro-F1 {m['macro_f1']:.4f}  accuracy {m['accuracy']:.4f}  (n={m['n']})")
         _log_importances(clf, F.get("val", F["train"]), y["val"] if "val" in F else y["train"], names, s.seed)
+        _log_severity(model, F["test"], splits["test"])
         mlflow.log_text("\n".join(splits["test"]["record_id"]), "test_record_ids.txt")
         domain = baseline_domain(splits["train"], F["train"], names, data.fs_hz, data.n_samples, healthy_1x)
         if s.level_log_rms is not None:
@@ -162,6 +173,19 @@ def runtime_requirements() -> list[str]:
     from importlib.metadata import version
 
     return [f"{p}=={version(p)}" for p in ("numpy", "scipy", "numba", "pandas", "scikit-learn", "skops")]
+
+
+def _log_severity(model: SeverityClassifier, F: np.ndarray, rows: pd.DataFrame) -> None:
+    """Severity metrics on the test split's rub records (true labels: the regressors' own quality)."""
+    rub = np.isin(rows["label_id"].to_numpy(), RUB_IDS)
+    if rub.sum() < 3:
+        return
+    fraction, blades = model.severity(F[rub])
+    m = severity_metrics(rows["contact_fraction"].to_numpy()[rub], fraction,
+                         rows["blades_in_contact"].to_numpy()[rub], blades)
+    mlflow.log_metrics({f"test_severity_{k}": v for k, v in m.items()})
+    print(f"test severity: contact fraction MAE {m['fraction_mae']:.3f}, rank correlation "
+          f"{m['fraction_spearman']:.3f}; blades within one {m['blades_within_one']:.0%} (n={int(rub.sum())})")
 
 
 def _log_importances(clf, F: np.ndarray, y: np.ndarray, names: list[str], seed: int) -> None:
