@@ -118,7 +118,8 @@ def train_baseline(s: TrainSettings) -> str:
             signature = mlflow.models.infer_signature(example, pipe.predict_proba(example))
             mlflow.sklearn.log_model(pipe, name="model", signature=signature, input_example=example,
                                      serialization_format="skops", skops_trusted_types=trusted_types(pipe),
-                                     metadata=metadata, pip_requirements=runtime_requirements())
+                                     metadata=metadata, pip_requirements=runtime_requirements(),
+                                     pyfunc_predict_fn="predict_proba")  # as the CNN: 4 probabilities
         uri = f"runs:/{run.info.run_id}/model"
     return uri
 

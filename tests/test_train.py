@@ -219,3 +219,28 @@ def test_splits_that_leave_a_class_out_are_refused_before_training(train_dataset
                           "split.test_fraction=0.5", f"hydra.run.dir={tmp_path / 'h'}"],
                          capture_output=True, text=True, timeout=300, cwd=tmp_path)
     assert res.returncode == 2 and "split" in res.stderr, res.stderr
+
+
+def test_a_copied_model_directory_loads_anywhere_and_its_pyfunc_gives_probabilities(logreg_uri, store, train_dataset,
+                                                                                    tmp_path, monkeypatch) -> None:
+    """issue 16: a model directory copied elsewhere loads with predict's loader and with
+    mlflow.pyfunc from a folder without any tracking store, and its pyfunc returns the four class
+    probabilities (as the CNN's does), not class indices."""
+    import shutil
+
+    from rubdx.models.loading import resolve_model_dir
+
+    copy = tmp_path / "copied_model"
+    shutil.copytree(resolve_model_dir(logreg_uri, store), copy)
+    elsewhere = tmp_path / "elsewhere"
+    elsewhere.mkdir()
+    monkeypatch.chdir(elsewhere)
+    model = load_model(str(copy))
+    frame = Dataset(train_dataset).frame(Dataset(train_dataset).records.iloc[:3])
+    p = np.asarray(mlflow.pyfunc.load_model(str(copy)).predict(frame))
+    assert p.shape == (3, len(CLASSES)) and np.allclose(p.sum(axis=1), 1.0)
+    assert np.allclose(p, model.predict_proba(frame))
+    assert not (elsewhere / "mlflow.db").exists()  # nothing looked up, nothing created
+    with pytest.raises(ModelError, match="does not exist"):
+        load_model(logreg_uri)  # runs:/ from a folder without a store: refused, the store named
+    assert not (elsewhere / "mlflow.db").exists()
