@@ -26,6 +26,8 @@ from rubdx.models.loading import LoadedModel
 from rubdx.models.severity import consistent_severity, evidence
 from rubdx.recordings import RecordingMeta, read_meta_recording
 
+WINDOW_COLUMNS = ["file", "record_id", "window", "start_s", "label", *[f"p_{c}" for c in CLASSES],
+                  "est_contact_fraction", "est_blades_in_contact"]
 MIN_REVOLUTIONS = 8  # docs/contract.md: a recording shorter than the training records needs 8 revolutions
 COLUMNS = ["file", "status", "error", "label", *[f"p_{c}" for c in CLASSES], "speed_hz", "speed_source",
            "n_windows", "out_of_domain", "ood_reasons", "est_contact_fraction", "est_blades_in_contact", "evidence",
@@ -188,11 +190,28 @@ def prepare_dataset_rows(root: Path, domain: TrainingDomain, speed: str = "given
     return out
 
 
-def classify(model: LoadedModel, preps: list[Prepared], margins: DomainMargins) -> pd.DataFrame:
+def _window_rows(p: Prepared, proba: np.ndarray, severity: np.ndarray | None, domain: TrainingDomain) -> list[dict]:
+    """One timeline row per window of ``p`` (start time in s of the recording at the model's rate)."""
+    rows = []
+    for w, pr in enumerate(proba):
+        label_id = int(np.argmax(pr))
+        fraction, blades = (np.nan, np.nan) if severity is None else consistent_severity(
+            label_id, severity[w, 0], severity[w, 1], p.n_blades)
+        rows.append({"file": p.file, "record_id": p.record_id, "window": w,
+                     "start_s": w * p.windows.shape[1] / domain.fs_hz, "label": CLASSES[label_id],
+                     **{f"p_{c}": float(v) for c, v in zip(CLASSES, pr)},
+                     "est_contact_fraction": fraction, "est_blades_in_contact": blades})
+    return rows
+
+
+def classify(model: LoadedModel, preps: list[Prepared], margins: DomainMargins,
+             timeline: list | None = None) -> pd.DataFrame:
     """Rows of the predictions table for ``preps`` (in their order): label and probabilities (the
     normalised mean of the windows' log-probabilities), the domain flags, the severity estimates
     (mean over the windows, bounded by the label: ``severity.consistent_severity``) and the
-    evidence (median features over the windows: ``severity.evidence``)."""
+    evidence (median features over the windows: ``severity.evidence``). With a ``timeline`` list,
+    one row per window is appended to it as well (``WINDOW_COLUMNS``: start time, label,
+    probabilities, severity), so a long recording shows a rub's onset and growth."""
     domain = model.domain
     ok = [p for p in preps if p.windows is not None]
     per_file: dict[int, tuple] = {}
@@ -211,6 +230,9 @@ def classify(model: LoadedModel, preps: list[Prepared], margins: DomainMargins) 
             feats = None if features is None else features.iloc[start: start + k].median().to_dict()
             sev = None if severity is None else severity[start: start + k].mean(axis=0)
             per_file[id(p)] = (e / e.sum(), feats, sev)
+            if timeline is not None:
+                timeline.extend(_window_rows(p, proba[start: start + k], None if severity is None
+                                             else severity[start: start + k], domain))
             start += k
     rows = []
     for p in preps:

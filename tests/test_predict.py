@@ -355,3 +355,28 @@ def test_severity_and_evidence_follow_the_label(model_uri, store, other_seed_dat
     assert t["evidence"].str.contains("BPF").all() and t["evidence"].str.contains("rahmonic").all()
     assert consistent_severity(3, 0.2, 2.0, 12) == (0.5 + 1 / 24, 7.0)  # severe: above half, > N/2 blades
     assert consistent_severity(2, 0.9, 11.0, 12) == (0.5, 11.0)
+
+
+def test_a_long_recording_gives_a_timeline_that_switches_at_the_rub_onset(model_uri, store, tmp_path) -> None:
+    """issue 15: 20 s at 35 Hz, healthy for 10 s, then rubbing: windows=true writes one row per
+    window, whose label switches from no contact to a rub within two windows of the onset."""
+    from rubdx.commands.generate import generate
+    from rubdx.commands.predict import windows_path
+
+    d = Dataset(generate(compose("generate", [f"out={tmp_path / 'd'}", "n_per_class=10", "seed=11",
+                                              "speed_hz=35.0", "workers=1"]), log=lambda _: None))
+    normal = d.records[d.records["label"] == "normal"].head(10)
+    rub = d.records[d.records["label"] == "light_rub"].head(10)
+    x = np.concatenate([d.signals(normal).ravel(), d.signals(rub).ravel()]).astype(np.float64)
+    np.save(tmp_path / "long.npy", x)
+    out = tmp_path / "long.csv"
+    assert predict(compose("predict", [f"model={model_uri}", f"input={tmp_path / 'long.npy'}", f"out={out}",
+                                       f"fs_hz={FS}", "speed_hz=35.0", "windows=true",
+                                       f"tracking_uri={store}"])) == 0
+    t = pd.read_csv(windows_path(out))
+    assert len(t) == 20 and np.allclose(t["start_s"], np.arange(20) * 1.0)
+    rubbing = t["label"].isin(["light_rub", "severe_rub"]).to_numpy()
+    first = int(np.argmax(rubbing))
+    assert rubbing.any() and abs(first - 10) <= 2 and rubbing[first:].mean() >= 0.8 and not rubbing[:8].any()
+    assert (t.loc[~rubbing, "est_contact_fraction"] == 0).all()
+    assert pd.read_csv(out)["n_windows"].iloc[0] == 20

@@ -13,6 +13,7 @@ scale: 1.0                  # default raw -> m/s^2 factor
 workers: 2                  # processes reading and preparing files (executor=local) or dask workers of a LocalCluster
 executor: local             # local (process pool) | dask (distributed: dask_address, or a LocalCluster of `workers`)
 dask_address: null          # tcp://host:8786 of a running dask scheduler
+windows: false              # true: also one row per window (start time, label, probabilities, severity) in OUT.windows.EXT
 chunk_files: 256            # files per chunk: memory is bounded by a chunk, not by the input
 speed_margin: 0.05          # a speed this far (relative) outside the training range is out of domain
 level_margin_decades: 0.5   # an RMS level this far outside the training range is out of domain

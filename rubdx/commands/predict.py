@@ -21,8 +21,8 @@ from rubdx.atomic import save_parquet_atomic, save_text_atomic
 from rubdx.classes import CLASSES
 from rubdx.errors import ConfigError, RecordingError
 from rubdx.models.loading import LoadedModel, load_model
-from rubdx.models.predict import (COLUMNS, Defaults, DomainMargins, Prepared, classify, prepare_dataset_rows,
-                                  prepare_file)
+from rubdx.models.predict import (COLUMNS, WINDOW_COLUMNS, Defaults, DomainMargins, Prepared, classify,
+                                  prepare_dataset_rows, prepare_file)
 from rubdx.recordings import meta_for, read_metadata
 
 EXIT_SOME_FAILED = 3
@@ -124,9 +124,10 @@ def predict_with(model: LoadedModel, cfg: dict, inputs: tuple | None = None) -> 
     defaults = Defaults(cfg.get("fs_hz"), cfg.get("speed_hz"), int(cfg["n_blades"]), cfg.get("channel"),
                         float(cfg["scale"]))
     dataset, files, metadata, meta_path = resolve_inputs(cfg) if inputs is None else inputs
+    timeline: list | None = [] if cfg.get("windows") else None
     if dataset is not None:
-        frame = classify(model, prepare_dataset_rows(dataset, domain), limits)
-        return _finish(frame, out)
+        frame = classify(model, prepare_dataset_rows(dataset, domain), limits, timeline)
+        return _finish(frame, out, timeline)
     listed = {f.resolve() for f in files}
     missing = [m for m in metadata.values() if m.file not in listed and not m.file.is_file()]
     frames = []
@@ -143,7 +144,7 @@ def predict_with(model: LoadedModel, cfg: dict, inputs: tuple | None = None) -> 
         with tqdm(total=len(files), unit="file", desc="predict", file=sys.stderr, disable=None, delay=1.0) as bar:
             if pool is None:
                 for chunk in chunks:
-                    frames.append(classify(model, [prepare_file(*a) for a in job(chunk)], limits))
+                    frames.append(classify(model, [prepare_file(*a) for a in job(chunk)], limits, timeline))
                     bar.update(len(chunk))
             else:
                 # the workers read chunk k + 1 while this process classifies chunk k
@@ -152,7 +153,7 @@ def predict_with(model: LoadedModel, cfg: dict, inputs: tuple | None = None) -> 
                     preps = [p for fut in pending for p in fut.result()]
                     if k + 1 < len(chunks):
                         pending = _submit(pool, job(chunks[k + 1]), workers)
-                    frames.append(classify(model, preps, limits))
+                    frames.append(classify(model, preps, limits, timeline))
                     bar.update(len(chunk))
     finally:
         close()
@@ -160,7 +161,7 @@ def predict_with(model: LoadedModel, cfg: dict, inputs: tuple | None = None) -> 
         frames.append(pd.DataFrame([{"file": str(m.file), "status": "error",
                                      "error": "listed in the metadata CSV but the file does not exist",
                                      "n_windows": 0, "out_of_domain": False, "ood_reasons": ""}], columns=COLUMNS))
-    return _finish(pd.concat(frames, ignore_index=True), out)
+    return _finish(pd.concat(frames, ignore_index=True), out, timeline)
 
 
 def _prepare_many(args: list[tuple]) -> list[Prepared]:
@@ -173,7 +174,14 @@ def _submit(pool: cf.ProcessPoolExecutor, args: list[tuple], workers: int) -> li
     return [pool.submit(_prepare_many, args[i: i + step]) for i in range(0, len(args), step)]
 
 
-def _finish(frame: pd.DataFrame, out: Path) -> int:
+def windows_path(out: Path) -> Path:
+    """Where ``windows=true`` writes the per-window timeline: beside ``out``, ``NAME.windows.EXT``."""
+    return out.with_name(f"{out.stem}.windows{out.suffix}")
+
+
+def _finish(frame: pd.DataFrame, out: Path, timeline: list | None = None) -> int:
+    if timeline is not None:
+        _write_table(pd.DataFrame(timeline, columns=WINDOW_COLUMNS), windows_path(out))
     _write_table(frame, out)
     ok = frame["status"] == "ok"
     counts = frame.loc[ok, "label"].value_counts()
