@@ -28,7 +28,6 @@ _spec.loader.exec_module(machines)
 
 RUBDX = [sys.executable, "-m", "rubdx"]
 N_TEST_PER_CLASS = 10
-N_MATCHED_PER_CLASS = 30  # the default is 60; small enough for the suite, large enough for >= 0.9
 
 
 def macro_f1(pred: pd.DataFrame, truth: pd.DataFrame) -> float:
@@ -56,7 +55,7 @@ def adapted(request, work, store):
     healthy, test = machines.make_machine(m, work, n_healthy=5, n_test_per_class=N_TEST_PER_CLASS)
     out = work / f"{m.name}_adapted"
     uri = adapt(compose("adapt", [f"healthy={healthy}", f"meta={healthy / 'meta.csv'}", f"out={out}",
-                                  f"n_per_class={N_MATCHED_PER_CLASS}", f"tracking_uri={store}"]))
+                                  f"tracking_uri={store}"]))  # the defaults: 60 matched records per class
     return m, healthy, test, out, uri
 
 
