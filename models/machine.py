@@ -106,8 +106,8 @@ class MachineProfile:
 
     def to_dict(self) -> dict:
         """The YAML form of ``machine.yaml``: each value with its source beside it."""
-        def entry(key: str, value) -> dict:
-            return {"value": value, "source": self.sources.get(key, "")}
+        def entry(key: str, value, exact: bool = False) -> dict:
+            return {"value": value if exact else _round(value), "source": self.sources.get(key, "")}
 
         return {
             "fs_hz": entry("fs_hz", self.fs_hz),
@@ -115,14 +115,25 @@ class MachineProfile:
             "n_blades": entry("n_blades", self.n_blades),
             "speeds_seen_hz": entry("speeds_seen_hz", list(self.speeds_seen_hz)),
             "speed_range_hz": entry("speed_range_hz", list(self.speed_range_hz)),
-            "healthy_1x": entry("healthy_1x", dict(self.baseline)),
+            "healthy_1x": entry("healthy_1x", dict(self.baseline), exact=True),  # what the model uses
             "level_log10_rms_m_s2": entry("level_log_rms", list(self.level_log_rms)),
             "background_rms_m_s2": entry("background_rms_m_s2", self.background_rms_m_s2),
             "resonances_hz": entry("resonances_hz", list(self.resonances_hz)),
-            "recordings": [{"file": m.name, "speed_hz": m.speed_hz, "amp_1x_m_s2": m.amp_1x_m_s2,
-                            "log10_rms_m_s2": m.log_rms, "excess_kurtosis": m.excess_kurtosis}
+            "recordings": [{"file": m.name, "speed_hz": _round(m.speed_hz), "amp_1x_m_s2": _round(m.amp_1x_m_s2),
+                            "log10_rms_m_s2": _round(m.log_rms), "excess_kurtosis": _round(m.excess_kurtosis)}
                            for m in self.recordings],
         }
+
+
+def _round(value, digits: int = 5):
+    """``value`` (a number, or lists and dicts of them) to ``digits`` significant digits, for reading."""
+    if isinstance(value, float):
+        return float(f"{value:.{digits}g}")
+    if isinstance(value, list):
+        return [_round(v, digits) for v in value]
+    if isinstance(value, dict):
+        return {k: _round(v, digits) for k, v in value.items()}
+    return value
 
 
 def profile(recs: list[HealthyRecording]) -> MachineProfile:

@@ -108,9 +108,11 @@ def matched_presets(prof: MachineProfile, rig: dict, randomize: dict,
     dataset = {"fs_hz": prof.fs_hz, "duration_s": round(prof.duration_s, 6), "n_blades": prof.n_blades,
                "speed_hz": [round(v, 4) for v in prof.speed_range_hz], "randomize": rand}
     notes = [
-        f"transfer fitted to the healthy 1X: shaft stiffness x{fit.stiffness_scale:.3g} of the rig's (first critical "
-        f"x{fit.stiffness_scale ** 0.5:.3g}), sensor gain {k:.3g}, residual {fit.residual_decades:.2f} decades; drawn "
-        f"/{STIFFNESS_SPREAD:g}..x{STIFFNESS_SPREAD:g} and {k / GAIN_SPREAD:.3g}-{k * GAIN_SPREAD:.3g}",
+        f"transfer: the rig model (conf/rig/paper_rig.yaml) fitted to the healthy 1X lines takes a shaft stiffness "
+        f"x{fit.stiffness_scale:.3g} of its own (its first critical x{fit.stiffness_scale ** 0.5:.3g}) and a sensor gain "
+        f"{k:.3g}, residual {fit.residual_decades:.2f} decades: an effective fit of the 1X against speed, not a "
+        f"measurement of this machine's stiffness or sensor; the matched dataset draws the stiffness "
+        f"/{STIFFNESS_SPREAD:g}..x{STIFFNESS_SPREAD:g} and the gain {k / GAIN_SPREAD:.3g}-{k * GAIN_SPREAD:.3g} about it",
         f"rub block half-width {half_width:.3g} deg for {prof.n_blades} blades (below half the pitch, "
         f"{180 / prof.n_blades:.3g} deg)",
         f"background RMS drawn {ref_bg / BACKGROUND_SPREAD:.3g}-{ref_bg * BACKGROUND_SPREAD:.3g} m/s^2 about the healthy recordings'",

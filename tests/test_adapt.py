@@ -161,3 +161,19 @@ def test_a_recording_without_a_speed_that_cannot_be_estimated_is_refused_by_name
     meta = pd.concat([meta, pd.DataFrame([{"file": "noise.npy", "fs_hz": meta.loc[0, "fs_hz"],
                                            "n_blades": meta.loc[0, "n_blades"]}])], ignore_index=True)
     _refused(folder, tmp_path, "noise.npy: no speed given and none could be estimated", meta)
+
+
+def test_a_loud_recording_in_the_healthy_set_is_refused_by_name(adapted, tmp_path) -> None:
+    """A dense rub is loud but not impulsive: 30x the others' RMS is refused as not healthy."""
+    folder, meta = _healthy_copy(adapted, tmp_path)
+    bad = folder / meta.loc[3, "file"]
+    np.save(bad, np.load(bad) * 30.0)
+    _refused(folder, tmp_path, f"louder.*{meta.loc[3, 'file']}", meta)
+
+
+def test_too_few_matched_records_for_the_split_are_refused_before_simulation(adapted, tmp_path) -> None:
+    _, healthy, _, _, _ = adapted
+    with pytest.raises(ConfigError, match="n_per_class=4"):
+        adapt(compose("adapt", [f"healthy={healthy}", f"meta={healthy / 'meta.csv'}", f"out={tmp_path / 'o'}",
+                                "n_per_class=4"]))
+    assert not (tmp_path / "o").exists()

@@ -20,6 +20,7 @@ import time
 from dataclasses import replace
 from pathlib import Path
 
+import numpy as np
 import yaml
 
 from rubdx.atomic import save_text_atomic
@@ -35,6 +36,7 @@ from rubdx.models.train import train_baseline
 from rubdx.recordings import meta_for, read_meta_recording, read_metadata
 
 ADAPT_MODELS = ("logreg", "svm", "rf", "hgb")
+LOUD_DECADES = 1.0  # a healthy recording 10x louder (RMS) than the set's median is not healthy
 MIN_SAMPLES = 4096  # a healthy recording shorter than this cannot resolve its 1X and background
 
 
@@ -96,12 +98,18 @@ def _check_one_machine(recs: list[HealthyRecording], minimum: int) -> None:
             listing = "; ".join(f"{v:g}{unit}: {name}" for v, name in first.items())
             raise ConfigError(f"healthy: the recordings are of more than one machine setting ({attr} {listing}); "
                               "adapt one machine at a time")
-    impulsive = [(r.name, m.excess_kurtosis) for r in recs for m in [measure(r)]
-                 if not m.excess_kurtosis < IMPULSIVE_EXCESS_KURTOSIS]
+    meas = [measure(r) for r in recs]
+    impulsive = [(m.name, m.excess_kurtosis) for m in meas if not m.excess_kurtosis < IMPULSIVE_EXCESS_KURTOSIS]
     if impulsive:
         listing = "; ".join(f"{name} (excess kurtosis {k:.1f})" for name, k in impulsive)
         raise ConfigError(f"healthy: not healthy: impulsive recording(s) {listing}; a healthy casing signal has "
                           f"excess kurtosis below {IMPULSIVE_EXCESS_KURTOSIS:g}. Leave them out of healthy=")
+    median = float(np.median([m.log_rms for m in meas]))
+    loud = [(m.name, 10 ** (m.log_rms - median)) for m in meas if m.log_rms > median + LOUD_DECADES]
+    if loud:
+        listing = "; ".join(f"{name} ({ratio:.0f}x the median RMS)" for name, ratio in loud)
+        raise ConfigError(f"healthy: not healthy: recording(s) far louder than the others, {listing}: a dense "
+                          "rub (many blades touching) is loud without being impulsive. Leave them out of healthy=")
 
 
 def _check(cfg: dict) -> None:
@@ -111,6 +119,13 @@ def _check(cfg: dict) -> None:
     name = (cfg.get("model") or {}).get("name")
     if name not in ADAPT_MODELS:
         raise ConfigError(f"model: one of {ADAPT_MODELS} for adapt, got {name!r} (the CNN: issue 17)")
+    n, split = cfg.get("n_per_class"), cfg.get("split") or {}
+    if not isinstance(n, int) or isinstance(n, bool) or n < 1:
+        raise ConfigError(f"n_per_class: a whole number >= 1, got {n!r}")
+    smallest = min(float(split.get("val_fraction", 0)) or 1.0, float(split.get("test_fraction", 0)) or 1.0)
+    if n * smallest < 1 or n * (1 - float(split.get("val_fraction", 0)) - float(split.get("test_fraction", 0))) < 2:
+        raise ConfigError(f"n_per_class={n}: too few matched records per class for the split {split} "
+                          "(each split needs one record of every class); raise n_per_class")
     search = cfg.get("speed_search_hz")
     if not (isinstance(search, list) and len(search) == 2 and 0 < search[0] < search[1]):
         raise ConfigError(f"speed_search_hz: [low, high] with 0 < low < high, got {search!r}")
