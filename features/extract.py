@@ -12,7 +12,7 @@ for cepstrum and envelope; Lei et al., MSSP 2008 for the time-domain factors.
 """
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import math
 
