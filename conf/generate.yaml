@@ -1,7 +1,7 @@
 # rubdx generate: simulate a labelled DATASET (docs/contract.md layout).
 #   rubdx generate out=DIR n_per_class=N seed=S [workers=W] [dataset=smoke|paper_rig]
 defaults:
-  - rig: paper_rig          # the fixed rig every record starts from (conf/rig)
+  - rig: paper_rig          # the fixed rig every record starts from (conf/rig; override its values as rig.KEY=value)
   - _self_
   - dataset: smoke          # size and randomisation preset (conf/dataset), overrides the keys below
 
@@ -18,9 +18,11 @@ interference_cap_m: 1.0e-4  # largest tip penetration into the block, m: tens of
                             # abradable seal takes (abradable rub tests: Bounazef et al., Wear 2004; Fois et al., Wear 2017);
                             # rub draws are capped at it and a record that exceeds it is redrawn
 
-# record shape (top level, docs/contract.md)
+# record shape (top level, docs/contract.md). The rig preset's own speed_hz and n_blades (its operating point for a
+# single simulation) do not apply to a dataset, nor do rig values drawn per record (randomize, classes, tip errors):
+# rig.KEY= is refused for them, and manifest.json records only the rig values that applied.
 speed_hz: [20.0, 50.0]      # shaft speed range, Hz: sub- and super-critical around the 24.8 Hz critical (Table 2)
-n_blades: 12                # paper Sec. 4.1
+n_blades: 12                # blades of every record (paper Sec. 4.1)
 fs_hz: 20480.0              # output sampling rate, Hz
 duration_s: 1.0             # record length, s
 transient_s: 0.5            # least simulated time discarded before each record, s

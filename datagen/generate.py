@@ -16,6 +16,12 @@ A draw is redrawn (next attempt) when its outcome misses its class, when the sim
 when the bearing unloaded completely at some instant (a rattling ring is a simulator defect, never
 an ``unbalance`` record: docs/contract.md, Classes), or when a blade penetrated the block deeper than
 ``interference_cap_m``.
+
+A dataset takes each record's shaft speed from the top-level ``speed_hz`` and its blade count from
+``n_blades``; the rig preset's own ``speed_hz`` and ``n_blades`` (its operating point for a single
+simulation, ``rig_params``) and the rig values drawn per record (``randomize``, ``classes``, the tip
+errors) do not apply, so ``manifest.json`` does not record them (``unapplied_rig_keys``) and
+``rubdx generate`` refuses a command line that sets one.
 """
 from __future__ import annotations
 
@@ -30,7 +36,7 @@ import numpy as np
 import pandas as pd
 
 import rubdx
-from rubdx.datagen.draw import DrawSpec, RecordDraw, draw_record
+from rubdx.datagen.draw import DrawSpec, Range, RecordDraw, draw_record
 from rubdx.datagen.executor import JobExecutor
 from rubdx.datagen.simulate import DEFAULT_BATCH_SIZE, simulate_rig
 from rubdx import dataset as ds
@@ -40,6 +46,21 @@ from rubdx.errors import ConfigError
 
 # do not change the dataset's bytes
 EXECUTION_KEYS = ("out", "workers", "executor", "dask_address", "batch_size")
+# rig keys a dataset sets otherwise -> where (every key of `randomize` as well: unapplied_rig_keys)
+RIG_SET_ELSEWHERE = {
+    "speed_hz": "every record's speed is drawn from the top-level speed_hz (one value or [low, high])",
+    "n_blades": "every record has the top-level n_blades",
+    "unbalance_grade_mm_s": "it is drawn per class from classes.CLASS.unbalance_grade_mm_s",
+    "blade_clearance_m": "it is drawn per class from classes.CLASS.clearance_scale (times the predicted tip excursion)",
+    "tip_errors_m": "they are drawn per record with std tip_error_std_m",
+    "tip_seed": "the tip errors are drawn from the record's own stream (seed, index, attempt)",
+}
+
+
+def unapplied_rig_keys(cfg: dict) -> dict[str, str]:
+    """``rig`` keys that do not apply to the dataset of ``cfg`` -> what sets them instead."""
+    drawn = {k: f"it is drawn per record from randomize.{k}" for k in cfg.get("randomize") or {}}
+    return {**RIG_SET_ELSEWHERE, **drawn}
 
 
 @dataclass(frozen=True)
@@ -87,28 +108,26 @@ class GenerateSpec:
         if cfg.get("out") in (None, "", "???"):
             raise ConfigError("out: give the output directory, e.g. out=data/smoke")
 
-        def whole(key: str, low: int) -> int:
-            v = cfg.get(key)
+        def whole(key: str, low: int, default=None) -> int:
+            v = cfg.get(key, default)
             if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < low:
                 raise ConfigError(f"{key}: must be a whole number >= {low}, got {v!r}")
             return int(v)
 
-        def positive(key: str) -> float:
-            v = cfg.get(key)
-            if isinstance(v, bool) or not isinstance(v, (int, float)) or not np.isfinite(v) or v <= 0:
-                raise ConfigError(f"{key}: must be a finite number > 0, got {v!r}")
+        def number(key: str, low: float, what: str, default=None, strict: bool = False) -> float:
+            v = cfg.get(key, default)
+            if (isinstance(v, bool) or not isinstance(v, (int, float)) or not np.isfinite(v)
+                    or not (v > low if strict else v >= low)):
+                raise ConfigError(f"{key}: must be a finite number {what}, got {v!r}")
             return float(v)
 
-        seed = whole("seed", 0)
-        n_per_class = whole("n_per_class", 1)
-        workers = whole("workers", 1)
-        records_per_part = whole("records_per_part", 1)
-        max_attempts = whole("max_attempts", 1)
-        oversample = whole("oversample", 1)
-        fs_hz, duration_s = positive("fs_hz"), positive("duration_s")
-        transient = cfg.get("transient_s")
-        if isinstance(transient, bool) or not isinstance(transient, (int, float)) or not transient >= 0:
-            raise ConfigError(f"transient_s: must be a number >= 0, got {transient!r}")
+        seed, n_per_class, workers = whole("seed", 0), whole("n_per_class", 1), whole("workers", 1)
+        records_per_part, max_attempts = whole("records_per_part", 1), whole("max_attempts", 1)
+        oversample, batch_size = whole("oversample", 1), whole("batch_size", 1, DEFAULT_BATCH_SIZE)
+        fs_hz, duration_s = number("fs_hz", 0, "> 0", strict=True), number("duration_s", 0, "> 0", strict=True)
+        transient = number("transient_s", 0, ">= 0")
+        n_tau = number("transient_time_constants", 0, ">= 0", 5.0)
+        max_tr = number("max_transient_s", transient, ">= transient_s", 4.0)
         executor = cfg.get("executor")
         if executor not in ("local", "dask"):
             raise ConfigError(f"executor: local or dask, got {executor!r}")
@@ -116,23 +135,16 @@ class GenerateSpec:
             raise ConfigError("dask_address: only used with executor=dask")
         if duration_s * fs_hz < 64:
             raise ConfigError(f"duration_s: {duration_s} s at {fs_hz} Hz is under 64 samples")
-        draw = DrawSpec.from_config(cfg.get("rig") or {}, cfg.get("speed_hz"), cfg.get("n_blades"),
-                                    cfg.get("randomize") or {}, cfg.get("classes") or {},
-                                    cfg.get("interference_cap_m", 1.0e-4))
-        n_tau = cfg.get("transient_time_constants", 5.0)
-        if isinstance(n_tau, bool) or not isinstance(n_tau, (int, float)) or not n_tau >= 0:
-            raise ConfigError(f"transient_time_constants: must be a number >= 0, got {n_tau!r}")
-        max_tr = cfg.get("max_transient_s", 4.0)
-        if isinstance(max_tr, bool) or not isinstance(max_tr, (int, float)) or not max_tr >= transient:
-            raise ConfigError(f"max_transient_s: must be a number >= transient_s, got {max_tr!r}")
-        batch_size = cfg.get("batch_size", DEFAULT_BATCH_SIZE)
-        if isinstance(batch_size, bool) or not isinstance(batch_size, (int, np.integer)) or batch_size < 1:
-            raise ConfigError(f"batch_size: must be a whole number >= 1, got {batch_size!r}")
+        rig = dict(cfg.get("rig") or {})
+        if rig.get("speed_hz") is None:  # a rig without an operating point: any valid one checks it
+            rig["speed_hz"] = Range.parse("speed_hz", cfg.get("speed_hz")).low
+        draw = DrawSpec.from_config(rig, cfg.get("speed_hz"), cfg.get("n_blades"), cfg.get("randomize") or {},
+                                    cfg.get("classes") or {}, cfg.get("interference_cap_m", 1.0e-4))
         content = {k: v for k, v in cfg.items() if k not in EXECUTION_KEYS and k != "hydra"}
-        return GenerateSpec(Path(cfg["out"]), seed, n_per_class, workers, executor,
-                            cfg.get("dask_address"), records_per_part, max_attempts, fs_hz, duration_s,
-                            float(transient), oversample, draw, content, float(n_tau), float(max_tr),
-                            int(batch_size))
+        content["rig"] = {k: v for k, v in (cfg.get("rig") or {}).items() if k not in unapplied_rig_keys(cfg)}
+        return GenerateSpec(Path(cfg["out"]), seed, n_per_class, workers, executor, cfg.get("dask_address"),
+                            records_per_part, max_attempts, fs_hz, duration_s, transient, oversample, draw,
+                            content, n_tau, max_tr, batch_size)
 
 
 def _record_row(d: RecordDraw, spec: GenerateSpec, part: int, row: int, label: str,

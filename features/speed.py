@@ -16,6 +16,19 @@ and there a comb also fits sub-harmonics of the shaft. Its real cepstrum, though
 shaft period (paper Fig. 16): when a cepstral peak in [1/high, 1/low] stands CEPS_Z_MIN standard
 deviations above the cepstral floor, and the comb scores a candidate within +-CEPS_BAND of 1/peak
 at least CEPS_SCORE_SHARE of its own best, that candidate is taken.
+
+How far a recording's estimated speed can be trusted (``record_speed_confidence``, the
+``speed_confidence`` column of ``rubdx predict``): each window is cut into three half-length
+segments (first, middle, last half) and the speed estimated again on each, independently; the
+confidence is the share of these segments whose estimate rests on evidence and lands within
+SPEED_AGREEMENT of the recording's speed (a clear line on the mains fundamental is no evidence
+there: it is the mains pick-up whatever the shaft does). 1 when every segment finds the same
+speed, 0 when none does. A speed read off a real line of the shaft holds in every half of the record; one the comb
+fitted to noise, to a rub's fractional orders or to a notched 1X wanders from half to half
+(measured on 100 records of the default dataset: 91 at 1, 4 at 2/3, 4 weak-1X healthy ones at
+1/3 although right; with their 1X notched out, 48 of the 52 estimates more than 1 % off fall
+below 2/3; white noise gives 0). Below SPEED_CONFIDENCE_MIN the prediction's row is flagged out
+of domain.
 """
 from __future__ import annotations
 
@@ -34,6 +47,9 @@ MAINS_HZ = (50.0, 60.0)  # grid frequencies (IEC 60038)
 MAINS_TOLERANCE_HZ = 0.5  # grids hold their frequency within +-0.2 Hz (EN 50160: 50 Hz +-1 % for 99.5 % of a year)
 CONFIDENT_1X = 8.0  # ... or when its 1X stands 8x (18 dB) over the floor (noise: below 5x, tests/test_features.py)
 CEPS_SCORE_SHARE = 0.7  # ... and its comb score is at least this share of the comb's best
+SPEED_AGREEMENT = 0.01  # a segment confirms a speed within +-1 % (a TSA 2 % off smears a rub: tests/test_features.py)
+SPEED_CONFIDENCE_MIN = 0.6  # fewer than 2 of a window's 3 half-length segments confirming it: flagged
+CHUNK_ROWS = 64  # segments cross-checked at once (the comb's scores: ~60 MB)
 
 
 def mains_bins(n_bins: int, df: float) -> np.ndarray:
@@ -58,6 +74,14 @@ def estimate_speed_hz(signals: np.ndarray, fs_hz: float, low_hz: float = 15.0, h
     agreeing with the comb; without either, the comb's best guess in noise is no speed. The 1X
     threshold is CONFIDENT_1X, not THRESHOLD: in white noise the largest of three bins reaches 2-5x
     the running median at some candidate (measured on 400 noise records: tests/test_features.py)."""
+    speed, clear_1x, take = _comb_estimate(signals, fs_hz, low_hz, high_hz, max_hz, step_hz, floor_bins)
+    return (speed, clear_1x | take) if return_confidence else speed
+
+
+def _comb_estimate(signals: np.ndarray, fs_hz: float, low_hz: float, high_hz: float, max_hz: float,
+                   step_hz: float, floor_bins: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``estimate_speed_hz``'s speeds and its two kinds of evidence per row: a clear 1X line at the
+    estimate (CONFIDENT_1X), and the cepstral shaft period agreeing with the comb."""
     x = np.ascontiguousarray(signals, dtype=np.float32)
     if x.ndim == 1:
         x = x[None]
@@ -102,7 +126,7 @@ def estimate_speed_hz(signals: np.ndarray, fs_hz: float, low_hz: float = 15.0, h
     mean_h = np.where(weight > 0, est / np.maximum(weight, tiny), best)
     speed = np.where(strong_1x, f1, mean_h)
     clear_1x = np.isfinite(a1) & (a1 > CONFIDENT_1X * floor1)
-    return (speed, clear_1x | take) if return_confidence else speed
+    return speed, clear_1x, take
 
 
 def _cepstral_shaft_hz(X: np.ndarray, fs_hz: float, low_hz: float, high_hz: float) -> np.ndarray:
@@ -129,3 +153,30 @@ def estimate_record_speed(windows: np.ndarray, fs_hz: float, search_hz: tuple[fl
         return None
     est = est[np.isfinite(est) & confident]
     return float(np.median(est)) if est.size else None
+
+
+def record_speed_confidence(windows: np.ndarray, fs_hz: float, search_hz: tuple[float, float],
+                            speed_hz: float | None) -> float:
+    """How far ``speed_hz``, a recording's estimated speed (``estimate_record_speed`` over its
+    ``windows``, rows in m/s^2 at ``fs_hz``), can be trusted, in [0, 1]: the share of the windows'
+    half-length segments (first, middle and last half of each) whose own estimate in ``search_hz``
+    is confident and within SPEED_AGREEMENT of it (module docstring). 0 when no speed was found;
+    NaN when the halves are too short to resolve ``search_hz`` (nothing to cross-check with)."""
+    if speed_hz is None or not np.isfinite(speed_hz):
+        return 0.0
+    x = np.atleast_2d(np.asarray(windows, dtype=np.float32))
+    h = x.shape[1] // 2
+    segments = np.concatenate([x[:, :h], x[:, h // 2: h // 2 + h], x[:, x.shape[1] - h:]])
+    try:  # in chunks of CHUNK_ROWS: the comb's score is (rows x candidates x harmonics)
+        parts = [_comb_estimate(segments[i: i + CHUNK_ROWS], fs_hz, search_hz[0], search_hz[1], 400.0, 0.01, 41)
+                 for i in range(0, len(segments), CHUNK_ROWS)]
+    except ValueError:  # too short to resolve the range
+        return float("nan")
+    est, clear_1x, take = (np.concatenate(a) for a in zip(*parts))
+    # a clear "1X" on the mains fundamental is the mains pick-up itself: only the cepstrum counts there
+    on_mains = np.zeros(est.shape, dtype=bool)
+    for mains in MAINS_HZ:
+        on_mains |= np.abs(est - mains) <= max(MAINS_TOLERANCE_HZ, SPEED_AGREEMENT * mains)
+    confident = take | (clear_1x & ~on_mains)
+    agree = confident & np.isfinite(est) & (np.abs(est - speed_hz) <= SPEED_AGREEMENT * speed_hz)
+    return float(agree.mean())

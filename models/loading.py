@@ -1,7 +1,10 @@
 """Load a trained rubdx model from an MLflow URI or a local path, with its rubdx metadata."""
 from __future__ import annotations
 
+import importlib
 import os
+import sqlite3
+import sys
 from dataclasses import dataclass
 from pathlib import Path
 from urllib.parse import urlparse
@@ -18,6 +21,10 @@ from rubdx.models.domain import TrainingDomain
 # rubdx.features / rubdx.models, so a format-2 model's pickled type names no longer resolve;
 # 4: CasingFeatures' level and baseline, the domain's min_samples)
 MODEL_FORMAT = 4
+DEFAULT_STORE = "mlflow.db"  # SQLite store in the directory rubdx starts in (docs/contract.md)
+# rubdx's own types in a baseline's pipeline; with scikit-learn's classes the only ones trusted
+RUBDX_TYPES = frozenset({"rubdx.features.transformer.CasingFeatures", "rubdx.models.severity.SeverityClassifier"})
+SMALL_BATCH = 1000  # rows below which the baselines predict on one OpenMP thread
 
 
 @dataclass
@@ -34,7 +41,12 @@ class LoadedModel:
 
     def predict_proba(self, frame: pd.DataFrame) -> np.ndarray:
         """(n, 4) probabilities in CLASSES order for a CasingFeatures-style frame."""
-        return np.asarray(self.estimator.predict_proba(frame), dtype=float)
+        steps = getattr(self.estimator, "steps", None)
+        if not steps:
+            return np.asarray(self.estimator.predict_proba(frame), dtype=float)
+        F = self.estimator[:-1].transform(frame)  # the features (numba's threads) ...
+        with _threads_for(self.kind, len(frame)):  # ... then the classifier (OpenMP's)
+            return np.asarray(steps[-1][1].predict_proba(F), dtype=float)
 
     def predict_explained(self, frame: pd.DataFrame) -> tuple[np.ndarray, pd.DataFrame | None, np.ndarray | None]:
         """(probabilities, the features the model read as a named frame, raw severity estimates
@@ -45,9 +57,40 @@ class LoadedModel:
             return self.predict_proba(frame), None, None
         features, model = steps[0][1], steps[-1][1]
         F = features.transform(frame)
-        proba = np.asarray(model.predict_proba(F), dtype=float)
-        severity = np.column_stack(model.severity(F))
+        with _threads_for(self.kind, len(frame)):
+            proba = np.asarray(model.predict_proba(F), dtype=float)
+            severity = np.column_stack(model.severity(F))
         return proba, pd.DataFrame(F, columns=list(features.get_feature_names_out())), severity
+
+
+@dataclass
+class CNNModel:
+    """The CNN's estimator: its ``cnn_inference.CNNPredictor``."""
+
+    predictor: object
+
+    def predict_proba(self, frame: pd.DataFrame) -> np.ndarray:
+        return self.predictor.predict_proba(frame)
+
+
+def _threads_for(kind: str, n_rows: int):
+    """One OpenMP thread for a small batch of a baseline: a gradient-boosted model enters one
+    parallel region per tree (1600 for hgb), and waking the threads for each costs more than the
+    trees themselves (measured: 7.8 s against 0.03 s for one recording on a busy 2-core machine)."""
+    from contextlib import nullcontext
+
+    if kind != "sklearn" or n_rows >= SMALL_BATCH:
+        return nullcontext()
+    from threadpoolctl import threadpool_limits
+
+    return threadpool_limits(1, user_api="openmp")
+
+
+def tracking_uri(configured: str | None) -> str:
+    """``configured`` or the default SQLite store ``./mlflow.db`` of the current directory."""
+    if configured:
+        return str(configured)
+    return f"sqlite:///{(Path.cwd() / DEFAULT_STORE).resolve()}"
 
 
 def resolve_model_dir(uri: str, tracking: str | None = None) -> Path:
@@ -56,9 +99,9 @@ def resolve_model_dir(uri: str, tracking: str | None = None) -> Path:
     A local path is used as it is, without any tracking store, so a model directory copied to
     another folder or machine loads there. ``runs:/`` and ``models:/`` URIs are looked up in the
     tracking store (``tracking``, default ``./mlflow.db``); a SQLite store that does not exist is
-    refused, never created. A store whose artifacts are local files is read in place."""
-    from rubdx.models.tracking import tracking_uri
-
+    refused, never created. A store whose artifacts are local files is read in place: a SQLite
+    store is read directly (read-only) for the run's or model version's location, without
+    starting MLflow; anything else is asked of MLflow."""
     if not uri.startswith(("runs:/", "models:/")):
         path = Path(uri)
         if not (path / "MLmodel").is_file():
@@ -71,6 +114,11 @@ def resolve_model_dir(uri: str, tracking: str | None = None) -> Path:
                          "mlflow.db in the directory rubdx starts in); run from the folder that holds the "
                          "mlflow.db that logged the model, or give tracking_uri=sqlite:////path/to/mlflow.db "
                          "or tracking_uri=http://host:port, or model=<the model's local directory>")
+    if store.startswith("sqlite:///"):
+        for location in _sqlite_sources(Path(store[len("sqlite:///"):]), uri):
+            local = _local_dir(location)
+            if local is not None:
+                return local
     import mlflow
 
     os.environ.setdefault("MLFLOW_ENABLE_ARTIFACTS_PROGRESS_BAR", "false")  # no bars for a local copy
@@ -86,14 +134,119 @@ def resolve_model_dir(uri: str, tracking: str | None = None) -> Path:
     return Path(url2pathname(urlparse(location).path))
 
 
+def _local_dir(location: str | None) -> Path | None:
+    """The local model directory at ``location`` (file:// URI or path), None if it is not one."""
+    if not location or ("://" in location and not location.startswith("file://")):
+        return None
+    path = Path(url2pathname(urlparse(location).path)) if location.startswith("file://") else Path(location)
+    return path if (path / "MLmodel").is_file() else None
+
+
+def _sqlite_sources(db: Path, uri: str, depth: int = 0) -> list[str]:
+    """Where ``uri`` (runs:/ID/PATH, models:/NAME/VERSION, models:/NAME@ALIAS) may lie, read from
+    MLflow's SQLite tables in read-only mode: a run's artifacts at PATH, then its logged models
+    named PATH (MLflow 3 logs a model there unless it is logged as run artifacts, as rubdx does
+    since issue 16), or a model version's source. Empty when the tables do not say: MLflow then
+    looks the URI up and names what fails."""
+    try:
+        con = sqlite3.connect(f"{db.resolve().as_uri()}?mode=ro", uri=True)
+    except sqlite3.Error:
+        return []
+    try:
+        if uri.startswith("runs:/"):
+            run_id, _, sub = uri[len("runs:/"):].partition("/")
+            row = con.execute("SELECT artifact_uri FROM runs WHERE run_uuid = ?", (run_id,)).fetchone()
+            found = [f"{row[0].rstrip('/')}/{sub}"] if row and row[0] else []
+            try:  # the table of MLflow 3's logged models
+                found += [r[0] for r in con.execute(
+                    "SELECT artifact_location FROM logged_models WHERE source_run_id = ? AND name = ? AND "
+                    "lifecycle_stage = 'active' ORDER BY creation_timestamp_ms DESC", (run_id, sub))]
+            except sqlite3.Error:
+                pass
+            return found
+        rest = uri[len("models:/"):]
+        if "@" in rest:
+            name, alias = rest.rsplit("@", 1)
+            row = con.execute("SELECT version FROM registered_model_aliases WHERE name = ? AND alias = ?",
+                              (name, alias)).fetchone()
+            version = str(row[0]) if row else None
+        else:
+            name, _, version = rest.partition("/")
+        if not version or not version.isdigit():
+            return []
+        row = con.execute("SELECT source FROM model_versions WHERE name = ? AND version = ? AND "
+                          "current_stage != 'Deleted_Internal'", (name, int(version))).fetchone()
+        source = row[0] if row else None
+        if source and source.startswith("models:/m-"):  # a version of a logged model
+            row = con.execute("SELECT artifact_location FROM logged_models WHERE model_id = ?",
+                              (source[len("models:/"):],)).fetchone()
+            source = row[0] if row else None
+    except sqlite3.Error:
+        return []
+    finally:
+        con.close()
+    if source and source.startswith("runs:/") and depth == 0:
+        return _sqlite_sources(db, source, 1)
+    return [source] if source else []
+
+
+def _skops_io():
+    """``skops.io``, imported without building its default list of trusted types from every
+    scikit-learn estimator (``sklearn.utils.all_estimators`` imports all of scikit-learn, torch
+    with it: 4.4 s). Its default list then lacks scikit-learn's estimators, which only makes it
+    stricter: ``load_pipeline`` names each type it trusts."""
+    if "skops.io" in sys.modules:
+        return sys.modules["skops.io"]
+    import sklearn.utils
+
+    every = sklearn.utils.all_estimators
+    sklearn.utils.all_estimators = lambda *args, **kwargs: []
+    try:
+        import skops.io
+    finally:
+        sklearn.utils.all_estimators = every
+    return skops.io
+
+
+def _trusted(name: str) -> bool:
+    """rubdx's own pipeline types and scikit-learn's classes (never a function: a function could
+    be handed attacker-chosen arguments)."""
+    if name in RUBDX_TYPES:
+        return True
+    module, _, attr = name.rpartition(".")
+    if module != "sklearn" and not module.startswith("sklearn."):
+        return False
+    try:
+        return isinstance(getattr(importlib.import_module(module), attr, None), type)
+    except ImportError:
+        return False
+
+
+def load_pipeline(path: Path, uri: str):
+    """A baseline's pipeline from its skops file, refusing any type besides skops' defaults
+    (builtins, numpy) and ``_trusted``'s; nothing is unpickled."""
+    sio = _skops_io()
+    untrusted = sio.get_untrusted_types(file=path)
+    refused = [t for t in untrusted if not _trusted(t)]
+    if refused:
+        raise ModelError(f"model {uri!r}: its pipeline holds types rubdx does not load: {refused[:5]}")
+    return sio.load(path, trusted=untrusted)
+
+
+def _artifact(model_dir: Path, flavors: dict, key: str) -> Path:
+    return model_dir / flavors["python_function"]["artifacts"][key]["path"]
+
+
 def load_model(uri: str, tracking: str | None = None) -> LoadedModel:
     """Load a rubdx model from ``uri`` (runs:/, models:/ or a local model directory), after
-    checking its rubdx format and class order (before anything is unpickled or imported)."""
-    from mlflow.models import Model
+    checking its rubdx format and class order (before anything is deserialised or imported).
+    The model's files are read directly (the MLmodel file as YAML), not through MLflow's loaders."""
+    import yaml
 
     path = resolve_model_dir(uri, tracking)
     try:
-        meta = dict(Model.load(str(path)).metadata or {})
+        mlmodel = yaml.safe_load((path / "MLmodel").read_text())
+        meta, flavors = dict(mlmodel.get("metadata") or {}), dict(mlmodel["flavors"])
     except Exception as exc:
         raise ModelError(f"model {uri!r}: unreadable MLmodel ({type(exc).__name__}: {str(exc)[:200]})") from None
     fmt = meta.get("rubdx_model_format")
@@ -103,15 +256,22 @@ def load_model(uri: str, tracking: str | None = None) -> LoadedModel:
     if list(meta.get("classes", [])) != list(CLASSES):
         raise ModelError(f"model {uri!r}: class order {meta.get('classes')} differs from {list(CLASSES)}")
     kind = meta.get("kind")
-    if kind == "sklearn":
-        import mlflow.sklearn
+    try:
+        if kind == "sklearn":
+            # logged as rubdx's pyfunc (artifact "pipeline"), or before issue 16 with MLflow's sklearn flavor
+            sk = flavors.get("sklearn")
+            if sk is not None and sk.get("serialization_format") != "skops":
+                raise ModelError(f"model {uri!r}: a {sk.get('serialization_format')} file; rubdx loads skops only")
+            est = load_pipeline(_artifact(path, flavors, "pipeline") if sk is None else path / sk["pickled_model"], uri)
+        elif kind == "torch":
+            import json
 
-        est = mlflow.sklearn.load_model(str(path))
-    elif kind == "torch":
-        import mlflow.pyfunc
+            from rubdx.models.cnn_inference import CNNPredictor
 
-        # a pyfunc from code (rubdx/models/cnn_pyfunc.py): weights read with torch.load(weights_only=True)
-        est = mlflow.pyfunc.load_model(str(path)).unwrap_python_model()
-    else:
-        raise ModelError(f"model {uri!r}: unknown kind {kind!r}")
+            spec = json.loads(_artifact(path, flavors, "spec").read_text())
+            est = CNNModel(CNNPredictor.load(_artifact(path, flavors, "weights"), spec))  # torch.load(weights_only=True)
+        else:
+            raise ModelError(f"model {uri!r}: unknown kind {kind!r}")
+    except (KeyError, TypeError, OSError) as exc:
+        raise ModelError(f"model {uri!r}: its files do not match its MLmodel ({type(exc).__name__}: {exc})") from None
     return LoadedModel(uri, kind, meta, est)

@@ -2,6 +2,8 @@
 from __future__ import annotations
 
 import json
+import shutil
+import tempfile
 import warnings
 from contextlib import contextmanager
 from pathlib import Path
@@ -9,17 +11,15 @@ from typing import Iterator
 
 import mlflow
 import numpy as np
+import pandas as pd
 
 from rubdx.dataset import Dataset
+from rubdx.models.loading import DEFAULT_STORE, tracking_uri  # noqa: F401  (the one definition: loading.py)
 
-DEFAULT_STORE = "mlflow.db"  # SQLite store in the directory rubdx starts in (docs/contract.md)
-
-
-def tracking_uri(configured: str | None) -> str:
-    """``configured`` or the default SQLite store ``./mlflow.db`` of the current directory."""
-    if configured:
-        return str(configured)
-    return f"sqlite:///{(Path.cwd() / DEFAULT_STORE).resolve()}"
+# the distributions a logged model's code imports (besides the standard library), pinned to the
+# versions that trained it; the CNN adds torch
+RUNTIME = ("numpy", "scipy", "numba", "pandas", "scikit-learn", "skops", "threadpoolctl", "pyyaml", "mlflow")
+STAGES = ("datagen", "features", "models")  # rubdx's subpackages that travel with a model (not commands, report)
 
 
 def start(configured_uri: str | None, experiment: str) -> None:
@@ -107,3 +107,53 @@ def log_importances(names: list[str], values: np.ndarray, label: str) -> None:
     fig.tight_layout()
     mlflow.log_figure(fig, "feature_importances.png")
     plt.close(fig)
+
+
+def requirements(torch: bool = False) -> list[str]:
+    """The model's pip requirements (``RUNTIME``, and torch for the CNN), pinned to this process's
+    versions and given, so MLflow does not infer them by re-loading the model in a subprocess.
+    rubdx itself is not one: its code travels in the model's ``code`` directory."""
+    from importlib.metadata import version
+
+    names = RUNTIME + (("torch",) if torch else ())
+    return [f"{p}=={version(p).split('+')[0]}" for p in names]
+
+
+def _stage_code(dest: Path) -> Path:
+    """A copy of the running rubdx package (its ``.py`` files: the ground, ``STAGES``) at ``dest/rubdx``,
+    laid out as it is imported (``rubdx.models`` in ``rubdx/models``), for a model's ``code_paths``."""
+    import importlib
+
+    import rubdx
+
+    root = dest / "rubdx"
+    root.mkdir(parents=True)
+    for f in Path(rubdx.__file__).parent.glob("*.py"):
+        shutil.copy2(f, root / f.name)
+    for stage in STAGES:
+        src = Path(importlib.import_module(f"rubdx.{stage}").__file__).parent
+        shutil.copytree(src, root / stage, ignore=shutil.ignore_patterns("__pycache__", "*.pyc"))
+    return root
+
+
+def log_model(artifacts: dict[str, str], example: pd.DataFrame, metadata: dict, pip_requirements: list[str]) -> None:
+    """Log rubdx's pyfunc (``rubdx.models.pyfunc``, from code) with ``artifacts`` (key -> local
+    file), the rubdx code and one input row, as the active run's artifacts at ``model``: so
+    ``runs:/ID/model`` is the run's own folder and ``mlflow.register_model`` registers it as it is."""
+    import os
+
+    from rubdx.models import pyfunc
+
+    os.environ.setdefault("MLFLOW_ENABLE_ARTIFACTS_PROGRESS_BAR", "false")  # its check of the example: a local copy
+    tmp = Path(tempfile.mkdtemp(prefix="rubdx-model-"))
+    try:
+        row = example.iloc[:1][list(pyfunc.INPUT_COLUMNS)].reset_index(drop=True)
+        row["signal"] = [np.asarray(v, dtype=np.float64) for v in row["signal"]]
+        row = row.astype({"fs_hz": float, "speed_hz": float, "n_blades": float})
+        with quiet_mlflow():
+            mlflow.pyfunc.save_model(str(tmp / "model"), python_model=str(Path(pyfunc.__file__)), artifacts=artifacts,
+                                     signature=pyfunc.model_signature(), input_example=row, metadata=metadata,
+                                     pip_requirements=pip_requirements, code_paths=[str(_stage_code(tmp / "src"))])
+        mlflow.log_artifacts(str(tmp / "model"), "model")
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)

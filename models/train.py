@@ -17,7 +17,7 @@ from rubdx.dataset import Dataset
 from rubdx.errors import DatasetError
 from rubdx.features.transformer import CasingFeatures
 from rubdx.models import tracking
-from rubdx.models.baselines import classifier_pipeline, full_pipeline, trusted_types
+from rubdx.models.baselines import classifier_pipeline, full_pipeline
 from rubdx.models.domain import TrainingDomain
 from rubdx.models.loading import MODEL_FORMAT, LoadedModel
 from rubdx.models.metrics import classification_metrics
@@ -112,14 +112,7 @@ def train_baseline(s: TrainSettings) -> str:
         metadata = {"rubdx_model_format": MODEL_FORMAT, "kind": "sklearn", "classes": list(CLASSES),
                     "model": model_cfg["name"], "feature_settings": dict(s.features), "domain": domain.to_dict(),
                     **s.extra_metadata}
-        example = data.frame(splits["train"].iloc[:1])  # what predict hands the model: no healthy_1x column
-        example["signal"] = [np.asarray(v, dtype=np.float64) for v in example["signal"]]
-        with tracking.quiet_mlflow():
-            signature = mlflow.models.infer_signature(example, pipe.predict_proba(example))
-            mlflow.sklearn.log_model(pipe, name="model", signature=signature, input_example=example,
-                                     serialization_format="skops", skops_trusted_types=trusted_types(pipe),
-                                     metadata=metadata, pip_requirements=runtime_requirements(),
-                                     pyfunc_predict_fn="predict_proba")  # as the CNN: 4 probabilities
+        _log_pipeline(pipe, data.frame(splits["train"].iloc[:1]), metadata)  # what predict hands the model
         uri = f"runs:/{run.info.run_id}/model"
     return uri
 
@@ -168,12 +161,17 @@ def _augmented(feats: CasingFeatures, frame, rows: pd.DataFrame, F: np.ndarray, 
     return np.vstack(out_F), np.concatenate(out_y)
 
 
-def runtime_requirements() -> list[str]:
-    """The packages a logged baseline needs, pinned to the versions that trained it (given, so
-    MLflow does not infer them by re-loading the model in a subprocess)."""
-    from importlib.metadata import version
+def _log_pipeline(pipe, example: pd.DataFrame, metadata: dict) -> None:
+    """The fitted pipeline as a skops file (``loading.load_pipeline`` decides which of its types
+    it trusts) inside rubdx's pyfunc (``tracking.log_model``)."""
+    import tempfile
 
-    return [f"{p}=={version(p)}" for p in ("numpy", "scipy", "numba", "pandas", "scikit-learn", "skops")]
+    import skops.io as sio
+
+    with tempfile.TemporaryDirectory(prefix="rubdx-pipeline-") as tmp:
+        file = Path(tmp) / "pipeline.skops"
+        sio.dump(pipe, file)
+        tracking.log_model({"pipeline": str(file)}, example, metadata, tracking.requirements())
 
 
 def _log_severity(model: SeverityClassifier, F: np.ndarray, rows: pd.DataFrame) -> None:

@@ -142,6 +142,11 @@ def test_sigkill_then_resume_equals_an_uninterrupted_run(tmp_path: Path) -> None
     ("+randomize.blade_count=[1,2]", "randomize.blade_count"),
     ("classes.unbalance.unbalance_grade_mm_s=[3,40]", "classes.unbalance.unbalance_grade_mm_s"),
     ("n_per_class=0", "n_per_class"),
+    # a rig value that cannot apply to a dataset is refused, naming the key that does
+    ("rig.speed_hz=40", "rig.speed_hz: does not apply to a dataset: "),
+    ("rig.n_blades=9", "give n_blades=9"),
+    ("rig.friction_coefficient=0.2", "give randomize.friction_coefficient=0.2"),
+    ("rig.unbalance_grade_mm_s=10", "rig.unbalance_grade_mm_s: does not apply to a dataset"),
 ])
 def test_bad_configs_fail_before_any_simulation(tmp_path: Path, override: str, message: str) -> None:
     out = tmp_path / "bad"
@@ -173,3 +178,18 @@ def test_multirun_sweep_writes_one_dataset_per_value(tmp_path: Path) -> None:
         rec = pd.read_parquet(tmp_path / f"blades_{n}" / "records.parquet")
         assert (rec["n_blades"] == n).all() and len(rec) == 4
         assert (rec["n_passes"] == n * np.floor(rec["speed_hz"] * 0.25 + 1e-9)).all()
+
+
+def test_the_manifest_records_only_the_rig_values_that_applied(reference: Path, tmp_path: Path) -> None:
+    """issue 16, item 11: a dataset takes speed_hz and n_blades from the top level; the rig preset's
+    own (and the rig values drawn per record) are not in manifest.json, and a rig without them
+    makes the same dataset, byte for byte, with the same config hash."""
+    manifest = json.loads((reference / "manifest.json").read_text())
+    rig, cfg = manifest["config"]["rig"], manifest["config"]
+    assert cfg["speed_hz"] == [20.0, 50.0] and cfg["n_blades"] == 12
+    for key in ("speed_hz", "n_blades", "unbalance_grade_mm_s", "blade_clearance_m", "tip_seed", *cfg["randomize"]):
+        assert key not in rig, key
+    assert rig["disk_mass_kg"] == 6.0 and rig["casing_mass_kg"] == 2.0  # what applied is kept
+    bare = _gen(tmp_path / "bare", "~rig.speed_hz", "~rig.n_blades")
+    assert _dataset_bytes(bare) == _dataset_bytes(reference)
+    assert json.loads((bare / "manifest.json").read_text())["config_sha256"] == manifest["config_sha256"]

@@ -380,3 +380,86 @@ def test_a_long_recording_gives_a_timeline_that_switches_at_the_rub_onset(model_
     assert rubbing.any() and abs(first - 10) <= 2 and rubbing[first:].mean() >= 0.8 and not rubbing[:8].any()
     assert (t.loc[~rubbing, "est_contact_fraction"] == 0).all()
     assert pd.read_csv(out)["n_windows"].iloc[0] == 20
+
+
+def test_an_estimated_speed_reports_its_confidence_and_a_doubtful_one_is_flagged(model_uri, store,
+                                                                                 other_seed_dataset, tmp_path) -> None:
+    """issue 16, item 9: a rub record's speed estimated right holds in every half of the record
+    (confidence 1); the same record with its 1X notched out is estimated off and its halves
+    disagree (confidence below SPEED_CONFIDENCE_MIN: flagged out of domain, the reason named);
+    white noise has no speed (an error row, confidence 0); a given speed has none (empty)."""
+    from scipy.signal import filtfilt, iirnotch
+
+    from rubdx.features.speed import SPEED_CONFIDENCE_MIN
+
+    data = Dataset(other_seed_dataset)
+    r = data.records[data.records["label"] == "light_rub"].iloc[0]
+    x = data.signal(r["record_id"]).astype(np.float64)
+    root = tmp_path / "in"
+    root.mkdir()
+    np.save(root / "a_rub.npy", x)
+    b, a = iirnotch(r["speed_hz"], 5.0, FS)  # the 1X and its neighbourhood removed
+    np.save(root / "b_rub_without_1x.npy", filtfilt(b, a, x))
+    np.save(root / "c_noise.npy", np.random.default_rng(0).standard_normal(int(FS)) * x.std())
+    out = tmp_path / "pred.csv"
+    res = _run(model_uri, store, root, out, f"fs_hz={FS}")
+    assert res.returncode == 3, res.stderr  # the noise file failed, the others are classified
+    pred = pd.read_csv(out, keep_default_na=False, na_values=[""]).set_index(pd.Series(["rub", "notched", "noise"]))
+    assert "speed_confidence" in pred.columns and list(pred.columns) == COLUMNS
+    assert (pred["speed_source"].iloc[:2] == "estimated").all()
+    rub, notched, noise = pred.loc["rub"], pred.loc["notched"], pred.loc["noise"]
+    assert rub["speed_hz"] == pytest.approx(r["speed_hz"], rel=0.005) and rub["speed_confidence"] == 1.0
+    assert "speed" not in str(rub["ood_reasons"])
+    assert abs(notched["speed_hz"] / r["speed_hz"] - 1) > 0.01  # off: the label would rest on a wrong speed
+    assert notched["speed_confidence"] < SPEED_CONFIDENCE_MIN
+    assert notched["out_of_domain"] and "confidence" in notched["ood_reasons"] and "give speed_hz" in notched["ood_reasons"]
+    assert noise["status"] == "error" and noise["speed_confidence"] == 0.0
+    # Parquet keeps the column as a number; a given speed has no confidence
+    out_pq = tmp_path / "pred.parquet"
+    assert predict(compose("predict", [f"model={model_uri}", f"input={root / 'a_rub.npy'}", f"out={out_pq}",
+                                       f"fs_hz={FS}", f"speed_hz={r['speed_hz']}", "workers=1",
+                                       f"tracking_uri={store}"])) == 0
+    given = pd.read_parquet(out_pq)
+    assert given["speed_confidence"].dtype == np.float64 and np.isnan(given["speed_confidence"].iloc[0])
+    assert given["speed_source"].iloc[0] == "given"
+
+
+def test_one_file_with_a_baseline_imports_neither_torch_nor_mlflow(model_uri, store, other_seed_dataset,
+                                                                  tmp_path) -> None:
+    """issue 16 item 5 (start time, benchmarks/bench_predict_start.py): a baseline from a SQLite
+    store is found without starting MLflow, loaded by skops without scanning every scikit-learn
+    estimator (``sklearn.utils.all_estimators`` imports torch), and one file is classified without a process pool."""
+    x = Dataset(other_seed_dataset).signals()[0].astype(np.float64)
+    np.save(tmp_path / "one.npy", x)
+    script = ("import sys, concurrent.futures as cf\n"
+              "from rubdx.commands.cli import main\n"
+              "cf.ProcessPoolExecutor = lambda *a, **k: sys.exit('a process pool for one file')\n"
+              "sys.argv = ['rubdx', 'predict', *sys.argv[1:]]\n"
+              "try:\n    main()\nexcept SystemExit as e:\n    assert not e.code, e.code\n"
+              "print('heavy:', sorted(m for m in ('torch', 'mlflow') if m in sys.modules))\n")
+    res = subprocess.run([sys.executable, "-c", script, f"model={model_uri}", f"input={tmp_path / 'one.npy'}",
+                          f"fs_hz={FS}", f"out={tmp_path / 'p.csv'}", f"tracking_uri={store}",
+                          f"hydra.run.dir={tmp_path / 'h'}"], capture_output=True, text=True, timeout=300)
+    assert res.returncode == 0, res.stderr[-2000:]
+    assert "heavy: []" in res.stdout, res.stdout
+    assert pd.read_csv(tmp_path / "p.csv")["status"].tolist() == ["ok"]
+
+
+def test_a_pipeline_naming_a_function_or_a_foreign_type_is_refused(tmp_path) -> None:
+    """issue 16: skops loads a baseline with an explicit trust list of rubdx's two types and
+    scikit-learn's classes; a function (even scikit-learn's) or any other type is refused."""
+    import os
+
+    import skops.io as sio
+    from sklearn.preprocessing import FunctionTransformer, StandardScaler
+    from sklearn.utils import shuffle
+
+    from rubdx.errors import ModelError
+    from rubdx.models.loading import load_pipeline
+
+    for func, name in ((os.getcwd, "getcwd"), (shuffle, "shuffle")):
+        sio.dump(FunctionTransformer(func=func), tmp_path / "bad.skops")
+        with pytest.raises(ModelError, match=name):
+            load_pipeline(tmp_path / "bad.skops", "bad")
+    sio.dump(StandardScaler().fit(np.ones((3, 2))), tmp_path / "ok.skops")
+    assert isinstance(load_pipeline(tmp_path / "ok.skops", "ok"), StandardScaler)

@@ -237,10 +237,38 @@ def test_a_copied_model_directory_loads_anywhere_and_its_pyfunc_gives_probabilit
     monkeypatch.chdir(elsewhere)
     model = load_model(str(copy))
     frame = Dataset(train_dataset).frame(Dataset(train_dataset).records.iloc[:3])
-    p = np.asarray(mlflow.pyfunc.load_model(str(copy)).predict(frame))
+    out = mlflow.pyfunc.load_model(str(copy)).predict(frame)  # issue 16: the four probabilities and the label
+    p = out[[f"p_{c}" for c in CLASSES]].to_numpy()
+    assert list(out.columns) == [f"p_{c}" for c in CLASSES] + ["label"]
     assert p.shape == (3, len(CLASSES)) and np.allclose(p.sum(axis=1), 1.0)
     assert np.allclose(p, model.predict_proba(frame))
     assert not (elsewhere / "mlflow.db").exists()  # nothing looked up, nothing created
     with pytest.raises(ModelError, match="does not exist"):
         load_model(logreg_uri)  # runs:/ from a folder without a store: refused, the store named
     assert not (elsewhere / "mlflow.db").exists()
+
+
+def test_registering_a_run_model_is_clean_and_its_version_loads(logreg_uri, store, train_dataset) -> None:
+    """issue 16: the model lies in the run's own artifacts at ``model``, so registering
+    ``runs:/ID/model`` logs no "has no artifacts at artifact path" warning (MLflow logs it with
+    ``logging``, on its own "mlflow" logger), and ``models:/NAME/1`` loads with rubdx's loader."""
+    import logging
+    import warnings
+
+    records: list[logging.LogRecord] = []
+    handler = logging.Handler(logging.WARNING)
+    handler.emit = records.append
+    logger = logging.getLogger("mlflow")
+    logger.addHandler(handler)
+    mlflow.set_tracking_uri(store)
+    try:
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always")
+            version = mlflow.register_model(logreg_uri, "rubdx-logreg")
+    finally:
+        logger.removeHandler(handler)
+    assert not [r.getMessage() for r in records], [r.getMessage() for r in records]
+    assert not [w for w in caught if "artifact" in str(w.message)], [str(w.message) for w in caught]
+    model = load_model(f"models:/rubdx-logreg/{version.version}", store)
+    frame = Dataset(train_dataset).frame(Dataset(train_dataset).records.iloc[:2])
+    assert np.allclose(model.predict_proba(frame), load_model(logreg_uri, store).predict_proba(frame))

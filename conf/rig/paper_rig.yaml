@@ -1,5 +1,7 @@
 # The paper's test rig (Sec. 2.1, 2.3, 4.1; Tables 1-3) as the lumped-mass model of datagen/rig.py.
 # Values the paper gives are marked with their table; the others are assumptions with a source.
+# speed_hz and n_blades: the operating point of one simulation (rig_params); `rubdx generate` takes both from its
+# own top-level speed_hz and n_blades instead (conf/generate.yaml), and refuses rig.speed_hz= / rig.n_blades=
 speed_hz: 35.0                      # 2100 rpm (paper Sec. 2.3, 4.2)
 n_blades: 12                        # 12 straight blades (paper Sec. 4.1)
 disk_mass_kg: 6.0                   # M1: steel blisk ~ 250 mm dia x 15 mm, 7850 kg/m^3 (Table 1) -> 5.8 kg, + blades

@@ -66,6 +66,11 @@ def _run_task(sub: str, cfg) -> None:
         raise SystemExit(2)
     plain = OmegaConf.to_container(cfg, resolve=True, throw_on_missing=False)
     try:
+        module = importlib.import_module(COMMANDS[sub].split(":")[0])
+        if hasattr(module, "check_overrides"):  # keys the command refuses to take from the command line
+            from hydra.core.hydra_config import HydraConfig
+
+            module.check_overrides([str(o) for o in HydraConfig.get().overrides.task], plain)
         result = _load(COMMANDS[sub])(plain)
     except REFUSALS as exc:
         print(f"rubdx {sub}: error: {exc}", file=sys.stderr)
@@ -152,7 +157,7 @@ def _main(argv: list[str] | None) -> None:
         from rubdx.commands.help import command_help
 
         usage = next(line.strip() for line in USAGE.splitlines() if line.strip().startswith(sub + " "))
-        sys.stdout.write(command_help(config_dir(sub), sub, f"rubdx {usage}"))
+        sys.stdout.write(command_help(config_dir(sub), sub, usage))
         sys.stdout.flush()
         raise SystemExit(0)
     _check_overrides(sub, rest)

@@ -23,12 +23,23 @@ def config_file(conf_dir: Path, sub: str) -> Path:
     return conf_dir / f"{sub}.yaml"
 
 
-def groups_of(conf_dir: Path, sub: str) -> dict[str, list[str]]:
-    """The config groups of the command's ``defaults`` list and the options each offers."""
+def _package(conf_dir: Path, group: str, entry_key: str, chosen: str) -> str:
+    """Where a group's keys land in the command's config: ``_global_`` (top level) or a key path."""
+    option = conf_dir / group / f"{chosen}.yaml"
+    head = option.read_text().splitlines()[:3] if option.is_file() else []
+    for line in head:
+        if line.startswith("# @package "):
+            return line.split("@package", 1)[1].strip()
+    return entry_key.split("@")[1] if "@" in entry_key else group
+
+
+def groups_of(conf_dir: Path, sub: str) -> list[str]:
+    """One line per config group of the command's ``defaults`` list: its options, the default and
+    where its keys land (a key path to override them under, or the top level)."""
     from omegaconf import OmegaConf
 
     defaults = OmegaConf.load(config_file(conf_dir, sub)).get("defaults") or []
-    out = {}
+    out = []
     for entry in defaults:
         if not isinstance(entry, dict) and not hasattr(entry, "items"):
             continue
@@ -36,20 +47,25 @@ def groups_of(conf_dir: Path, sub: str) -> dict[str, list[str]]:
             group = str(key).split("@")[0]
             folder = conf_dir / group
             if folder.is_dir():
-                options = sorted(p.stem for p in folder.glob("*.yaml"))
-                out[f"{group} (default {chosen})"] = options
+                options = " | ".join(sorted(p.stem for p in folder.glob("*.yaml")))
+                package = _package(conf_dir, group, str(key), str(chosen))
+                where = "sets top-level keys" if package == "_global_" else f"its keys: {package}.KEY=value"
+                out.append(f"{group}: {options} (default {chosen}, conf/{group}/{chosen}.yaml); {where}")
     return out
 
 
 def command_help(conf_dir: Path, sub: str, usage_line: str) -> str:
-    """The command's usage, its groups and its config file with the comments, hydra section cut."""
+    """The command's usage, its groups and its config file with the comments, hydra section cut.
+    ``usage_line``: the command's line of ``rubdx --help``, "NAME   what it does: rubdx NAME ARGS"."""
     path = config_file(conf_dir, sub)
     body = path.read_text().split("\nhydra:")[0].rstrip()
-    lines = [usage_line, "", f"Config: {path} (override any key as key=value; nested keys as a.b=value)."]
+    what, _, args = usage_line.strip().split(None, 1)[1].partition(": rubdx ")
+    lines = [f"usage: rubdx {args}" if args else f"usage: rubdx {sub}", "", what[:1].upper() + what[1:] + ".", "",
+             f"Config: {path} (override any key as key=value; nested keys as a.b=value)."]
     groups = groups_of(conf_dir, sub)
     if groups:
-        lines += ["", "Config groups (choose with group=option):"]
-        lines += [f"  {g}: {', '.join(opts)}" for g, opts in groups.items()]
+        lines += ["", "Config groups (choose one option with group=option):"]
+        lines += [f"  {g}" for g in groups]
     lines += ["", body, "",
               f"`rubdx {sub} --cfg job` prints the resolved config; `rubdx {sub} --hydra-help` hydra's own flags;",
               "hydra writes its run folder (resolved config, log) under outputs/ (hydra.run.dir=DIR moves it)."]
