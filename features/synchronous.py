@@ -28,10 +28,15 @@ the average holds the record's last sample to fill the revolution. Both stay fin
 
 The slots start at the offset (a quarter slot at a time) that gives the slot energies their
 largest spread, since the blades' phase to the sampling is unknown.
+
+``revolution_slots`` returns, for one record, the arrays behind these features (the averaged
+revolution, the slot energies and where the slots start), from the same compiled pieces as the
+batch kernel, for the report's blade-slot figure (``rubdx.report.blades``).
 """
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 
 import numba as nb
 import numpy as np
@@ -52,14 +57,69 @@ def synchronous_features(x_fft: np.ndarray, n: int, fs_hz: float, speed_hz: np.n
     (Hz) per record, which must be exact to a small fraction of a blade pass over the record;
     n_blades per record; band_hz: (low, high) band of the casing modes (Hz).
     """
-    df = fs_hz / n
-    lo = max(1, int(math.ceil(band_hz[0] / df)))
-    hi = min(x_fft.shape[1] - 1, int(math.floor(band_hz[1] / df)))
-    band = np.zeros((x_fft.shape[0], UPSAMPLE * n // 2 + 1), dtype=x_fft.dtype)
-    band[:, lo: hi + 1] = x_fft[:, lo: hi + 1]
-    xb = sfft.irfft(band, n=UPSAMPLE * n, axis=1, workers=workers)  # scale is irrelevant: ratios only
+    xb = _band(x_fft, n, fs_hz, band_hz, workers)  # scale is irrelevant: ratios only
     return _tsa_kernel(np.ascontiguousarray(xb), UPSAMPLE * fs_hz,
                        np.asarray(speed_hz, dtype=np.float64), np.asarray(n_blades, dtype=np.int64))
+
+
+@nb.njit(cache=True)
+def _revolution_average(x, fs2, speed, nb_):
+    """The band ``x`` (at ``fs2`` Hz) averaged over its whole revolutions at ``speed`` Hz: (the
+    averaged revolution, nb_ * per_blade angle samples; the sum of squares of every resampled
+    value; the whole revolutions n_rev (0 when fewer than one); per_blade, angle samples per slot)."""
+    n2 = x.size
+    per_blade = int(math.ceil(fs2 / speed / nb_))
+    m = nb_ * per_blade  # angle samples per revolution: at least the time resolution
+    n_rev = int(math.floor(speed * (n2 - 1) / fs2))
+    n_avg = max(n_rev, 1)
+    acc = np.zeros(m)
+    sumsq = 0.0
+    for j in range(n_avg):
+        for k in range(m):
+            p = (j + k / m) / speed * fs2
+            i = min(int(p), n2 - 2)
+            w = min(p - i, 1.0)
+            v = x[i] * (1.0 - w) + x[i + 1] * w
+            acc[k] += v
+            sumsq += v * v
+    return acc / n_avg, sumsq, n_rev, per_blade
+
+
+@nb.njit(cache=True)
+def _slot_energies(tsa, mean, nb_, per_blade):
+    """Energy of ``tsa - mean`` in each of ``nb_`` slots of ``per_blade`` samples, at the start
+    offset (SLOT_OFFSETS tried per slot) that spreads them most: (energies, offset in samples)."""
+    m = nb_ * per_blade
+    step = max(per_blade // SLOT_OFFSETS, 1)
+    best = np.zeros(nb_)
+    best_off = 0
+    best_var = -1.0
+    slot = np.empty(nb_)
+    for off in range(0, per_blade, step):
+        for b in range(nb_):
+            e = 0.0
+            for k in range(per_blade):
+                v = tsa[(off + b * per_blade + k) % m] - mean
+                e += v * v
+            slot[b] = e
+        var = slot.var()
+        if var > best_var:
+            best_var = var
+            best[:] = slot
+            best_off = off
+    return best, best_off
+
+
+@nb.njit(cache=True)
+def _sync_share(p_sync, p_tot, n_rev):
+    """Share of the band's power that repeats every revolution, the noise left in the average
+    removed; 0 with fewer than 2 revolutions."""
+    if n_rev >= 2 and p_tot > 0:
+        # E[p_sync] = signal + residual / n_rev, and the residual (p_tot - p_sync) estimates
+        # noise * (n_rev - 1) / n_rev: subtract residual / (n_rev - 1)
+        resid = max(p_tot - p_sync, 0.0)
+        return min(max((p_sync - resid / (n_rev - 1)) / p_tot, 0.0), 1.0)
+    return 0.0
 
 
 @nb.njit(cache=True, parallel=True)
@@ -68,21 +128,9 @@ def _tsa_kernel(xb, fs2, speed, blades):
     out = np.empty((n_rec, 6))
     for r in nb.prange(n_rec):
         nb_ = blades[r]
-        per_blade = int(math.ceil(fs2 / speed[r] / nb_))
-        m = nb_ * per_blade  # angle samples per revolution: at least the time resolution
-        n_rev = int(math.floor(speed[r] * (n2 - 1) / fs2))
+        tsa, sumsq, n_rev, per_blade = _revolution_average(xb[r], fs2, speed[r], nb_)
+        m = nb_ * per_blade
         n_avg = max(n_rev, 1)
-        acc = np.zeros(m)
-        sumsq = 0.0
-        for j in range(n_avg):
-            for k in range(m):
-                p = (j + k / m) / speed[r] * fs2
-                i = min(int(p), n2 - 2)
-                w = min(p - i, 1.0)
-                v = xb[r, i] * (1.0 - w) + xb[r, i + 1] * w
-                acc[k] += v
-                sumsq += v * v
-        tsa = acc / n_avg
         p_tot = sumsq / (n_avg * m)
         p_sync = 0.0
         s4 = 0.0
@@ -100,29 +148,9 @@ def _tsa_kernel(xb, fs2, speed, blades):
         std = math.sqrt(max(p_sync, 1e-300))
         out[r, 0] = pk / std
         out[r, 1] = s4 / max(p_sync * p_sync, 1e-300)
-        if n_rev >= 2 and p_tot > 0:
-            # E[p_sync] = signal + residual / n_rev, and the residual (p_tot - p_sync) estimates
-            # noise * (n_rev - 1) / n_rev: subtract residual / (n_rev - 1)
-            resid = max(p_tot - p_sync, 0.0)
-            out[r, 2] = min(max((p_sync - resid / (n_rev - 1)) / p_tot, 0.0), 1.0)
-        else:
-            out[r, 2] = 0.0
+        out[r, 2] = _sync_share(p_sync, p_tot, n_rev)
         # slot energies per blade, at the offset that spreads them most
-        step = max(per_blade // SLOT_OFFSETS, 1)
-        best = np.zeros(nb_)
-        best_var = -1.0
-        slot = np.empty(nb_)
-        for off in range(0, per_blade, step):
-            for b in range(nb_):
-                e = 0.0
-                for k in range(per_blade):
-                    v = tsa[(off + b * per_blade + k) % m] - mean
-                    e += v * v
-                slot[b] = e
-            var = slot.var()
-            if var > best_var:
-                best_var = var
-                best[:] = slot
+        best = _slot_energies(tsa, mean, nb_, per_blade)[0]
         excess = best - best.min()
         top = excess.max()
         if top <= 0.0:
@@ -134,3 +162,60 @@ def _tsa_kernel(xb, fs2, speed, blades):
             out[r, 4] = (excess > 0.5 * top).sum() / nb_
             out[r, 5] = (excess > 0.1 * top).sum() / nb_
     return out
+
+
+@dataclass(frozen=True)
+class RevolutionSlots:
+    """The TSA of one record's casing-mode band and its blade slots (``revolution_slots``).
+
+    Angles are shaft angles (deg) from the record's first sample, in the direction of rotation:
+    without a once-per-revolution mark they place the slots relative to each other, not to a blade."""
+
+    tsa_m_s2: np.ndarray  # (m,) the averaged revolution of the band, m/s^2, angle i * 360 / m deg
+    slot_mean_square: np.ndarray  # (n_blades,) mean square of the TSA (mean removed) per slot, (m/s^2)^2
+    slot_start_deg: np.ndarray  # (n_blades,) where each slot starts, deg
+    sync_fraction: float  # ``tsa_sync_fraction``: share of the band's power repeating every revolution
+    n_revolutions: int  # whole revolutions averaged (0: fewer than one)
+
+    @property
+    def slot_pitch_deg(self) -> float:
+        return 360.0 / self.slot_mean_square.size
+
+    @property
+    def slot_centre_deg(self) -> np.ndarray:
+        return (self.slot_start_deg + 0.5 * self.slot_pitch_deg) % 360.0
+
+    def slot_excess(self) -> np.ndarray:
+        """Each slot's mean square above the quietest slot's, (m/s^2)^2: e_k of the module docstring."""
+        return self.slot_mean_square - self.slot_mean_square.min()
+
+
+def _band(x_fft: np.ndarray, n: int, fs_hz: float, band_hz: tuple[float, float], workers: int) -> np.ndarray:
+    """The band ``band_hz`` (Hz) of rfft rows ``x_fft`` (records of ``n`` samples at ``fs_hz``) back in
+    time at UPSAMPLE x fs_hz, at 1 / UPSAMPLE of the signal's amplitude (irfft's 1 / (UPSAMPLE n))."""
+    df = fs_hz / n
+    lo = max(1, int(math.ceil(band_hz[0] / df)))
+    hi = min(x_fft.shape[1] - 1, int(math.floor(band_hz[1] / df)))
+    band = np.zeros((x_fft.shape[0], UPSAMPLE * n // 2 + 1), dtype=x_fft.dtype)
+    band[:, lo: hi + 1] = x_fft[:, lo: hi + 1]
+    return sfft.irfft(band, n=UPSAMPLE * n, axis=1, workers=workers)
+
+
+def revolution_slots(x: np.ndarray, fs_hz: float, speed_hz: float, n_blades: int,
+                     band_hz: tuple[float, float]) -> RevolutionSlots:
+    """The TSA of ``x`` (m/s^2 at ``fs_hz`` Hz, shaft at ``speed_hz`` Hz, exact to a small fraction
+    of a blade pass over the record) in ``band_hz`` (Hz) and its ``n_blades`` slot energies, at the
+    offset that spreads them most: the arrays behind ``tsa_blade_participation`` and
+    ``tsa_blades_above_*`` (the same kernel pieces, ``_revolution_average`` and ``_slot_energies``)."""
+    x = np.asarray(x, dtype=np.float64)
+    xb = np.ascontiguousarray(_band(sfft.rfft(x)[None, :], x.size, fs_hz, band_hz, 1)[0])
+    fs2 = UPSAMPLE * fs_hz
+    tsa, sumsq, n_rev, per_blade = _revolution_average(xb, fs2, float(speed_hz), int(n_blades))
+    mean = tsa.mean()
+    m = tsa.size
+    energy, offset = _slot_energies(tsa, mean, int(n_blades), per_blade)
+    p_sync = float(np.mean((tsa - mean) ** 2))
+    share = _sync_share(p_sync, sumsq / (max(n_rev, 1) * m), n_rev)
+    starts = (offset + per_blade * np.arange(n_blades)) * 360.0 / m
+    return RevolutionSlots(tsa_m_s2=UPSAMPLE * tsa, slot_mean_square=UPSAMPLE**2 * energy / per_blade,
+                           slot_start_deg=starts % 360.0, sync_fraction=float(share), n_revolutions=int(n_rev))

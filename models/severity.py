@@ -10,10 +10,13 @@ one (the contract's boundary).
 """
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 from sklearn.base import BaseEstimator, ClassifierMixin
 
-from rubdx.classes import CLASS_ID
+from rubdx.classes import CLASS_ID, NORMAL_MAX_GRADE_MM_S
+from rubdx.datagen.reference import REFERENCE_GRADE_MM_S
 
 RUB_IDS = (CLASS_ID["light_rub"], CLASS_ID["severe_rub"])
 SYNC_EVIDENCE = 0.1  # slots are named only when a tenth of the band repeats every revolution (else noise)
@@ -90,26 +93,99 @@ def severity_metrics(fraction_true: np.ndarray, fraction_est: np.ndarray, blades
             "blades_within_one": float(np.mean(np.abs(np.rint(blades_est) - blades_true) <= 1))}
 
 
-def evidence(features: dict[str, float], n_blades: int) -> str:
-    """The paper's signatures on one recording, short (Sec. 4: BPF and its +-k f_r sidebands, the
-    shaft-period rahmonic, 2X/3X, the synchronous share, blade slots ringing, 1X level)."""
-    parts = []
+# thresholds of the full evidence (``signatures``); the short string names the same measurements
+BPF_OVER_FLOOR = 5.0  # the BPF line's ratio to the median of its +-(n+1) f_r neighbourhood: the largest
+#                       of the ~20 noise bins searched exceeds 5x their median with chance ~1e-6
+#                       (Rayleigh: P(A > c median) = exp(-c^2 ln 2)); healthy simulated records reach 3.5x
+SIDEBANDS_PRESENT = 4  # of the 2 x 3 lines BPF +- k f_r, each over 3x the floor (features.extract):
+#                        a floor's own peaks pass the 3x test now and then (0-3 in healthy records)
+RAHMONIC_SD = 5.0  # cepstral peak at the shaft period over the cepstrum's floor, in its sd (healthy: < 4)
+HARMONIC_RATIO = 0.1  # 2X/1X, 3X/1X: the linear unbalanced rotor keeps them under 0.01; a rub's
+#                       piecewise contact force grows them (paper Sec. 4.2, Fig. 15)
+HEALTHY_1X_RATIO = NORMAL_MAX_GRADE_MM_S / REFERENCE_GRADE_MM_S  # 1X over the healthy baseline (grade
+#                       G1) beyond the normal class's largest grade G2.5 (ISO 1940-1; the unbalance class
+#                       starts at G6.3, 6.3x)
+
+
+@dataclass(frozen=True)
+class Signature:
+    """One of the paper's signatures measured on a recording, against its threshold.
+
+    ``value`` in the unit ``measured`` states; ``present`` is None when there is no threshold to
+    judge it by; ``short`` is its part of the short ``evidence`` text ('' when the short text
+    leaves it out)."""
+
+    name: str
+    value: float
+    measured: str
+    threshold: str
+    present: bool | None
+    meaning: str
+    short: str = ""
+
+
+def _ratio_to(features: dict[str, float], num: str, den: str) -> float | None:
+    for suffix in ("", "_re_healthy_1x"):
+        if num + suffix in features and den + suffix in features:
+            return float(10 ** (features[num + suffix] - features[den + suffix]))
+    return None
+
+
+def signatures(features: dict[str, float], n_blades: int) -> list[Signature]:
+    """The paper's signatures (Sec. 4: BPF and its +-k f_r sidebands, the shaft-period rahmonic,
+    2X/3X, the synchronous share, blade slots ringing, 1X level) read off a recording's features
+    (``features.extract`` names, e.g. the median over its windows), each against its threshold."""
+    out = []
     if "log_bpf_to_floor" in features:
-        parts.append(f"BPF {10 ** features['log_bpf_to_floor']:.0f}x floor")
+        v = float(10 ** features["log_bpf_to_floor"])
+        out.append(Signature("BPF line over the local floor", v, f"{v:.3g}x the floor", f">= {BPF_OVER_FLOOR:g}x",
+                             v >= BPF_OVER_FLOOR, "impacts once per blade pass (Fig. 14)", f"BPF {v:.0f}x floor"))
     if "sideband_count" in features:
-        parts.append(f"{int(round(features['sideband_count']))} sidebands over floor")
+        v = float(features["sideband_count"])
+        out.append(Signature("sidebands BPF +- k f_r over 3x the floor", v, f"{int(round(v))} lines",
+                             f">= {SIDEBANDS_PRESENT}", v >= SIDEBANDS_PRESENT,
+                             "impacts modulated once per revolution: few blades or an orbit touching on one side",
+                             f"{int(round(v))} sidebands over floor"))
     if "ceps_shaft_r1" in features:
-        parts.append(f"rahmonic {features['ceps_shaft_r1']:.1f} sd")
-    one = features.get("log_amp_1x", features.get("log_amp_1x_re_healthy_1x"))
-    two = features.get("log_amp_2x", features.get("log_amp_2x_re_healthy_1x"))
-    if one is not None and two is not None:
-        parts.append(f"2X/1X {10 ** (two - one):.2g}")
-    if "tsa_sync_fraction" in features:
-        parts.append(f"sync {features['tsa_sync_fraction']:.0%}")
-    if "tsa_blades_above_tenth" in features and features.get("tsa_sync_fraction", 0.0) >= SYNC_EVIDENCE:
-        parts.append(f"{int(round(features['tsa_blades_above_tenth'] * n_blades))}/{n_blades} slots ring")
+        v = float(features["ceps_shaft_r1"])
+        out.append(Signature("cepstral rahmonic at the shaft period 1/f_r", v, f"{v:.3g} sd over the floor",
+                             f">= {RAHMONIC_SD:g} sd", v >= RAHMONIC_SD,
+                             "a pattern repeating every revolution (Fig. 16)", f"rahmonic {v:.1f} sd"))
+    for order in (2, 3):
+        v = _ratio_to(features, f"log_amp_{order}x", "log_amp_1x")
+        if v is not None:
+            out.append(Signature(f"{order}X/1X", v, f"{v:.3g}", f">= {HARMONIC_RATIO:g}", v >= HARMONIC_RATIO,
+                                 "shaft harmonics of a piecewise (contact) stiffness (Fig. 15)",
+                                 f"2X/1X {v:.2g}" if order == 2 else ""))
+    sync = features.get("tsa_sync_fraction")
+    if sync is not None:
+        sync = float(sync)
+        out.append(Signature("synchronous share of the casing-mode band", float(sync), f"{sync:.1%}",
+                             f">= {SYNC_EVIDENCE:.0%}", sync >= SYNC_EVIDENCE,
+                             "casing ringing locked to the shaft angle (time-synchronous average)", f"sync {sync:.0%}"))
+    if "tsa_blades_above_tenth" in features:
+        k = int(round(features["tsa_blades_above_tenth"] * n_blades))
+        judged = sync is not None and sync >= SYNC_EVIDENCE
+        out.append(Signature("blade slots over a tenth of the strongest (model feature)", float(k),
+                             f"{k}/{n_blades} slots", f"read when sync >= {SYNC_EVIDENCE:.0%}",
+                             (k >= 1) if judged else False,
+                             "which blades touch: one slot per blade" if judged else
+                             "not read: too little of the band repeats, the slots hold noise",
+                             f"{k}/{n_blades} slots ring" if judged else ""))
     if "log_amp_1x_re_healthy_1x" in features:
-        parts.append(f"1X {10 ** features['log_amp_1x_re_healthy_1x']:.2g}x healthy")
+        v = float(10 ** features["log_amp_1x_re_healthy_1x"])
+        out.append(Signature("1X over the healthy baseline", v, f"{v:.3g}x healthy", f">= {HEALTHY_1X_RATIO:g}x",
+                             v >= HEALTHY_1X_RATIO, "unbalance beyond the normal grades (unbalance from 6.3x)",
+                             f"1X {v:.2g}x healthy"))
     elif "log_amp_1x" in features:
-        parts.append(f"1X {10 ** features['log_amp_1x']:.2g} m/s^2")
-    return "; ".join(parts)
+        v = float(10 ** features["log_amp_1x"])
+        out.append(Signature("1X level", v, f"{v:.3g} m/s^2", "none: the model reads absolute levels", None,
+                             "unbalance; without a healthy baseline (rubdx adapt) no threshold",
+                             f"1X {v:.2g} m/s^2"))
+    return out
+
+
+def evidence(features: dict[str, float], n_blades: int) -> str:
+    """The paper's signatures on one recording, short (``signatures``' short texts, e.g.
+    ``BPF 12x floor; 6 sidebands over floor; rahmonic 9.0 sd; ...``)."""
+    return "; ".join(s.short for s in signatures(features, n_blades) if s.short)

@@ -2,7 +2,8 @@
 
 ``rubdx report input=PATH [record=ID] [meta=CSV] [model=URI] out=DIR`` (conf/apply/report.yaml)
 writes into DIR the figures of ``rubdx.report.figures`` (``FIGURE_FILES``: waveform, spectrum,
-cepstrum, spectrogram, autocorrelation, paper Figs 12-17; for a DATASET record also
+cepstrum, spectrogram, autocorrelation, paper Figs 12-17, and ``blades.png``, the blade slots that
+ring in the time-synchronous average, ``rubdx.report.blades``; for a DATASET record also
 ``dynamics.png``, the record re-simulated, Figs 7-8) and ``index.html``, one self-contained page
 (``rubdx.report.page``, the PNGs embedded) with the record's metadata table and the figures.
 
@@ -12,7 +13,10 @@ carries its own. A missing speed is estimated by the one rule,
 ``rubdx.features.speed.estimate_record_speed``: with ``model=URI`` over the windows the model
 sees, searched in its training domain's ``speed_search_hz()``, as ``rubdx predict`` does;
 without a model over the whole record, in ``figures.speed_search_hz``. The page says so. With a
-model the page adds its label, class probabilities and out-of-domain flags. Every file is
+model the page adds its label, class probabilities and out-of-domain flags, an Evidence section
+(the paper's signatures against their thresholds, ``rubdx.report.evidence``) and, for a
+recording of several of the model's windows, ``timeline.png``: label and severity per window
+(``rubdx.report.timeline``, from ``classify``'s window rows). Every file is
 written under a temporary name and renamed into place (``rubdx.atomic``); docs/contract.md,
 "Command line".
 """
@@ -34,14 +38,18 @@ from rubdx.features.speed import estimate_record_speed
 from rubdx.models.loading import LoadedModel
 from rubdx.models.predict import Defaults, Prepared, classify, fit_to_model, resolve_meta
 from rubdx.recordings import DEFAULT_N_BLADES, meta_for, read_meta_recording, read_metadata
+from rubdx.models.severity import signatures
+from rubdx.report.blades import BladeSlots, blade_slots, plot_blade_slots
+from rubdx.report.evidence import evidence_html, recording_features
 from rubdx.report.figures import (FigureSettings, figure_png, plot_autocorrelation, plot_cepstrum,
                                   plot_dynamics, plot_spectrogram, plot_spectrum, plot_waveform)
-from rubdx.report.page import DYNAMICS_FILE, FIGURE_FILES, fmt_value, render_html, signal_rows
+from rubdx.report.page import DYNAMICS_FILE, FIGURE_FILES, TIMELINE_FILE, fmt_value, render_html, signal_rows
+from rubdx.report.timeline import disagreement, onset_s, plot_timeline, timeline_frame, timeline_html
 
 if TYPE_CHECKING:
     from rubdx.datagen.simulate import RigBatchResult
 
-__all__ = ["DYNAMICS_FILE", "FIGURE_FILES", "ReportInput", "load_input", "resimulate", "report"]
+__all__ = ["DYNAMICS_FILE", "FIGURE_FILES", "TIMELINE_FILE", "ReportInput", "load_input", "resimulate", "report"]
 
 MIN_REPORT_SAMPLES = 64
 DATASET_KEY_COLUMNS = ("record_id", "label", "label_id", "contact_fraction", "n_contact_passes", "n_passes",
@@ -225,20 +233,56 @@ def _speed(inp: ReportInput, settings: FigureSettings, prep: Prepared | None, mo
     return est, [("speed (Hz)", f"{est:.6g} (estimated)")]
 
 
-def prediction_rows(model: LoadedModel, prep: Prepared, cfg: dict, notes: list[str]) -> list[tuple[str, str]]:
-    """The model's label, class probabilities and out-of-domain flags for the prepared signal, as
-    table rows (the same preparation and aggregation as ``rubdx predict``)."""
-    row = classify(model, [prep], margins(cfg)).iloc[0]
+@dataclass
+class ModelReading:
+    """What the model says about the prepared signal: table rows, the predictions-table row
+    (``classify``) or None when it could not classify, and its window rows (``WINDOW_COLUMNS``)."""
+
+    rows: list[tuple[str, str]]
+    row: dict | None = None
+    windows: list[dict] = field(default_factory=list)
+
+
+def prediction_rows(model: LoadedModel, prep: Prepared, cfg: dict, notes: list[str]) -> ModelReading:
+    """The model's label, class probabilities, severity and out-of-domain flags for the prepared
+    signal as table rows, with its window rows (the same preparation, aggregation and timeline as
+    ``rubdx predict ... windows=true``)."""
+    windows: list[dict] = []
+    row = classify(model, [prep], margins(cfg), timeline=windows).iloc[0]
     rows = [("model", str(cfg["model"]))]
     if row["status"] != "ok":
         notes.append(f"The model could not classify this signal: {row['error']}")
-        return rows + [("predicted class", "none (see notes)")]
+        return ModelReading(rows + [("predicted class", "none (see notes)")])
     rows.append(("predicted class", f"{row['label']} ({int(row['n_windows'])} window(s), speed {prep.speed_source})"))
     rows += [(f"p({c})", f"{row[f'p_{c}']:.4f}") for c in CLASSES]
+    rows += [("estimated contact fraction", fmt_value(row["est_contact_fraction"])),
+             ("estimated blades in contact", fmt_value(row["est_blades_in_contact"]))]
     if row["out_of_domain"]:
         notes.append(f"Outside the model's training domain: {row['ood_reasons']}. Do not trust the label.")
     rows.append(("outside the training domain", row["ood_reasons"] if row["out_of_domain"] else "no"))
-    return rows
+    return ModelReading(rows, row.to_dict(), windows)
+
+
+def evidence_section(model: LoadedModel, prep: Prepared, reading: ModelReading, slots: BladeSlots) -> str:
+    """The Evidence section's HTML: the signatures of the features the model read (median over the
+    windows) and the blade slots ringing in the whole recording's TSA."""
+    features = recording_features(model, prep)
+    items = [] if features is None else signatures(features, prep.n_blades)
+    return evidence_html(reading.row["evidence"] or "(none: the model reads no named features)",
+                         items + [slots.signature()])
+
+
+def timeline_section(reading: ModelReading, window_s: float, settings: FigureSettings,
+                     notes: list[str]) -> tuple[bytes, str]:
+    """``timeline.png`` and the folded table of the window rows; the rub's onset as a note."""
+    frame = timeline_frame(reading.windows)
+    first = onset_s(frame)
+    notes.append(f"{len(frame)} windows of {window_s:.3g} s: " + (
+        "none is read as a rub." if first is None else f"the first read as a rub starts at {first:.6g} s."))
+    split = disagreement(frame, str(reading.row["label"]))
+    if split:
+        notes.append(split)
+    return figure_png(plot_timeline(frame, window_s, settings), settings.dpi), timeline_html(frame)
 
 
 # --- the command --------------------------------------------------------------------------------
@@ -294,19 +338,29 @@ def report(cfg: dict) -> Path:
     if x.size / inp.fs_hz * speed < 2:
         notes.append("The record holds fewer than two shaft revolutions; revolution-based figures are short.")
     fs, n = inp.fs_hz, inp.n_blades
+    slots = blade_slots(x, fs, speed, n)
     drawn = [plot_waveform(x, fs, speed, settings), plot_spectrum(x, fs, speed, n, settings)[0],
              plot_cepstrum(x, fs, speed, n, settings)[0], plot_spectrogram(x, fs, speed, n, settings),
-             plot_autocorrelation(x, fs, speed, settings)]
+             plot_autocorrelation(x, fs, speed, settings), plot_blade_slots(slots, settings)]
     figures = [(name, figure_png(fig, settings.dpi)) for name, fig in zip(FIGURE_FILES, drawn)]
+    table.append(("blade slots ringing (TSA)", slots.signature().measured))
     if inp.dataset is not None:
         figures.append((DYNAMICS_FILE, _dynamics_png(inp, speed, settings, table, notes)))
+    sections: list[tuple[str, str]] = []
     if model is not None:
         prep.speed_hz, prep.speed_source = speed, inp.speed_source or "estimated"
-        table += prediction_rows(model, prep, cfg, notes)
+        reading = prediction_rows(model, prep, cfg, notes)
+        table += reading.rows
+        if reading.row is not None:
+            sections.append(("Evidence", evidence_section(model, prep, reading, slots)))
+        if len(reading.windows) > 1:
+            png, rows_html = timeline_section(reading, prep.windows.shape[1] / model.domain.fs_hz, settings, notes)
+            figures.insert(0, (TIMELINE_FILE, png))
+            sections.append(("Timeline", rows_html))
     out.mkdir(parents=True, exist_ok=True)
     for name, png in figures:
         save_bytes_atomic(out / name, png)
     index = out / "index.html"
-    save_text_atomic(index, render_html(inp.title, table, notes, figures, inp.parameters or None))
+    save_text_atomic(index, render_html(inp.title, table, notes, figures, inp.parameters or None, sections))
     print(index)
     return index

@@ -14,8 +14,10 @@ from typing import Any
 
 import numpy as np
 
-FIGURE_FILES = ("waveform.png", "spectrum.png", "cepstrum.png", "spectrogram.png", "autocorrelation.png")
+FIGURE_FILES = ("waveform.png", "spectrum.png", "cepstrum.png", "spectrogram.png", "autocorrelation.png",
+                "blades.png")
 DYNAMICS_FILE = "dynamics.png"
+TIMELINE_FILE = "timeline.png"
 FIGURE_CAPTIONS = {
     "waveform.png": "Time waveform, and a zoom on a few shaft revolutions around the largest impact "
                     "(paper Figs. 12-13).",
@@ -24,6 +26,12 @@ FIGURE_CAPTIONS = {
     "cepstrum.png": "Real cepstrum: rahmonics of the shaft period 1/f_r (paper Fig. 16).",
     "spectrogram.png": "Spectrogram over the waveform (paper Figs. 12, 17).",
     "autocorrelation.png": "Autocorrelation, shaft periods marked.",
+    "blades.png": "Which blades touch: the time-synchronous average of the casing-mode band over the whole "
+                  "recording cut into one slot per blade; slots above a quarter of the strongest ring (read only "
+                  "when a tenth of the band repeats every revolution). Angles from the first sample: the slots' "
+                  "separations, in blade pitches, say which blades relative to each other.",
+    TIMELINE_FILE: "The model's label and estimated contact fraction per window against time: onset and growth "
+                   "(the rows of rubdx predict windows=true).",
     DYNAMICS_FILE: "The record re-simulated from its parameters: disk displacement, orbit, phase plane "
                    "portrait and Poincaré map sampled once per revolution (paper Figs. 7-8).",
 }
@@ -31,7 +39,7 @@ STYLE = ("body{font-family:sans-serif;max-width:1000px;margin:1em auto;color:#22
          "table{border-collapse:collapse;margin:0.5em 0}th,td{border:1px solid #ccc;padding:2px 8px;"
          "text-align:left;font-size:90%}th{background:#f4f4f4}img{max-width:100%;border:1px solid #ddd}"
          ".note{background:#fff6d6;border-left:4px solid #e0b000;padding:4px 8px;margin:4px 0}"
-         "figure{margin:1.2em 0}figcaption{font-size:90%;color:#444}")
+         "figure{margin:1.2em 0}figcaption{font-size:90%;color:#444}tr.present td{background:#fde8e8}")
 
 
 def fmt_value(value: Any) -> str:
@@ -69,9 +77,10 @@ def png_data_uri(png: bytes) -> str:
 
 
 def render_html(title: str, table: list[tuple[str, str]], notes: list[str], figures: list[tuple[str, bytes]],
-                parameters: dict[str, Any] | None = None) -> str:
+                parameters: dict[str, Any] | None = None, sections: list[tuple[str, str]] = ()) -> str:
     """The self-contained report page: metadata table, notes, the record's parameters (folded),
-    and ``figures`` — (file name, PNG bytes) pairs — embedded as data URIs, captioned by name."""
+    ``sections`` — (heading, HTML body) pairs, the body already escaped, e.g. the evidence — and
+    ``figures`` — (file name, PNG bytes) pairs — embedded as data URIs, captioned by name."""
     parts = ["<!DOCTYPE html>", '<html lang="en"><head><meta charset="utf-8">',
              f"<title>rubdx report: {html.escape(title)}</title><style>{STYLE}</style></head><body>",
              f"<h1>rubdx report: {html.escape(title)}</h1>", "<h2>Recording</h2>", table_html(table)]
@@ -80,6 +89,8 @@ def render_html(title: str, table: list[tuple[str, str]], notes: list[str], figu
         rows = [(k, fmt_value(v)) for k, v in parameters.items()]
         parts += ["<details><summary>All record parameters (records.parquet row)</summary>",
                   table_html(rows), "</details>"]
+    for heading, body in sections:
+        parts += [f"<h2>{html.escape(heading)}</h2>", body]
     parts.append("<h2>Figures</h2>")
     for name, png in figures:
         caption = f"{FIGURE_CAPTIONS.get(name, name)} ({name})"

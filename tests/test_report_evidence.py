@@ -1,0 +1,154 @@
+"""The report's answers beyond a label (issue 15): which blade slots ring, the evidence in full,
+and a long recording's timeline."""
+from __future__ import annotations
+
+import re
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import rubdx.commands.cli
+from rubdx.datagen.rig import rig_params
+from rubdx.datagen.simulate import simulate_rig
+from rubdx.models.severity import SYNC_EVIDENCE, evidence, signatures
+from rubdx.report.blades import RING_SHARE, blade_slots, plot_blade_slots
+from rubdx.report.figures import FigureSettings
+from rubdx.report.page import TIMELINE_FILE
+
+FS = 20480.0
+N_BLADES = 12
+LONG = (2, 5, 9)  # the blades made longer: only they reach the block
+NO_CONTACT_M = 1e-3  # a clearance no orbit reaches
+SEVERE_CLEARANCE_M = -60e-6  # tips interfere with the block at rest: contact in most passes
+
+
+def _simulate(rig_cfg, seconds: float, seed: int, **overrides) -> np.ndarray:
+    p = rig_params(rig_cfg, unbalance_grade_mm_s=0.4, **overrides)
+    return simulate_rig([p], fs_hz=FS, duration_s=seconds, rngs=[np.random.default_rng(seed)]).acceleration_m_s2[0]
+
+
+@pytest.fixture(scope="module")
+def three_long_blades(rig_cfg) -> np.ndarray:
+    """0.5 s at 35 Hz (17 revolutions): blades 2, 5, 9 of 12 are 40 um long, the rest 40 um short,
+    20 um nominal clearance: the three touch every revolution, the others never."""
+    tips = tuple(40e-6 if k in LONG else -40e-6 for k in range(N_BLADES))
+    return _simulate(rig_cfg, 0.5, 0, tip_errors_m=tips, blade_clearance_m=20e-6).astype(np.float64)
+
+
+def _expected_gaps() -> list[int]:
+    """Blade k meets the block (theta = 0) at shaft angle -2 pi k / N: in the order of shaft angle the
+    long blades come as 9, 5, 2, gaps of 4, 3 and 5 pitches (120, 90, 150 deg) around the revolution."""
+    angles = sorted((-360.0 * k / N_BLADES) % 360.0 for k in LONG)
+    return [int(round(g / 30.0)) for g in np.diff(angles + [angles[0] + 360.0])]
+
+
+def _is_rotation(a: list[int], b: list[int]) -> bool:
+    return len(a) == len(b) and any(a[i:] + a[:i] == b for i in range(len(a)))
+
+
+def test_three_long_blades_ring_in_three_slots_at_their_pitches(three_long_blades, rig_cfg) -> None:
+    b = blade_slots(three_long_blades, FS, 35.0, N_BLADES)
+    assert b.judged and b.slots.sync_fraction >= SYNC_EVIDENCE
+    assert b.ringing.size == 3
+    gaps_deg = np.diff(np.append(b.ringing_deg, b.ringing_deg[0] + 360.0))
+    assert sorted(gaps_deg) == pytest.approx([90.0, 120.0, 150.0], abs=15.0)  # within half a slot
+    # in the direction of rotation, not mirrored: the rotation of the gaps the rig's geometry gives
+    assert _is_rotation(b.separations_pitches(), _expected_gaps()), (b.separations_pitches(), _expected_gaps())
+    quiet = np.delete(b.relative_energy, b.ringing)
+    assert quiet.max() < RING_SHARE and b.relative_energy[b.ringing].min() > 1.5 * RING_SHARE
+    # the figure shows the same: 12 polar bars, the three ringing ones red, heights the relative energies
+    polar = plot_blade_slots(b, FigureSettings()).axes[0]
+    bars = polar.patches
+    assert len(bars) == N_BLADES
+    assert [bar.get_height() for bar in bars] == pytest.approx(list(b.relative_energy))
+    red = [i for i, bar in enumerate(bars) if bar.get_facecolor()[0] > 0.7 and bar.get_facecolor()[1] < 0.3]
+    assert red == sorted(b.ringing.tolist())
+    assert "3 of 12 slots ring" in polar.get_title()
+    sig = b.signature()
+    assert sig.present and sig.value == 3 and "3/12 slots" in sig.measured
+    healthy = blade_slots(_simulate(rig_cfg, 0.5, 1, blade_clearance_m=NO_CONTACT_M).astype(np.float64),
+                          FS, 35.0, N_BLADES)
+    assert healthy.slots.sync_fraction < 0.02  # nothing in the band repeats every revolution
+    assert healthy.ringing.size == 0 and not healthy.signature().present
+
+
+def test_signatures_judge_each_against_its_threshold_and_keep_the_short_text() -> None:
+    rub = {"log_bpf_to_floor": np.log10(120.0), "sideband_count": 6.0, "ceps_shaft_r1": 9.04,
+           "log_amp_1x": -1.0, "log_amp_2x": -1.5, "log_amp_3x": -1.2, "tsa_sync_fraction": 0.31,
+           "tsa_blades_above_tenth": 4 / 12}
+    assert evidence(rub, 12) == ("BPF 120x floor; 6 sidebands over floor; rahmonic 9.0 sd; 2X/1X 0.32; "
+                                 "sync 31%; 4/12 slots ring; 1X 0.1 m/s^2")
+    present = {s.name: s.present for s in signatures(rub, 12)}
+    assert present["BPF line over the local floor"] and present["3X/1X"] and present["2X/1X"]
+    assert present["1X level"] is None  # absolute levels: no baseline to judge 1X against
+    healthy = {"log_bpf_to_floor": np.log10(2.2), "sideband_count": 1.0, "ceps_shaft_r1": 2.5,
+               "log_amp_1x_re_healthy_1x": np.log10(1.4), "log_amp_2x_re_healthy_1x": np.log10(1.4e-3),
+               "log_amp_3x_re_healthy_1x": np.log10(1e-3), "tsa_sync_fraction": 0.004, "tsa_blades_above_tenth": 0.75}
+    items = signatures(healthy, 12)
+    assert not any(s.present for s in items)
+    assert evidence(healthy, 12) == ("BPF 2x floor; 1 sidebands over floor; rahmonic 2.5 sd; 2X/1X 0.001; "
+                                     "sync 0%; 1X 1.4x healthy")  # slots not named: the TSA holds noise
+    one_x = [s for s in items if s.name == "1X over the healthy baseline"][0]
+    assert one_x.value == pytest.approx(1.4) and one_x.threshold == ">= 2.5x"  # G2.5 / the reference G1
+
+
+# --- through the report, with a trained model --------------------------------------------------
+
+@pytest.fixture(scope="module")
+def model(train_dataset, tmp_path_factory) -> tuple[str, str]:
+    from rubdx.commands.train import train
+
+    store = f"sqlite:///{tmp_path_factory.mktemp('mlflow') / 'mlflow.db'}"
+    uri = train(rubdx.commands.cli.compose("train", [f"data={train_dataset}", "model=logreg", f"tracking_uri={store}"]))
+    return uri, store
+
+
+def _report(tmp_path: Path, x: np.ndarray, model: tuple[str, str], name: str) -> str:
+    from rubdx.commands.report import report
+
+    rec = tmp_path / f"{name}.npy"
+    np.save(rec, x.astype(np.float32))
+    out = tmp_path / name
+    index = report(rubdx.commands.cli.compose("report", [
+        f"input={rec}", f"fs_hz={FS}", "speed_hz=35.0", f"model={model[0]}", f"tracking_uri={model[1]}",
+        f"out={out}"]))
+    return index.read_text()
+
+
+def _evidence_row(page: str, name: str) -> list[str]:
+    m = re.search(rf"<tr class=\"(present|absent)\"><th>{re.escape(name)}</th><td>([^<]*)</td><td>[^<]*</td>"
+                  rf"<td>([^<]*)</td>", page)
+    assert m, f"no evidence row {name!r}"
+    return [m.group(1), m.group(2), m.group(3)]
+
+
+def test_report_names_the_three_ringing_slots_in_its_evidence(three_long_blades, model, tmp_path) -> None:
+    page = _report(tmp_path, three_long_blades, model, "three")
+    assert "<h2>Evidence</h2>" in page and TIMELINE_FILE not in page  # one window: no timeline
+    verdict, measured, beyond = _evidence_row(page, "blade slots ringing (TSA of the whole recording)")
+    assert verdict == "present" and beyond == "yes" and measured.startswith("3/12 slots at ")
+    gaps = [int(g) for g in re.search(r"gaps \[([0-9, ]+)\] pitches", measured).group(1).split(",")]
+    assert _is_rotation(gaps, _expected_gaps())
+    assert _evidence_row(page, "BPF line over the local floor")[0] == "present"
+    short = re.search(r"evidence</code> column of rubdx predict\): <code>([^<]*)</code>", page).group(1)
+    assert short.startswith("BPF ") and "rahmonic" in short
+    assert 'alt="blades.png"' in page
+
+
+def test_a_long_recording_shows_the_rub_starting_halfway(rig_cfg, model, tmp_path) -> None:
+    """3 s of a healthy rotor, then 3 s of the same rotor with the tips into the block: six windows
+    of the model's 1 s, the label and severity switch at the junction (3 s)."""
+    healthy = _simulate(rig_cfg, 3.0, 2, blade_clearance_m=NO_CONTACT_M)
+    severe = _simulate(rig_cfg, 3.0, 3, blade_clearance_m=SEVERE_CLEARANCE_M)
+    page = _report(tmp_path, np.concatenate([healthy, severe]), model, "long")
+    assert f'alt="{TIMELINE_FILE}"' in page
+    rows = re.findall(r"<tr><td>([0-9.e+-]+)</td><td>([a-z_]+)</td><td>([0-9.]+)</td><td>([0-9.e+-]+|nan)</td>", page)
+    assert [float(r[0]) for r in rows] == pytest.approx([0, 1, 2, 3, 4, 5])
+    labels = [r[1] for r in rows]
+    assert all(lab in ("normal", "unbalance") for lab in labels[:3]), labels
+    assert all(lab in ("light_rub", "severe_rub") for lab in labels[3:]), labels
+    fraction = [float(r[3]) for r in rows]
+    assert fraction[:3] == [0.0, 0.0, 0.0] and min(fraction[3:]) > 0.3, fraction
+    assert "the first read as a rub starts at 3 s" in page
+    assert "The windows disagree (" in page  # three healthy windows against three rubbing ones
