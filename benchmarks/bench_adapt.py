@@ -1,13 +1,14 @@
 """``rubdx adapt`` on machines unlike the paper's rig: macro-F1 before (a paper-rig model) and after
 adaptation, and the wall time of ``adapt``.
 
-    .venv/bin/python benchmarks/bench_adapt.py --work /tmp/bench_adapt --before-model URI \\
+    .venv/bin/python benchmarks/bench_adapt.py --work /tmp/bench_adapt [--before-model URI] [--model hgb] \\
         [--machines fan20,comp8,blisk24] [--n-test 50] [--n-per-class 60] [--out benchmarks/results/adapt.md]
 
 Each machine of ``benchmarks/adapt_machines.py`` gets 5 healthy recordings and a labelled test
 set of ``--n-test`` records per class (another seed). "Before" classifies the test set with
 ``--before-model`` (e.g. hgb trained on ``dataset=paper_rig``); a recording it refuses counts as
-wrong. "After" runs ``rubdx adapt`` on the healthy recordings alone and classifies the same set.
+wrong. "After" runs ``rubdx adapt model=--model`` on the healthy recordings alone and classifies
+the same set (with ``--model cnn1d``: the CNN with its batch norm anchored to them).
 Everything goes through the command functions a user's command line reaches.
 """
 from __future__ import annotations
@@ -55,8 +56,10 @@ def score(model: str, test: Path, table: Path, store: str) -> tuple[float, int]:
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--work", type=Path, required=True)
-    ap.add_argument("--before-model", required=True, help="a paper-rig model URI (before adaptation)")
+    ap.add_argument("--before-model", default=None, help="a paper-rig model URI (before adaptation); none: skipped")
+    ap.add_argument("--model", default="hgb", help="the model adapt trains (conf/model: hgb, cnn1d, ...)")
     ap.add_argument("--machines", default=",".join([*machines.MACHINES, *machines.HELD_OUT]))
+    ap.add_argument("--set", nargs="*", default=[], metavar="KEY=VALUE", help="more adapt overrides, e.g. adabn=false")
     ap.add_argument("--n-test", type=int, default=50, help="test records per class")
     ap.add_argument("--n-per-class", type=int, default=60, help="adapt's matched dataset, records per class")
     ap.add_argument("--out", type=Path, default=None)
@@ -67,16 +70,19 @@ def main() -> None:
     for name in a.machines.split(","):
         m = {**machines.MACHINES, **machines.HELD_OUT}[name]
         healthy, test = machines.make_machine(m, a.work, n_healthy=5, n_test_per_class=a.n_test)
-        before, refused = score(a.before_model, test, a.work / f"{name}_before.csv", store)
+        before, refused = (score(a.before_model, test, a.work / f"{name}_before.csv", store) if a.before_model
+                           else (float("nan"), 0))
         out = a.work / f"{name}_adapted"
         started = time.perf_counter()
         uri = adapt(compose("adapt", [f"healthy={healthy}", f"meta={healthy / 'meta.csv'}", f"out={out}",
-                                      f"n_per_class={a.n_per_class}", f"tracking_uri={store}"]))
+                                      f"n_per_class={a.n_per_class}", f"tracking_uri={store}",
+                                      f"model={a.model}", *a.set]))  # the matched dataset is reused across models
         wall = time.perf_counter() - started
-        after, _ = score(uri, test, a.work / f"{name}_after.csv", store)
+        tag = "_".join([a.model, *a.set]).replace("=", "-")
+        after, _ = score(uri, test, a.work / f"{name}_after_{tag}.csv", store)
         rows.append({"machine": name + (" (held out)" if name in machines.HELD_OUT else ""), "blades": m.n_blades, "speeds (Hz)": f"{m.speed_hz[0]:g}-{m.speed_hz[1]:g}",
                      "fs (kHz)": m.fs_hz / 1000, "record (s)": m.duration_s, "before": round(before, 3),
-                     "refused before": refused, "after": round(after, 3), "adapt wall (s)": round(wall)})
+                     "refused before": refused, f"after ({' '.join([a.model, *a.set])})": round(after, 3), "adapt wall (s)": round(wall)})
         print(rows[-1], flush=True)
     table = pd.DataFrame(rows)
     text = (f"`{' '.join(sys.argv)}`\n\n{markdown_table(table, index=False)}\n\n"

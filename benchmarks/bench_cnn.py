@@ -7,7 +7,7 @@
         forward, aggregated: CNNPredictor.predict_proba), each against a bare forward(/backward)
         of the same network on in-memory tensors in the same process (ratios; wall clock varies
         with the machine's load). Targets: >= 5000 training and >= 25000 inference windows/s.
-    python benchmarks/bench_cnn.py noise --model URI --data DIR [--snr 10 0 -5]
+    python benchmarks/bench_cnn.py noise --model URI [URI ...] --data DIR [--snr 10 0 -5]
         macro-F1 of any rubdx model on DIR clean and with white noise at each SNR (dB, relative
         to each record's rms: datagen.sensor.add_noise_at_snr, ``add_noise_frame``).
     python benchmarks/bench_cnn.py compare --train DIR --test DIR [--seeds 0 1 2] [--set KEY=VALUE ...]
@@ -142,25 +142,34 @@ def speed(args) -> None:
 
 
 def noise(args) -> None:
+    """Each model, and with two or more their ensemble (``rubdx.models.ensemble.combine``: the
+    normalised mean of the models' log-probabilities), on the same noisy copies."""
+    from rubdx.models.ensemble import combine
     from rubdx.models.loading import load_model
     from rubdx.models.metrics import classification_metrics
     from rubdx.dataset import Dataset
 
-    model = load_model(args.model, args.tracking_uri)
+    models = {uri: load_model(uri, args.tracking_uri) for uri in args.model}
+    names = [f"{m.metadata.get('model')} ({uri})" for uri, m in models.items()]
     data = Dataset(args.data)
     y = data.records["label_id"].to_numpy()
-    print(f"model {args.model} ({model.metadata.get('model')}), data {args.data} ({len(y)} records)")
+    print(f"models {', '.join(names)}; data {args.data} ({len(y)} records)")
     for snr in [None, *args.snr]:
-        proba = []
+        proba = {uri: [] for uri in models}
         for k, a in enumerate(range(0, len(data.records), 256)):
             frame = data.frame(data.records.iloc[a:a + 256])
             if snr is not None:
                 frame = add_noise_frame(frame, snr, seed=args.seed * 1000 + k)
-            proba.append(model.predict_proba(frame))
-        m = classification_metrics(y, np.vstack(proba))
+            for uri, model in models.items():
+                proba[uri].append(model.predict_proba(frame))
+        scored = {name: np.vstack(proba[uri]) for name, uri in zip(names, models)}
+        if len(models) > 1:
+            scored["ensemble"] = combine(list(scored.values()))
         label = "clean" if snr is None else f"SNR {snr:+.0f} dB"
-        print(f"{label:>12}: macro-F1 {m['macro_f1']:.4f}  accuracy {m['accuracy']:.4f}  "
-              f"confusion {m['confusion_matrix']}")
+        for name, p in scored.items():
+            m = classification_metrics(y, p)
+            print(f"{label:>12} {name}: macro-F1 {m['macro_f1']:.4f}  accuracy {m['accuracy']:.4f}  "
+                  f"confusion {m['confusion_matrix']}", flush=True)
 
 
 def compare(args) -> None:
@@ -205,7 +214,7 @@ def main() -> None:
     s.add_argument("--batch", type=int, default=128)
     s.add_argument("--repeat", type=int, default=20)
     n = sub.add_parser("noise")
-    n.add_argument("--model", required=True)
+    n.add_argument("--model", required=True, nargs="+", help="one or more model URIs (two or more: also their ensemble)")
     n.add_argument("--data", required=True)
     n.add_argument("--snr", type=float, nargs="+", default=[10.0, 0.0, -5.0])
     n.add_argument("--seed", type=int, default=0)

@@ -1,7 +1,11 @@
 """The evaluation protocol: how far the models can be trusted off their training distribution.
 
     .venv/bin/python benchmarks/evaluation_protocol.py --work /tmp/protocol [--n-train 200] [--n-test 50]
-        [--models logreg,svm,rf,hgb] [--out benchmarks/results/evaluation_current.md] [--readme README.md]
+        [--models logreg,svm,rf,hgb[,cnn1d,hgb+cnn1d]] [--out benchmarks/results/evaluation_current.md]
+        [--readme README.md]
+
+A model name ``A+B`` is the ensemble of models A and B trained in the same run (``rubdx predict
+model=[A,B]``, ``rubdx.models.ensemble``).
 
 Generates (or reuses, resumably) the datasets below with `rubdx generate`, trains every model with
 `rubdx train` on the training set, and scores each condition; every number is logged to MLflow
@@ -35,6 +39,7 @@ import pandas as pd
 
 from rubdx.commands.generate import generate
 from rubdx.datagen.sensor import add_noise_at_snr
+from rubdx.models.ensemble import EnsembleModel
 from rubdx.models.loading import load_model
 from rubdx.models.metrics import classification_metrics
 from rubdx.models.predict import classify, prepare_dataset_rows
@@ -187,12 +192,25 @@ def main() -> None:
     rows = []
     reliability: dict[str, pd.DataFrame] = {}
     mlflow.set_tracking_uri(store)
+    trained: dict[str, tuple[str, str]] = {}
+
+    def trained_uris(name: str) -> tuple[str, str]:
+        """(model URI, narrow-speed model URI) of a conf/model name, trained once per run."""
+        if name not in trained:
+            trained[name] = tuple(train(compose("train", [f"data={d}", f"model={name}", f"tracking_uri={store}",
+                                                          "experiment=rubdx-evaluation-train", *args.train_override]))
+                                  for d in (train_dir, narrow_dir))
+        return trained[name]
+
     for name in args.models.split(","):
-        uri = train(compose("train", [f"data={train_dir}", f"model={name}", f"tracking_uri={store}",
-                                      "experiment=rubdx-evaluation-train", *args.train_override]))
-        narrow_uri = train(compose("train", [f"data={narrow_dir}", f"model={name}", f"tracking_uri={store}",
-                                             "experiment=rubdx-evaluation-train", *args.train_override]))
-        model, narrow = load_model(uri, store), load_model(narrow_uri, store)
+        if "+" in name:  # an ensemble of models trained here (rubdx predict model=[A,B])
+            members = [trained_uris(m) for m in name.split("+")]
+            uri, narrow_uri = (",".join(u[i] for u in members) for i in (0, 1))
+            model = EnsembleModel([load_model(u[0], store) for u in members])
+            narrow = EnsembleModel([load_model(u[1], store) for u in members])
+        else:
+            uri, narrow_uri = trained_uris(name)
+            model, narrow = load_model(uri, store), load_model(narrow_uri, store)
         results: dict[str, dict] = {}
         data = Dataset(tests["in distribution"])
         results["in distribution"] = _score(model, data)

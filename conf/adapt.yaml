@@ -1,7 +1,7 @@
 # rubdx adapt healthy=DIR [meta=CSV] out=DIR [model=M]: a model for a new machine from a few of its
 # healthy recordings: its profile (out/machine.yaml), a matched dataset (out/data), a model (MLflow).
 defaults:
-  - model: hgb              # trained on the matched dataset (conf/model): logreg | svm | rf | hgb
+  - model: hgb              # trained on the matched dataset (conf/model): logreg | svm | rf | hgb | cnn1d (AdaBN)
   - features@features: default
   - _self_
 
@@ -17,6 +17,7 @@ scale: 1.0                  # raw -> m/s^2 for files without a metadata row
 min_recordings: 3           # fewer healthy recordings than this are refused (5 or more recommended)
 n_per_class: 60             # matched dataset: records per class (4 x 60 = 240 records)
 seed: 0                     # matched dataset and training seed
+adabn: true                 # cnn1d: batch norm anchored to the healthy recordings (models/adabn.py); false to compare
 workers: 2                  # generation processes
 split:
   val_fraction: 0.15

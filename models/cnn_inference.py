@@ -82,9 +82,10 @@ class CNNPredictor:
     @torch.inference_mode()
     def window_log_proba(self, windows: np.ndarray) -> np.ndarray:
         out = np.empty((len(windows), len(self.spec["classes"])), dtype=np.float64)
+        device = next(self.net.parameters()).device  # the CPU, or a GPU during training
         for a in range(0, len(windows), self.batch):
-            xb = torch.from_numpy(np.ascontiguousarray(windows[a:a + self.batch]))
-            out[a:a + self.batch] = torch.log_softmax(self.net(xb), dim=1).double().numpy()
+            xb = torch.from_numpy(np.ascontiguousarray(windows[a:a + self.batch])).to(device)
+            out[a:a + self.batch] = torch.log_softmax(self.net(xb), dim=1).double().cpu().numpy()
         return out
 
     def predict_log_proba(self, frame: pd.DataFrame) -> np.ndarray:

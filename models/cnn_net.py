@@ -25,6 +25,7 @@ from torch import nn
 from rubdx.classes import CLASSES
 
 SCALES = ("signed_log", "linear")
+DEVICES = ("auto", "cpu", "cuda")
 
 
 @dataclass(frozen=True)
@@ -113,3 +114,13 @@ def build_network(spec: dict) -> WDCNN:
 
 def n_parameters(net: nn.Module) -> int:
     return sum(p.numel() for p in net.parameters())
+
+
+def resolve_device(name: str) -> torch.device:
+    """``model.device``: ``auto`` (a CUDA GPU when torch sees one, else the CPU), ``cpu`` or ``cuda``
+    (refused when no GPU is visible). Raises ``ValueError`` naming the choices."""
+    if name not in DEVICES:
+        raise ValueError(f"device: one of {DEVICES}, got {name!r}")
+    if name == "cuda" and not torch.cuda.is_available():
+        raise ValueError("device: cuda asked for, but torch sees no CUDA GPU here (device=auto uses one when present)")
+    return torch.device("cuda" if name == "cuda" or (name == "auto" and torch.cuda.is_available()) else "cpu")

@@ -19,6 +19,8 @@ The command layer (``rubdx.commands.train.cnn_settings``) parses conf/model/cnn1
   where an unbroken run ends (bitwise: tests/test_cnn.py), re-opening the same MLflow run.
 - Seeded and deterministic on CPU: ``torch.use_deterministic_algorithms``, one seeded
   ``torch.Generator`` for the sampler, offsets and augmentation, ``num_workers=0``, fixed threads.
+  ``model.device=auto`` trains on a CUDA GPU when torch sees one (batches moved to it; windows
+  are still read and augmented on the CPU), else on the CPU; the logged weights are always CPU.
 
 The model is logged as an MLflow pyfunc (``models/cnn_pyfunc.py``, from code): a state_dict saved
 with ``torch.save`` (read back with ``weights_only=True``) and a JSON spec; no pickle.
@@ -29,25 +31,28 @@ worse with both training recipes tried (``benchmarks/results/cnn_order_tracking.
 from __future__ import annotations
 
 import json
+import os
 import random
 import shutil
 import tempfile
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import mlflow
 import numpy as np
+import pandas as pd
 import torch
 from torch.utils.data import BatchSampler, DataLoader, RandomSampler
 
 from rubdx.atomic import save_json_atomic, write_atomic
 from rubdx.features.spectral import log_rms
 from rubdx.models import tracking
+from rubdx.models.adabn import anchor_predictor
 from rubdx.models.cnn_data import Augment, DatasetStore, WindowDataset, build_flat_store
 from rubdx.models.cnn_inference import CNNPredictor, model_spec
 from rubdx.models.cnn_input import OrderTracking, Preprocessing
-from rubdx.models.cnn_net import Architecture, build_network, n_parameters
+from rubdx.models.cnn_net import Architecture, build_network, n_parameters, resolve_device
 from rubdx.models.domain import TrainingDomain
 from rubdx.models.loading import MODEL_FORMAT
 from rubdx.models.metrics import classification_metrics
@@ -105,6 +110,7 @@ class CNNTrainSettings:
     augment: Augment | None
     threads: int
     deterministic: bool
+    device: str  # auto | cpu | cuda (cnn_net.resolve_device)
     checkpoint_dir: Path
     run_dir: Path | None  # None: CHECKPOINT_DIR/NAME-<hash>
     resume: bool
@@ -114,6 +120,12 @@ class CNNTrainSettings:
     run_name: str | None
     identity: dict
     params: dict
+    # rubdx adapt: the new machine's healthy recordings (model-input frame) its batch norm is
+    # anchored to (``models.adabn``), what its domain must cover, and what travels with the model
+    healthy: pd.DataFrame | None = None
+    level_log_rms: tuple[float, float] | None = None
+    extra_metadata: dict = field(default_factory=dict)
+    artifacts: dict = field(default_factory=dict)
 
     def model_spec(self, fs_hz: float, speed_search_hz: tuple[float, float] | None = None) -> dict:
         """The model spec of this run on data at ``fs_hz`` (``cnn_inference.model_spec``)."""
@@ -191,7 +203,10 @@ def train_cnn(s: CNNTrainSettings) -> str:
     t = s.training
     seed = s.seed
     torch.set_num_threads(s.threads)
+    device = resolve_device(s.device)
     if s.deterministic:
+        if device.type == "cuda":  # cuBLAS is deterministic only with a fixed workspace (CUDA docs)
+            os.environ.setdefault("CUBLAS_WORKSPACE_CONFIG", ":4096:8")
         torch.use_deterministic_algorithms(True)
     data = Dataset(s.data)
     splits = split_records(data.records, s.val_fraction, s.test_fraction, seed)
@@ -237,7 +252,7 @@ def train_cnn(s: CNNTrainSettings) -> str:
     torch.manual_seed(seed)
     random.seed(seed)
     np.random.seed(seed % 2**32)
-    net = build_network(spec)
+    net = build_network(spec).to(device)
     opt = torch.optim.AdamW(net.parameters(), lr=t.lr, weight_decay=t.weight_decay)
     sched = _scheduler(opt, t, t.epochs * steps_per_epoch)
     loss_fn = torch.nn.CrossEntropyLoss(label_smoothing=t.label_smoothing)
@@ -271,6 +286,7 @@ def train_cnn(s: CNNTrainSettings) -> str:
             t0 = time.perf_counter()
             tot, n, ys, ps = 0.0, 0, [], []
             for xb, yb in loader:
+                xb, yb = xb.to(device, non_blocking=True), yb.to(device, non_blocking=True)
                 logits = net(xb)
                 loss = loss_fn(logits, yb)
                 opt.zero_grad(set_to_none=True)
@@ -279,8 +295,8 @@ def train_cnn(s: CNNTrainSettings) -> str:
                 sched.step()
                 tot += loss.item() * len(yb)
                 n += len(yb)
-                ys.append(yb.numpy())
-                ps.append(logits.argmax(1).numpy())
+                ys.append(yb.cpu().numpy())
+                ps.append(logits.argmax(1).cpu().numpy())
             t_train = time.perf_counter() - t0
             acc, f1 = _window_metrics(np.concatenate(ys), np.concatenate(ps))
             rec = {"epoch": epoch + 1, "train_loss": tot / max(n, 1), "train_accuracy": acc, "train_macro_f1": f1,
@@ -310,8 +326,12 @@ def train_cnn(s: CNNTrainSettings) -> str:
                 raise TrainingHalted(f"halted after epoch {epoch + 1} (halt_after_epoch)")
 
         net.load_state_dict(best["state"])
-        predictor = CNNPredictor(net, spec)
+        predictor = CNNPredictor(net.cpu(), spec)  # inference, AdaBN and the logged weights on the CPU
         mlflow.log_metrics({"best_epoch": best["epoch"], "epochs_run": len(history)})
+        if s.level_log_rms is not None:
+            domain = domain.widened(s.level_log_rms)
+        for name, text in s.artifacts.items():
+            mlflow.log_text(text, name)
         for part in ("val", "test"):
             rows = splits[part]
             if len(rows):
@@ -319,7 +339,11 @@ def train_cnn(s: CNNTrainSettings) -> str:
                 tracking.log_evaluation(m, f"{part}_", f"{s.name}: {part} split")
                 print(f"{part}: macro-F1 {m['macro_f1']:.4f}  accuracy {m['accuracy']:.4f}  (n={m['n']})")
         mlflow.log_text("\n".join(splits["test"]["record_id"]), "test_record_ids.txt")
-        uri = _log_model(predictor, spec, data, splits["train"], domain, s.name, run.info.run_id)
+        if s.healthy is not None:  # rubdx adapt: AdaBN anchored on the healthy class (after the splits'
+            # metrics, which describe the network on the simulated data it was trained on)
+            moved = anchor_predictor(predictor, data.frame(train_rows[train_rows["label"] == "normal"]), s.healthy)
+            mlflow.log_metrics({f"adabn_{k}_{i}": v for i, layer in enumerate(moved) for k, v in layer.items()})
+        uri = _log_model(predictor, spec, data, splits["train"], domain, s.name, run.info.run_id, s.extra_metadata)
         info = json.loads(run_file.read_text())
         save_json_atomic(run_file, {**info, "model_uri": uri})
     return uri
@@ -349,29 +373,22 @@ def _log_history(run_id: str, history: list[dict]) -> None:
 
 
 def _log_model(predictor: CNNPredictor, spec: dict, data: Dataset, train_rows, domain: TrainingDomain, name: str,
-               run_id: str) -> str:
+               run_id: str, extra_metadata: dict | None = None) -> str:
     from rubdx.models import cnn_pyfunc
 
     metadata = {"rubdx_model_format": MODEL_FORMAT, "kind": "torch", "classes": list(CLASSES),
                 "model": name, "domain": domain.to_dict(),
-                "order_tracking": bool(spec["order_tracking"]["enabled"]), "window": spec["window"]}
+                "order_tracking": bool(spec["order_tracking"]["enabled"]), "window": spec["window"],
+                **(extra_metadata or {})}
     example = data.frame(train_rows.iloc[:1])
-    example["signal"] = [np.asarray(s, dtype=np.float64) for s in example["signal"]]
-    with tracking.quiet_mlflow():
-        signature = mlflow.models.infer_signature(example, predictor.predict_proba(example))
     tmp = Path(tempfile.mkdtemp(prefix="rubdx-cnn-"))
     try:
         weights, spec_path = tmp / "weights.pt", tmp / "spec.json"
         torch.save(predictor.net.state_dict(), weights)
         spec_path.write_text(json.dumps(spec, indent=2) + "\n")
-        reqs = [f"torch=={torch.__version__.split('+')[0]}", f"mlflow=={mlflow.__version__}",
-                f"numpy=={np.__version__}", f"scipy=={__import__('scipy').__version__}",
-                f"pandas=={__import__('pandas').__version__}"]
-        with tracking.quiet_mlflow():
-            mlflow.pyfunc.log_model(name="model", python_model=str(Path(cnn_pyfunc.__file__)),
-                                    artifacts={cnn_pyfunc.WEIGHTS: str(weights), cnn_pyfunc.SPEC: str(spec_path)},
-                                    signature=signature, input_example=example, metadata=metadata,
-                                    pip_requirements=reqs)
+        # rubdx's one pyfunc (models/pyfunc.py) with the rubdx code, in the run's artifacts (issue 16)
+        tracking.log_model({cnn_pyfunc.WEIGHTS: str(weights), cnn_pyfunc.SPEC: str(spec_path)}, example, metadata,
+                           tracking.requirements(torch=True))
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
     return f"runs:/{run_id}/model"

@@ -20,8 +20,9 @@ from scipy.signal import resample_poly
 from rubdx import dataset as ds
 from rubdx.classes import CLASSES
 from rubdx.errors import RecordingError
-from rubdx.features.speed import estimate_record_speed
+from rubdx.features.speed import SPEED_CONFIDENCE_MIN, estimate_record_speed, record_speed_confidence
 from rubdx.models.domain import TrainingDomain
+from rubdx.models.ensemble import combine
 from rubdx.models.loading import LoadedModel
 from rubdx.models.severity import consistent_severity, evidence
 from rubdx.recordings import RecordingMeta, read_meta_recording
@@ -30,8 +31,9 @@ WINDOW_COLUMNS = ["file", "record_id", "window", "start_s", "label", *[f"p_{c}" 
                   "est_contact_fraction", "est_blades_in_contact"]
 MIN_REVOLUTIONS = 8  # docs/contract.md: a recording shorter than the training records needs 8 revolutions
 COLUMNS = ["file", "status", "error", "label", *[f"p_{c}" for c in CLASSES], "speed_hz", "speed_source",
-           "n_windows", "out_of_domain", "ood_reasons", "est_contact_fraction", "est_blades_in_contact", "evidence",
-           "fs_hz", "scaling", "record_id"]
+           "speed_confidence", "n_windows", "out_of_domain", "ood_reasons", "est_contact_fraction",
+           "est_blades_in_contact", "evidence", "fs_hz", "scaling", "record_id"]
+ENSEMBLE_COLUMNS = ["member_labels", "models_disagree"]  # an ensemble's rows also say what each model read
 MAX_RESAMPLE_DENOMINATOR = 1000  # rational approximation of the rate ratio for resample_poly
 
 
@@ -79,6 +81,7 @@ class Prepared:
     error: str = ""
     record_id: str | None = None
     scaling: str = "none"  # what turned the file's raw values into m/s^2 (rubdx.recordings.Recording)
+    speed_confidence: float = float("nan")  # of an estimated speed, 0-1 (record_speed_confidence); NaN: given
 
 
 def _resample(x: np.ndarray, fs_in: float, fs_out: float) -> np.ndarray:
@@ -161,12 +164,29 @@ def prepare_file(path: Path, meta: RecordingMeta | None, defaults: Defaults, dom
 
 def estimate_speed(prep: Prepared, domain: TrainingDomain) -> bool:
     """Set ``prep.speed_hz`` by the one rule for a missing speed (``estimate_record_speed`` over
-    its windows, searched in the domain's ``speed_search_hz``); False if none could be estimated."""
-    speed = estimate_record_speed(prep.windows, domain.fs_hz, domain.speed_search_hz())
+    its windows, searched in the domain's ``speed_search_hz``) and ``prep.speed_confidence`` by
+    ``record_speed_confidence`` (0 when none was found); False if none could be estimated."""
+    search = domain.speed_search_hz()
+    speed = estimate_record_speed(prep.windows, domain.fs_hz, search)
+    prep.speed_confidence = record_speed_confidence(prep.windows, domain.fs_hz, search, speed)
     if speed is None:
         return False
     prep.speed_hz, prep.speed_source = speed, "estimated"
     return True
+
+
+def speed_flags(p: Prepared) -> list[str]:
+    """Why ``p``'s estimated speed cannot be trusted (its confidence is below SPEED_CONFIDENCE_MIN,
+    or could not be checked), or []: a label read at a wrong speed is confidently wrong."""
+    if p.speed_source != "estimated":
+        return []
+    c = p.speed_confidence
+    if np.isnan(c):
+        return [f"speed {p.speed_hz:.4g} Hz estimated from too short a recording to cross-check it: give speed_hz"]
+    if c < SPEED_CONFIDENCE_MIN:
+        return [f"speed {p.speed_hz:.4g} Hz estimated with confidence {c:.2f} (< {SPEED_CONFIDENCE_MIN:g}): "
+                "give speed_hz"]
+    return []
 
 
 def prepare_dataset_rows(root: Path, domain: TrainingDomain, speed: str = "given") -> list[Prepared]:
@@ -215,29 +235,39 @@ def classify(model: LoadedModel, preps: list[Prepared], margins: DomainMargins,
     domain = model.domain
     ok = [p for p in preps if p.windows is not None]
     per_file: dict[int, tuple] = {}
+    members = getattr(model, "predict_members", None)  # an ensemble (rubdx.models.ensemble)
+    per_member: dict[int, list[str]] = {}
     if ok:
         frame = pd.DataFrame({
             "signal": [w for p in ok for w in p.windows],
             "fs_hz": [domain.fs_hz for p in ok for _ in p.windows],
             "speed_hz": [p.speed_hz for p in ok for _ in p.windows],
             "n_blades": [p.n_blades for p in ok for _ in p.windows]})
-        proba, features, severity = model.predict_explained(frame)
+        if members is None:
+            proba, features, severity = model.predict_explained(frame)
+        else:
+            member_proba, features, severity = members(frame)
+            proba = combine(member_proba)
         start = 0
         for p in ok:
             k = len(p.windows)
-            logp = np.log(np.clip(proba[start: start + k], 1e-12, 1.0)).mean(axis=0)
-            e = np.exp(logp - logp.max())
             feats = None if features is None else features.iloc[start: start + k].median().to_dict()
             sev = None if severity is None else severity[start: start + k].mean(axis=0)
-            per_file[id(p)] = (e / e.sum(), feats, sev)
+            per_file[id(p)] = (_record_proba(proba[start: start + k]), feats, sev)
+            if members is not None:
+                per_member[id(p)] = [CLASSES[int(np.argmax(_record_proba(m[start: start + k])))] for m in member_proba]
             if timeline is not None:
                 timeline.extend(_window_rows(p, proba[start: start + k], None if severity is None
                                              else severity[start: start + k], domain))
             start += k
     rows = []
     for p in preps:
+        if p.speed_source == "estimated" and p.windows is not None and np.isnan(p.speed_confidence):
+            # a caller that estimated the speed itself (rubdx report): cross-check it here
+            p.speed_confidence = record_speed_confidence(p.windows, domain.fs_hz, domain.speed_search_hz(), p.speed_hz)
         row = {"file": p.file, "record_id": p.record_id, "speed_hz": p.speed_hz, "speed_source": p.speed_source,
-               "fs_hz": p.fs_hz, "scaling": p.scaling, "n_windows": 0 if p.windows is None else len(p.windows)}
+               "speed_confidence": p.speed_confidence, "fs_hz": p.fs_hz, "scaling": p.scaling,
+               "n_windows": 0 if p.windows is None else len(p.windows)}
         if p.windows is None:
             row.update(status="error", error=p.error, label=None, out_of_domain=False, ood_reasons="",
                        est_contact_fraction=np.nan, est_blades_in_contact=np.nan, evidence="")
@@ -246,11 +276,24 @@ def classify(model: LoadedModel, preps: list[Prepared], margins: DomainMargins,
             pr, feats, sev = per_file[id(p)]
             label_id = int(np.argmax(pr))
             flags = domain.flags(p.windows, p.fs_hz, p.speed_hz, p.n_blades, margins.speed, margins.level_decades)
+            flags += speed_flags(p)
             fraction, blades = (np.nan, np.nan) if sev is None else consistent_severity(
                 label_id, sev[0], sev[1], p.n_blades)
             row.update(status="ok", error="", label=CLASSES[label_id], out_of_domain=bool(flags),
                        ood_reasons="; ".join(flags), est_contact_fraction=fraction, est_blades_in_contact=blades,
                        evidence="" if feats is None else evidence(feats, p.n_blades))
             row.update({f"p_{c}": float(v) for c, v in zip(CLASSES, pr)})
+        if members is not None:
+            labels = per_member.get(id(p))
+            row["member_labels"] = "" if labels is None else "; ".join(
+                f"{name}: {label}" for name, label in zip(model.names, labels))
+            row["models_disagree"] = labels is not None and len(set(labels)) > 1
         rows.append(row)
-    return pd.DataFrame(rows, columns=COLUMNS)
+    return pd.DataFrame(rows, columns=COLUMNS + (ENSEMBLE_COLUMNS if members is not None else []))
+
+
+def _record_proba(window_proba: np.ndarray) -> np.ndarray:
+    """A recording's probabilities from its windows': the normalised mean of their log-probabilities."""
+    logp = np.log(np.clip(window_proba, 1e-12, 1.0)).mean(axis=0)
+    e = np.exp(logp - logp.max())
+    return e / e.sum()

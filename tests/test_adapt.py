@@ -106,6 +106,30 @@ def test_the_presets_work_with_rubdx_generate(adapted, tmp_path) -> None:
     assert (rec["n_blades"] == m.n_blades).all() and (rec["fs_hz"] == m.fs_hz).all()
 
 
+def test_the_cnn_adapts_with_its_batch_norm_anchored_to_the_healthy_recordings(adapted, store, work) -> None:
+    """``model=cnn1d``: trained on the same matched dataset (reused, not simulated again), its batch
+    norm anchored to the five healthy recordings (AdaBN on the healthy class), classifies the
+    machine; the anchoring's shifts are logged and the model carries the machine."""
+    m, healthy, test, out, _ = adapted
+    if m.name != "comp8":
+        pytest.skip("one machine is enough")
+    uri = adapt(compose("adapt", [f"healthy={healthy}", f"meta={healthy / 'meta.csv'}", f"out={out}",
+                                  f"tracking_uri={store}", "model=cnn1d"]))
+    model = load_model(uri, store)
+    assert model.metadata["kind"] == "torch" and model.metadata["machine"]["n_healthy"] == 5
+    import mlflow
+
+    mlflow.set_tracking_uri(store)
+    metrics = mlflow.get_run(uri.split("/")[1]).data.metrics
+    assert {f"adabn_std_ratio_{i}" for i in range(5)} <= set(metrics)
+    assert (out / "cnn_run" / "checkpoint.pt").is_file()  # its checkpoints beside the profile
+    table = work / f"{m.name}_cnn_pred.csv"
+    assert predict(compose("predict", [f"model={uri}", f"input={test}", f"out={table}",
+                                       f"tracking_uri={store}"])) == 0
+    # 0.925 on 200 recordings (benchmarks/bench_adapt.py); 40 here
+    assert macro_f1(pd.read_csv(table), pd.read_parquet(test / "records.parquet")) >= 0.85
+
+
 # --- bad healthy sets: refused, naming the file, before any simulation ---------------------------
 
 def _healthy_copy(adapted, tmp_path: Path) -> tuple[Path, pd.DataFrame]:

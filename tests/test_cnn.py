@@ -72,13 +72,27 @@ def unbroken(tiny, work):
     ("model.input.a0_m_s2=0", "model.input.a0_m_s2"), ("model.order_tracking.speed=guess", "model.order_tracking.speed"),
     ("model.order_tracking.samples_per_rev=0", "model.order_tracking.samples_per_rev"),
     ("model.training.lr=fast", "model.training.lr"), ("model.architecture.channels=[16]", "model.architecture.channels"),
-    ("model.training.augment.stretch=[1.5,1.0]", "model.training.augment")])
+    ("model.training.augment.stretch=[1.5,1.0]", "model.training.augment"), ("model.device=tpu", "model.device")])
 def test_settings_refuse_a_bad_key_before_any_work(override, key, tmp_path):
     """The parser names the key; no dataset is opened (``data`` does not exist), no run folder made."""
     cfg = _cfg(tmp_path / "no-such-data", tmp_path, "run", override)
     with pytest.raises(ConfigError, match=key.replace(".", r"\.")):
         cnn_settings(cfg)
     assert not (tmp_path / "run").exists()
+
+
+def test_device_auto_is_the_gpu_when_there_is_one_else_the_cpu(tmp_path):
+    import torch
+
+    from rubdx.models.cnn_net import resolve_device
+
+    s = cnn_settings(compose("train", ["data=x", "model=cnn1d"]))
+    assert s.device == "auto" and resolve_device("cpu").type == "cpu"
+    assert resolve_device("auto").type == ("cuda" if torch.cuda.is_available() else "cpu")
+    if not torch.cuda.is_available():  # asking for a GPU that is not there: refused before any work
+        with pytest.raises(ConfigError, match="model.device: cuda asked for"):
+            cnn_settings(_cfg(tmp_path / "no-such-data", tmp_path, "run", "model.device=cuda"))
+        assert not (tmp_path / "run").exists()
 
 
 def test_settings_carry_the_config():
@@ -270,7 +284,9 @@ def test_mlflow_model_loads_and_evaluates(tiny, work, unbroken):
     p = model.predict_proba(frame)
     assert p.shape == (5, 4) and np.allclose(p.sum(axis=1), 1.0) and np.all(p >= 0)
     # the same numbers through plain pyfunc (signature enforcement) and straight from the weights
-    assert np.allclose(np.asarray(mlflow.pyfunc.load_model(uri).predict(frame)), p, atol=1e-6)
+    out = mlflow.pyfunc.load_model(uri).predict(frame)
+    assert np.allclose(out[[f"p_{c}" for c in CLASSES]].to_numpy(), p, atol=1e-6)
+    assert list(out["label"]) == [CLASSES[i] for i in p.argmax(axis=1)]
     run_dir = Path(cfg["model"]["run_dir"])
     ckpt = torch.load(run_dir / "checkpoint.pt", weights_only=True)
     spec = model.estimator.predictor.spec  # the model's own spec.json

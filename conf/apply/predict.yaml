@@ -1,12 +1,12 @@
 # rubdx predict model=URI input=PATH [meta=CSV] out=FILE: classify recorded signals.
 #   input: a file, a directory (walked recursively), a glob, or a DATASET directory
 #   out: the predictions table, .csv or .parquet (by extension), written atomically
-model: ???                  # MLflow model URI (runs:/..., models:/...) or local model path
-input: ???
+model: ???                  # MLflow model URI (runs:/..., models:/...) or local model path; [URI,URI,...]: their ensemble
+input: ???                  # a file, a directory, a glob or a DATASET directory (above)
 meta: null                  # metadata CSV: file, fs_hz, speed_hz | speed_rpm, n_blades, channel, scale
-out: ???
+out: ???                    # the predictions table, .csv or .parquet (above)
 fs_hz: null                 # sampling rate (Hz) for files that carry none and have no metadata row
-speed_hz: null              # shaft speed (Hz) for files without one in the metadata (else estimated)
+speed_hz: null              # shaft speed (Hz) for files without one in the metadata (else estimated: speed_confidence)
 n_blades: 12                # default blade count (docs/contract.md)
 channel: null               # default channel / column / variable for files without metadata
 scale: 1.0                  # default raw -> m/s^2 factor
@@ -17,7 +17,7 @@ windows: false              # true: also one row per window (start time, label, 
 chunk_files: 256            # files per chunk: memory is bounded by a chunk, not by the input
 speed_margin: 0.05          # a speed this far (relative) outside the training range is out of domain
 level_margin_decades: 0.5   # an RMS level this far outside the training range is out of domain
-tracking_uri: null
+tracking_uri: null          # MLflow tracking store of runs:/ and models:/ URIs (default: ./mlflow.db)
 
 hydra:
   job:

@@ -45,6 +45,7 @@ training:
                             # casing mode: benchmarks/results/evaluation_cnn1d_stretch_n500.md
 
 threads: 2                  # torch.set_num_threads (CPU)
+device: auto                # auto: a CUDA GPU when torch sees one, else cpu | cpu | cuda (refused without a GPU)
 deterministic: true         # torch.use_deterministic_algorithms(True)
 checkpoint_dir: cnn_runs    # run folders go here (relative to the directory rubdx starts in)...
 run_dir: null               # ...as CHECKPOINT_DIR/cnn1d-<hash of data, seed, split and this config>, or here

@@ -21,6 +21,7 @@ from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
+import pandas as pd
 import yaml
 
 from rubdx.atomic import save_text_atomic
@@ -35,8 +36,9 @@ from rubdx.models.predict import Defaults, resolve_meta
 from rubdx.models.train import train_baseline
 from rubdx.recordings import meta_for, read_meta_recording, read_metadata
 
-ADAPT_MODELS = ("logreg", "svm", "rf", "hgb")
+ADAPT_MODELS = ("logreg", "svm", "rf", "hgb", "cnn1d")
 LOUD_DECADES = 1.0  # a healthy recording 10x louder (RMS) than the set's median is not healthy
+LEVEL_MARGIN_DECADES = 0.3  # the model's level domain covers the healthy recordings' RMS +-0.3 decades (x2)
 MIN_SAMPLES = 4096  # a healthy recording shorter than this cannot resolve its 1X and background
 
 
@@ -118,7 +120,7 @@ def _check(cfg: dict) -> None:
             raise ConfigError(f"{key}: required, e.g. rubdx adapt healthy=recordings/healthy out=machines/fan1")
     name = (cfg.get("model") or {}).get("name")
     if name not in ADAPT_MODELS:
-        raise ConfigError(f"model: one of {ADAPT_MODELS} for adapt, got {name!r} (the CNN: issue 17)")
+        raise ConfigError(f"model: one of {ADAPT_MODELS} for adapt, got {name!r}")
     n, split = cfg.get("n_per_class"), cfg.get("split") or {}
     if not isinstance(n, int) or isinstance(n, bool) or n < 1:
         raise ConfigError(f"n_per_class: a whole number >= 1, got {n!r}")
@@ -126,6 +128,8 @@ def _check(cfg: dict) -> None:
     if n * smallest < 1 or n * (1 - float(split.get("val_fraction", 0)) - float(split.get("test_fraction", 0))) < 2:
         raise ConfigError(f"n_per_class={n}: too few matched records per class for the split {split} "
                           "(each split needs one record of every class); raise n_per_class")
+    if not isinstance(cfg.get("adabn", True), bool):
+        raise ConfigError(f"adabn: true or false, got {cfg.get('adabn')!r}")
     search = cfg.get("speed_search_hz")
     if not (isinstance(search, list) and len(search) == 2 and 0 < search[0] < search[1]):
         raise ConfigError(f"speed_search_hz: [low, high] with 0 < low < high, got {search!r}")
@@ -149,14 +153,42 @@ def write_profile(out: Path, prof: MachineProfile, rig: dict, dataset: dict, not
                                     + "".join(f"# {n}\n" for n in notes)))
 
 
+def _train_cnn(train_cfg: dict, travels: dict, recs: list[HealthyRecording] | None, out: Path) -> str:
+    """The CNN on the matched dataset, its batch norm anchored to the healthy recordings ``recs``
+    (AdaBN, ``rubdx.models.adabn``; None: not anchored); its checkpoints in ``out/cnn_run`` unless
+    ``model.run_dir`` is set."""
+    from rubdx.commands.train import cnn_settings
+    from rubdx.models.cnn_train import train_cnn
+
+    train_cfg["model"] = {**train_cfg["model"], "run_dir": train_cfg["model"].get("run_dir") or str(out / "cnn_run")}
+    healthy = None if recs is None else pd.DataFrame(
+        {"signal": [r.samples for r in recs], "fs_hz": [r.fs_hz for r in recs],
+         "speed_hz": [r.speed_hz for r in recs], "n_blades": [r.n_blades for r in recs]})
+    base = cnn_settings(train_cfg)
+    return train_cnn(replace(base, params={**base.params, "healthy": travels["params"]["healthy"],
+                                           "out": travels["params"]["out"]},
+                             artifacts=travels["artifacts"], extra_metadata=travels["extra_metadata"],
+                             level_log_rms=travels["level_log_rms"], healthy=healthy))
+
+
 def adapt(cfg: dict) -> str:
     """Run ``rubdx adapt``; return (and print last) the model URI."""
     from rubdx.commands.generate import generate
 
     _check(cfg)
     started = time.perf_counter()
-    recs = read_healthy(cfg)  # every input refusal happens here, before any simulation
     out = Path(str(cfg["out"]))
+    train_cfg = {k: cfg[k] for k in ("model", "seed", "split", "augment", "tracking_uri", "experiment")}
+    train_cfg["data"] = str(out / "data")
+    train_cfg["run_name"] = cfg.get("run_name") or f"{cfg['model']['name']} for {out.name}"
+    is_cnn = cfg["model"]["kind"] == "torch"
+    if is_cnn:  # the training config checked before any simulation, as the recordings are
+        from rubdx.commands.train import cnn_settings
+
+        cnn_settings(train_cfg)
+    else:
+        train_settings(train_cfg)
+    recs = read_healthy(cfg)  # every input refusal happens here, before any simulation
     gen_base = compose("generate", [f"out={out / 'data'}"])
     prof = profile(recs)
     fit = fit_transfer(prof, gen_base["rig"])
@@ -168,19 +200,22 @@ def adapt(cfg: dict) -> str:
     gen = {**gen_base, **dataset, "rig": rig, "seed": int(cfg["seed"]), "n_per_class": int(cfg["n_per_class"]),
            "workers": int(cfg["workers"]), "out": str(out / "data")}
     data_dir = generate(gen, log=_log)
-    train_cfg = {k: cfg[k] for k in ("model", "seed", "split", "augment", "tracking_uri", "experiment")}
     train_cfg["data"] = str(data_dir)
-    train_cfg["features"] = {**matched_features(prof, cfg["features"]), "level": "relative",
-                             "baseline": dict(prof.baseline)}
-    train_cfg["run_name"] = cfg.get("run_name") or f"{cfg['model']['name']} for {out.name}"
-    healthy_ids = "\n".join(r.name for r in recs) + "\n"
-    s = replace(train_settings(train_cfg), params={**train_cfg, "healthy": str(cfg["healthy"]), "out": str(out)},
-                artifacts={"machine.yaml": (out / "machine.yaml").read_text(), "healthy_recordings.txt": healthy_ids},
-                extra_metadata={"machine": {"healthy_1x": dict(prof.baseline), "profile": str(out / "machine.yaml"),
-                                            "n_healthy": len(recs)}},
-                level_log_rms=(prof.level_log_rms[0] - 0.3, prof.level_log_rms[1] + 0.3))
+    travels = {"params": {**train_cfg, "healthy": str(cfg["healthy"]), "out": str(out)},
+               "artifacts": {"machine.yaml": (out / "machine.yaml").read_text(),
+                             "healthy_recordings.txt": "\n".join(r.name for r in recs) + "\n"},
+               "extra_metadata": {"machine": {"healthy_1x": dict(prof.baseline), "profile": str(out / "machine.yaml"),
+                                              "n_healthy": len(recs)}},
+               "level_log_rms": (prof.level_log_rms[0] - LEVEL_MARGIN_DECADES,
+                                 prof.level_log_rms[1] + LEVEL_MARGIN_DECADES)}
     _log(f"training {cfg['model']['name']} on {data_dir}")
-    uri = train_baseline(s)
+    if is_cnn:
+        uri = _train_cnn(train_cfg, travels, recs if cfg.get("adabn", True) else None, out)
+    else:
+        train_cfg["features"] = {**matched_features(prof, cfg["features"]), "level": "relative",
+                                 "baseline": dict(prof.baseline)}
+        travels["params"]["features"] = train_cfg["features"]
+        uri = train_baseline(replace(train_settings(train_cfg), **travels))
     _log(f"done in {time.perf_counter() - started:.0f} s")
     print(uri)
     return uri

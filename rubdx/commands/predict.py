@@ -69,8 +69,20 @@ def predict(cfg: dict) -> int:
     if cfg.get("dask_address") and cfg.get("executor") != "dask":
         raise ConfigError("dask_address: only used with executor=dask")
     inputs = resolve_inputs(cfg)
-    model = load_model(str(cfg["model"]), cfg.get("tracking_uri"))
-    return predict_with(model, cfg, inputs)
+    return predict_with(load_models(cfg["model"], cfg.get("tracking_uri")), cfg, inputs)
+
+
+def load_models(spec, tracking: str | None = None):
+    """``model=``: one URI (a ``LoadedModel``) or a list of two or more, classified as one
+    (``rubdx.models.ensemble.EnsembleModel``: the normalised mean of their log-probabilities, and
+    the table's ``member_labels`` and ``models_disagree`` columns)."""
+    if not isinstance(spec, (list, tuple)):
+        return load_model(str(spec), tracking)
+    if len(spec) < 2 or len({str(u) for u in spec}) < len(spec):
+        raise ConfigError(f"model: one URI, or a list of two or more different ones, got {list(spec)!r}")
+    from rubdx.models.ensemble import EnsembleModel
+
+    return EnsembleModel([load_model(str(u), tracking) for u in spec])
 
 
 def resolve_inputs(cfg: dict) -> tuple[Path | None, list[Path], dict, Path | None]:
@@ -139,7 +151,8 @@ def predict_with(model: LoadedModel, cfg: dict, inputs: tuple | None = None) -> 
     def job(chunk: list[Path]) -> list:
         return [(f, meta_for(metadata, f), defaults, domain, meta_path is not None) for f in chunk]
 
-    pool, close = _executor(cfg, workers)
+    # one file: no process pool (spawning a worker re-imports rubdx, seconds for milliseconds of work)
+    pool, close = _executor(cfg, workers if len(files) > 1 or cfg.get("executor") == "dask" else 1)
     try:
         with tqdm(total=len(files), unit="file", desc="predict", file=sys.stderr, disable=None, delay=1.0) as bar:
             if pool is None:

@@ -95,7 +95,7 @@ def cnn_settings(cfg: dict, base: TrainSettings | None = None):
     """``CNNTrainSettings`` from the resolved conf/train.yaml with a torch model (conf/model/cnn1d.yaml):
     every key checked before any work, a ``ConfigError`` naming the key otherwise."""
     from rubdx.models.cnn_input import OrderTracking
-    from rubdx.models.cnn_net import SCALES, Architecture
+    from rubdx.models.cnn_net import SCALES, Architecture, resolve_device
     from rubdx.models.cnn_train import VOLATILE, CNNTrainSettings, TrainingParams
     from rubdx.models.tracking import flatten
 
@@ -134,6 +134,11 @@ def cnn_settings(cfg: dict, base: TrainSettings | None = None):
         lr=_number(cfg, "model.training.lr"), weight_decay=_number(cfg, "model.training.weight_decay"),
         schedule=t["schedule"], pct_start=_float(cfg, "model.training.pct_start", 0.3),
         label_smoothing=_float(cfg, "model.training.label_smoothing", 0.0))
+    device = str(m.get("device") or "auto")
+    try:
+        resolve_device(device)  # cuda without a GPU is refused before any work
+    except ValueError as exc:
+        raise ConfigError(f"model.{exc}") from None
     halt = m.get("halt_after_epoch")
     model = {k: v for k, v in m.items() if k not in VOLATILE}
     # the baselines' feature and augmentation settings do not apply to the CNN (its own
@@ -144,7 +149,7 @@ def cnn_settings(cfg: dict, base: TrainSettings | None = None):
         name=str(m["name"]), window=m["window"], scale=str(m["input"]["scale"]),
         a0_m_s2=float(m["input"]["a0_m_s2"]), architecture=arch, order_tracking=order, training=training,
         augment=_cnn_augment(cfg), threads=_positive_int(cfg, "model.threads", m.get("threads") or 1),
-        deterministic=bool(m.get("deterministic", True)), checkpoint_dir=Path(m.get("checkpoint_dir") or "cnn_runs"),
+        deterministic=bool(m.get("deterministic", True)), device=device, checkpoint_dir=Path(m.get("checkpoint_dir") or "cnn_runs"),
         run_dir=Path(m["run_dir"]) if m.get("run_dir") else None, resume=bool(m.get("resume")),
         halt_after_epoch=None if halt is None else _positive_int(cfg, "model.halt_after_epoch"),
         tracking_uri=base.tracking_uri, experiment=base.experiment, run_name=base.run_name,
