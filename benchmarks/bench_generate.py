@@ -130,16 +130,17 @@ def _worker_start(_: int) -> float:
 
 
 def pool_start_up(workers: int, n_per_class: int, seed: int) -> tuple[float, float, list[float]]:
-    """Wall and CPU seconds of the job's own pool start-up (``datagen.generate._Executor``: load
+    """Wall and CPU seconds of the job's own pool start-up (``datagen.executor.JobExecutor``: load
     the kernels here, fork the workers, which then have them), and each worker's wall seconds to
     be ready for its first record (import and kernel load: ~0 when forked)."""
     from rubdx.commands.cli import compose
-    from rubdx.datagen.generate import GenerateSpec, _Executor
+    from rubdx.datagen.executor import JobExecutor
+    from rubdx.datagen.generate import GenerateSpec, _warm_up
 
     spec = GenerateSpec.from_config(compose("generate", overrides(Path("/unused"), n_per_class, seed,
                                                                   workers, None)))
     c0, t0 = cpu_seconds(), time.perf_counter()
-    with _Executor(spec) as ex:
+    with JobExecutor(spec.executor, spec.workers, spec.dask_address, lambda: _warm_up(spec)) as ex:
         per_worker = list(ex._pool.map(_worker_start, range(workers)))
         wall = time.perf_counter() - t0
     return wall, cpu_seconds() - c0, per_worker
