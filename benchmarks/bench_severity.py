@@ -1,0 +1,86 @@
+"""Severity estimates against the truth (issue 15): contact-fraction MAE and rank correlation, and
+the share of blade counts within one blade, over the rub records of labelled DATASETs, through
+``rubdx predict``'s own path (``models.predict.classify``), clean and with white noise.
+
+    .venv/bin/python benchmarks/bench_severity.py --model URI [--tracking-uri URI] \\
+        --data NAME=DIR [NAME=DIR ...] [--snr 10 0 -5] [--out benchmarks/results/severity.md]
+
+Noise is added to each prepared window at the SNR relative to the window's own RMS
+(``datagen.sensor.add_noise_at_snr``), seeded, for the first DATASET only (the in-distribution one).
+Metrics over the records whose true label is a rub (``severity.severity_metrics``); a rub record
+read as normal or unbalance has an estimate of 0 by the label rule, and counts as such.
+"""
+from __future__ import annotations
+
+import argparse
+import copy
+import sys
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def rows_metrics(table: pd.DataFrame, truth: pd.DataFrame) -> dict:
+    from rubdx.models.severity import severity_metrics
+
+    m = table.merge(truth[["record_id", "label", "contact_fraction", "blades_in_contact"]], on="record_id",
+                    suffixes=("", "_true"))
+    rub = m[m["label_true"].isin(["light_rub", "severe_rub"]) & (m["status"] == "ok")]
+    out = severity_metrics(rub["contact_fraction"].to_numpy(float), rub["est_contact_fraction"].to_numpy(float),
+                           rub["blades_in_contact"].to_numpy(float), rub["est_blades_in_contact"].to_numpy(float))
+    return {"n_rub": len(rub), **{k: round(v, 3) for k, v in out.items()}}
+
+
+def main() -> None:
+    from rubdx.commands.predict import margins
+    from rubdx.commands.cli import compose
+    from rubdx.datagen.sensor import add_noise_at_snr
+    from rubdx.models.loading import load_model
+    from rubdx.models.predict import classify, prepare_dataset_rows
+
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--model", required=True)
+    ap.add_argument("--tracking-uri")
+    ap.add_argument("--data", nargs="+", required=True, metavar="NAME=DIR")
+    ap.add_argument("--snr", type=float, nargs="*", default=[10.0, 0.0, -5.0])
+    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--out", type=Path)
+    a = ap.parse_args()
+    model = load_model(a.model, a.tracking_uri)
+    limits = margins(compose("predict", ["model=x", "input=x", "out=x.csv"]))
+    rows = []
+    for k, item in enumerate(a.data):
+        name, folder = item.split("=", 1)
+        truth = pd.read_parquet(Path(folder) / "records.parquet")
+        preps = prepare_dataset_rows(Path(folder), model.domain)
+        rows.append({"condition": name, **rows_metrics(classify(model, preps, limits), truth)})
+        print(rows[-1], flush=True)
+        if k:
+            continue
+        for snr in a.snr:
+            rng = np.random.default_rng([a.seed, int(snr * 10) + 1000])
+            noisy = copy.deepcopy(preps)
+            for p in noisy:
+                if p.windows is not None:
+                    p.windows = add_noise_at_snr(p.windows, snr, rng)
+            rows.append({"condition": f"{name}, SNR {snr:g} dB",
+                         **rows_metrics(classify(model, noisy, limits), truth)})
+            print(rows[-1], flush=True)
+    sys.path.insert(0, str(ROOT / "benchmarks"))
+    from evaluation_protocol import markdown_table
+
+    text = (f"`{' '.join(sys.argv)}`\n\n{markdown_table(pd.DataFrame(rows), index=False)}\n\n"
+            "Over the rub records of each set; targets (issue 15): rank correlation >= 0.9, MAE <= 0.08, "
+            "blades within one >= 85 %.\n")
+    print(text)
+    if a.out:
+        from rubdx.atomic import save_text_atomic
+
+        save_text_atomic(a.out, text)
+
+
+if __name__ == "__main__":
+    main()
