@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import json
+import logging
 import shutil
 import tempfile
 import warnings
@@ -28,14 +29,15 @@ def start(configured_uri: str | None, experiment: str) -> None:
     does), not to ``./mlruns`` of whatever directory the job happens to run in."""
     uri = tracking_uri(configured_uri)
     mlflow.set_tracking_uri(uri)
-    if uri.startswith("sqlite:///") and mlflow.get_experiment_by_name(experiment) is None:
-        db = Path(uri[len("sqlite:///"):])
-        location = (db.parent / "mlartifacts").resolve().as_uri()
-        try:
-            mlflow.create_experiment(experiment, artifact_location=location)
-        except mlflow.exceptions.MlflowException:
-            pass  # created meanwhile by another process
-    mlflow.set_experiment(experiment)
+    with quiet_mlflow():  # a new SQLite store narrates its table creation
+        if uri.startswith("sqlite:///") and mlflow.get_experiment_by_name(experiment) is None:
+            db = Path(uri[len("sqlite:///"):])
+            location = (db.parent / "mlartifacts").resolve().as_uri()
+            try:
+                mlflow.create_experiment(experiment, artifact_location=location)
+            except mlflow.exceptions.MlflowException:
+                pass  # created meanwhile by another process
+        mlflow.set_experiment(experiment)
 
 
 def flatten(cfg: dict, prefix: str = "") -> dict[str, str]:
@@ -57,13 +59,27 @@ _BENIGN = (r"The specified dataset source can be interpreted in multiple ways",
            r"Hint: Inferred schema contains integer column")
 
 
+# MLflow's loggers whose INFO lines narrate routine work (a new SQLite store's tables, the input
+# example checked against the signature): only their warnings and errors are shown
+_CHATTY = ("mlflow.store.db.utils", "mlflow.pyfunc", "mlflow.models", "alembic")
+
+
 @contextmanager
 def quiet_mlflow() -> Iterator[None]:
-    """Silence MLflow's benign warnings (``_BENIGN``) while logging; other warnings still show."""
+    """Silence MLflow's benign warnings (``_BENIGN``) and routine INFO lines (``_CHATTY``) while
+    logging; other warnings still show."""
+    loggers = [logging.getLogger(name) for name in _CHATTY]
+    levels = [lg.level for lg in loggers]
     with warnings.catch_warnings():
         for message in _BENIGN:
             warnings.filterwarnings("ignore", message=message, category=UserWarning)
-        yield
+        for lg in loggers:
+            lg.setLevel(max(lg.getEffectiveLevel(), logging.WARNING))
+        try:
+            yield
+        finally:
+            for lg, level in zip(loggers, levels):
+                lg.setLevel(level)
 
 
 def log_dataset(data: Dataset, context: str) -> None:

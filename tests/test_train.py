@@ -108,6 +108,7 @@ def test_cli_train_prints_the_model_uri_last(train_dataset, tmp_path) -> None:
     assert last.startswith("runs:/") and last.endswith("/model")
     assert (tmp_path / "mlflow.db").is_file()  # the default store: mlflow.db where rubdx started
     assert "Warning" not in res.stderr, res.stderr  # issue 16: a clean run prints no library warnings
+    assert " INFO mlflow" not in res.stderr, res.stderr  # nor MLflow's narration (a new store, the example)
     assert "\x1b[" not in res.stderr  # nor raw terminal codes into a captured stream
 
 
