@@ -109,7 +109,7 @@ def _score(model, data: Dataset, signals: np.ndarray | None = None) -> dict:
 
 
 def _predict_table(model, data_dir: Path, speed: str = "given") -> pd.DataFrame:
-    cfg = compose("predict", [f"model={model.uri}", f"input={data_dir}", "out=unused.csv"])
+    cfg = compose("predict", ["model=unused", f"input={data_dir}", "out=unused.csv"])  # predict's default margins
     return classify(model, prepare_dataset_rows(data_dir, model.domain, speed), margins(cfg))
 
 
