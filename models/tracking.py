@@ -152,6 +152,33 @@ def _stage_code(dest: Path) -> Path:
     return root
 
 
+@contextmanager
+def keep_own_code() -> Iterator[None]:
+    """Keep this process on its own rubdx. Loading a model with a ``code/`` folder through MLflow
+    (``mlflow.pyfunc.load_model``, and ``save_model``'s check of the input example, which loads a
+    temporary copy) puts that folder first on ``sys.path`` for good: rubdx modules imported after
+    it, and every process spawned later (a dask cluster's workers), would run the model's copy,
+    often a deleted temporary one (a dataset generated afterwards diverged). On exit ``sys.path``
+    is restored and every rubdx module imported from outside this installation is dropped, so the
+    next import finds the real one."""
+    import sys
+
+    import rubdx
+
+    home = [Path(m.__file__).resolve().parent for m in (rubdx, *(sys.modules[f"rubdx.{s}"] for s in STAGES
+                                                                   if f"rubdx.{s}" in sys.modules))]
+    path = list(sys.path)
+    try:
+        yield
+    finally:
+        sys.path[:] = path
+        for name, module in list(sys.modules.items()):
+            file = getattr(module, "__file__", None)
+            if (name == "rubdx" or name.startswith("rubdx.")) and file and not any(
+                    Path(file).resolve().is_relative_to(h) for h in home):
+                del sys.modules[name]
+
+
 def log_model(artifacts: dict[str, str], example: pd.DataFrame, metadata: dict, pip_requirements: list[str]) -> None:
     """Log rubdx's pyfunc (``rubdx.models.pyfunc``, from code) with ``artifacts`` (key -> local
     file), the rubdx code and one input row, as the active run's artifacts at ``model``: so
@@ -166,7 +193,7 @@ def log_model(artifacts: dict[str, str], example: pd.DataFrame, metadata: dict, 
         row = example.iloc[:1][list(pyfunc.INPUT_COLUMNS)].reset_index(drop=True)
         row["signal"] = [np.asarray(v, dtype=np.float64) for v in row["signal"]]
         row = row.astype({"fs_hz": float, "speed_hz": float, "n_blades": float})
-        with quiet_mlflow():
+        with quiet_mlflow(), keep_own_code():
             mlflow.pyfunc.save_model(str(tmp / "model"), python_model=str(Path(pyfunc.__file__)), artifacts=artifacts,
                                      signature=pyfunc.model_signature(), input_example=row, metadata=metadata,
                                      pip_requirements=pip_requirements, code_paths=[str(_stage_code(tmp / "src"))])

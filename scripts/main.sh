@@ -49,6 +49,10 @@ echo "== 5b: train the 1D CNN on the raw signals and evaluate it on the same tes
 $rubdx train data="$out/data" model=cnn1d hydra.run.dir="$logs/train-cnn" | tee "$out/train_cnn.txt"
 cnn_uri="$(tail -n 1 "$out/train_cnn.txt")"
 $rubdx evaluate model="$cnn_uri" data="$out/test" hydra.run.dir="$logs/evaluate-cnn" | tee "$out/evaluate_cnn.txt"
+echo "== 5c: both models read as one (an ensemble), and where they disagree"
+$rubdx predict model="[$uri,$cnn_uri]" input="$out/recordings" meta="$out/recordings/meta.csv" \
+  out="$out/predictions_ensemble.csv" hydra.run.dir="$logs/predict-ensemble"
+.venv/bin/python -c "import pandas as pd; t = pd.read_csv('$out/predictions_ensemble.csv'); print(t[['file', 'label', 'member_labels', 'models_disagree']].to_string(index=False))"
 record="$(.venv/bin/python -c "import pandas as pd; r = pd.read_parquet('$out/test/records.parquet'); print(r[r.label == 'light_rub'].record_id.iloc[0])")"
 echo "== 6/6 report: record $record"
 $rubdx report input="$out/test" record="$record" out="$out/report" hydra.run.dir="$logs/report"

@@ -38,3 +38,15 @@ def other_seed_dataset(tmp_path_factory) -> Path:
     out = tmp_path_factory.mktemp("data") / "other"
     return generate(compose("generate", [f"out={out}", "n_per_class=6", "duration_s=1.0", "seed=4",
                                          "records_per_part=16", "workers=2"]), log=lambda _: None)
+
+
+@pytest.fixture(autouse=True)
+def _own_rubdx():
+    """Every test ends on this checkout's rubdx: a model loaded in-process with
+    ``mlflow.pyfunc.load_model`` puts the model's ``code/`` copy first on ``sys.path`` for the
+    rest of the process, and processes spawned later (a dask cluster's workers) would import
+    rubdx from that copy (``rubdx.models.tracking.keep_own_code``)."""
+    from rubdx.models.tracking import keep_own_code
+
+    with keep_own_code():
+        yield
