@@ -71,10 +71,10 @@ def speed(args) -> None:
     from rubdx.dataset import Dataset
     from rubdx.models.cnn_data import DatasetStore, WindowDataset
     from rubdx.models.cnn_inference import CNNPredictor
-    from rubdx.models.cnn_net import build_network, n_parameters
+    from rubdx.models.cnn_net import build_network, make_deterministic, n_parameters
 
     torch.set_num_threads(args.threads)
-    torch.use_deterministic_algorithms(True)
+    make_deterministic(torch.device("cpu"))
     data = Dataset(_dataset(args.data))
     settings = cnn_settings(compose("train", ["data=x", "model=cnn1d"]))
     spec = settings.model_spec(data.fs_hz)

@@ -170,8 +170,15 @@ class WindowDataset(torch.utils.data.Dataset):
         """Window k is x(start_k + a_k t), t = 0..window-1, linearly interpolated from the
         ceil(a_k (window - 1)) + 2 samples from start_k: the offset, moved back where the segment
         would run past the record's end (a record shorter than the segment is zero-padded, as
-        the plain path pads a record shorter than a window). No anti-alias filter: for a > 1,
-        content above fs / (2 a) folds back (white noise and casing modes above 6.4 kHz at 1.6)."""
+        the plain path pads a record shorter than a window). Windows with a = 1 are read plainly.
+        No anti-alias filter: for a > 1, content above fs / (2 a) folds back (white noise and
+        casing modes above 6.4 kHz at 1.6)."""
+        on = np.flatnonzero(a != 1.0)
+        for k in np.flatnonzero(a == 1.0):
+            self.store.read(int(rec[k]), int(off[k]), self.window, out[k])
+        if not len(on):
+            return
+        rec, off, a = rec[on], off[on], a[on]
         need = np.ceil(a * (self.window - 1)).astype(np.int64) + 2
         start = np.maximum(np.minimum(off, self.store.lengths[rec] - need), 0)
         seg = np.empty((len(rec), int(need.max())), dtype=np.float32)
@@ -179,7 +186,8 @@ class WindowDataset(torch.utils.data.Dataset):
             self.store.read(int(rec[k]), int(start[k]), seg.shape[1], seg[k])
         pos = np.arange(self.window, dtype=np.float64)[None, :] * a[:, None]
         i = pos.astype(np.int64)
-        w = pos - i  # float64 throughout, as numpy.interp: the same numbers to the last bit
-        left = np.take_along_axis(seg, i, axis=1).astype(np.float64)
-        right = np.take_along_axis(seg, i + 1, axis=1).astype(np.float64)
-        out[:] = left + w * (right - left)
+        w = pos - i  # float64 weights, as numpy.interp
+        i += (np.arange(len(rec), dtype=np.int64) * seg.shape[1])[:, None]  # rows of the flat segment
+        flat = seg.reshape(-1)
+        left = flat[i]
+        out[on] = left + w * (flat[i + 1] - left)

@@ -17,6 +17,7 @@ level above it is resolved in ratio. ``input.scale: linear`` (x / a0) is kept fo
 """
 from __future__ import annotations
 
+import os
 from dataclasses import dataclass
 
 import torch
@@ -124,3 +125,15 @@ def resolve_device(name: str) -> torch.device:
     if name == "cuda" and not torch.cuda.is_available():
         raise ValueError("device: cuda asked for, but torch sees no CUDA GPU here (device=auto uses one when present)")
     return torch.device("cuda" if name == "cuda" or (name == "auto" and torch.cuda.is_available()) else "cpu")
+
+
+def make_deterministic(device: torch.device) -> None:
+    """``model.deterministic``: ``torch.use_deterministic_algorithms(True)``, without its filling
+    of every new tensor's uninitialised memory (a debugging aid for ops that read memory they did
+    not write; no op of this network does): that fill cost a third of a training step on the CPU
+    (5500 -> 8000 windows/s bare, benchmarks/results/speed_quiet.md). On CUDA cuBLAS is
+    deterministic only with a fixed workspace (CUDA docs: CUBLAS_WORKSPACE_CONFIG)."""
+    if device.type == "cuda":
+        os.environ.setdefault("CUBLAS_WORKSPACE_CONFIG", ":4096:8")
+    torch.use_deterministic_algorithms(True)
+    torch.utils.deterministic.fill_uninitialized_memory = False

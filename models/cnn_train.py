@@ -31,7 +31,6 @@ worse with both training recipes tried (``benchmarks/results/cnn_order_tracking.
 from __future__ import annotations
 
 import json
-import os
 import random
 import shutil
 import tempfile
@@ -52,7 +51,7 @@ from rubdx.models.adabn import anchor_predictor
 from rubdx.models.cnn_data import Augment, DatasetStore, WindowDataset, build_flat_store
 from rubdx.models.cnn_inference import CNNPredictor, model_spec
 from rubdx.models.cnn_input import OrderTracking, Preprocessing
-from rubdx.models.cnn_net import Architecture, build_network, n_parameters, resolve_device
+from rubdx.models.cnn_net import Architecture, build_network, make_deterministic, n_parameters, resolve_device
 from rubdx.models.domain import TrainingDomain
 from rubdx.models.loading import MODEL_FORMAT
 from rubdx.models.metrics import classification_metrics
@@ -205,9 +204,7 @@ def train_cnn(s: CNNTrainSettings) -> str:
     torch.set_num_threads(s.threads)
     device = resolve_device(s.device)
     if s.deterministic:
-        if device.type == "cuda":  # cuBLAS is deterministic only with a fixed workspace (CUDA docs)
-            os.environ.setdefault("CUBLAS_WORKSPACE_CONFIG", ":4096:8")
-        torch.use_deterministic_algorithms(True)
+        make_deterministic(device)
     data = Dataset(s.data)
     splits = split_records(data.records, s.val_fraction, s.test_fraction, seed)
     h = run_hash(s, data)

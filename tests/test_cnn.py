@@ -208,6 +208,32 @@ def test_stretch_augmentation_scales_every_frequency():
         Augment(stretch=(1.5, 1.0))
 
 
+def test_stretched_windows_are_linear_interpolation_of_the_record():
+    """Each stretched window is numpy.interp of its record at start + a t (to float32 rounding),
+    windows with a = 1 are the plain window from their offset, and a window whose segment would
+    run past the record's end is moved back inside it."""
+    rng = np.random.default_rng(3)
+    n, w = 6000, 512
+    store = _ToneStore([0.01, 0.02, 0.03], n)
+    store.x = rng.standard_normal(store.x.shape).astype(np.float32)
+    ds = WindowDataset(store, np.zeros(3, dtype=int), w, 256)
+    rec = np.array([0, 1, 2, 0, 1])
+    off = np.array([100, 0, 5000, 5488, 2000])
+    a = np.array([1.3, 1.0, 0.8, 1.6, 1.0])
+    out = np.empty((5, w), dtype=np.float32)
+    ds._read_stretched(rec, off, out, a)
+    t = np.arange(n)
+    for k in range(5):
+        if a[k] == 1.0:
+            assert np.array_equal(out[k], store.x[rec[k], off[k]:off[k] + w])
+            continue
+        need = int(np.ceil(a[k] * (w - 1))) + 2
+        start = min(off[k], n - need)
+        ref = np.interp(start + a[k] * np.arange(w), t, store.x[rec[k]])
+        np.testing.assert_allclose(out[k], ref, rtol=0, atol=1e-6)
+    assert not np.array_equal(out[0], store.x[0, 100:100 + w])
+
+
 def test_overfits_a_tiny_batch(tiny):
     threads = torch.get_num_threads()
     torch.set_num_threads(1)  # a tiny batch gains nothing from a second thread
