@@ -16,6 +16,7 @@ import pandas as pd
 from rubdx.classes import CLASSES
 from rubdx.errors import ModelError
 from rubdx.models.domain import TrainingDomain
+from rubdx.models.severity import SLOTS_RINGING, slots_ringing
 
 # bump when what predict needs from a model changes (2: the TSA features; 3: one import namespace,
 # rubdx.features / rubdx.models, so a format-2 model's pickled type names no longer resolve;
@@ -49,9 +50,10 @@ class LoadedModel:
             return np.asarray(steps[-1][1].predict_proba(F), dtype=float)
 
     def predict_explained(self, frame: pd.DataFrame) -> tuple[np.ndarray, pd.DataFrame | None, np.ndarray | None]:
-        """(probabilities, the features the model read as a named frame, raw severity estimates
-        (n, 2): contact fraction and blades in contact). Features and severity are None for a
-        model without them (the CNN)."""
+        """(probabilities, the features the model read as a named frame plus the share of blade
+        slots that ring, ``severity.SLOTS_RINGING``, raw severity estimates (n, 2): contact
+        fraction and blades in contact). Features and severity are None for a model without them
+        (the CNN)."""
         steps = getattr(self.estimator, "steps", None)
         if not steps or not hasattr(steps[-1][1], "severity"):
             return self.predict_proba(frame), None, None
@@ -59,8 +61,10 @@ class LoadedModel:
         F = features.transform(frame)
         with _threads_for(self.kind, len(frame)):
             proba = np.asarray(model.predict_proba(F), dtype=float)
-            severity = np.column_stack(model.severity(F))
-        return proba, pd.DataFrame(F, columns=list(features.get_feature_names_out())), severity
+            severity = np.column_stack(model.severity(F, frame["n_blades"].to_numpy(float)))
+        named = pd.DataFrame(F, columns=list(features.get_feature_names_out()))
+        named[SLOTS_RINGING] = slots_ringing(frame, tuple(features.envelope_band_hz))
+        return proba, named, severity
 
 
 @dataclass

@@ -3,33 +3,56 @@ evidence behind a label (issue 15).
 
 ``SeverityClassifier`` is the last step of a baseline's pipeline: the fitted classifier (its
 ``predict_proba`` is the model's) and two regressors fitted on the same features of the training
-split's rub records, for ``contact_fraction`` and ``blades_in_contact`` (docs/contract.md,
-Dataset layout). ``consistent_severity`` makes an estimate agree with the label: 0 for a record
-read as normal or unbalance, a fraction of at most 0.5 for a light rub and above 0.5 for a severe
-one (the contract's boundary).
+split's rub records, for ``contact_fraction`` and the share of the record's blades in contact,
+``blades_in_contact / n_blades`` (docs/contract.md, Dataset layout), multiplied back by the
+recording's own ``n_blades``: a share carries over to a machine with another blade count, a count
+does not (benchmarks/results/severity.md). ``consistent_severity`` makes an estimate agree with
+the label: 0 for a record read as normal or unbalance, a fraction of at most 0.5 for a light rub
+and above 0.5 for a severe one (the contract's boundary).
+
+The blade slots that ring are counted by one rule, ``features.synchronous.ringing_slots``, here
+(``slots_ringing``: the ``evidence`` column) as in the report (``rubdx.report.blades``).
 """
 from __future__ import annotations
 
 from dataclasses import dataclass
 
 import numpy as np
+import pandas as pd
 from sklearn.base import BaseEstimator, ClassifierMixin
 
 from rubdx.classes import CLASS_ID, NORMAL_MAX_GRADE_MM_S
 from rubdx.datagen.reference import REFERENCE_GRADE_MM_S
+from rubdx.features.synchronous import RING_FALSE_ALARM, ringing_share
 
 RUB_IDS = (CLASS_ID["light_rub"], CLASS_ID["severe_rub"])
-SYNC_EVIDENCE = 0.1  # slots are named only when a tenth of the band repeats every revolution (else noise)
+SYNC_EVIDENCE = 0.1  # the synchronous-share signature is "present" when a tenth of the band repeats every
+#                      revolution (no longer a gate on the slots: they are judged against the noise)
 SEVERE_FLOOR = 0.5  # the contract's light/severe boundary: severe has more than half the passes
+SLOTS_RINGING = "tsa_slots_ringing"  # share of the blade slots that ring (``ringing_slots``), beside the features
+
+
+def slots_ringing(frame: pd.DataFrame, band_hz: tuple[float, float]) -> np.ndarray:
+    """Per row of a model input frame (``signal`` in m/s^2, ``fs_hz``, ``speed_hz``, ``n_blades``),
+    the share of its blade slots that ring in the TSA of ``band_hz`` (Hz, capped below Nyquist)."""
+    out = np.empty(len(frame))
+    for i, (x, fs, speed, n) in enumerate(zip(frame["signal"], frame["fs_hz"], frame["speed_hz"], frame["n_blades"])):
+        hi = min(band_hz[1], 0.5 * float(fs))
+        out[i] = ringing_share(np.asarray(x, np.float64), float(fs), float(speed), int(n), (min(band_hz[0], hi), hi))
+    return out
 
 
 class SeverityClassifier(ClassifierMixin, BaseEstimator):
-    """A fitted classifier plus fitted severity regressors over the same feature matrix."""
+    """A fitted classifier plus fitted severity regressors over the same feature matrix.
 
-    def __init__(self, classifier=None, fraction_regressor=None, blades_regressor=None):
+    ``blade_share``: the blades regressor estimates blades_in_contact / n_blades (models from
+    before it, without the attribute, estimate the count)."""
+
+    def __init__(self, classifier=None, fraction_regressor=None, blades_regressor=None, blade_share=True):
         self.classifier = classifier
         self.fraction_regressor = fraction_regressor
         self.blades_regressor = blades_regressor
+        self.blade_share = blade_share
 
     def __sklearn_is_fitted__(self) -> bool:
         return self.classifier is not None and self.fraction_regressor is not None
@@ -47,23 +70,30 @@ class SeverityClassifier(ClassifierMixin, BaseEstimator):
     def predict(self, X) -> np.ndarray:
         return self.classifier.predict(X)
 
-    def severity(self, X) -> tuple[np.ndarray, np.ndarray]:
-        """Raw (contact fraction, blades in contact) estimates per row, before the label's bounds."""
-        return (np.asarray(self.fraction_regressor.predict(X), float),
-                np.asarray(self.blades_regressor.predict(X), float))
+    def severity(self, X, n_blades=None) -> tuple[np.ndarray, np.ndarray]:
+        """Raw (contact fraction, blades in contact) estimates per row, before the label's bounds;
+        ``n_blades`` per row (or one value) turns the estimated share of blades into a count."""
+        blades = np.asarray(self.blades_regressor.predict(X), float)
+        if getattr(self, "blade_share", False):
+            if n_blades is None:
+                raise ValueError("SeverityClassifier.severity: n_blades is needed to count the blades")
+            blades = blades * np.asarray(n_blades, float)
+        return np.asarray(self.fraction_regressor.predict(X), float), blades
 
 
 def fit_severity(classifier, F: np.ndarray, labels: np.ndarray, fraction: np.ndarray, blades: np.ndarray,
-                 seed: int) -> SeverityClassifier:
-    """Regressors for contact fraction and blades in contact, fitted on the rub rows of ``F``."""
+                 seed: int, n_blades: np.ndarray) -> SeverityClassifier:
+    """Regressors for contact fraction and the share of blades in contact (``blades / n_blades``),
+    fitted on the rub rows of ``F``."""
     from sklearn.ensemble import HistGradientBoostingRegressor
 
     rub = np.isin(labels, RUB_IDS)
+    share = np.asarray(blades, float) / np.asarray(n_blades, float)
     regs = []
-    for target in (fraction, blades):
+    for target in (fraction, share):
         reg = HistGradientBoostingRegressor(max_iter=200, min_samples_leaf=5, random_state=seed)
         regs.append(reg.fit(F[rub], np.asarray(target, float)[rub]))
-    return SeverityClassifier(classifier, regs[0], regs[1])
+    return SeverityClassifier(classifier, regs[0], regs[1], blade_share=True)
 
 
 def consistent_severity(label_id: int, fraction: float, blades: float, n_blades: int) -> tuple[float, float]:
@@ -163,15 +193,12 @@ def signatures(features: dict[str, float], n_blades: int) -> list[Signature]:
         out.append(Signature("synchronous share of the casing-mode band", float(sync), f"{sync:.1%}",
                              f">= {SYNC_EVIDENCE:.0%}", sync >= SYNC_EVIDENCE,
                              "casing ringing locked to the shaft angle (time-synchronous average)", f"sync {sync:.0%}"))
-    if "tsa_blades_above_tenth" in features:
-        k = int(round(features["tsa_blades_above_tenth"] * n_blades))
-        judged = sync is not None and sync >= SYNC_EVIDENCE
-        out.append(Signature("blade slots over a tenth of the strongest (model feature)", float(k),
-                             f"{k}/{n_blades} slots", f"read when sync >= {SYNC_EVIDENCE:.0%}",
-                             (k >= 1) if judged else False,
-                             "which blades touch: one slot per blade" if judged else
-                             "not read: too little of the band repeats, the slots hold noise",
-                             f"{k}/{n_blades} slots ring" if judged else ""))
+    if SLOTS_RINGING in features:
+        k = int(round(features[SLOTS_RINGING] * n_blades))
+        out.append(Signature("blade slots ringing (TSA of each window, median)", float(k), f"{k}/{n_blades} slots",
+                             f"over the noise (false alarm {RING_FALSE_ALARM:.0%}), not a neighbour's spill", k >= 1,
+                             "which blades touch: one slot per touching blade" if k else
+                             "no slot stands out of the noise left in the average", f"{k}/{n_blades} slots ring"))
     if "log_amp_1x_re_healthy_1x" in features:
         v = float(10 ** features["log_amp_1x_re_healthy_1x"])
         out.append(Signature("1X over the healthy baseline", v, f"{v:.3g}x healthy", f">= {HEALTHY_1X_RATIO:g}x",

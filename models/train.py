@@ -87,7 +87,8 @@ def train_baseline(s: TrainSettings) -> str:
     copies = len(y_fit) // len(y["train"])  # the training rows and their noisy copies, in that order
     train = splits["train"]
     model = fit_severity(clf, F_fit, y_fit, np.tile(train["contact_fraction"].to_numpy(), copies),
-                         np.tile(train["blades_in_contact"].to_numpy(), copies), s.seed)
+                         np.tile(train["blades_in_contact"].to_numpy(), copies), s.seed,
+                         np.tile(train["n_blades"].to_numpy(), copies))
     pipe = full_pipeline(feats, model)
 
     tracking.start(s.tracking_uri, s.experiment)
@@ -179,7 +180,7 @@ def _log_severity(model: SeverityClassifier, F: np.ndarray, rows: pd.DataFrame) 
     rub = np.isin(rows["label_id"].to_numpy(), RUB_IDS)
     if rub.sum() < 3:
         return
-    fraction, blades = model.severity(F[rub])
+    fraction, blades = model.severity(F[rub], rows["n_blades"].to_numpy()[rub])
     m = severity_metrics(rows["contact_fraction"].to_numpy()[rub], fraction,
                          rows["blades_in_contact"].to_numpy()[rub], blades)
     mlflow.log_metrics({f"test_severity_{k}": v for k, v in m.items()})

@@ -76,7 +76,7 @@ def test_three_long_blades_ring_in_three_slots_at_their_pitches(three_long_blade
 def test_signatures_judge_each_against_its_threshold_and_keep_the_short_text() -> None:
     rub = {"log_bpf_to_floor": np.log10(120.0), "sideband_count": 6.0, "ceps_shaft_r1": 9.04,
            "log_amp_1x": -1.0, "log_amp_2x": -1.5, "log_amp_3x": -1.2, "tsa_sync_fraction": 0.31,
-           "tsa_blades_above_tenth": 4 / 12}
+           "tsa_blades_above_tenth": 7 / 12, "tsa_slots_ringing": 4 / 12}  # the count is the one rule's
     assert evidence(rub, 12) == ("BPF 120x floor; 6 sidebands over floor; rahmonic 9.0 sd; 2X/1X 0.32; "
                                  "sync 31%; 4/12 slots ring; 1X 0.1 m/s^2")
     present = {s.name: s.present for s in signatures(rub, 12)}
@@ -84,11 +84,12 @@ def test_signatures_judge_each_against_its_threshold_and_keep_the_short_text() -
     assert present["1X level"] is None  # absolute levels: no baseline to judge 1X against
     healthy = {"log_bpf_to_floor": np.log10(2.2), "sideband_count": 1.0, "ceps_shaft_r1": 2.5,
                "log_amp_1x_re_healthy_1x": np.log10(1.4), "log_amp_2x_re_healthy_1x": np.log10(1.4e-3),
-               "log_amp_3x_re_healthy_1x": np.log10(1e-3), "tsa_sync_fraction": 0.004, "tsa_blades_above_tenth": 0.75}
+               "log_amp_3x_re_healthy_1x": np.log10(1e-3), "tsa_sync_fraction": 0.004, "tsa_blades_above_tenth": 0.75,
+               "tsa_slots_ringing": 0.0}
     items = signatures(healthy, 12)
     assert not any(s.present for s in items)
     assert evidence(healthy, 12) == ("BPF 2x floor; 1 sidebands over floor; rahmonic 2.5 sd; 2X/1X 0.001; "
-                                     "sync 0%; 1X 1.4x healthy")  # slots not named: the TSA holds noise
+                                     "sync 0%; 0/12 slots ring; 1X 1.4x healthy")  # none stands out of the noise
     one_x = [s for s in items if s.name == "1X over the healthy baseline"][0]
     assert one_x.value == pytest.approx(1.4) and one_x.threshold == ">= 2.5x"  # G2.5 / the reference G1
 

@@ -3,12 +3,12 @@
 A rub is locked to the shaft angle, so the TSA of the casing-mode band (``features.synchronous``,
 the same kernel as the ``tsa_*`` features) keeps one burst per touching blade, one blade pitch
 360/N deg apart per blade between them. ``blade_slots`` cuts the averaged revolution into N slots
-and names those that ring: excess energy (over the quietest slot) above ``RING_SHARE`` of the
-strongest slot's, read only when the band's synchronous share reaches
-``severity.SYNC_EVIDENCE`` (below it the slots hold noise). RING_SHARE is a quarter: the casing
-mode's ring-down (tau = 1 / (zeta 2 pi f_c) = 2.4 ms at zeta 0.02, 3.3 kHz) spills
-exp(-2 T / tau) ~ 0.14 of a slot's energy into the next one (T = 1 / (N f_r) = 2.4 ms at 12
-blades, 35 Hz); a tenth (the ``tsa_blades_above_tenth`` feature) counts that spill too.
+and names those that ring by the one rule of ``features.synchronous.ringing_slots`` (also behind
+the ``evidence`` column's count and the severity regressors' ``tsa_slots_ringing``): a slot's
+mean square above what the noise left in the average would reach with chance
+``RING_FALSE_ALARM`` in the whole recording, and not a neighbour's spill (``SPILL_SHARE``: the
+casing mode's ring-down, the burst's onset). There is no gate on the band's synchronous share: a light rub that repeats in
+a few slots only is shown as soon as those slots stand out of the noise.
 
 Angles are shaft angles from the recording's first sample: without a once-per-revolution mark
 they place the slots relative to each other (their separations in blade pitches), not to a
@@ -23,11 +23,12 @@ import numpy as np
 from matplotlib.figure import Figure
 
 from rubdx.features.extract import FeatureSettings
-from rubdx.features.synchronous import RevolutionSlots, revolution_slots
-from rubdx.models.severity import SYNC_EVIDENCE, Signature
+from rubdx.features.synchronous import (RING_FALSE_ALARM, SPILL_SHARE, RevolutionSlots, ring_threshold,
+                                       revolution_slots, ringing_slots)
+from rubdx.models.severity import Signature
 from rubdx.report.figures import FigureSettings, figure_grid
 
-RING_SHARE = 0.25  # a slot rings above a quarter of the strongest slot's excess energy (see above)
+RING_SHARE = SPILL_SHARE  # kept for callers: a ringing slot's excess over its neighbours' spill
 BAND_HZ = FeatureSettings().envelope_band_hz  # the casing-mode band the features average
 
 
@@ -36,9 +37,10 @@ class BladeSlots:
     """The slots of one recording's TSA and which of them ring (``blade_slots``)."""
 
     slots: RevolutionSlots
-    relative_energy: np.ndarray  # (n_blades,) slot excess / the strongest slot's, 0..1
-    ringing: np.ndarray  # indices of the ringing slots, in angle order
-    judged: bool  # the synchronous share reached SYNC_EVIDENCE: the slots were read
+    relative_energy: np.ndarray  # (n_blades,) slot excess over the quietest / the strongest slot's, 0..1
+    ringing: np.ndarray  # indices of the ringing slots (``ringing_slots``), in angle order
+    judged: bool  # the noise left in the average could be measured (2 or more revolutions)
+    threshold_relative: float  # ``ring_threshold`` on the scale of relative_energy (NaN: not judged)
 
     @property
     def n_blades(self) -> int:
@@ -60,15 +62,18 @@ class BladeSlots:
     def signature(self) -> Signature:
         """The count of ringing slots as one evidence item, with their angles and separations."""
         n, k = self.n_blades, int(self.ringing.size)
+        name = "blade slots ringing (TSA of the whole recording)"
+        rule = f"over the noise (false alarm {RING_FALSE_ALARM:.0%}), not a neighbour's spill"
         if not self.judged:
-            return Signature("blade slots ringing (TSA of the whole recording)", 0.0, f"0/{n} slots",
-                             f"read when sync >= {SYNC_EVIDENCE:.0%} (here {self.slots.sync_fraction:.1%})", False,
-                             "not read: too little of the band repeats every revolution, the slots hold noise")
+            return Signature(name, 0.0, f"0/{n} slots", rule, False,
+                             "not read: fewer than 2 revolutions, the noise cannot be told from a repeat")
+        if k == 0:
+            return Signature(name, 0.0, f"0/{n} slots", rule, False,
+                             f"no slot stands out of the noise (synchronous share {self.slots.sync_fraction:.1%})")
         where = ", ".join(f"{a:.0f}°" for a in self.ringing_deg)
         gaps = self.separations_pitches()
         text = f"{k}/{n} slots at {where}" + (f"; gaps {gaps} pitches of {360 / n:.3g}°" if gaps else "")
-        return Signature("blade slots ringing (TSA of the whole recording)", float(k), text,
-                         f"> {RING_SHARE:g} of the strongest slot, sync >= {SYNC_EVIDENCE:.0%}", k >= 1,
+        return Signature(name, float(k), text, rule, True,
                          "which blades touch: one slot per touching blade" if k < n else "every blade touches")
 
 
@@ -78,17 +83,18 @@ def blade_slots(x: np.ndarray, fs_hz: float, speed_hz: float, n_blades: int,
     the whole recording) in ``band_hz`` (Hz, capped below Nyquist) and the ringing ones."""
     hi = min(band_hz[1], 0.5 * fs_hz)
     slots = revolution_slots(x, fs_hz, speed_hz, n_blades, (min(band_hz[0], hi), hi))
-    excess = slots.slot_excess()
-    top = float(excess.max())
-    rel = excess / top if top > 0 else np.zeros_like(excess)
-    judged = slots.sync_fraction >= SYNC_EVIDENCE and top > 0
-    ringing = np.flatnonzero(rel > RING_SHARE) if judged else np.zeros(0, dtype=int)
-    return BladeSlots(slots, rel, ringing, judged)
+    low = float(slots.slot_mean_square.min())
+    span = float(slots.slot_mean_square.max()) - low
+    rel = (slots.slot_mean_square - low) / span if span > 0 else np.zeros(n_blades)
+    thr = ring_threshold(slots)
+    thr_rel = (thr - low) / span if span > 0 and np.isfinite(thr) else float("nan")
+    return BladeSlots(slots, rel, ringing_slots(slots), bool(np.isfinite(thr)), thr_rel)
 
 
 def plot_blade_slots(b: BladeSlots, settings: FigureSettings) -> Figure:
-    """Polar bars of the slots' relative energy (ringing slots red, the RING_SHARE circle) and the
-    averaged revolution unrolled (m/s^2 against shaft angle, ringing slots shaded)."""
+    """Polar bars of the slots' relative energy (ringing slots red; the circle: what noise alone
+    reaches, ``ring_threshold``) and the averaged revolution unrolled (m/s^2 against shaft angle,
+    ringing slots shaded)."""
     fig = figure_grid(settings, 1, 2, height_per_row=4.0)[0]
     for ax in fig.axes:
         ax.remove()
@@ -99,10 +105,15 @@ def plot_blade_slots(b: BladeSlots, settings: FigureSettings) -> Figure:
     colours = ["tab:red" if i in set(b.ringing.tolist()) else "0.6" for i in range(b.n_blades)]
     polar.bar(np.radians(s.slot_centre_deg), b.relative_energy, width=0.9 * pitch, color=colours, label="slots")
     ring = np.linspace(0, 2 * np.pi, 181)
-    polar.plot(ring, np.full(ring.size, RING_SHARE), color="tab:red", ls=":", lw=0.9, label="rings above")
-    polar.set_ylim(0, 1.05)
+    top = 1.05
+    if np.isfinite(b.threshold_relative):
+        level = max(b.threshold_relative, 0.0)
+        polar.plot(ring, np.full(ring.size, level), color="tab:red", ls=":", lw=0.9,
+                   label=f"noise alone (false alarm {RING_FALSE_ALARM:.0%})")
+        top = max(top, 1.05 * level)
+    polar.set_ylim(0, top)
     verdict = (f"{b.ringing.size} of {b.n_blades} slots ring" if b.judged
-               else f"not read: sync {s.sync_fraction:.1%} < {SYNC_EVIDENCE:.0%}")
+               else "not read: fewer than 2 revolutions")
     polar.set_title(f"Slot energy / strongest, {verdict}", fontsize=10)
     angle = np.arange(s.tsa_m_s2.size) * 360.0 / s.tsa_m_s2.size
     flat.plot(angle, s.tsa_m_s2 - s.tsa_m_s2.mean(), lw=0.6, color="tab:blue")

@@ -27,8 +27,9 @@ FIGURE_CAPTIONS = {
     "spectrogram.png": "Spectrogram over the waveform (paper Figs. 12, 17).",
     "autocorrelation.png": "Autocorrelation, shaft periods marked.",
     "blades.png": "Which blades touch: the time-synchronous average of the casing-mode band over the whole "
-                  "recording cut into one slot per blade; slots above a quarter of the strongest ring (read only "
-                  "when a tenth of the band repeats every revolution). Angles from the first sample: the slots' "
+                  "recording cut into one slot per blade; a slot rings (red) when it stands above what the noise left "
+                  "in the average reaches with chance 1 % in the whole recording (dotted circle) and is not a "
+                  "neighbour's ring-down. Angles from the first sample: the slots' "
                   "separations, in blade pitches, say which blades relative to each other.",
     TIMELINE_FILE: "The model's label and estimated contact fraction per window against time: onset and growth "
                    "(the rows of rubdx predict windows=true).",

@@ -1,0 +1,91 @@
+"""Which blade slots ring, by one statistical rule, and blade counts that carry over to another
+blade count (issue 15)."""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from rubdx.datagen.rig import rig_params
+from rubdx.datagen.sensor import add_noise_at_snr
+from rubdx.datagen.simulate import simulate_rig
+from rubdx.features.synchronous import UPSAMPLE, revolution_slots, ring_threshold, ringing_slots
+from rubdx.models.severity import SYNC_EVIDENCE, SeverityClassifier, fit_severity
+from rubdx.report.blades import blade_slots
+
+FS = 20480.0
+BAND = (1000.0, 8000.0)  # the features' casing-mode band (conf/features/default.yaml)
+
+
+def test_the_noise_left_in_the_average_is_the_residual_variance_over_r() -> None:
+    """White noise of variance s^2: the band keeps s^2 B / (fs / 2), the average of R revolutions
+    1 / R of it, and a slot of T s holds 2 B T degrees of freedom (Bendat & Piersol, Sec. 8.2)."""
+    sigma, speed, n = 0.02, 35.0, 12
+    s = revolution_slots(np.random.default_rng(2).standard_normal(int(FS)) * sigma, FS, speed, n, BAND)
+    band = BAND[1] - BAND[0]
+    expected = sigma**2 * band / (FS / 2) / s.n_revolutions
+    # linear interpolation onto the angle grid at 2 fs loses up to 19 % of the power at 8 kHz
+    # (sinc^2(f / 2 fs), features.synchronous.UPSAMPLE): 0.8 to 1 of the expected
+    assert 0.8 * expected < s.noise_mean_square < 1.0 * expected
+    slot_s = np.ceil(UPSAMPLE * FS / speed / n) / (UPSAMPLE * FS)
+    assert s.noise_dof == pytest.approx(2 * band * slot_s, rel=0.1)
+
+
+def test_white_noise_alone_rings_no_slot() -> None:
+    """The false-alarm level holds: 1 % per recording by design (Bonferroni over the slots and
+    offsets), so at most 3 of 100 noise records ring a slot (binomial: P(>= 4) < 2 %); a rule
+    at 1 % per slot (no Bonferroni) would ring in a third of them."""
+    rng = np.random.default_rng(7)
+    rang = 0
+    for _ in range(100):
+        speed, n = rng.uniform(20.0, 50.0), int(rng.choice([9, 12, 16]))
+        s = revolution_slots(rng.standard_normal(int(FS)) * rng.uniform(0.01, 1.0), FS, speed, n, BAND)
+        rang += ringing_slots(s).size > 0
+    assert rang <= 3
+
+
+@pytest.fixture(scope="module")
+def light_rub(rig_cfg) -> np.ndarray:
+    """0.5 s at 35 Hz: blades 3 and 8 of 12 reach 5 um into the block every revolution (a light
+    rub, contact fraction 2/12), under white noise 5 dB above the record's RMS."""
+    tips = tuple(25e-6 if k in (3, 8) else -40e-6 for k in range(12))
+    p = rig_params(rig_cfg, unbalance_grade_mm_s=0.4, tip_errors_m=tips, blade_clearance_m=20e-6)
+    res = simulate_rig([p], fs_hz=FS, duration_s=0.5, rngs=[np.random.default_rng(0)])
+    assert res.blades_in_contact[0] == 2 and res.contact_fraction[0] == pytest.approx(2 / 12)
+    return add_noise_at_snr(res.acceleration_m_s2[0], -5.0, np.random.default_rng(1)).astype(np.float64)
+
+
+def test_a_light_rub_shows_its_two_slots_where_the_synchronous_share_is_small(light_rub) -> None:
+    b = blade_slots(light_rub, FS, 35.0, 12)
+    assert b.slots.sync_fraction < SYNC_EVIDENCE  # the old 10 % gate would have hidden the slots
+    assert b.ringing.size == 2
+    assert sorted(b.separations_pitches()) == [5, 7]  # blades 3 and 8: 5 and 7 pitches apart
+    assert b.signature().present and b.signature().measured.startswith("2/12 slots at ")
+
+
+def test_white_noise_at_the_light_rubs_level_rings_no_slot(light_rub) -> None:
+    rms = float(np.std(light_rub))
+    for seed in range(5):
+        noise = np.random.default_rng(100 + seed).standard_normal(light_rub.size) * rms
+        b = blade_slots(noise, FS, 35.0, 12)
+        assert b.judged and b.ringing.size == 0
+        assert b.slots.slot_mean_square.max() < ring_threshold(b.slots)
+
+
+def test_the_blade_share_is_counted_on_the_recordings_own_blade_count() -> None:
+    """The regressor learns the share of blades in contact on 12-blade records; a 16-blade
+    recording with the same share has 16/12 as many blades in contact."""
+    from sklearn.dummy import DummyClassifier
+
+    rng = np.random.default_rng(0)
+    share = rng.uniform(1 / 12, 1.0, 400)
+    F = np.column_stack([share, rng.standard_normal(400)])
+    labels = np.where(share > 0.5, 3, 2)
+    model = fit_severity(DummyClassifier().fit(F, labels), F, labels, share, share * 12, 0, np.full(400, 12))
+    probe = np.array([[0.25, 0.0], [0.75, 0.0]])
+    assert model.severity(probe, 12)[1] == pytest.approx([3.0, 9.0], abs=0.5)
+    assert model.severity(probe, np.array([16, 16]))[1] == pytest.approx([4.0, 12.0], abs=0.6)
+    with pytest.raises(ValueError, match="n_blades"):
+        model.severity(probe)
+    legacy = SeverityClassifier(model.classifier, model.fraction_regressor, model.blades_regressor)
+    del legacy.blade_share  # a model saved before the share: its regressor estimates the count
+    assert model.blades_regressor.predict(probe) == pytest.approx(legacy.severity(probe, 16)[1])
