@@ -99,7 +99,7 @@ def speed(args) -> None:
 
     g = torch.Generator().manual_seed(0)
     ds = WindowDataset(DatasetStore(data, data.records), data.records["label_id"].to_numpy(), W,
-                       settings.training.train_hop, settings.augment, g)
+                       settings.training.train_hop, settings.augment, g, fs_hz=data.fs_hz)
     loader = DataLoader(ds, sampler=BatchSampler(RandomSampler(ds, generator=g), B, drop_last=False),
                         batch_size=None, num_workers=0, generator=g)
 

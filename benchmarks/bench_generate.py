@@ -217,7 +217,8 @@ def main(argv: list[str] | None = None) -> None:
 
     cfg = compose("generate", overrides(Path("/unused"), args.n_per_class, args.seed, 1, args.records_per_part))
     print(f"rubdx generate, default config (dataset=smoke preset): {cfg['duration_s']:g} s records at "
-          f"{cfg['fs_hz']:g} Hz, oversample {cfg['oversample']}, transient {cfg['transient_s']:g} s, "
+          f"{cfg['fs_hz']:g} Hz, oversample {cfg['oversample']}, transient {cfg['transient_s']:g}-"
+          f"{cfg['max_transient_s']:g} s ({cfg['transient_time_constants']:g} time constants of the least-damped mode), "
           f"{cfg['records_per_part']} records per part")
     print(f"{4 * args.n_per_class} records per job (n_per_class={args.n_per_class}), seed {args.seed}; "
           f"wall clock, fastest of {args.repeats} job(s) per worker count; load average at start "

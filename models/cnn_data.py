@@ -95,12 +95,30 @@ class Augment:
     # conf/model/cnn1d.yaml sets the values in use; these defaults are the bare, stretch-free ones
     stretch_prob: float = 0.0  # share of windows resampled in time by a factor a: x(a t)...
     stretch: tuple[float, float] = (1.0, 1.0)  # ...log-uniform in this range (every frequency x a)
+    # another casing's transfer path: on eq_prob of the windows the spectrum is multiplied by
+    # eq_bumps Gaussian bumps in log frequency (std eq_width_oct octaves), centres log-uniform in
+    # eq_band_hz, gains uniform in +-eq_db (``transfer_gain_db``)
+    eq_prob: float = 0.0
+    eq_db: float = 0.0
+    eq_band_hz: tuple[float, float] = (500.0, 9000.0)
+    eq_bumps: int = 2
+    eq_width_oct: float = 0.5
 
     def __post_init__(self) -> None:
         lo, hi = self.stretch
         if not 0 < lo <= hi or not 0 <= self.stretch_prob <= 1:
             raise ValueError(f"augment: stretch must be 0 < low <= high and stretch_prob in [0, 1], "
                              f"got {self.stretch} and {self.stretch_prob}")
+        f_lo, f_hi = self.eq_band_hz
+        if (not 0 <= self.eq_prob <= 1 or self.eq_db < 0 or not 0 < f_lo <= f_hi or self.eq_bumps < 1
+                or not self.eq_width_oct > 0):
+            raise ValueError(f"augment: eq_prob in [0, 1], eq_db >= 0, 0 < eq_band_hz low <= high, eq_bumps >= 1 "
+                             f"and eq_width_oct > 0, got {self.eq_prob}, {self.eq_db}, {self.eq_band_hz}, "
+                             f"{self.eq_bumps}, {self.eq_width_oct}")
+
+    @property
+    def equalises(self) -> bool:
+        return self.eq_prob > 0 and self.eq_db > 0
 
     def stretch_factors(self, n: int, g: torch.Generator) -> np.ndarray:
         """Per window the time-scale factor a (1 where not stretched)."""
@@ -109,16 +127,42 @@ class Augment:
         on = torch.rand(n, generator=g, dtype=torch.float64) < self.stretch_prob
         return torch.where(on, a, torch.ones_like(a)).numpy()
 
-    def __call__(self, x: torch.Tensor, g: torch.Generator) -> torch.Tensor:
+    def transfer_gains(self, n: int, window: int, fs_hz: float, g: torch.Generator) -> tuple[torch.Tensor, torch.Tensor]:
+        """(indices of the windows given a transfer path, their (k, window // 2 + 1) amplitude gains
+        over the rfft bins): 10^(G/20) with G (dB) the sum of ``eq_bumps`` bumps
+        ``A exp(-(log2 f - log2 fc)^2 / (2 w^2))``, fc log-uniform in ``eq_band_hz``, A uniform in
+        +-``eq_db``, w = ``eq_width_oct``. The draws are made for all n windows (the generator's
+        stream does not depend on which are chosen)."""
+        lo, hi = np.log2(self.eq_band_hz[0]), np.log2(self.eq_band_hz[1])
+        centre = lo + (hi - lo) * torch.rand(n, self.eq_bumps, 1, generator=g)
+        amp = self.eq_db * (2 * torch.rand(n, self.eq_bumps, 1, generator=g) - 1)
+        on = torch.nonzero(torch.rand(n, generator=g) < self.eq_prob).flatten()
+        f = torch.fft.rfftfreq(window, 1.0 / fs_hz)
+        logf = torch.log2(torch.clamp(f, min=float(f[1])))
+        z = (logf[None, None, :] - centre[on]) / self.eq_width_oct
+        db = (amp[on] * torch.exp(-0.5 * z * z)).sum(dim=1)
+        return on, torch.exp(db * (np.log(10.0) / 20))
+
+    def __call__(self, x: torch.Tensor, g: torch.Generator, fs_hz: float | None = None) -> torch.Tensor:
         b = x.shape[0]
+        if self.equalises:  # the transfer path first: gain and sensor noise come after it
+            if fs_hz is None:
+                raise ValueError("augment: eq_* needs the windows' sample rate")
+            on, gain = self.transfer_gains(b, x.shape[1], fs_hz, g)
+            if len(on):
+                x = x.clone()
+                x[on] = torch.fft.irfft(torch.fft.rfft(x[on], dim=1) * gain, n=x.shape[1], dim=1)
         if self.gain:
             x = x * (1 + self.gain * (2 * torch.rand(b, 1, generator=g) - 1))
         if self.noise_prob:
             lo, hi = self.snr_db
             snr = lo + (hi - lo) * torch.rand(b, 1, generator=g)
-            on = (torch.rand(b, 1, generator=g) < self.noise_prob).to(x.dtype)
-            rms = x.std(dim=1, keepdim=True, correction=0)
-            x = x + on * rms * torch.pow(10.0, -snr / 20) * torch.randn(x.shape, generator=g)
+            on = torch.nonzero(torch.rand(b, generator=g) < self.noise_prob).flatten()
+            if len(on):  # noise drawn for the chosen windows only
+                rms = x[on].std(dim=1, keepdim=True, correction=0)
+                scale = rms * torch.pow(10.0, -snr[on] / 20)
+                x = x.clone()
+                x[on] += scale * torch.randn((len(on), x.shape[1]), generator=g)
         return x
 
 
@@ -131,8 +175,9 @@ class WindowDataset(torch.utils.data.Dataset):
     Use with ``DataLoader(ds, sampler=BatchSampler(...), batch_size=None)``: one call per batch."""
 
     def __init__(self, store, labels: np.ndarray, window: int, hop: int, augment: Augment | None = None,
-                 generator: torch.Generator | None = None):
+                 generator: torch.Generator | None = None, fs_hz: float | None = None):
         self.store = store
+        self.fs_hz = fs_hz  # the windows' sample rate (Augment's eq_* bands are in Hz)
         self.labels = np.asarray(labels, dtype=np.int64)
         self.window = int(window)
         self.hop = int(hop)
@@ -162,7 +207,7 @@ class WindowDataset(torch.utils.data.Dataset):
                 self.store.read(int(rec[k]), int(off[k]), self.window, out[k])
         x = torch.from_numpy(out)
         if train and self.augment is not None:
-            x = self.augment(x, self.generator)
+            x = self.augment(x, self.generator, self.fs_hz)
         y = torch.from_numpy(self.labels[rec])
         return (x[0], y[0]) if single else (x, y)
 

@@ -240,8 +240,10 @@ def train_cnn(s: CNNTrainSettings) -> str:
     else:
         store = DatasetStore(data, train_rows)
     g = torch.Generator().manual_seed(seed)
+    # eq_* bands in Hz at the dataset's rate (order-tracked windows: their rate is samples_per_rev x
+    # speed, within x0.5-1.25 of it, and the bumps' centres are drawn over a wide band anyway)
     train_ds = WindowDataset(store, train_rows["label_id"].to_numpy(), spec["window"], t.train_hop, s.augment,
-                             generator=g)
+                             generator=g, fs_hz=data.fs_hz)
     sampler = BatchSampler(RandomSampler(train_ds, generator=g), t.batch_size, drop_last=False)
     loader = DataLoader(train_ds, sampler=sampler, batch_size=None, num_workers=0, generator=g)
     steps_per_epoch = len(sampler)

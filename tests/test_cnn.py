@@ -234,6 +234,33 @@ def test_stretched_windows_are_linear_interpolation_of_the_record():
     assert not np.array_equal(out[0], store.x[0, 100:100 + w])
 
 
+def test_transfer_path_augmentation_reshapes_the_spectrum_where_asked():
+    """eq_*: one bump of fixed centre (4 kHz) and gain +-12 dB multiplies the power spectrum by
+    10^(A/10) at the centre, by 10^(A e^(-(d/w)^2)/10) d octaves away, and leaves 1 kHz alone;
+    the mean over windows of 10^(A/10), A ~ U(-12, 12), is 4.56 dB."""
+    aug = Augment(gain=0.0, noise_prob=0.0, jitter=False, eq_prob=1.0, eq_db=12.0, eq_band_hz=(4000.0, 4000.0),
+                  eq_bumps=1, eq_width_oct=0.3)
+    x = torch.randn(512, 2048, generator=torch.Generator().manual_seed(1))
+    y = aug(x, torch.Generator().manual_seed(2), 20480.0)
+    f = np.fft.rfftfreq(2048, 1 / 20480)
+    ratio = np.abs(np.fft.rfft(y.numpy(), axis=1)) ** 2 / np.abs(np.fft.rfft(x.numpy(), axis=1)) ** 2
+    a = np.linspace(-12, 12, 10001)
+
+    def expect_db(d_oct: float) -> float:
+        return 10 * np.log10(np.mean(10 ** (a * np.exp(-0.5 * (d_oct / 0.3) ** 2) / 10)))
+
+    for fc, d in ((4000.0, 0.0), (5000.0, np.log2(5000 / 4000)), (1000.0, 2.0)):
+        i = int(np.argmin(np.abs(f - fc)))
+        assert 10 * np.log10(ratio[:, i].mean()) == pytest.approx(expect_db(d), abs=0.5)
+    assert expect_db(0.0) == pytest.approx(10 * np.log10((10 ** 1.2 - 10 ** -1.2) / (2.4 * np.log(10))), abs=0.01)
+    with pytest.raises(ValueError, match="sample rate"):
+        aug(x, torch.Generator().manual_seed(2))
+    off = Augment(gain=0.0, noise_prob=0.0, jitter=False, eq_prob=0.0, eq_db=12.0)
+    assert torch.equal(off(x, torch.Generator().manual_seed(2), 20480.0), x)
+    with pytest.raises(ValueError, match="eq_prob"):
+        Augment(eq_prob=1.5)
+
+
 def test_overfits_a_tiny_batch(tiny):
     threads = torch.get_num_threads()
     torch.set_num_threads(1)  # a tiny batch gains nothing from a second thread
