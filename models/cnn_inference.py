@@ -17,6 +17,7 @@ import torch
 from rubdx.classes import CLASSES
 from rubdx.models.cnn_input import OrderTracking, Preprocessing, window_offsets
 from rubdx.models.cnn_net import WDCNN, Architecture, build_network
+from rubdx.models.pooling import normalise_log_proba
 
 # version of the JSON spec written beside the weights (2: order_tracking.speed_search_hz)
 FORMAT = "rubdx-cnn1d/2"
@@ -96,7 +97,7 @@ class CNNPredictor:
         lp = self.window_log_proba(win)
         starts = np.concatenate([[0], np.cumsum(counts)[:-1]])
         mean = np.add.reduceat(lp, starts, axis=0) / counts[:, None]
-        return mean - np.logaddexp.reduce(mean, axis=1, keepdims=True)
+        return normalise_log_proba(mean)
 
     def predict_proba(self, frame: pd.DataFrame) -> np.ndarray:
         return np.exp(self.predict_log_proba(frame))

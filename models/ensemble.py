@@ -1,7 +1,7 @@
 """Two or more models read as one: the normalised mean of their log-probabilities
-(``rubdx predict model=[URI_A,URI_B]``), and where they disagree.
+(``rubdx predict model=[URI_A,URI_B]``; where they disagree is ``predict``'s ``models_disagree``).
 
-The same rule as a record's windows (``cnn_inference``): the members look at the same recording,
+The same rule as a record's windows (``models.pooling``): the members look at the same recording,
 so their evidence adds in log space and the result is the normalised geometric mean of their
 probabilities, p_k ∝ exp(mean_m log p_mk). A class that one member finds nearly impossible loses
 more than under an arithmetic mean; the members weigh alike.
@@ -15,26 +15,18 @@ import pandas as pd
 
 from rubdx.errors import ModelError
 from rubdx.models.domain import TrainingDomain
-
-PROBA_FLOOR = 1e-12  # log of a probability of 0 (a tree's leaf) is taken at this floor
+from rubdx.models.pooling import pool_proba
 
 
 def combine(probas: list[np.ndarray]) -> np.ndarray:
-    """(n, k) probabilities of the ensemble of the members' (n, k) probabilities (rows sum to 1)."""
+    """(n, k) probabilities of the ensemble of the members' (n, k) probabilities (rows sum to 1):
+    ``pooling.pool_proba`` over the members."""
     if not probas:
         raise ValueError("combine: no member probabilities")
     shapes = {p.shape for p in probas}
     if len(shapes) != 1:
         raise ValueError(f"combine: members disagree on the shape of their output {sorted(shapes)}")
-    logp = np.mean([np.log(np.clip(p, PROBA_FLOOR, None)) for p in probas], axis=0)
-    logp -= np.logaddexp.reduce(logp, axis=1, keepdims=True)
-    return np.exp(logp)
-
-
-def disagree(probas: list[np.ndarray]) -> np.ndarray:
-    """(n,) True where the members' top classes are not all the same."""
-    top = np.stack([p.argmax(axis=1) for p in probas])
-    return (top != top[0]).any(axis=0)
+    return pool_proba(np.stack(probas), axis=0)
 
 
 @dataclass

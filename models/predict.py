@@ -24,6 +24,7 @@ from rubdx.features.speed import SPEED_CONFIDENCE_MIN, estimate_record_speed, re
 from rubdx.models.domain import TrainingDomain
 from rubdx.models.ensemble import combine
 from rubdx.models.loading import LoadedModel
+from rubdx.models.pooling import pool_proba
 from rubdx.models.severity import consistent_severity, evidence
 from rubdx.recordings import RecordingMeta, read_meta_recording
 
@@ -293,7 +294,5 @@ def classify(model: LoadedModel, preps: list[Prepared], margins: DomainMargins,
 
 
 def _record_proba(window_proba: np.ndarray) -> np.ndarray:
-    """A recording's probabilities from its windows': the normalised mean of their log-probabilities."""
-    logp = np.log(np.clip(window_proba, 1e-12, 1.0)).mean(axis=0)
-    e = np.exp(logp - logp.max())
-    return e / e.sum()
+    """A recording's probabilities from its windows' (``pooling.pool_proba``)."""
+    return pool_proba(window_proba, axis=0)

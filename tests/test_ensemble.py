@@ -15,7 +15,8 @@ from rubdx.commands.predict import predict
 from rubdx.commands.train import train
 from rubdx.errors import ConfigError, ModelError
 from rubdx.models.domain import TrainingDomain
-from rubdx.models.ensemble import EnsembleModel, combine, disagree
+from rubdx.models.ensemble import EnsembleModel, combine
+from rubdx.models.predict import _record_proba
 
 P = [f"p_{c}" for c in CLASSES]
 
@@ -65,7 +66,7 @@ def test_the_ensemble_is_the_normalised_product_of_its_members(members, store, o
     assert "member_labels" not in alone[0].columns  # a single model's table keeps the contract's columns
 
 
-def test_combine_and_disagree_on_numbers() -> None:
+def test_combine_is_the_windows_rule_on_numbers() -> None:
     a = np.array([[0.7, 0.1, 0.1, 0.1], [0.25, 0.25, 0.25, 0.25]])
     b = np.array([[0.1, 0.7, 0.1, 0.1], [0.97, 0.01, 0.01, 0.01]])
     c = combine([a, b])
@@ -73,7 +74,8 @@ def test_combine_and_disagree_on_numbers() -> None:
     g = np.sqrt(a * b)
     np.testing.assert_allclose(c, g / g.sum(axis=1, keepdims=True))
     assert c[0, 0] == pytest.approx(c[0, 1])  # each member sure of another class: a tie
-    assert disagree([a, b]).tolist() == [True, False] and disagree([a, a]).tolist() == [False, False]
+    for r in range(2):  # two models of a recording pool as two windows of it do
+        np.testing.assert_allclose(_record_proba(np.stack([a[r], b[r]])), c[r], rtol=1e-12)
     with pytest.raises(ValueError, match="shape"):
         combine([a, b[:1]])
 
