@@ -158,6 +158,19 @@ def write_readme_block(path: Path, text: str) -> None:
     save_text_atomic(path, f"{head}{README_BEGIN}\n{text}\n{README_END}{tail}")
 
 
+def _overrides_for(model: str, overrides: list[str]) -> list[str]:
+    """The ``--train-override`` items for ``model``: plain ones, and ``MODEL:KEY=VALUE`` ones of its name."""
+    out = []
+    for o in overrides:
+        name, sep, rest = o.partition(":")
+        if sep and "=" not in name:
+            if name == model:
+                out.append(rest)
+        else:
+            out.append(o)
+    return out
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--work", type=Path, required=True)
@@ -166,7 +179,7 @@ def main() -> None:
     ap.add_argument("--models", default="logreg,svm,rf,hgb")
     ap.add_argument("--out", type=Path, default=Path("benchmarks/results/evaluation_current.md"))
     ap.add_argument("--train-override", nargs="*", default=[], help="extra `rubdx train` overrides, e.g. "
-                    "augment.noise_copies=2")
+                    "augment.noise_copies=2; NAME:KEY=VALUE applies to model NAME only (cnn1d:model.threads=1)")
     ap.add_argument("--readme", type=Path, default=None, help="also write the macro-F1 table between the "
                     f"{README_BEGIN} / {README_END} lines of this file (README.md)")
     args = ap.parse_args()
@@ -198,7 +211,8 @@ def main() -> None:
         """(model URI, narrow-speed model URI) of a conf/model name, trained once per run."""
         if name not in trained:
             trained[name] = tuple(train(compose("train", [f"data={d}", f"model={name}", f"tracking_uri={store}",
-                                                          "experiment=rubdx-evaluation-train", *args.train_override]))
+                                                          "experiment=rubdx-evaluation-train",
+                                                          *_overrides_for(name, args.train_override)]))
                                   for d in (train_dir, narrow_dir))
         return trained[name]
 

@@ -47,8 +47,8 @@ training:
     eq_db: 12.0             # eq_bumps Gaussian bumps in log frequency, gains uniform in +-eq_db dB,
     eq_band_hz: [500.0, 9000.0]  # centres log-uniform in this band (casing shell modes are kHz, paper Sec. 1),
     eq_bumps: 2             # (a mode removed where it was, another added elsewhere)
-    eq_width_oct: 0.5       # std of each bump, octaves. 0.5 and 12 dB: unseen casing 0.802 -> 0.965,
-                            # 0.8 and 18 dB worse (0.930): benchmarks/results/cnn_transfer_eq.md
+    eq_width_oct: 0.5       # std of each bump, octaves. 0.5 and 12 dB: unseen casing 0.802 -> 0.90-0.97,
+                            # 0.8 and 18 dB worse: benchmarks/results/cnn_transfer_eq.md
 
 threads: 2                  # torch.set_num_threads (CPU)
 device: auto                # auto: a CUDA GPU when torch sees one, else cpu | cpu | cuda (refused without a GPU)
