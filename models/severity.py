@@ -10,6 +10,11 @@ does not (benchmarks/results/severity.md). ``consistent_severity`` makes an esti
 the label: 0 for a record read as normal or unbalance, a fraction of at most 0.5 for a light rub
 and above 0.5 for a severe one (the contract's boundary).
 
+The blades regressor reads, beside those features, the sorted onset profile of the casing band's
+envelope averaged over the revolutions (``features.synchronous.onset_profile``: the speed wander
+does not dephase an envelope), which the classifier does not; models saved before it
+(``onset_band_hz`` None or absent) read the features only.
+
 The blade slots that ring are counted by one rule, ``features.synchronous.ringing_slots``, here
 (``slots_ringing``: the ``evidence`` column) as in the report (``rubdx.report.blades``).
 """
@@ -23,7 +28,7 @@ from sklearn.base import BaseEstimator, ClassifierMixin
 
 from rubdx.classes import CLASS_ID, NORMAL_MAX_GRADE_MM_S
 from rubdx.datagen.reference import REFERENCE_GRADE_MM_S
-from rubdx.features.synchronous import RING_FALSE_ALARM, ringing_share
+from rubdx.features.synchronous import RING_FALSE_ALARM, onset_profile, ringing_share
 
 RUB_IDS = (CLASS_ID["light_rub"], CLASS_ID["severe_rub"])
 SYNC_EVIDENCE = 0.1  # the synchronous-share signature is "present" when a tenth of the band repeats every
@@ -32,27 +37,44 @@ SEVERE_FLOOR = 0.5  # the contract's light/severe boundary: severe has more than
 SLOTS_RINGING = "tsa_slots_ringing"  # share of the blade slots that ring (``ringing_slots``), beside the features
 
 
-def slots_ringing(frame: pd.DataFrame, band_hz: tuple[float, float]) -> np.ndarray:
-    """Per row of a model input frame (``signal`` in m/s^2, ``fs_hz``, ``speed_hz``, ``n_blades``),
-    the share of its blade slots that ring in the TSA of ``band_hz`` (Hz, capped below Nyquist)."""
-    out = np.empty(len(frame))
-    for i, (x, fs, speed, n) in enumerate(zip(frame["signal"], frame["fs_hz"], frame["speed_hz"], frame["n_blades"])):
+def _per_row(frame: pd.DataFrame, band_hz: tuple[float, float], fn) -> list:
+    """``fn(signal, fs_hz, speed_hz, n_blades, band)`` per row of a model input frame (``signal`` in
+    m/s^2, ``fs_hz``, ``speed_hz``, ``n_blades``), the band ``band_hz`` (Hz) capped below Nyquist."""
+    out = []
+    for x, fs, speed, n in zip(frame["signal"], frame["fs_hz"], frame["speed_hz"], frame["n_blades"]):
         hi = min(band_hz[1], 0.5 * float(fs))
-        out[i] = ringing_share(np.asarray(x, np.float64), float(fs), float(speed), int(n), (min(band_hz[0], hi), hi))
+        out.append(fn(np.asarray(x, np.float64), float(fs), float(speed), int(n), (min(band_hz[0], hi), hi)))
     return out
+
+
+def slots_ringing(frame: pd.DataFrame, band_hz: tuple[float, float]) -> np.ndarray:
+    """Per row of a model input frame, the share of its blade slots that ring in the TSA of ``band_hz``."""
+    return np.asarray(_per_row(frame, band_hz, ringing_share), float).reshape(len(frame))
+
+
+def onset_profiles(frame: pd.DataFrame, band_hz: tuple[float, float]) -> np.ndarray:
+    """(rows, ONSET_QUANTILES): per row of a model input frame, the envelope TSA's sorted slot onsets
+    in ``band_hz`` (``features.synchronous.onset_profile``), the blades regressor's extra inputs."""
+    from rubdx.features.synchronous import ONSET_QUANTILES
+
+    return np.asarray(_per_row(frame, band_hz, onset_profile), float).reshape(len(frame), ONSET_QUANTILES)
 
 
 class SeverityClassifier(ClassifierMixin, BaseEstimator):
     """A fitted classifier plus fitted severity regressors over the same feature matrix.
 
     ``blade_share``: the blades regressor estimates blades_in_contact / n_blades (models from
-    before it, without the attribute, estimate the count)."""
+    before it, without the attribute, estimate the count). ``onset_band_hz``: the band (Hz) of the
+    ``onset_profiles`` the blades regressor reads after the features (None, or absent in older
+    models: the features only)."""
 
-    def __init__(self, classifier=None, fraction_regressor=None, blades_regressor=None, blade_share=True):
+    def __init__(self, classifier=None, fraction_regressor=None, blades_regressor=None, blade_share=True,
+                 onset_band_hz=None):
         self.classifier = classifier
         self.fraction_regressor = fraction_regressor
         self.blades_regressor = blades_regressor
         self.blade_share = blade_share
+        self.onset_band_hz = onset_band_hz
 
     def __sklearn_is_fitted__(self) -> bool:
         return self.classifier is not None and self.fraction_regressor is not None
@@ -70,10 +92,21 @@ class SeverityClassifier(ClassifierMixin, BaseEstimator):
     def predict(self, X) -> np.ndarray:
         return self.classifier.predict(X)
 
-    def severity(self, X, n_blades=None) -> tuple[np.ndarray, np.ndarray]:
+    @property
+    def reads_onsets(self) -> bool:
+        """Whether ``severity`` needs the rows' ``onset_profiles`` (of ``onset_band_hz``)."""
+        return getattr(self, "onset_band_hz", None) is not None
+
+    def severity(self, X, n_blades=None, onsets=None) -> tuple[np.ndarray, np.ndarray]:
         """Raw (contact fraction, blades in contact) estimates per row, before the label's bounds;
-        ``n_blades`` per row (or one value) turns the estimated share of blades into a count."""
-        blades = np.asarray(self.blades_regressor.predict(X), float)
+        ``n_blades`` per row (or one value) turns the estimated share of blades into a count;
+        ``onsets``: the rows' ``onset_profiles``, for a model that ``reads_onsets``."""
+        if self.reads_onsets:
+            if onsets is None:
+                raise ValueError("SeverityClassifier.severity: this model's blades regressor reads onset_profiles")
+            blades = np.asarray(self.blades_regressor.predict(np.column_stack([X, onsets])), float)
+        else:
+            blades = np.asarray(self.blades_regressor.predict(X), float)
         if getattr(self, "blade_share", False):
             if n_blades is None:
                 raise ValueError("SeverityClassifier.severity: n_blades is needed to count the blades")
@@ -82,18 +115,22 @@ class SeverityClassifier(ClassifierMixin, BaseEstimator):
 
 
 def fit_severity(classifier, F: np.ndarray, labels: np.ndarray, fraction: np.ndarray, blades: np.ndarray,
-                 seed: int, n_blades: np.ndarray) -> SeverityClassifier:
-    """Regressors for contact fraction and the share of blades in contact (``blades / n_blades``),
-    fitted on the rub rows of ``F``."""
+                 seed: int, n_blades: np.ndarray, onsets: np.ndarray | None = None,
+                 onset_band_hz: tuple[float, float] | None = None) -> SeverityClassifier:
+    """Regressors for contact fraction (on the rub rows of ``F``) and the share of blades in contact
+    (``blades / n_blades``, on ``F`` and, when given, the rows' ``onsets``: ``onset_profiles`` of
+    ``onset_band_hz``)."""
     from sklearn.ensemble import HistGradientBoostingRegressor
 
     rub = np.isin(labels, RUB_IDS)
     share = np.asarray(blades, float) / np.asarray(n_blades, float)
+    inputs = (F, F if onsets is None else np.column_stack([F, onsets]))
     regs = []
-    for target in (fraction, share):
+    for X, target in zip(inputs, (fraction, share)):
         reg = HistGradientBoostingRegressor(max_iter=200, min_samples_leaf=5, random_state=seed)
-        regs.append(reg.fit(F[rub], np.asarray(target, float)[rub]))
-    return SeverityClassifier(classifier, regs[0], regs[1], blade_share=True)
+        regs.append(reg.fit(X[rub], np.asarray(target, float)[rub]))
+    band = None if onsets is None else tuple(float(b) for b in onset_band_hz)
+    return SeverityClassifier(classifier, regs[0], regs[1], blade_share=True, onset_band_hz=band)
 
 
 def consistent_severity(label_id: int, fraction: float, blades: float, n_blades: int) -> tuple[float, float]:

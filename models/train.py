@@ -21,7 +21,7 @@ from rubdx.models.baselines import classifier_pipeline, full_pipeline
 from rubdx.models.domain import TrainingDomain
 from rubdx.models.loading import MODEL_FORMAT, LoadedModel
 from rubdx.models.metrics import classification_metrics
-from rubdx.models.severity import RUB_IDS, SeverityClassifier, fit_severity, severity_metrics
+from rubdx.models.severity import RUB_IDS, SeverityClassifier, fit_severity, onset_profiles, severity_metrics
 from rubdx.models.splits import split_records
 
 
@@ -81,14 +81,18 @@ def train_baseline(s: TrainSettings) -> str:
     names = list(feats.get_feature_names_out())
     F = {k: feats.transform(frame(rows)) for k, rows in splits.items() if len(rows)}
     y = {k: rows["label_id"].to_numpy() for k, rows in splits.items()}
-    F_fit, y_fit = _augmented(feats, frame, splits["train"], F["train"], y["train"], s.noise_copies,
+    band = tuple(feats.envelope_band_hz)  # the blades regressor's onsets: the features' casing band
+    onsets = {k: onset_profiles(frame(splits[k]), band) for k in ("train", "test")}
+    F_fit, y_fit = _augmented(_WithOnsets(feats, band), frame, splits["train"],
+                              np.column_stack([F["train"], onsets["train"]]), y["train"], s.noise_copies,
                               s.noise_snr_db, s.seed)
+    F_fit, O_fit = F_fit[:, : len(names)], F_fit[:, len(names):]
     clf.fit(F_fit, y_fit)
     copies = len(y_fit) // len(y["train"])  # the training rows and their noisy copies, in that order
     train = splits["train"]
     model = fit_severity(clf, F_fit, y_fit, np.tile(train["contact_fraction"].to_numpy(), copies),
                          np.tile(train["blades_in_contact"].to_numpy(), copies), s.seed,
-                         np.tile(train["n_blades"].to_numpy(), copies))
+                         np.tile(train["n_blades"].to_numpy(), copies), O_fit, band)
     pipe = full_pipeline(feats, model)
 
     tracking.start(s.tracking_uri, s.experiment)
@@ -103,7 +107,7 @@ def train_baseline(s: TrainSettings) -> str:
                 tracking.log_evaluation(m, f"{part}_", f"{model_cfg['name']}: {part} split")
                 print(f"{part}: macro-F1 {m['macro_f1']:.4f}  accuracy {m['accuracy']:.4f}  (n={m['n']})")
         _log_importances(clf, F.get("val", F["train"]), y["val"] if "val" in F else y["train"], names, s.seed)
-        _log_severity(model, F["test"], splits["test"])
+        _log_severity(model, F["test"], splits["test"], onsets["test"])
         mlflow.log_text("\n".join(splits["test"]["record_id"]), "test_record_ids.txt")
         domain = baseline_domain(splits["train"], F["train"], names, data.fs_hz, data.n_samples, healthy_1x)
         if s.level_log_rms is not None:
@@ -141,7 +145,18 @@ def model_frame_reader(data: Dataset, healthy_1x: pd.Series | None):
     return frame
 
 
-def _augmented(feats: CasingFeatures, frame, rows: pd.DataFrame, F: np.ndarray, y: np.ndarray,
+class _WithOnsets:
+    """``feats``' features followed by the rows' ``severity.onset_profiles`` in ``band`` (Hz): what
+    ``_augmented`` computes for the noisy copies, so that both see the same noise."""
+
+    def __init__(self, feats: CasingFeatures, band: tuple[float, float]) -> None:
+        self.feats, self.band = feats, band
+
+    def transform(self, frame: pd.DataFrame) -> np.ndarray:
+        return np.column_stack([self.feats.transform(frame), onset_profiles(frame, self.band)])
+
+
+def _augmented(feats: CasingFeatures | _WithOnsets, frame, rows: pd.DataFrame, F: np.ndarray, y: np.ndarray,
                copies: int, snr_db: tuple[float, float], seed: int) -> tuple[np.ndarray, np.ndarray]:
     """The training features plus ``copies`` noisy copies of every training record, each with
     white noise at an SNR drawn uniformly from ``snr_db`` (dB re. the record's RMS). Training side
@@ -175,12 +190,12 @@ def _log_pipeline(pipe, example: pd.DataFrame, metadata: dict) -> None:
         tracking.log_model({"pipeline": str(file)}, example, metadata, tracking.requirements())
 
 
-def _log_severity(model: SeverityClassifier, F: np.ndarray, rows: pd.DataFrame) -> None:
+def _log_severity(model: SeverityClassifier, F: np.ndarray, rows: pd.DataFrame, onsets: np.ndarray) -> None:
     """Severity metrics on the test split's rub records (true labels: the regressors' own quality)."""
     rub = np.isin(rows["label_id"].to_numpy(), RUB_IDS)
     if rub.sum() < 3:
         return
-    fraction, blades = model.severity(F[rub], rows["n_blades"].to_numpy()[rub])
+    fraction, blades = model.severity(F[rub], rows["n_blades"].to_numpy()[rub], onsets[rub])
     m = severity_metrics(rows["contact_fraction"].to_numpy()[rub], fraction,
                          rows["blades_in_contact"].to_numpy()[rub], blades)
     mlflow.log_metrics({f"test_severity_{k}": v for k, v in m.items()})

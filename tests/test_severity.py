@@ -8,7 +8,8 @@ import pytest
 from rubdx.datagen.rig import rig_params
 from rubdx.datagen.sensor import add_noise_at_snr
 from rubdx.datagen.simulate import simulate_rig
-from rubdx.features.synchronous import UPSAMPLE, revolution_slots, ring_threshold, ringing_slots
+from rubdx.features.synchronous import (UPSAMPLE, band_envelope, onset_profile, revolution_slots, ring_threshold,
+                                        ringing_slots)
 from rubdx.models.severity import SYNC_EVIDENCE, SeverityClassifier, fit_severity
 from rubdx.report.blades import blade_slots
 
@@ -88,4 +89,65 @@ def test_the_blade_share_is_counted_on_the_recordings_own_blade_count() -> None:
         model.severity(probe)
     legacy = SeverityClassifier(model.classifier, model.fraction_regressor, model.blades_regressor)
     del legacy.blade_share  # a model saved before the share: its regressor estimates the count
+    del legacy.onset_band_hz  # ... and before the onsets: it reads the features only
     assert model.blades_regressor.predict(probe) == pytest.approx(legacy.severity(probe, 16)[1])
+
+
+def test_a_model_with_onsets_reads_them_and_asks_for_them() -> None:
+    """The blades regressor reads the onset profile after the features; the fraction regressor does not."""
+    from sklearn.dummy import DummyClassifier
+
+    rng = np.random.default_rng(1)
+    share = rng.uniform(1 / 12, 1.0, 400)
+    F = rng.standard_normal((400, 2))  # features that say nothing of the share ...
+    onsets = np.column_stack([share, rng.standard_normal(400)])  # ... the onsets that do
+    labels = np.where(share > 0.5, 3, 2)
+    model = fit_severity(DummyClassifier().fit(F, labels), F, labels, share, share * 12, 0, np.full(400, 12),
+                         onsets, BAND)
+    assert model.reads_onsets and model.onset_band_hz == BAND
+    probe_o = np.array([[0.25, 0.0], [0.75, 0.0]])
+    assert model.severity(np.zeros((2, 2)), 12, probe_o)[1] == pytest.approx([3.0, 9.0], abs=0.6)
+    with pytest.raises(ValueError, match="onset"):
+        model.severity(np.zeros((2, 2)), 12)
+
+
+def _dephased_rub(blades: list[int], seed: int, snr_db: float, n_blades: int = 12, speed: float = 35.0) -> np.ndarray:
+    """1 s at FS: ``blades`` ring the casing mode (3.3 kHz, tau 2.4 ms: zeta 0.02) once per revolution
+    each, at a phase drawn afresh every revolution and +-0.1 ms of jitter (what the drive's speed
+    wander does to a kHz mode), in white noise ``snr_db`` below the rub's RMS."""
+    rng = np.random.default_rng(seed)
+    t = np.arange(int(FS)) / FS
+    x = np.zeros_like(t)
+    tau, fc = 2.4e-3, 3300.0
+    for j in range(int(speed) + 1):
+        for b in blades:
+            d = t - ((j + b / n_blades) / speed + rng.uniform(-1e-4, 1e-4))
+            on = (d >= 0) & (d < 5 * tau)
+            x[on] += np.exp(-d[on] / tau) * np.sin(2 * np.pi * fc * d[on] + rng.uniform(0, 2 * np.pi))
+    return x + rng.standard_normal(t.size) * np.sqrt(np.mean(x**2)) * 10 ** (-snr_db / 20)
+
+
+def test_the_envelope_of_a_line_is_its_amplitude_squared() -> None:
+    a = 0.3 * np.sin(2 * np.pi * 3000.0 * np.arange(int(FS)) / FS)
+    env = band_envelope(a, FS, BAND)
+    assert env.size == UPSAMPLE * a.size
+    assert env == pytest.approx(0.09, rel=1e-6)  # a one-sided spectrum not doubled would give 0.0225
+
+
+@pytest.mark.parametrize("seed", [0, 1])
+def test_the_envelope_onsets_count_three_dephased_blades_the_tsa_misses(seed: int) -> None:
+    """Blades 2, 5, 9 of 12 whose ringing loses its phase from one revolution to the next: the TSA
+    of the band rings at most one slot, the envelope's onsets stand out in exactly three slots
+    (sorted profile: quantiles 0.05, 0.15 over 20 noise sd; 0.35 and beyond at the noise's level)."""
+    x = _dephased_rub([2, 5, 9], seed, 0.0)
+    assert ringing_slots(revolution_slots(x, FS, 35.0, 12, BAND)).size <= 1
+    p = onset_profile(x, FS, 35.0, 12, BAND)  # log10 of noise sd, slot quantiles (i + 0.5) / 10
+    assert np.all(p[:2] > np.log10(20.0))
+    assert 0.5 < p[2] < p[1]  # the quantile 0.25 sits between the third slot and the fourth
+    assert np.all(p[3:] < np.log10(3.0))
+    noise = onset_profile(np.random.default_rng(seed).standard_normal(int(FS)), FS, 35.0, 12, BAND)
+    assert np.all(noise < np.log10(3.0))  # white noise: the slot maxima of the rise stay under 3 sd
+
+
+def test_the_onset_profile_needs_two_revolutions() -> None:
+    assert np.isnan(onset_profile(np.random.default_rng(0).standard_normal(int(FS)), FS, 1.5, 12, BAND)).all()
