@@ -93,7 +93,7 @@ def synchronous_features(x_fft: np.ndarray, n: int, fs_hz: float, speed_hz: np.n
                        np.asarray(speed_hz, dtype=np.float64), np.asarray(n_blades, dtype=np.int64))
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, nogil=True)  # per-record calls run in threads (severity._per_row)
 def _revolution_average(x, fs2, speed, nb_):
     """The band ``x`` (at ``fs2`` Hz) averaged over its whole revolutions at ``speed`` Hz: (the
     averaged revolution, nb_ * per_blade angle samples; the sum of squares of every resampled
@@ -123,7 +123,7 @@ def _at_angle(x, fs2, speed, j, k, m):
     return x[i] * (1.0 - w) + x[i + 1] * w
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, nogil=True)  # per-record calls run in threads (severity._per_row)
 def _revolution_matrix(x, fs2, speed, n_avg, m):
     """(n_avg, m): every averaged revolution of ``x`` on the angle grid of ``_revolution_average``."""
     out = np.empty((n_avg, m))
@@ -133,7 +133,7 @@ def _revolution_matrix(x, fs2, speed, n_avg, m):
     return out
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, nogil=True)  # per-record calls run in threads (severity._per_row)
 def _slot_energies(tsa, mean, nb_, per_blade):
     """Energy of ``tsa - mean`` in each of ``nb_`` slots of ``per_blade`` samples, at the start
     offset (SLOT_OFFSETS tried per slot) that spreads them most: (energies, offset in samples)."""
@@ -158,7 +158,7 @@ def _slot_energies(tsa, mean, nb_, per_blade):
     return best, best_off
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, nogil=True)  # per-record calls run in threads (severity._per_row)
 def _sync_share(p_sync, p_tot, n_rev):
     """Share of the band's power that repeats every revolution, the noise left in the average
     removed; 0 with fewer than 2 revolutions."""

@@ -20,6 +20,8 @@ The blade slots that ring are counted by one rule, ``features.synchronous.ringin
 """
 from __future__ import annotations
 
+import os
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 
 import numpy as np
@@ -40,11 +42,18 @@ SLOTS_RINGING = "tsa_slots_ringing"  # share of the blade slots that ring (``rin
 def _per_row(frame: pd.DataFrame, band_hz: tuple[float, float], fn) -> list:
     """``fn(signal, fs_hz, speed_hz, n_blades, band)`` per row of a model input frame (``signal`` in
     m/s^2, ``fs_hz``, ``speed_hz``, ``n_blades``), the band ``band_hz`` (Hz) capped below Nyquist."""
-    out = []
-    for x, fs, speed, n in zip(frame["signal"], frame["fs_hz"], frame["speed_hz"], frame["n_blades"]):
+    def one(row) -> object:
+        x, fs, speed, n = row
         hi = min(band_hz[1], 0.5 * float(fs))
-        out.append(fn(np.asarray(x, np.float64), float(fs), float(speed), int(n), (min(band_hz[0], hi), hi)))
-    return out
+        return fn(np.asarray(x, np.float64), float(fs), float(speed), int(n), (min(band_hz[0], hi), hi))
+
+    rows = list(zip(frame["signal"], frame["fs_hz"], frame["speed_hz"], frame["n_blades"]))
+    threads = min(len(os.sched_getaffinity(0)), len(rows))
+    if threads < 2:
+        return [one(r) for r in rows]
+    # the FFTs (scipy.fft) and the TSA kernels (numba, nogil) release the GIL: rows run on every core
+    with ThreadPoolExecutor(threads) as pool:
+        return list(pool.map(one, rows))
 
 
 def slots_ringing(frame: pd.DataFrame, band_hz: tuple[float, float]) -> np.ndarray:
