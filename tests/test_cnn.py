@@ -72,7 +72,10 @@ def unbroken(tiny, work):
     ("model.input.a0_m_s2=0", "model.input.a0_m_s2"), ("model.order_tracking.speed=guess", "model.order_tracking.speed"),
     ("model.order_tracking.samples_per_rev=0", "model.order_tracking.samples_per_rev"),
     ("model.training.lr=fast", "model.training.lr"), ("model.architecture.channels=[16]", "model.architecture.channels"),
-    ("model.training.augment.stretch=[1.5,1.0]", "model.training.augment"), ("model.device=tpu", "model.device")])
+    ("model.training.augment.stretch=[1.5,1.0]", "model.training.augment"), ("model.device=tpu", "model.device"),
+    ("model.training.augment.eq_prob=2", "model.training.augment"),
+    ("model.training.augment.eq_band_hz=[9000.0,500.0]", "model.training.augment"),
+    ("model.training.augment.eq_bumps=2.5", "model.training.augment.eq_bumps")])
 def test_settings_refuse_a_bad_key_before_any_work(override, key, tmp_path):
     """The parser names the key; no dataset is opened (``data`` does not exist), no run folder made."""
     cfg = _cfg(tmp_path / "no-such-data", tmp_path, "run", override)
