@@ -97,7 +97,7 @@ class Augment:
     stretch: tuple[float, float] = (1.0, 1.0)  # ...log-uniform in this range (every frequency x a)
     # another casing's transfer path: on eq_prob of the windows the spectrum is multiplied by
     # eq_bumps Gaussian bumps in log frequency (std eq_width_oct octaves), centres log-uniform in
-    # eq_band_hz, gains uniform in +-eq_db (``transfer_gain_db``)
+    # eq_band_hz, gains uniform in +-eq_db (``transfer_gains``)
     eq_prob: float = 0.0
     eq_db: float = 0.0
     eq_band_hz: tuple[float, float] = (500.0, 9000.0)

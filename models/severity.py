@@ -30,7 +30,7 @@ from sklearn.base import BaseEstimator, ClassifierMixin
 
 from rubdx.classes import CLASS_ID, NORMAL_MAX_GRADE_MM_S
 from rubdx.datagen.reference import REFERENCE_GRADE_MM_S
-from rubdx.features.synchronous import RING_FALSE_ALARM, onset_profile, ringing_share
+from rubdx.features.synchronous import ONSET_QUANTILES, RING_FALSE_ALARM, onset_profile, ringing_share
 
 RUB_IDS = (CLASS_ID["light_rub"], CLASS_ID["severe_rub"])
 SYNC_EVIDENCE = 0.1  # the synchronous-share signature is "present" when a tenth of the band repeats every
@@ -64,8 +64,6 @@ def slots_ringing(frame: pd.DataFrame, band_hz: tuple[float, float]) -> np.ndarr
 def onset_profiles(frame: pd.DataFrame, band_hz: tuple[float, float]) -> np.ndarray:
     """(rows, ONSET_QUANTILES): per row of a model input frame, the envelope TSA's sorted slot onsets
     in ``band_hz`` (``features.synchronous.onset_profile``), the blades regressor's extra inputs."""
-    from rubdx.features.synchronous import ONSET_QUANTILES
-
     return np.asarray(_per_row(frame, band_hz, onset_profile), float).reshape(len(frame), ONSET_QUANTILES)
 
 

@@ -85,9 +85,10 @@ def _cnn_augment(cfg: dict):
     key = "model.training.augment"
     values = (_number(cfg, f"{key}.gain"), _number(cfg, f"{key}.noise_prob"), _pair(cfg, f"{key}.snr_db"),
               bool(a.get("jitter")), _float(cfg, f"{key}.stretch_prob", 0.0), _pair(cfg, f"{key}.stretch", (1.0, 1.0)),
-              _float(cfg, f"{key}.eq_prob", 0.0), _float(cfg, f"{key}.eq_db", 0.0),
-              _pair(cfg, f"{key}.eq_band_hz", (500.0, 9000.0)), _positive_int(cfg, f"{key}.eq_bumps", _get(cfg, f"{key}.eq_bumps") or 2),
-              _float(cfg, f"{key}.eq_width_oct", 0.5))
+              _float(cfg, f"{key}.eq_prob", Augment.eq_prob), _float(cfg, f"{key}.eq_db", Augment.eq_db),
+              _pair(cfg, f"{key}.eq_band_hz", Augment.eq_band_hz),
+              _positive_int(cfg, f"{key}.eq_bumps", _get(cfg, f"{key}.eq_bumps") or Augment.eq_bumps),
+              _float(cfg, f"{key}.eq_width_oct", Augment.eq_width_oct))
     try:
         return Augment(*values)
     except ValueError as exc:  # Augment's own check of the stretch
@@ -142,7 +143,6 @@ def cnn_settings(cfg: dict, base: TrainSettings | None = None):
         resolve_device(device)  # cuda without a GPU is refused before any work
     except ValueError as exc:
         raise ConfigError(f"model.{exc}") from None
-    augment = _cnn_augment(cfg)
     halt = m.get("halt_after_epoch")
     model = {k: v for k, v in m.items() if k not in VOLATILE}
     # the baselines' feature and augmentation settings do not apply to the CNN (its own
@@ -152,7 +152,7 @@ def cnn_settings(cfg: dict, base: TrainSettings | None = None):
         data=base.data, seed=base.seed, val_fraction=base.val_fraction, test_fraction=base.test_fraction,
         name=str(m["name"]), window=m["window"], scale=str(m["input"]["scale"]),
         a0_m_s2=float(m["input"]["a0_m_s2"]), architecture=arch, order_tracking=order, training=training,
-        augment=augment, threads=_positive_int(cfg, "model.threads", m.get("threads") or 1),
+        augment=_cnn_augment(cfg), threads=_positive_int(cfg, "model.threads", m.get("threads") or 1),
         deterministic=bool(m.get("deterministic", True)), device=device, checkpoint_dir=Path(m.get("checkpoint_dir") or "cnn_runs"),
         run_dir=Path(m["run_dir"]) if m.get("run_dir") else None, resume=bool(m.get("resume")),
         halt_after_epoch=None if halt is None else _positive_int(cfg, "model.halt_after_epoch"),
