@@ -60,25 +60,31 @@ class CNNPredictor:
         net.load_state_dict(torch.load(weights_path, map_location="cpu", weights_only=True))
         return cls(net, spec)
 
-    def windows(self, frame: pd.DataFrame) -> tuple[np.ndarray, np.ndarray]:
-        """All windows (n_windows, window) of the frame's records and each record's window count."""
+    def windows(self, frame: pd.DataFrame, offsets: bool = False) -> tuple[np.ndarray, ...]:
+        """All windows (n_windows, window) of the frame's records and each record's window count;
+        with ``offsets``, also where each window starts in its record, in samples of the record as
+        given (before order tracking resamples it)."""
         signals = [np.asarray(s, dtype=np.float32) for s in frame["signal"]]
         fs = frame["fs_hz"].to_numpy(float)
         speed = self.prep.speeds(signals, fs, frame["speed_hz"].to_numpy(float)) \
             if self.prep.order_tracking else frame["speed_hz"].to_numpy(float)
         W, hop = int(self.spec["window"]), int(self.spec["eval_hop"])
-        chunks, counts = [], []
+        chunks, counts, starts = [], [], []
         for x, f, s in zip(signals, fs, speed):
+            n_given = len(x)
             x = self.prep.apply(x, f, s)
             offs = window_offsets(len(x), W, hop)
+            starts.append(offs * (n_given / max(len(x), 1)))
             if len(x) < W:
                 x = np.pad(x, (0, W - len(x)))
             view = np.lib.stride_tricks.sliding_window_view(x, W)
             chunks.append(view[offs])
             counts.append(len(offs))
         if not chunks:
-            return np.zeros((0, W), np.float32), np.zeros(0, np.int64)
-        return np.concatenate(chunks), np.asarray(counts, dtype=np.int64)
+            out = (np.zeros((0, W), np.float32), np.zeros(0, np.int64))
+            return (*out, np.zeros(0)) if offsets else out
+        out = (np.concatenate(chunks), np.asarray(counts, dtype=np.int64))
+        return (*out, np.concatenate(starts)) if offsets else out
 
     @torch.inference_mode()
     def window_log_proba(self, windows: np.ndarray) -> np.ndarray:

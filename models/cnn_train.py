@@ -44,18 +44,20 @@ import pandas as pd
 import torch
 from torch.utils.data import BatchSampler, DataLoader, RandomSampler
 
-from rubdx.atomic import save_json_atomic, write_atomic
+from rubdx.atomic import save_json_atomic
 from rubdx.features.spectral import log_rms
 from rubdx.models import tracking
 from rubdx.models.adabn import anchor_predictor
+from rubdx.models.cnn_checkpoint import rng_state, save_atomic, set_rng_state
 from rubdx.models.cnn_data import Augment, DatasetStore, WindowDataset, build_flat_store
 from rubdx.models.cnn_inference import CNNPredictor, model_spec
 from rubdx.models.cnn_input import OrderTracking, Preprocessing
 from rubdx.models.cnn_net import Architecture, build_network, make_deterministic, n_parameters, resolve_device
 from rubdx.models.domain import TrainingDomain
-from rubdx.models.loading import MODEL_FORMAT
+from rubdx.models.loading import MODEL_FORMAT, SEVERITY
 from rubdx.models.metrics import classification_metrics
 from rubdx.models.splits import split_records
+from rubdx.models.train import require_severity_columns, severity_pipeline
 from rubdx.classes import CLASSES
 from rubdx.dataset import Dataset, config_hash
 from rubdx.errors import ConfigError
@@ -119,6 +121,11 @@ class CNNTrainSettings:
     run_name: str | None
     identity: dict
     params: dict
+    # the severity regressors beside the network: the baselines' features (conf/features) of the
+    # training records and their noisy copies (train.yaml's augment), as a baseline fits them
+    features: dict
+    noise_copies: int
+    noise_snr_db: tuple[float, float]
     # rubdx adapt: the new machine's healthy recordings (model-input frame) its batch norm is
     # anchored to (``models.adabn``), what its domain must cover, and what travels with the model
     healthy: pd.DataFrame | None = None
@@ -138,25 +145,6 @@ def run_hash(s: CNNTrainSettings, data: Dataset) -> str:
 
 def run_folder(s: CNNTrainSettings, h: str) -> Path:
     return s.run_dir if s.run_dir else s.checkpoint_dir / f"{s.name}-{h}"
-
-
-def _rng_state(g: torch.Generator) -> dict:
-    st = np.random.get_state()
-    return {"torch": torch.get_rng_state(), "generator": g.get_state(), "python": random.getstate(),
-            "numpy": (st[0], torch.from_numpy(st[1].astype(np.int64)), int(st[2]), int(st[3]), float(st[4]))}
-
-
-def _set_rng_state(state: dict, g: torch.Generator) -> None:
-    torch.set_rng_state(state["torch"])
-    g.set_state(state["generator"])
-    py = state["python"]
-    random.setstate((py[0], tuple(py[1]), py[2]))
-    n = state["numpy"]
-    np.random.set_state((n[0], n[1].numpy().astype(np.uint32), n[2], n[3], n[4]))
-
-
-def _save_atomic(obj, path: Path) -> None:
-    write_atomic(path, lambda tmp: torch.save(obj, tmp))
 
 
 def _scheduler(opt, t: TrainingParams, total_steps: int):
@@ -206,6 +194,7 @@ def train_cnn(s: CNNTrainSettings) -> str:
     if s.deterministic:
         make_deterministic(device)
     data = Dataset(s.data)
+    require_severity_columns(data)
     splits = split_records(data.records, s.val_fraction, s.test_fraction, seed)
     h = run_hash(s, data)
     run_dir = run_folder(s, h)
@@ -261,7 +250,7 @@ def train_cnn(s: CNNTrainSettings) -> str:
         net.load_state_dict(state["model"])
         opt.load_state_dict(state["optimizer"])
         sched.load_state_dict(state["scheduler"])
-        _set_rng_state(state["rng"], g)
+        set_rng_state(state["rng"], g)
         start_epoch, best, bad, history, stopped = (state["epoch"], state["best"], state["bad_epochs"],
                                                     state["history"], state["stopped"])
 
@@ -314,8 +303,8 @@ def train_cnn(s: CNNTrainSettings) -> str:
                 bad += 1
             stopped = bad >= patience
             history.append(rec)
-            _save_atomic({"epoch": epoch + 1, "model": net.state_dict(), "optimizer": opt.state_dict(),
-                          "scheduler": sched.state_dict(), "rng": _rng_state(g), "best": best, "bad_epochs": bad,
+            save_atomic({"epoch": epoch + 1, "model": net.state_dict(), "optimizer": opt.state_dict(),
+                          "scheduler": sched.state_dict(), "rng": rng_state(g), "best": best, "bad_epochs": bad,
                           "history": history, "stopped": stopped, "config_hash": h}, ckpt_path)
             _log_history(run.info.run_id, history[-1:])
             print(f"epoch {epoch + 1:3d}  loss {rec['train_loss']:.4f}  train acc {acc:.3f}  "
@@ -342,7 +331,9 @@ def train_cnn(s: CNNTrainSettings) -> str:
             # metrics, which describe the network on the simulated data it was trained on)
             moved = anchor_predictor(predictor, data.frame(train_rows[train_rows["label"] == "normal"]), s.healthy)
             mlflow.log_metrics({f"adabn_{k}_{i}": v for i, layer in enumerate(moved) for k, v in layer.items()})
-        uri = _log_model(predictor, spec, data, splits["train"], domain, s.name, run.info.run_id, s.extra_metadata)
+        severity = severity_pipeline(data, splits, s.features, s.noise_copies, s.noise_snr_db, seed)
+        uri = _log_model(predictor, severity, spec, data, splits["train"], domain, s.name, run.info.run_id,
+                         s.extra_metadata)
         info = json.loads(run_file.read_text())
         save_json_atomic(run_file, {**info, "model_uri": uri})
     return uri
@@ -371,8 +362,10 @@ def _log_history(run_id: str, history: list[dict]) -> None:
             mlflow.log_metrics({f"epoch_{k}": float(v) for k, v in rec.items() if k != "epoch"}, step=int(rec["epoch"]))
 
 
-def _log_model(predictor: CNNPredictor, spec: dict, data: Dataset, train_rows, domain: TrainingDomain, name: str,
-               run_id: str, extra_metadata: dict | None = None) -> str:
+def _log_model(predictor: CNNPredictor, severity, spec: dict, data: Dataset, train_rows, domain: TrainingDomain,
+               name: str, run_id: str, extra_metadata: dict | None = None) -> str:
+    import skops.io as sio
+
     from rubdx.models import cnn_pyfunc
 
     metadata = {"rubdx_model_format": MODEL_FORMAT, "kind": "torch", "classes": list(CLASSES),
@@ -382,12 +375,13 @@ def _log_model(predictor: CNNPredictor, spec: dict, data: Dataset, train_rows, d
     example = data.frame(train_rows.iloc[:1])
     tmp = Path(tempfile.mkdtemp(prefix="rubdx-cnn-"))
     try:
-        weights, spec_path = tmp / "weights.pt", tmp / "spec.json"
+        weights, spec_path, severity_path = tmp / "weights.pt", tmp / "spec.json", tmp / "severity.skops"
         torch.save(predictor.net.state_dict(), weights)
         spec_path.write_text(json.dumps(spec, indent=2) + "\n")
+        sio.dump(severity, severity_path)  # read back by loading.load_pipeline (its trusted types only)
         # rubdx's one pyfunc (models/pyfunc.py) with the rubdx code, in the run's artifacts (issue 16)
-        tracking.log_model({cnn_pyfunc.WEIGHTS: str(weights), cnn_pyfunc.SPEC: str(spec_path)}, example, metadata,
-                           tracking.requirements(torch=True))
+        tracking.log_model({cnn_pyfunc.WEIGHTS: str(weights), cnn_pyfunc.SPEC: str(spec_path),
+                            SEVERITY: str(severity_path)}, example, metadata, tracking.requirements(torch=True))
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
     return f"runs:/{run_id}/model"

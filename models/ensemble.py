@@ -72,13 +72,15 @@ class EnsembleModel:
         return replace(d, min_samples=max(m.domain.min_samples for m in self.members))
 
     def predict_members(self, frame: pd.DataFrame) -> tuple[list[np.ndarray], pd.DataFrame | None, np.ndarray | None]:
-        """(each member's (n, 4) probabilities, the first features and severity any member gives)."""
+        """(each member's (n, 4) probabilities, the first features and severity any member gives;
+        the members after it are only asked for probabilities)."""
         probas, features, severity = [], None, None
         for m in self.members:
-            p, f, s = m.predict_explained(frame)
+            if features is not None:
+                probas.append(m.predict_proba(frame))
+                continue
+            p, features, severity = m.predict_explained(frame)
             probas.append(p)
-            if features is None and f is not None:
-                features, severity = f, s
         return probas, features, severity
 
     def predict_explained(self, frame: pd.DataFrame) -> tuple[np.ndarray, pd.DataFrame | None, np.ndarray | None]:

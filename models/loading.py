@@ -24,8 +24,10 @@ from rubdx.models.severity import SLOTS_RINGING, onset_profiles, slots_ringing
 MODEL_FORMAT = 4
 DEFAULT_STORE = "mlflow.db"  # SQLite store in the directory rubdx starts in (docs/contract.md)
 # rubdx's own types in a baseline's pipeline; with scikit-learn's classes the only ones trusted
-RUBDX_TYPES = frozenset({"rubdx.features.transformer.CasingFeatures", "rubdx.models.severity.SeverityClassifier"})
+RUBDX_TYPES = frozenset({"rubdx.features.transformer.CasingFeatures", "rubdx.models.severity.SeverityClassifier",
+                         "rubdx.models.severity.SeverityRegressors"})
 SMALL_BATCH = 1000  # rows below which the baselines predict on one OpenMP thread
+SEVERITY = "severity"  # the CNN's artifact of features and severity regressors (a skops pipeline)
 
 
 @dataclass
@@ -46,22 +48,35 @@ class LoadedModel:
         if not steps:
             return np.asarray(self.estimator.predict_proba(frame), dtype=float)
         F = self.estimator[:-1].transform(frame)  # the features (numba's threads) ...
-        with _threads_for(self.kind, len(frame)):  # ... then the classifier (OpenMP's)
+        with _threads_for(len(frame)):  # ... then the classifier (OpenMP's)
             return np.asarray(steps[-1][1].predict_proba(F), dtype=float)
+
+    def severity_steps(self) -> tuple[object, object] | None:
+        """(features, severity estimator) of the model: a baseline's own pipeline, whose last step
+        is a ``severity.SeverityClassifier``, or the pipeline of ``severity.SeverityRegressors``
+        logged beside the CNN's network; None for a model without them (a CNN from before)."""
+        pipe = self.estimator.severity if isinstance(self.estimator, CNNModel) else self.estimator
+        steps = getattr(pipe, "steps", None)
+        if not steps or not hasattr(steps[-1][1], "severity"):
+            return None
+        return steps[0][1], steps[-1][1]
 
     def predict_explained(self, frame: pd.DataFrame) -> tuple[np.ndarray, pd.DataFrame | None, np.ndarray | None]:
         """(probabilities, the features the model read as a named frame plus the share of blade
         slots that ring, ``severity.SLOTS_RINGING``, raw severity estimates (n, 2): contact
-        fraction and blades in contact). Features and severity are None for a model without them
-        (the CNN)."""
-        steps = getattr(self.estimator, "steps", None)
-        if not steps or not hasattr(steps[-1][1], "severity"):
+        fraction and blades in contact). The CNN reads its features beside its network (its
+        probabilities are the network's). Features and severity are None for a model without
+        them (``severity_steps``)."""
+        parts = self.severity_steps()
+        if parts is None:
             return self.predict_proba(frame), None, None
-        features, model = steps[0][1], steps[-1][1]
+        features, model = parts
         F = features.transform(frame)
         onsets = onset_profiles(frame, model.onset_band_hz) if model.reads_onsets else None
-        with _threads_for(self.kind, len(frame)):
-            proba = np.asarray(model.predict_proba(F), dtype=float)
+        proba = None if hasattr(model, "predict_proba") else self.predict_proba(frame)  # the CNN's network
+        with _threads_for(len(frame)):
+            if proba is None:
+                proba = np.asarray(model.predict_proba(F), dtype=float)
             severity = np.column_stack(model.severity(F, frame["n_blades"].to_numpy(float), onsets))
         named = pd.DataFrame(F, columns=list(features.get_feature_names_out()))
         named[SLOTS_RINGING] = slots_ringing(frame, tuple(features.envelope_band_hz))
@@ -70,21 +85,24 @@ class LoadedModel:
 
 @dataclass
 class CNNModel:
-    """The CNN's estimator: its ``cnn_inference.CNNPredictor``."""
+    """The CNN's estimator: its ``cnn_inference.CNNPredictor``, and the features and
+    ``severity.SeverityRegressors`` logged beside it (a pipeline; None in a CNN from before them)."""
 
     predictor: object
+    severity: object | None = None
 
     def predict_proba(self, frame: pd.DataFrame) -> np.ndarray:
         return self.predictor.predict_proba(frame)
 
 
-def _threads_for(kind: str, n_rows: int):
-    """One OpenMP thread for a small batch of a baseline: a gradient-boosted model enters one
-    parallel region per tree (1600 for hgb), and waking the threads for each costs more than the
-    trees themselves (measured: 7.8 s against 0.03 s for one recording on a busy 2-core machine)."""
+def _threads_for(n_rows: int):
+    """One OpenMP thread for scikit-learn's estimators on a small batch: a gradient-boosted model
+    enters one parallel region per tree (1600 for hgb), and waking the threads for each costs more
+    than the trees themselves (measured: 7.8 s against 0.03 s for one recording on a busy 2-core
+    machine)."""
     from contextlib import nullcontext
 
-    if kind != "sklearn" or n_rows >= SMALL_BATCH:
+    if n_rows >= SMALL_BATCH:
         return nullcontext()
     from threadpoolctl import threadpool_limits
 
@@ -274,7 +292,9 @@ def load_model(uri: str, tracking: str | None = None) -> LoadedModel:
             from rubdx.models.cnn_inference import CNNPredictor
 
             spec = json.loads(_artifact(path, flavors, "spec").read_text())
-            est = CNNModel(CNNPredictor.load(_artifact(path, flavors, "weights"), spec))  # torch.load(weights_only=True)
+            severity = (load_pipeline(_artifact(path, flavors, SEVERITY), uri)
+                        if SEVERITY in flavors["python_function"].get("artifacts", {}) else None)
+            est = CNNModel(CNNPredictor.load(_artifact(path, flavors, "weights"), spec), severity)  # weights_only=True
         else:
             raise ModelError(f"model {uri!r}: unknown kind {kind!r}")
     except (KeyError, TypeError, OSError) as exc:

@@ -67,37 +67,26 @@ def onset_profiles(frame: pd.DataFrame, band_hz: tuple[float, float]) -> np.ndar
     return np.asarray(_per_row(frame, band_hz, onset_profile), float).reshape(len(frame), ONSET_QUANTILES)
 
 
-class SeverityClassifier(ClassifierMixin, BaseEstimator):
-    """A fitted classifier plus fitted severity regressors over the same feature matrix.
+class SeverityRegressors(BaseEstimator):
+    """Fitted severity regressors over a feature matrix: contact fraction and blades in contact.
 
     ``blade_share``: the blades regressor estimates blades_in_contact / n_blades (models from
     before it, without the attribute, estimate the count). ``onset_band_hz``: the band (Hz) of the
     ``onset_profiles`` the blades regressor reads after the features (None, or absent in older
-    models: the features only)."""
+    models: the features only). The CNN's model carries one beside its network, over the
+    baselines' features (``models.cnn_train``)."""
 
-    def __init__(self, classifier=None, fraction_regressor=None, blades_regressor=None, blade_share=True,
-                 onset_band_hz=None):
-        self.classifier = classifier
+    def __init__(self, fraction_regressor=None, blades_regressor=None, blade_share=True, onset_band_hz=None):
         self.fraction_regressor = fraction_regressor
         self.blades_regressor = blades_regressor
         self.blade_share = blade_share
         self.onset_band_hz = onset_band_hz
 
     def __sklearn_is_fitted__(self) -> bool:
-        return self.classifier is not None and self.fraction_regressor is not None
+        return self.fraction_regressor is not None and self.blades_regressor is not None
 
-    @property
-    def classes_(self) -> np.ndarray:
-        return self.classifier.classes_
-
-    def fit(self, X, y):  # the parts are fitted by fit_severity; refitting the whole is not offered
-        raise NotImplementedError("SeverityClassifier is assembled from fitted parts (fit_severity)")
-
-    def predict_proba(self, X) -> np.ndarray:
-        return self.classifier.predict_proba(X)
-
-    def predict(self, X) -> np.ndarray:
-        return self.classifier.predict(X)
+    def fit(self, X, y):  # the parts are fitted by fit_regressors; refitting the whole is not offered
+        raise NotImplementedError(f"{type(self).__name__} is assembled from fitted parts (fit_regressors)")
 
     @property
     def reads_onsets(self) -> bool:
@@ -108,22 +97,46 @@ class SeverityClassifier(ClassifierMixin, BaseEstimator):
         """Raw (contact fraction, blades in contact) estimates per row, before the label's bounds;
         ``n_blades`` per row (or one value) turns the estimated share of blades into a count;
         ``onsets``: the rows' ``onset_profiles``, for a model that ``reads_onsets``."""
+        name = type(self).__name__
         if self.reads_onsets:
             if onsets is None:
-                raise ValueError("SeverityClassifier.severity: this model's blades regressor reads onset_profiles")
+                raise ValueError(f"{name}.severity: this model's blades regressor reads onset_profiles")
             blades = np.asarray(self.blades_regressor.predict(np.column_stack([X, onsets])), float)
         else:
             blades = np.asarray(self.blades_regressor.predict(X), float)
         if getattr(self, "blade_share", False):
             if n_blades is None:
-                raise ValueError("SeverityClassifier.severity: n_blades is needed to count the blades")
+                raise ValueError(f"{name}.severity: n_blades is needed to count the blades")
             blades = blades * np.asarray(n_blades, float)
         return np.asarray(self.fraction_regressor.predict(X), float), blades
 
 
-def fit_severity(classifier, F: np.ndarray, labels: np.ndarray, fraction: np.ndarray, blades: np.ndarray,
-                 seed: int, n_blades: np.ndarray, onsets: np.ndarray | None = None,
-                 onset_band_hz: tuple[float, float] | None = None) -> SeverityClassifier:
+class SeverityClassifier(ClassifierMixin, SeverityRegressors):
+    """A fitted classifier plus ``SeverityRegressors`` over the same feature matrix: the last step
+    of a baseline's pipeline (its ``predict_proba`` is the model's)."""
+
+    def __init__(self, classifier=None, fraction_regressor=None, blades_regressor=None, blade_share=True,
+                 onset_band_hz=None):
+        super().__init__(fraction_regressor, blades_regressor, blade_share, onset_band_hz)
+        self.classifier = classifier
+
+    def __sklearn_is_fitted__(self) -> bool:
+        return self.classifier is not None and self.fraction_regressor is not None
+
+    @property
+    def classes_(self) -> np.ndarray:
+        return self.classifier.classes_
+
+    def predict_proba(self, X) -> np.ndarray:
+        return self.classifier.predict_proba(X)
+
+    def predict(self, X) -> np.ndarray:
+        return self.classifier.predict(X)
+
+
+def fit_regressors(F: np.ndarray, labels: np.ndarray, fraction: np.ndarray, blades: np.ndarray, seed: int,
+                   n_blades: np.ndarray, onsets: np.ndarray | None = None,
+                   onset_band_hz: tuple[float, float] | None = None) -> SeverityRegressors:
     """Regressors for contact fraction (on the rub rows of ``F``) and the share of blades in contact
     (``blades / n_blades``, on ``F`` and, when given, the rows' ``onsets``: ``onset_profiles`` of
     ``onset_band_hz``)."""
@@ -137,7 +150,15 @@ def fit_severity(classifier, F: np.ndarray, labels: np.ndarray, fraction: np.nda
         reg = HistGradientBoostingRegressor(max_iter=200, min_samples_leaf=5, random_state=seed)
         regs.append(reg.fit(X[rub], np.asarray(target, float)[rub]))
     band = None if onsets is None else tuple(float(b) for b in onset_band_hz)
-    return SeverityClassifier(classifier, regs[0], regs[1], blade_share=True, onset_band_hz=band)
+    return SeverityRegressors(regs[0], regs[1], blade_share=True, onset_band_hz=band)
+
+
+def fit_severity(classifier, F: np.ndarray, labels: np.ndarray, fraction: np.ndarray, blades: np.ndarray,
+                 seed: int, n_blades: np.ndarray, onsets: np.ndarray | None = None,
+                 onset_band_hz: tuple[float, float] | None = None) -> SeverityClassifier:
+    """The fitted ``classifier`` with ``fit_regressors``' regressors (same arguments) beside it."""
+    r = fit_regressors(F, labels, fraction, blades, seed, n_blades, onsets, onset_band_hz)
+    return SeverityClassifier(classifier, r.fraction_regressor, r.blades_regressor, r.blade_share, r.onset_band_hz)
 
 
 def consistent_severity(label_id: int, fraction: float, blades: float, n_blades: int) -> tuple[float, float]:

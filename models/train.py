@@ -19,9 +19,11 @@ from rubdx.features.transformer import CasingFeatures
 from rubdx.models import tracking
 from rubdx.models.baselines import classifier_pipeline, full_pipeline
 from rubdx.models.domain import TrainingDomain
+from rubdx.models.explain import FEATURE_REFERENCE, feature_reference
 from rubdx.models.loading import MODEL_FORMAT, LoadedModel
 from rubdx.models.metrics import classification_metrics
-from rubdx.models.severity import RUB_IDS, SeverityClassifier, fit_severity, onset_profiles, severity_metrics
+from rubdx.models.severity import (RUB_IDS, SeverityRegressors, fit_regressors, fit_severity, onset_profiles,
+                                   severity_metrics)
 from rubdx.models.splits import split_records
 
 
@@ -68,31 +70,13 @@ def train_baseline(s: TrainSettings) -> str:
     """Fit the baseline ``s.model`` on ``s.data``, log one MLflow run; return the model URI."""
     model_cfg = s.model
     data = Dataset(s.data)
-    missing = [c for c in ("contact_fraction", "blades_in_contact") if c not in data.records.columns]
-    if missing:
-        raise DatasetError(f"{s.data}: records lack {missing} (written by rubdx generate since issue 13); "
-                           "generate the dataset again")
+    require_severity_columns(data)
     splits = split_records(data.records, s.val_fraction, s.test_fraction, s.seed)
     clf = classifier_pipeline(model_cfg, s.seed)  # validates the model config before any work
-    feats = CasingFeatures(**s.features)
-    healthy_1x = healthy_reference(data) if feats.level == "relative" else None
-    frame = model_frame_reader(data, healthy_1x)
-    feats.fit(frame(splits["train"].iloc[:1]))
-    names = list(feats.get_feature_names_out())
-    F = {k: feats.transform(frame(rows)) for k, rows in splits.items() if len(rows)}
-    y = {k: rows["label_id"].to_numpy() for k, rows in splits.items()}
-    band = tuple(feats.envelope_band_hz)  # the blades regressor's onsets: the features' casing band
-    onsets = {k: onset_profiles(frame(splits[k]), band) for k in ("train", "test")}
-    F_fit, y_fit = _augmented(_WithOnsets(feats, band), frame, splits["train"],
-                              np.column_stack([F["train"], onsets["train"]]), y["train"], s.noise_copies,
-                              s.noise_snr_db, s.seed)
-    F_fit, O_fit = F_fit[:, : len(names)], F_fit[:, len(names):]
-    clf.fit(F_fit, y_fit)
-    copies = len(y_fit) // len(y["train"])  # the training rows and their noisy copies, in that order
-    train = splits["train"]
-    model = fit_severity(clf, F_fit, y_fit, np.tile(train["contact_fraction"].to_numpy(), copies),
-                         np.tile(train["blades_in_contact"].to_numpy(), copies), s.seed,
-                         np.tile(train["n_blades"].to_numpy(), copies), O_fit, band)
+    tf = training_features(data, splits, s.features, s.noise_copies, s.noise_snr_db, s.seed)
+    feats, names, F, y = tf.feats, tf.names, tf.F, tf.y
+    clf.fit(tf.F_fit, tf.y_fit)
+    model = fit_beside(tf, splits["train"], s.seed, clf)
     pipe = full_pipeline(feats, model)
 
     tracking.start(s.tracking_uri, s.experiment)
@@ -107,19 +91,95 @@ def train_baseline(s: TrainSettings) -> str:
                 tracking.log_evaluation(m, f"{part}_", f"{model_cfg['name']}: {part} split")
                 print(f"{part}: macro-F1 {m['macro_f1']:.4f}  accuracy {m['accuracy']:.4f}  (n={m['n']})")
         _log_importances(clf, F.get("val", F["train"]), y["val"] if "val" in F else y["train"], names, s.seed)
-        _log_severity(model, F["test"], splits["test"], onsets["test"])
+        log_severity(model, F["test"], splits["test"], tf.onsets["test"])
         mlflow.log_text("\n".join(splits["test"]["record_id"]), "test_record_ids.txt")
-        domain = baseline_domain(splits["train"], F["train"], names, data.fs_hz, data.n_samples, healthy_1x)
+        domain = baseline_domain(splits["train"], F["train"], names, data.fs_hz, data.n_samples, tf.healthy_1x)
         if s.level_log_rms is not None:
             domain = domain.widened(s.level_log_rms)
         for name, text in s.artifacts.items():
             mlflow.log_text(text, name)
         metadata = {"rubdx_model_format": MODEL_FORMAT, "kind": "sklearn", "classes": list(CLASSES),
                     "model": model_cfg["name"], "feature_settings": dict(s.features), "domain": domain.to_dict(),
-                    **s.extra_metadata}
+                    FEATURE_REFERENCE: feature_reference(names, F["train"]), **s.extra_metadata}
         _log_pipeline(pipe, data.frame(splits["train"].iloc[:1]), metadata)  # what predict hands the model
         uri = f"runs:/{run.info.run_id}/model"
     return uri
+
+
+@dataclass
+class TrainingFeatures:
+    """A dataset's features as the baselines and the severity regressors are fitted on them.
+
+    ``F``/``y``: features and class ids per split; ``onsets``: the train and test rows'
+    ``severity.onset_profiles`` in the features' casing band ``band`` (Hz); ``F_fit``/``O_fit``/
+    ``y_fit``: the training rows followed by ``copies - 1`` noisy copies of them (``_augmented``)."""
+
+    feats: CasingFeatures
+    names: list[str]
+    F: dict[str, np.ndarray]
+    y: dict[str, np.ndarray]
+    onsets: dict[str, np.ndarray]
+    band: tuple[float, float]
+    F_fit: np.ndarray
+    O_fit: np.ndarray
+    y_fit: np.ndarray
+    copies: int
+    healthy_1x: pd.Series | None
+
+
+def training_features(data: Dataset, splits: dict[str, pd.DataFrame], feature_settings: dict, noise_copies: int,
+                      noise_snr_db: tuple[float, float], seed: int,
+                      parts: tuple[str, ...] = ("train", "val", "test")) -> TrainingFeatures:
+    """``CasingFeatures(**feature_settings)`` of ``parts`` of ``splits`` (each record's healthy 1X
+    beside it for relative levels), the train and test onsets, and the training rows with
+    ``noise_copies`` noisy copies at an SNR in ``noise_snr_db`` (dB re. the record's RMS)."""
+    feats = CasingFeatures(**feature_settings)
+    healthy_1x = healthy_reference(data) if feats.level == "relative" else None
+    frame = model_frame_reader(data, healthy_1x)
+    feats.fit(frame(splits["train"].iloc[:1]))
+    names = list(feats.get_feature_names_out())
+    F = {k: feats.transform(frame(splits[k])) for k in parts if len(splits[k])}
+    y = {k: rows["label_id"].to_numpy() for k, rows in splits.items()}
+    band = tuple(feats.envelope_band_hz)  # the blades regressor's onsets: the features' casing band
+    onsets = {k: onset_profiles(frame(splits[k]), band) for k in ("train", "test")}
+    F_fit, y_fit = _augmented(_WithOnsets(feats, band), frame, splits["train"],
+                              np.column_stack([F["train"], onsets["train"]]), y["train"], noise_copies,
+                              noise_snr_db, seed)
+    return TrainingFeatures(feats, names, F, y, onsets, band, F_fit[:, : len(names)], F_fit[:, len(names):], y_fit,
+                            len(y_fit) // len(y["train"]), healthy_1x)
+
+
+def fit_beside(tf: TrainingFeatures, train_rows: pd.DataFrame, seed: int, classifier=None):
+    """Severity regressors on ``tf``'s training rows and their noisy copies
+    (``severity.fit_regressors``), beside the fitted ``classifier`` when given
+    (``severity.fit_severity``: a baseline's last step); the CNN keeps them on their own."""
+    def tiled(column: str) -> np.ndarray:
+        return np.tile(train_rows[column].to_numpy(), tf.copies)
+
+    args = (tf.F_fit, tf.y_fit, tiled("contact_fraction"), tiled("blades_in_contact"), seed, tiled("n_blades"),
+            tf.O_fit, tf.band)
+    return fit_regressors(*args) if classifier is None else fit_severity(classifier, *args)
+
+
+def severity_pipeline(data: Dataset, splits: dict[str, pd.DataFrame], feature_settings: dict, noise_copies: int,
+                      noise_snr_db: tuple[float, float], seed: int):
+    """The features and ``severity.SeverityRegressors`` a model without features of its own carries
+    (the CNN), fitted as a baseline's (``training_features``, ``fit_beside``) and scored on the
+    test split's rub records into the active MLflow run (``log_severity``)."""
+    parts = ("train", "test") if len(splits["test"]) else ("train",)
+    tf = training_features(data, splits, feature_settings, noise_copies, noise_snr_db, seed, parts)
+    regressors = fit_beside(tf, splits["train"], seed)
+    if "test" in tf.F:
+        log_severity(regressors, tf.F["test"], splits["test"], tf.onsets["test"])
+    return full_pipeline(tf.feats, regressors)
+
+
+def require_severity_columns(data: Dataset) -> None:
+    """Refuse a dataset without the severity columns the regressors are fitted on."""
+    missing = [c for c in ("contact_fraction", "blades_in_contact") if c not in data.records.columns]
+    if missing:
+        raise DatasetError(f"{data.root}: records lack {missing} (written by rubdx generate since issue 13); "
+                           "generate the dataset again")
 
 
 def healthy_reference(data: Dataset) -> pd.Series:
@@ -190,7 +250,7 @@ def _log_pipeline(pipe, example: pd.DataFrame, metadata: dict) -> None:
         tracking.log_model({"pipeline": str(file)}, example, metadata, tracking.requirements())
 
 
-def _log_severity(model: SeverityClassifier, F: np.ndarray, rows: pd.DataFrame, onsets: np.ndarray) -> None:
+def log_severity(model: SeverityRegressors, F: np.ndarray, rows: pd.DataFrame, onsets: np.ndarray) -> None:
     """Severity metrics on the test split's rub records (true labels: the regressors' own quality)."""
     rub = np.isin(rows["label_id"].to_numpy(), RUB_IDS)
     if rub.sum() < 3:

@@ -364,6 +364,100 @@ def test_mlflow_model_loads_and_evaluates(tiny, work, unbroken):
     assert m["n"] == len(data.records)
 
 
+def test_cnn_model_carries_the_baselines_severity_and_evidence(tiny, work, unbroken, tmp_path):
+    """issue 15: the CNN's model holds severity regressors fitted beside its network exactly as a
+    baseline's are (same features, noisy copies, seed and split: the same estimates as logreg's
+    on the same data), scored in the run; predict's rows of the CNN carry severity bounded by the
+    CNN's own label and the evidence text. A CNN logged before them still loads, without them."""
+    import shutil
+
+    import yaml
+
+    from rubdx.commands.train import settings
+    from rubdx.models.loading import SEVERITY, load_model
+    from rubdx.models.predict import DomainMargins, Prepared, classify
+    from rubdx.models.train import train_baseline
+
+    cfg, uri = unbroken
+    cnn = load_model(uri, cfg["tracking_uri"])
+    assert cnn.severity_steps() is not None
+    run = mlflow.get_run(uri.split("/")[1])
+    assert {"test_severity_fraction_mae", "test_severity_blades_within_one"} <= set(run.data.metrics)
+    base = compose("train", [f"data={tiny}", "model=logreg", f"tracking_uri={cfg['tracking_uri']}",
+                             "split.val_fraction=0.25", "split.test_fraction=0.25"])
+    logreg = load_model(train_baseline(settings(base)), cfg["tracking_uri"])
+    data = Dataset(tiny)
+    frame = data.frame(data.records)
+    p_cnn, f_cnn, s_cnn = cnn.predict_explained(frame)
+    p_lr, f_lr, s_lr = logreg.predict_explained(frame)
+    np.testing.assert_allclose(p_cnn, cnn.predict_proba(frame))  # the probabilities are the network's
+    assert s_cnn.shape == (len(frame), 2) and np.all(np.isfinite(s_cnn))
+    np.testing.assert_allclose(s_cnn, s_lr)
+    np.testing.assert_allclose(f_cnn.to_numpy(), f_lr.to_numpy())
+
+    preps = [Prepared(file=r, record_id=r, windows=np.asarray(x, np.float32)[None], fs_hz=data.fs_hz, speed_hz=v,
+                      speed_source="given", n_blades=int(n))
+             for r, x, v, n in zip(data.records["record_id"], frame["signal"], frame["speed_hz"], frame["n_blades"])]
+    t = classify(cnn, preps, DomainMargins(0.1, 0.5))
+    off = t["label"].isin(["normal", "unbalance"])
+    assert (t.loc[off, ["est_contact_fraction", "est_blades_in_contact"]] == 0).all().all()
+    rub = ~off
+    assert t.loc[rub, "est_blades_in_contact"].between(1, 12).all()
+    assert (t.loc[t["label"] == "severe_rub", "est_contact_fraction"] > 0.5).all()
+    assert t["evidence"].str.contains("BPF").all() and t["evidence"].str.contains("slots ring").all()
+
+    # the same model without its severity artifact (as logged before issue 15): labels, no severity
+    local = Path(mlflow.artifacts.download_artifacts(uri, tracking_uri=cfg["tracking_uri"]))
+    old = tmp_path / "old_cnn"
+    shutil.copytree(local, old)
+    mlmodel = yaml.safe_load((old / "MLmodel").read_text())
+    del mlmodel["flavors"]["python_function"]["artifacts"][SEVERITY]
+    (old / "MLmodel").write_text(yaml.safe_dump(mlmodel))
+    legacy = load_model(str(old))
+    assert legacy.severity_steps() is None
+    t_old = classify(legacy, preps, DomainMargins(0.1, 0.5))
+    assert list(t_old["label"]) == list(t["label"])
+    assert t_old["est_contact_fraction"].isna().all() and (t_old["evidence"] == "").all()
+
+
+def test_cnn_attributions_place_its_windows_and_the_revolution(tiny, work, unbroken, tmp_path):
+    """issue 15, the CNN's "What weighed most": its windows' log-probabilities against their mean
+    at their start times, and the sectors of the revolution by occlusion: silencing a sector that
+    is already silent changes nothing, so on a record zeroed over the second half of every
+    revolution (from its first sample) the sectors 180-360 deg weigh 0. The report draws them."""
+    from rubdx.commands.report import report
+    from rubdx.models.explain import cnn_window_weights, feature_contributions, revolution_weights, window_frame
+    from rubdx.models.loading import load_model
+
+    cfg, uri = unbroken
+    model = load_model(uri, cfg["tracking_uri"])
+    data = Dataset(tiny)
+    row = data.records.iloc[-1]  # a severe rub
+    x = data.signals(data.records.iloc[-1:])[0].astype(np.float64)
+    fs, speed = data.fs_hz, float(row["speed_hz"])
+    frame = window_frame(x[None, :], fs, speed, int(row["n_blades"]))
+    label = int(np.argmax(model.predict_proba(frame)[0]))
+    t, w = cnn_window_weights(model, frame, label)
+    W = model.estimator.predictor.spec["window"]
+    np.testing.assert_allclose(t, np.arange(len(x) // W) * W / fs)
+    lp = model.estimator.predictor.window_log_proba(model.estimator.predictor.windows(frame)[0])[:, label]
+    np.testing.assert_allclose(w, lp - lp.mean(), atol=1e-9)
+    assert feature_contributions(model, frame, label) is None  # the network reads no named features
+
+    half = np.where((np.arange(x.size) / fs * speed) % 1.0 < 0.5, x, 0.0)
+    sectors = revolution_weights(model, window_frame(half[None, :], fs, speed, int(row["n_blades"])), label, 36)
+    assert sectors.shape == (36,)
+    # (to float32 rounding of the network: batches of other sizes may sum in another order)
+    assert np.abs(sectors[18:]).max() < 1e-6 and np.abs(sectors[:18]).max() > 1e-3, sectors
+
+    rec = tmp_path / "rub.npy"
+    np.save(rec, x.astype(np.float32))
+    page = report(compose("report", [f"input={rec}", f"fs_hz={fs}", f"speed_hz={speed}", f"model={uri}",
+                                     f"tracking_uri={cfg['tracking_uri']}", f"out={tmp_path / 'rep'}"])).read_text()
+    assert "<h2>What weighed most</h2>" in page and 'alt="weights.png"' in page
+    assert f"The network reads {len(w)} windows" in page
+
+
 def test_order_tracking_trains_and_predicts(tiny, work):
     cfg = _cfg(tiny, work, "orders", "model.training.epochs=1", "model.order_tracking.enabled=true", "model.threads=1")
     uri = _train(cfg)

@@ -137,6 +137,43 @@ def test_report_names_the_three_ringing_slots_in_its_evidence(three_long_blades,
     assert 'alt="blades.png"' in page
 
 
+RUB_SIGNATURE_PREFIXES = ("ceps_", "tsa_", "env_", "sideband", "log_bpf", "log_amp_bpf", "kurtosis", "crest")
+
+
+def test_the_baselines_reading_leans_on_the_rub_signatures(three_long_blades, model, tmp_path) -> None:
+    """The report's "What weighed most" ranks the features by occlusion to the training median: on
+    three rubbing blades the three heaviest are rub signatures (cepstrum, TSA, envelope, BPF,
+    impulsiveness), not the 1X or the level, and push towards the rub label; a feature whose
+    training median is this recording's own value weighs exactly nothing."""
+    from dataclasses import replace
+
+    from rubdx.classes import CLASSES
+    from rubdx.models.explain import FEATURE_REFERENCE, feature_contributions, window_frame
+    from rubdx.models.loading import load_model
+
+    page = _report(tmp_path, three_long_blades, model, "weights")
+    assert "<h2>What weighed most</h2>" in page and 'alt="weights.png"' not in page  # a table, no CNN figure
+    rows = re.findall(r"<tr><th>([a-z0-9_]+)</th><td>[^<]*</td><td>[^<]*</td><td>([+-][0-9.]+)</td>"
+                      r"<td>(towards|away from) ([a-z_]+)</td></tr>", page)
+    assert len(rows) == 8
+    weights = [abs(float(r[1])) for r in rows]
+    assert weights == sorted(weights, reverse=True)
+    label = rows[0][3]
+    assert label in ("light_rub", "severe_rub")
+    for name, weight, direction, _ in rows[:3]:
+        assert name.startswith(RUB_SIGNATURE_PREFIXES) and direction == "towards" and float(weight) > 0, rows[:3]
+
+    loaded = load_model(*model)
+    frame = window_frame(three_long_blades[None, :], FS, 35.0, N_BLADES)
+    items = feature_contributions(loaded, frame, CLASSES.index(label))
+    top = items[0]
+    at_home = replace(loaded, metadata={**loaded.metadata, FEATURE_REFERENCE: {
+        **loaded.metadata[FEATURE_REFERENCE], top.name: top.value}})
+    again = {c.name: c.weight for c in feature_contributions(at_home, frame, CLASSES.index(label))}
+    assert again[top.name] == 0.0
+    assert again[items[1].name] == pytest.approx(items[1].weight)  # the others are weighed as before
+
+
 def test_a_long_recording_shows_the_rub_starting_halfway(rig_cfg, model, tmp_path) -> None:
     """3 s of a healthy rotor, then 3 s of the same rotor with the tips into the block: six windows
     of the model's 1 s, the label and severity switch at the junction (3 s)."""

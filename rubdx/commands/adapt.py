@@ -209,12 +209,13 @@ def adapt(cfg: dict) -> str:
                "level_log_rms": (prof.level_log_rms[0] - LEVEL_MARGIN_DECADES,
                                  prof.level_log_rms[1] + LEVEL_MARGIN_DECADES)}
     _log(f"training {cfg['model']['name']} on {data_dir}")
+    # the features (the baselines' inputs, the CNN's severity regressors') moved to the machine
+    train_cfg["features"] = {**matched_features(prof, cfg["features"]), "level": "relative",
+                             "baseline": dict(prof.baseline)}
+    travels["params"]["features"] = train_cfg["features"]
     if is_cnn:
         uri = _train_cnn(train_cfg, travels, recs if cfg.get("adabn", True) else None, out)
     else:
-        train_cfg["features"] = {**matched_features(prof, cfg["features"]), "level": "relative",
-                                 "baseline": dict(prof.baseline)}
-        travels["params"]["features"] = train_cfg["features"]
         uri = train_baseline(replace(train_settings(train_cfg), **travels))
     _log(f"done in {time.perf_counter() - started:.0f} s")
     print(uri)

@@ -14,7 +14,9 @@ carries its own. A missing speed is estimated by the one rule,
 sees, searched in its training domain's ``speed_search_hz()``, as ``rubdx predict`` does;
 without a model over the whole record, in ``figures.speed_search_hz``. The page says so. With a
 model the page adds its label, class probabilities and out-of-domain flags, an Evidence section
-(the paper's signatures against their thresholds, ``rubdx.report.evidence``) and, for a
+(the paper's signatures against their thresholds, ``rubdx.report.evidence``), a "What weighed
+most" section (``rubdx.report.weights``: a baseline's features by occlusion; for the CNN
+``weights.png``, its windows and the sectors of the revolution) and, for a
 recording of several of the model's windows, ``timeline.png``: label and severity per window
 (``rubdx.report.timeline``, from ``classify``'s window rows). Every file is
 written under a temporary name and renamed into place (``rubdx.atomic``); docs/contract.md,
@@ -43,8 +45,9 @@ from rubdx.report.blades import BladeSlots, blade_slots, plot_blade_slots
 from rubdx.report.evidence import evidence_html, recording_features
 from rubdx.report.figures import (FigureSettings, figure_png, plot_autocorrelation, plot_cepstrum,
                                   plot_dynamics, plot_spectrogram, plot_spectrum, plot_waveform)
-from rubdx.report.page import DYNAMICS_FILE, FIGURE_FILES, TIMELINE_FILE, fmt_value, render_html, signal_rows
+from rubdx.report.page import DYNAMICS_FILE, FIGURE_FILES, TIMELINE_FILE, WEIGHTS_FILE, fmt_value, render_html, signal_rows
 from rubdx.report.timeline import disagreement, onset_s, plot_timeline, timeline_frame, timeline_html
+from rubdx.report.weights import weights_section
 
 if TYPE_CHECKING:
     from rubdx.datagen.simulate import RigBatchResult
@@ -353,6 +356,10 @@ def report(cfg: dict) -> Path:
         table += reading.rows
         if reading.row is not None:
             sections.append(("Evidence", evidence_section(model, prep, reading, slots)))
+            body, fig = weights_section(model, prep, str(reading.row["label"]), slots, settings)
+            sections.append(("What weighed most", body))
+            if fig is not None:
+                figures.insert(0, (WEIGHTS_FILE, figure_png(fig, settings.dpi)))
         if len(reading.windows) > 1:
             png, rows_html = timeline_section(reading, prep.windows.shape[1] / model.domain.fs_hz, settings, notes)
             figures.insert(0, (TIMELINE_FILE, png))

@@ -145,9 +145,9 @@ def cnn_settings(cfg: dict, base: TrainSettings | None = None):
         raise ConfigError(f"model.{exc}") from None
     halt = m.get("halt_after_epoch")
     model = {k: v for k, v in m.items() if k not in VOLATILE}
-    # the baselines' feature and augmentation settings do not apply to the CNN (its own
-    # augmentation is model.training.augment)
-    top = {k: v for k, v in cfg.items() if k not in ("data", "features", "augment", "model")}
+    # the baselines' features and noisy copies (features, augment) are what the severity
+    # regressors beside the network are fitted on; the network's own augmentation is model.training.augment
+    top = {k: v for k, v in cfg.items() if k not in ("data", "model")}
     return CNNTrainSettings(
         data=base.data, seed=base.seed, val_fraction=base.val_fraction, test_fraction=base.test_fraction,
         name=str(m["name"]), window=m["window"], scale=str(m["input"]["scale"]),
@@ -157,8 +157,10 @@ def cnn_settings(cfg: dict, base: TrainSettings | None = None):
         run_dir=Path(m["run_dir"]) if m.get("run_dir") else None, resume=bool(m.get("resume")),
         halt_after_epoch=None if halt is None else _positive_int(cfg, "model.halt_after_epoch"),
         tracking_uri=base.tracking_uri, experiment=base.experiment, run_name=base.run_name,
-        identity=copy.deepcopy({"seed": cfg["seed"], "split": cfg["split"], "model": model}),
-        params={**flatten(top), **flatten(model, "model.")})
+        identity=copy.deepcopy({"seed": cfg["seed"], "split": cfg["split"], "model": model,
+                                "features": base.features, "augment": cfg.get("augment") or {}}),
+        params={**flatten(top), **flatten(model, "model.")}, features=base.features,
+        noise_copies=base.noise_copies, noise_snr_db=base.noise_snr_db)
 
 
 def train(cfg: dict) -> str:

@@ -10,8 +10,7 @@ from __future__ import annotations
 
 import html
 
-import pandas as pd
-
+from rubdx.models.explain import window_frame
 from rubdx.models.loading import LoadedModel
 from rubdx.models.predict import Prepared
 from rubdx.models.severity import Signature
@@ -22,11 +21,8 @@ VERDICT = {True: "yes", False: "no", None: "(no threshold)"}
 def recording_features(model: LoadedModel, prep: Prepared) -> dict[str, float] | None:
     """The features ``model`` reads on ``prep``'s windows (at the model's rate), median over the
     windows as ``rubdx.models.predict.classify`` takes them for the ``evidence`` column; None for a
-    model without named features (the CNN)."""
-    domain = model.domain
-    k = len(prep.windows)
-    frame = pd.DataFrame({"signal": list(prep.windows), "fs_hz": [domain.fs_hz] * k,
-                          "speed_hz": [prep.speed_hz] * k, "n_blades": [prep.n_blades] * k})
+    model without named features (a CNN logged before its severity regressors)."""
+    frame = window_frame(prep.windows, model.domain.fs_hz, prep.speed_hz, prep.n_blades)
     features = model.predict_explained(frame)[1]
     return None if features is None else features.median().to_dict()
 

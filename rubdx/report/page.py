@@ -18,6 +18,7 @@ FIGURE_FILES = ("waveform.png", "spectrum.png", "cepstrum.png", "spectrogram.png
                 "blades.png")
 DYNAMICS_FILE = "dynamics.png"
 TIMELINE_FILE = "timeline.png"
+WEIGHTS_FILE = "weights.png"
 FIGURE_CAPTIONS = {
     "waveform.png": "Time waveform, and a zoom on a few shaft revolutions around the largest impact "
                     "(paper Figs. 12-13).",
@@ -33,6 +34,9 @@ FIGURE_CAPTIONS = {
                   "separations, in blade pitches, say which blades relative to each other.",
     TIMELINE_FILE: "The model's label and estimated contact fraction per window against time: onset and growth "
                    "(the rows of rubdx predict windows=true).",
+    WEIGHTS_FILE: "What the CNN's reading leaned on: the label's log-probability per network window against "
+                  "their mean, and its drop when each 10° sector of the shaft revolution is silenced in the whole "
+                  "recording (occlusion; angles from the first sample, as on blades.png).",
     DYNAMICS_FILE: "The record re-simulated from its parameters: disk displacement, orbit, phase plane "
                    "portrait and Poincaré map sampled once per revolution (paper Figs. 7-8).",
 }
