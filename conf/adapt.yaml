@@ -23,8 +23,8 @@ split:
   val_fraction: 0.15
   test_fraction: 0.15
 augment:
-  noise_copies: 2           # as rubdx train (conf/train.yaml)
-  noise_snr_db: [-5.0, 20.0]
+  noise_copies: 4           # as rubdx train (conf/train.yaml)
+  noise_snr_db: [-10.0, 20.0]
 tracking_uri: null          # null: sqlite mlflow.db in the directory rubdx starts in
 experiment: rubdx-adapt
 run_name: null              # default: MODEL for MACHINE-FOLDER

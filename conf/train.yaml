@@ -10,8 +10,9 @@ split:
   val_fraction: 0.15        # by record, stratified by class
   test_fraction: 0.15       # held out: never used for model selection
 augment:                    # training side only (models/train.py _augmented)
-  noise_copies: 2           # noisy copies of each training record (0: none); benchmarks/results/evaluation_augmented.md
-  noise_snr_db: [-5.0, 20.0]  # SNR range of the added white noise, dB re. the record's RMS
+  noise_copies: 4           # noisy copies of each training record (0: none); 4 at -10..20 dB against 2 at
+  noise_snr_db: [-10.0, 20.0]  # -5..20: hgb -5 dB 0.863 -> 0.905 (benchmarks/results/evaluation_noise_c4.md)
+                            # SNR range of the added white noise, dB re. the record's RMS
 tracking_uri: null          # null: sqlite mlflow.db in the directory rubdx starts in
 experiment: rubdx           # MLflow experiment
 run_name: null              # default: MODEL on DATASET-NAME
