@@ -41,8 +41,9 @@ def classifier_pipeline(model_cfg: dict, seed: int) -> Pipeline:
 
 
 def full_pipeline(features: CasingFeatures, model) -> Pipeline:
-    """Signals in, probabilities out: the fitted feature transformer followed by the fitted model
-    (a ``severity.SeverityClassifier``: the classifier and its severity regressors)."""
+    """The fitted feature transformer followed by the fitted model: a ``severity.SeverityClassifier``
+    (signals in, probabilities and severity out: a baseline), or ``severity.SeverityRegressors``
+    (severity only: the CNN's)."""
     return Pipeline([("features", features), ("model", model)])
 
 

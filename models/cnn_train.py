@@ -23,7 +23,8 @@ The command layer (``rubdx.commands.train.cnn_settings``) parses conf/model/cnn1
   are still read and augmented on the CPU), else on the CPU; the logged weights are always CPU.
 
 The model is logged as an MLflow pyfunc (``models/cnn_pyfunc.py``, from code): a state_dict saved
-with ``torch.save`` (read back with ``weights_only=True``) and a JSON spec; no pickle.
+with ``torch.save`` (read back with ``weights_only=True``), a JSON spec and the severity pipeline
+(skops, ``train.severity_pipeline``); no pickle.
 
 Order tracking (``model.order_tracking.enabled``) is off by default: it measured as good or
 worse with both training recipes tried (``benchmarks/results/cnn_order_tracking.md``).

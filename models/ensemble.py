@@ -35,7 +35,8 @@ class EnsembleModel:
 
     The members must have been trained at one sampling rate and record length (the recordings
     are prepared once, for all of them); the first member's training domain flags the rows, and
-    the severity estimates and evidence come from the first member that has them (a baseline)."""
+    the severity estimates and evidence come from the first member that has them (a baseline, or a CNN
+    logged since its severity regressors)."""
 
     members: list
 

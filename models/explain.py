@@ -21,10 +21,10 @@ from dataclasses import dataclass
 import numpy as np
 import pandas as pd
 
-from rubdx.models.loading import CNNModel, LoadedModel
+from rubdx.models.loading import CNNModel, LoadedModel, small_batch_threads
+from rubdx.models.pooling import log_proba
 
 REVOLUTION_SECTORS = 36  # 10 deg of shaft angle per occluded sector: a third of a 12-blade pitch
-LOG_FLOOR = 1e-12  # probabilities floored before the log (a class the model finds impossible)
 FEATURE_REFERENCE = "feature_reference"  # the model metadata's training medians, per feature name
 
 
@@ -36,7 +36,12 @@ def window_frame(windows: np.ndarray, fs_hz: float, speed_hz: float, n_blades: i
 
 
 def _log_label(proba: np.ndarray, label_id: int) -> np.ndarray:
-    return np.log(np.clip(np.asarray(proba, float)[..., label_id], LOG_FLOOR, 1.0))
+    return log_proba(np.asarray(proba, float)[..., label_id])
+
+
+def _row_starts(frame: pd.DataFrame) -> np.ndarray:
+    """Where each row's signal starts in the recording they cut (samples)."""
+    return np.concatenate([[0], np.cumsum([len(s) for s in frame["signal"]])[:-1]]).astype(np.int64)
 
 
 @dataclass(frozen=True)
@@ -60,10 +65,10 @@ def feature_contributions(model: LoadedModel, frame: pd.DataFrame, label_id: int
     |weight| first; None for a model without named features or without a ``feature_reference``
     (the CNN; a baseline logged before it)."""
     reference = model.metadata.get(FEATURE_REFERENCE)
-    steps = getattr(model.estimator, "steps", None)
-    if not reference or not steps:
+    parts = model.severity_steps()
+    if not reference or parts is None or not hasattr(parts[1], "predict_proba"):  # the CNN reads no features
         return None
-    features, classifier = steps[0][1], steps[-1][1]
+    features, classifier = parts
     names = list(features.get_feature_names_out())
     if set(names) - set(reference):
         return None
@@ -73,7 +78,8 @@ def feature_contributions(model: LoadedModel, frame: pd.DataFrame, label_id: int
     occluded = np.repeat(F[:, None, :], f, axis=1)  # (window, occluded feature, feature)
     occluded[:, np.arange(f), np.arange(f)] = ref
     both = np.vstack([F, occluded.reshape(w * f, f)])
-    lp = _log_label(classifier.predict_proba(both), label_id)
+    with small_batch_threads(len(both)):
+        lp = _log_label(classifier.predict_proba(both), label_id)
     weight = (lp[:w, None] - lp[w:].reshape(w, f)).mean(axis=0)
     value = np.median(F, axis=0)
     out = [FeatureContribution(n, float(v), float(r), float(d)) for n, v, r, d in zip(names, value, ref, weight)]
@@ -88,9 +94,8 @@ def cnn_window_weights(model: LoadedModel, frame: pd.DataFrame, label_id: int) -
         return None
     predictor = model.estimator.predictor
     windows, counts, starts = predictor.windows(frame, offsets=True)
-    lp = _log_label(np.exp(predictor.window_log_proba(windows)), label_id)
-    row_start = np.repeat(np.concatenate([[0], np.cumsum([len(s) for s in frame["signal"]])[:-1]]), counts)
-    t = (row_start + starts) / frame["fs_hz"].to_numpy(float)[0]
+    lp = predictor.window_log_proba(windows)[:, label_id]
+    t = (np.repeat(_row_starts(frame), counts) + starts) / frame["fs_hz"].to_numpy(float)[0]
     return t, lp - lp.mean()
 
 
@@ -102,13 +107,12 @@ def revolution_weights(model: LoadedModel, frame: pd.DataFrame, label_id: int,
     sample in the direction of rotation."""
     fs, speed = float(frame["fs_hz"].iloc[0]), float(frame["speed_hz"].iloc[0])
     signals = [np.asarray(s, np.float64) for s in frame["signal"]]
-    offsets = np.concatenate([[0], np.cumsum([len(s) for s in signals])[:-1]])
     sector = [np.floor(((o + np.arange(len(s))) / fs * speed % 1.0) * sectors).astype(int) % sectors
-              for o, s in zip(offsets, signals)]
-    rows = list(signals)  # the recording as it is, then silenced sector by sector: one batch
-    for k in range(sectors):
-        rows += [np.where(sec == k, 0.0, s) for s, sec in zip(signals, sector)]
-    batch = pd.DataFrame({c: np.tile(frame[c].to_numpy(), sectors + 1) for c in frame.columns if c != "signal"})
-    batch.insert(0, "signal", rows)
-    lp = _log_label(model.predict_proba(batch), label_id).reshape(sectors + 1, len(frame))
-    return (lp[:1] - lp[1:]).mean(axis=1)
+              for o, s in zip(_row_starts(frame), signals)]
+    base = _log_label(model.predict_proba(frame), label_id)
+    drop = np.empty(sectors)
+    for k in range(sectors):  # one silenced copy of the recording at a time (a long one is large)
+        silenced = frame.copy()
+        silenced["signal"] = [np.where(sec == k, 0.0, s) for s, sec in zip(signals, sector)]
+        drop[k] = np.mean(base - _log_label(model.predict_proba(silenced), label_id))
+    return drop

@@ -23,7 +23,7 @@ from rubdx.models.severity import SLOTS_RINGING, onset_profiles, slots_ringing
 # 4: CasingFeatures' level and baseline, the domain's min_samples)
 MODEL_FORMAT = 4
 DEFAULT_STORE = "mlflow.db"  # SQLite store in the directory rubdx starts in (docs/contract.md)
-# rubdx's own types in a baseline's pipeline; with scikit-learn's classes the only ones trusted
+# rubdx's own types in a skops pipeline (a baseline's, the CNN's severity); with scikit-learn's classes the only ones trusted
 RUBDX_TYPES = frozenset({"rubdx.features.transformer.CasingFeatures", "rubdx.models.severity.SeverityClassifier",
                          "rubdx.models.severity.SeverityRegressors"})
 SMALL_BATCH = 1000  # rows below which the baselines predict on one OpenMP thread
@@ -48,7 +48,7 @@ class LoadedModel:
         if not steps:
             return np.asarray(self.estimator.predict_proba(frame), dtype=float)
         F = self.estimator[:-1].transform(frame)  # the features (numba's threads) ...
-        with _threads_for(len(frame)):  # ... then the classifier (OpenMP's)
+        with small_batch_threads(len(frame)):  # ... then the classifier (OpenMP's)
             return np.asarray(steps[-1][1].predict_proba(F), dtype=float)
 
     def severity_steps(self) -> tuple[object, object] | None:
@@ -74,7 +74,7 @@ class LoadedModel:
         F = features.transform(frame)
         onsets = onset_profiles(frame, model.onset_band_hz) if model.reads_onsets else None
         proba = None if hasattr(model, "predict_proba") else self.predict_proba(frame)  # the CNN's network
-        with _threads_for(len(frame)):
+        with small_batch_threads(len(frame)):
             if proba is None:
                 proba = np.asarray(model.predict_proba(F), dtype=float)
             severity = np.column_stack(model.severity(F, frame["n_blades"].to_numpy(float), onsets))
@@ -95,7 +95,7 @@ class CNNModel:
         return self.predictor.predict_proba(frame)
 
 
-def _threads_for(n_rows: int):
+def small_batch_threads(n_rows: int):
     """One OpenMP thread for scikit-learn's estimators on a small batch: a gradient-boosted model
     enters one parallel region per tree (1600 for hgb), and waking the threads for each costs more
     than the trees themselves (measured: 7.8 s against 0.03 s for one recording on a busy 2-core
@@ -246,7 +246,7 @@ def _trusted(name: str) -> bool:
 
 
 def load_pipeline(path: Path, uri: str):
-    """A baseline's pipeline from its skops file, refusing any type besides skops' defaults
+    """A pipeline (a baseline's, or the CNN's severity) from its skops file, refusing any type besides skops' defaults
     (builtins, numpy) and ``_trusted``'s; nothing is unpickled."""
     sio = _skops_io()
     untrusted = sio.get_untrusted_types(file=path)

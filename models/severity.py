@@ -85,8 +85,8 @@ class SeverityRegressors(BaseEstimator):
     def __sklearn_is_fitted__(self) -> bool:
         return self.fraction_regressor is not None and self.blades_regressor is not None
 
-    def fit(self, X, y):  # the parts are fitted by fit_regressors; refitting the whole is not offered
-        raise NotImplementedError(f"{type(self).__name__} is assembled from fitted parts (fit_regressors)")
+    def fit(self, X, y):  # the parts are fitted by fit_regressors / fit_severity; refitting is not offered
+        raise NotImplementedError(f"{type(self).__name__} is assembled from fitted parts (fit_regressors, fit_severity)")
 
     @property
     def reads_onsets(self) -> bool:

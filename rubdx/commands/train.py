@@ -10,6 +10,7 @@ from rubdx.errors import ConfigError
 from rubdx.models.train import TrainSettings, train_baseline
 
 KINDS = ("sklearn", "torch")
+FEATURE_RUNTIME = ("workers", "chunk_size")  # how the features run, not what they compute: not in a run's hash
 
 
 def _number(cfg: dict, key: str) -> float:
@@ -158,7 +159,8 @@ def cnn_settings(cfg: dict, base: TrainSettings | None = None):
         halt_after_epoch=None if halt is None else _positive_int(cfg, "model.halt_after_epoch"),
         tracking_uri=base.tracking_uri, experiment=base.experiment, run_name=base.run_name,
         identity=copy.deepcopy({"seed": cfg["seed"], "split": cfg["split"], "model": model,
-                                "features": base.features, "augment": cfg.get("augment") or {}}),
+                                "features": {k: v for k, v in base.features.items() if k not in FEATURE_RUNTIME},
+                                "augment": cfg.get("augment") or {}}),
         params={**flatten(top), **flatten(model, "model.")}, features=base.features,
         noise_copies=base.noise_copies, noise_snr_db=base.noise_snr_db)
 

@@ -91,6 +91,16 @@ def blade_slots(x: np.ndarray, fs_hz: float, speed_hz: float, n_blades: int,
     return BladeSlots(slots, rel, ringing_slots(slots), bool(np.isfinite(thr)), thr_rel)
 
 
+def shade_ringing(ax, b: BladeSlots, alpha: float = 0.15) -> None:
+    """Shade ``b``'s ringing slots on an axis of shaft angle (deg, 0-360), a slot across 0 deg in two parts."""
+    s = b.slots
+    for i in b.ringing:
+        start = s.slot_start_deg[i]
+        ax.axvspan(start, min(start + s.slot_pitch_deg, 360.0), color="tab:red", alpha=alpha)
+        if start + s.slot_pitch_deg > 360.0:
+            ax.axvspan(0.0, start + s.slot_pitch_deg - 360.0, color="tab:red", alpha=alpha)
+
+
 def plot_blade_slots(b: BladeSlots, settings: FigureSettings) -> Figure:
     """Polar bars of the slots' relative energy (ringing slots red; the circle: what noise alone
     reaches, ``ring_threshold``) and the averaged revolution unrolled (m/s^2 against shaft angle,
@@ -117,11 +127,7 @@ def plot_blade_slots(b: BladeSlots, settings: FigureSettings) -> Figure:
     polar.set_title(f"Slot energy / strongest, {verdict}", fontsize=10)
     angle = np.arange(s.tsa_m_s2.size) * 360.0 / s.tsa_m_s2.size
     flat.plot(angle, s.tsa_m_s2 - s.tsa_m_s2.mean(), lw=0.6, color="tab:blue")
-    for i in b.ringing:
-        start = s.slot_start_deg[i]
-        flat.axvspan(start, start + s.slot_pitch_deg, color="tab:red", alpha=0.15)
-        if start + s.slot_pitch_deg > 360.0:  # a slot across 0 deg
-            flat.axvspan(0.0, start + s.slot_pitch_deg - 360.0, color="tab:red", alpha=0.15)
+    shade_ringing(flat, b)
     flat.set(title=f"TSA of the {BAND_HZ[0]:.0f}-{BAND_HZ[1]:.0f} Hz band over {s.n_revolutions} revolutions",
              xlabel="shaft angle from the first sample (°)", ylabel="acceleration (m/s²)", xlim=(0, 360),
              xticks=np.arange(0, 361, 60))

@@ -18,7 +18,7 @@ from rubdx.models.explain import (REVOLUTION_SECTORS, FeatureContribution, cnn_w
                                   revolution_weights, window_frame)
 from rubdx.models.loading import LoadedModel
 from rubdx.models.predict import Prepared
-from rubdx.report.blades import BladeSlots
+from rubdx.report.blades import BladeSlots, shade_ringing
 from rubdx.report.figures import FigureSettings, figure_grid
 
 TOP_FEATURES = 8  # rows of the baselines' table: the features a reader can weigh by eye
@@ -53,12 +53,7 @@ def plot_cnn_weights(t_s: np.ndarray, window_weight: np.ndarray, sector_weight: 
     pitch = 360.0 / sector_weight.size
     ax_r.bar(np.arange(sector_weight.size) * pitch, sector_weight, width=0.9 * pitch, align="edge",
              color=np.where(sector_weight >= 0, "tab:red", "tab:blue"))
-    s = slots.slots
-    for i in slots.ringing:
-        start = s.slot_start_deg[i]
-        ax_r.axvspan(start, min(start + s.slot_pitch_deg, 360.0), color="tab:red", alpha=0.12)
-        if start + s.slot_pitch_deg > 360.0:
-            ax_r.axvspan(0.0, start + s.slot_pitch_deg - 360.0, color="tab:red", alpha=0.12)
+    shade_ringing(ax_r, slots, alpha=0.12)
     ax_r.axhline(0.0, color="0.3", lw=0.6)
     ax_r.set(title=f"Which part of the revolution weighed most: drop of log p({label}), sector silenced "
                    "(shaded: ringing slots)",
@@ -84,10 +79,12 @@ def weights_section(model: LoadedModel, prep: Prepared, label: str, slots: Blade
     pitch = 360.0 / sectors.size
     k = int(np.argmax(sectors))
     i = int(np.argmax(w))
+    sector = (f"Silencing the sector {k * pitch:.0f}-{(k + 1) * pitch:.0f}° of the revolution (from the first "
+              f"sample) lowered log p({html.escape(label)}) most, by {sectors[k]:.3f}" if sectors[k] > 0 else
+              f"Silencing no sector of the revolution lowered log p({html.escape(label)})")
     text = (f"<p>The network reads {len(w)} windows; the recording's probabilities are the mean of their "
             f"log-probabilities. The window starting at {t_s[i]:.3g} s weighed most towards {html.escape(label)} "
-            f"({w[i]:+.3f} against the mean). Silencing the sector {k * pitch:.0f}-{(k + 1) * pitch:.0f}° of the "
-            f"revolution (from the first sample) lowered log p({html.escape(label)}) most, by {sectors[k]:.3f}"
+            f"({w[i]:+.3f} against the mean). {sector}"
             + (f"; the ringing blade slots are at {', '.join(f'{a:.0f}°' for a in slots.ringing_deg)}"
                if slots.ringing.size else "") + ".</p>")
     return text, plot_cnn_weights(t_s, w, sectors, slots, label, settings)
