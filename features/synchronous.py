@@ -41,14 +41,8 @@ Since the drive's speed wander (0.05-0.3 %, docs/contract.md) shifts a revolutio
 weakly in this average (median synchronous share 4 % on the paper rig): the rule then names the
 slots that still stand out of the noise, and counts severe rubs short.
 
-The envelope, the squared magnitude of the band's analytic signal, does not lose its phase that
-way: a touching blade puts an energy burst into its slot every revolution, and a 0.1 ms jitter is
-small against a slot of 1.4-4.2 ms (12 blades, 20-50 Hz). ``onset_profile`` averages the envelope
-over the revolutions with the same kernels, reads each slot's sharpest rise (a burst rises, the
-ring-down spilling from the slot before only decays), in units of the same statistic's sd on the
-+- average (alternate revolutions' signs flipped: what repeats cancels, the noise stays;
-Schimmel, Science 1967), sorted: the blades regressor's input beside the classifier's features
-(``rubdx.models.severity``; benchmarks/results/severity.md). It is not a feature of the classifier.
+The envelope, which that wander does not dephase, is read per slot and per blade pass by
+``features.envelope_slots`` with this module's kernels (``revolution_average``, ``revolution_matrix``).
 """
 from __future__ import annotations
 
@@ -72,12 +66,6 @@ SPILL_SHARE = 0.25  # a slot's excess below a quarter of a neighbour's is that n
 #                     = 2.4 ms at 12 blades and 35 Hz; the slot start is found to a quarter slot
 #                     (SLOT_OFFSETS) and the contact lasts the block's arc, so a burst also leaks into
 #                     the slot before (measured: 0.06-0.10 of the burst on the simulated rig)
-ONSET_WINDOW_S = 5e-4  # the envelope's rise is read over 0.5 ms, smoothed over as long: longer than a
-#                        contact (0.05-0.3 ms) plus the wander's jitter (~0.1 ms), shorter than a slot and
-#                        than the ring-down's energy decay (tau / 2 = 1.2 ms); 0.2 and 0.3 ms kept less
-#                        of the count under noise (benchmarks/results/severity.md)
-ONSET_QUANTILES = 10  # points of the sorted profile, a fixed length for any blade count
-ONSET_FLOOR = 1e-3  # a rise below a thousandth of the noise's sd is read as that (a finite log)
 
 
 def synchronous_features(x_fft: np.ndarray, n: int, fs_hz: float, speed_hz: np.ndarray,
@@ -94,7 +82,7 @@ def synchronous_features(x_fft: np.ndarray, n: int, fs_hz: float, speed_hz: np.n
 
 
 @nb.njit(cache=True, nogil=True)  # per-record calls run in threads (severity._per_row)
-def _revolution_average(x, fs2, speed, nb_):
+def revolution_average(x, fs2, speed, nb_):
     """The band ``x`` (at ``fs2`` Hz) averaged over its whole revolutions at ``speed`` Hz: (the
     averaged revolution, nb_ * per_blade angle samples; the sum of squares of every resampled
     value; the whole revolutions n_rev (0 when fewer than one); per_blade, angle samples per slot)."""
@@ -124,8 +112,8 @@ def _at_angle(x, fs2, speed, j, k, m):
 
 
 @nb.njit(cache=True, nogil=True)  # per-record calls run in threads (severity._per_row)
-def _revolution_matrix(x, fs2, speed, n_avg, m):
-    """(n_avg, m): every averaged revolution of ``x`` on the angle grid of ``_revolution_average``."""
+def revolution_matrix(x, fs2, speed, n_avg, m):
+    """(n_avg, m): every averaged revolution of ``x`` on the angle grid of ``revolution_average``."""
     out = np.empty((n_avg, m))
     for j in range(n_avg):
         for k in range(m):
@@ -176,7 +164,7 @@ def _tsa_kernel(xb, fs2, speed, blades):
     out = np.empty((n_rec, 6))
     for r in nb.prange(n_rec):
         nb_ = blades[r]
-        tsa, sumsq, n_rev, per_blade = _revolution_average(xb[r], fs2, speed[r], nb_)
+        tsa, sumsq, n_rev, per_blade = revolution_average(xb[r], fs2, speed[r], nb_)
         m = nb_ * per_blade
         n_avg = max(n_rev, 1)
         p_tot = sumsq / (n_avg * m)
@@ -240,7 +228,7 @@ class RevolutionSlots:
         return self.slot_mean_square - self.slot_mean_square.min()
 
 
-def _band_bins(n: int, fs_hz: float, band_hz: tuple[float, float], n_bins: int) -> tuple[int, int]:
+def band_bins(n: int, fs_hz: float, band_hz: tuple[float, float], n_bins: int) -> tuple[int, int]:
     """First and last rfft bin (of ``n_bins``) of ``band_hz`` (Hz) for records of ``n`` samples at ``fs_hz``."""
     df = fs_hz / n
     return max(1, int(math.ceil(band_hz[0] / df))), min(n_bins - 1, int(math.floor(band_hz[1] / df)))
@@ -249,7 +237,7 @@ def _band_bins(n: int, fs_hz: float, band_hz: tuple[float, float], n_bins: int) 
 def _band(x_fft: np.ndarray, n: int, fs_hz: float, band_hz: tuple[float, float], workers: int) -> np.ndarray:
     """The band ``band_hz`` (Hz) of rfft rows ``x_fft`` (records of ``n`` samples at ``fs_hz``) back in
     time at UPSAMPLE x fs_hz, at 1 / UPSAMPLE of the signal's amplitude (irfft's 1 / (UPSAMPLE n))."""
-    lo, hi = _band_bins(n, fs_hz, band_hz, x_fft.shape[1])
+    lo, hi = band_bins(n, fs_hz, band_hz, x_fft.shape[1])
     band = np.zeros((x_fft.shape[0], UPSAMPLE * n // 2 + 1), dtype=x_fft.dtype)
     band[:, lo: hi + 1] = x_fft[:, lo: hi + 1]
     return sfft.irfft(band, n=UPSAMPLE * n, axis=1, workers=workers)
@@ -285,18 +273,18 @@ def revolution_slots(x: np.ndarray, fs_hz: float, speed_hz: float, n_blades: int
     """The TSA of ``x`` (m/s^2 at ``fs_hz`` Hz, shaft at ``speed_hz`` Hz, exact to a small fraction
     of a blade pass over the record) in ``band_hz`` (Hz) and its ``n_blades`` slot energies, at the
     offset that spreads them most: the arrays behind ``tsa_blade_participation`` and
-    ``tsa_blades_above_*`` (the same kernel pieces, ``_revolution_average`` and ``_slot_energies``)."""
+    ``tsa_blades_above_*`` (the same kernel pieces, ``revolution_average`` and ``_slot_energies``)."""
     x = np.asarray(x, dtype=np.float64)
     xb = np.ascontiguousarray(_band(sfft.rfft(x)[None, :], x.size, fs_hz, band_hz, 1)[0])
     fs2 = UPSAMPLE * fs_hz
-    tsa, sumsq, n_rev, per_blade = _revolution_average(xb, fs2, float(speed_hz), int(n_blades))
+    tsa, sumsq, n_rev, per_blade = revolution_average(xb, fs2, float(speed_hz), int(n_blades))
     mean = tsa.mean()
     m = tsa.size
     energy, offset = _slot_energies(tsa, mean, int(n_blades), per_blade)
     p_sync = float(np.mean((tsa - mean) ** 2))
     share = _sync_share(p_sync, sumsq / (max(n_rev, 1) * m), n_rev)
     starts = (offset + per_blade * np.arange(n_blades)) * 360.0 / m
-    noise, dof = _tsa_noise(_revolution_matrix(xb, fs2, float(speed_hz), max(n_rev, 1), m), tsa, per_blade)
+    noise, dof = _tsa_noise(revolution_matrix(xb, fs2, float(speed_hz), max(n_rev, 1), m), tsa, per_blade)
     return RevolutionSlots(tsa_m_s2=UPSAMPLE * tsa, slot_mean_square=UPSAMPLE**2 * energy / per_blade,
                            slot_start_deg=starts % 360.0, sync_fraction=float(share), n_revolutions=int(n_rev),
                            noise_mean_square=UPSAMPLE**2 * noise, noise_dof=dof)
@@ -335,58 +323,3 @@ def ringing_share(x: np.ndarray, fs_hz: float, speed_hz: float, n_blades: int,
     """Share of the ``n_blades`` slots that ring (``ringing_slots``) in the TSA of ``x`` (m/s^2 at
     ``fs_hz`` Hz, shaft ``speed_hz`` Hz) in ``band_hz`` (Hz): the ``tsa_slots_ringing`` value."""
     return ringing_slots(revolution_slots(x, fs_hz, speed_hz, n_blades, band_hz)).size / int(n_blades)
-
-
-def band_envelope(x: np.ndarray, fs_hz: float, band_hz: tuple[float, float]) -> np.ndarray:
-    """|z|^2, z the analytic signal of the band ``band_hz`` (Hz) of ``x`` (m/s^2 at ``fs_hz``), at
-    UPSAMPLE x fs_hz, (m/s^2)^2: the band's positive bins doubled (Randall 2011, Sec. 5.5); a line of
-    amplitude A gives A^2 throughout. ifft's 1 / (UPSAMPLE n) is made 1 / n by the factor UPSAMPLE."""
-    x = np.asarray(x, dtype=np.float64)
-    x_fft = sfft.rfft(x)
-    lo, hi = _band_bins(x.size, fs_hz, band_hz, x_fft.size)
-    spec = np.zeros(UPSAMPLE * x.size, dtype=np.complex128)
-    spec[lo: hi + 1] = 2.0 * x_fft[lo: hi + 1]
-    z = sfft.ifft(spec) * UPSAMPLE
-    return np.ascontiguousarray(z.real**2 + z.imag**2)
-
-
-def _rise(v: np.ndarray, w: int) -> np.ndarray:
-    """r_k = mean(v_k .. v_(k+w-1)) - mean(v_(k-w) .. v_(k-1)): the rise across sample k of ``v``
-    over ``w`` samples either side, circular (a revolution wraps round), so a burst's rise sits at
-    its onset."""
-    c = np.concatenate([[0.0], np.cumsum(np.concatenate([v[-w:], v, v[:w]]))])
-    m = v.size
-    after = (c[2 * w: 2 * w + m] - c[w: w + m]) / w
-    before = (c[w: w + m] - c[:m]) / w
-    return after - before
-
-
-def _slot_maxima(r: np.ndarray, n_blades: int, per_blade: int) -> np.ndarray:
-    """Each slot's largest ``r`` at the start offset (SLOT_OFFSETS tried per slot, as ``_slot_energies``)
-    with the least sum of maxima: a rise cut by a slot boundary shows in both slots, so the offset
-    that keeps every rise in one slot counts each once (a largest spread would favour the cut)."""
-    step = max(per_blade // SLOT_OFFSETS, 1)
-    cands = [np.roll(r, -off).reshape(n_blades, per_blade).max(axis=1) for off in range(0, per_blade, step)]
-    return cands[int(np.argmin([c.sum() for c in cands]))]
-
-
-def onset_profile(x: np.ndarray, fs_hz: float, speed_hz: float, n_blades: int,
-                  band_hz: tuple[float, float]) -> np.ndarray:
-    """(ONSET_QUANTILES,) sorted slot onsets of the envelope's TSA, log10 of the noise's sd (module
-    docstring): each slot's largest rise over ONSET_WINDOW_S of the averaged ``band_envelope``, over
-    the rms of that rise on the +- average of the revolutions (an even number of them), from the
-    largest slot down, read at the slot quantiles (i + 0.5) / ONSET_QUANTILES. NaN with fewer than
-    2 revolutions (no noise estimate; the regressor's trees route missing values)."""
-    env = band_envelope(x, fs_hz, band_hz)
-    fs2 = UPSAMPLE * fs_hz
-    tsa, _, n_rev, per_blade = _revolution_average(env, fs2, float(speed_hz), int(n_blades))
-    if n_rev < 2:
-        return np.full(ONSET_QUANTILES, np.nan)
-    revs = _revolution_matrix(env, fs2, float(speed_hz), n_rev, tsa.size)
-    pairs = n_rev // 2
-    plus_minus = (revs[0: 2 * pairs: 2] - revs[1: 2 * pairs: 2]).sum(axis=0) / (2 * pairs)
-    w = max(int(round(ONSET_WINDOW_S * fs2)), 1)
-    noise_sd = max(float(np.sqrt(np.mean(_rise(plus_minus, w) ** 2))), np.finfo(float).tiny)
-    onsets = np.sort(_slot_maxima(_rise(tsa, w), int(n_blades), per_blade))[::-1] / noise_sd
-    q = (np.arange(ONSET_QUANTILES) + 0.5) / ONSET_QUANTILES * n_blades - 0.5
-    return np.interp(q, np.arange(n_blades), np.log10(np.maximum(onsets, ONSET_FLOOR)))

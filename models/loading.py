@@ -16,7 +16,7 @@ import pandas as pd
 from rubdx.classes import CLASSES
 from rubdx.errors import ModelError
 from rubdx.models.domain import TrainingDomain
-from rubdx.models.severity import SLOTS_RINGING, onset_profiles, slots_ringing
+from rubdx.models.severity import SLOTS_RINGING, slots_ringing
 
 # bump when what predict needs from a model changes (2: the TSA features; 3: one import namespace,
 # rubdx.features / rubdx.models, so a format-2 model's pickled type names no longer resolve;
@@ -72,12 +72,12 @@ class LoadedModel:
             return self.predict_proba(frame), None, None
         features, model = parts
         F = features.transform(frame)
-        onsets = onset_profiles(frame, model.onset_band_hz) if model.reads_onsets else None
+        profiles = model.profiles_of(frame)
         proba = None if hasattr(model, "predict_proba") else self.predict_proba(frame)  # the CNN's network
         with small_batch_threads(len(frame)):
             if proba is None:
                 proba = np.asarray(model.predict_proba(F), dtype=float)
-            severity = np.column_stack(model.severity(F, frame["n_blades"].to_numpy(float), onsets))
+            severity = np.column_stack(model.severity(F, frame["n_blades"].to_numpy(float), profiles))
         named = pd.DataFrame(F, columns=list(features.get_feature_names_out()))
         named[SLOTS_RINGING] = slots_ringing(frame, tuple(features.envelope_band_hz))
         return proba, named, severity

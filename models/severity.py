@@ -10,10 +10,11 @@ does not (benchmarks/results/severity.md). ``consistent_severity`` makes an esti
 the label: 0 for a record read as normal or unbalance, a fraction of at most 0.5 for a light rub
 and above 0.5 for a severe one (the contract's boundary).
 
-The blades regressor reads, beside those features, the sorted onset profile of the casing band's
-envelope averaged over the revolutions (``features.synchronous.onset_profile``: the speed wander
-does not dephase an envelope), which the classifier does not; models saved before it
-(``onset_band_hz`` None or absent) read the features only.
+Both regressors read, beside those features, the record's ``severity_profile``
+(``features.envelope_slots``: the casing band's envelope per blade slot and per blade pass, in the
+whole band and round its strongest mode), which the classifier does not. Models saved before it
+read the envelope's onsets in the blades regressor only (``profile`` absent), and older ones
+(``onset_band_hz`` None or absent) the features only.
 
 The blade slots that ring are counted by one rule, ``features.synchronous.ringing_slots``, here
 (``slots_ringing``: the ``evidence`` column) as in the report (``rubdx.report.blades``).
@@ -30,7 +31,8 @@ from sklearn.base import BaseEstimator, ClassifierMixin
 
 from rubdx.classes import CLASS_ID, NORMAL_MAX_GRADE_MM_S
 from rubdx.datagen.reference import REFERENCE_GRADE_MM_S
-from rubdx.features.synchronous import ONSET_QUANTILES, RING_FALSE_ALARM, onset_profile, ringing_share
+from rubdx.features.envelope_slots import ONSET_QUANTILES, PROFILE_SIZE, onset_profile, severity_profile
+from rubdx.features.synchronous import RING_FALSE_ALARM, ringing_share
 
 RUB_IDS = (CLASS_ID["light_rub"], CLASS_ID["severe_rub"])
 SYNC_EVIDENCE = 0.1  # the synchronous-share signature is "present" when a tenth of the band repeats every
@@ -63,24 +65,34 @@ def slots_ringing(frame: pd.DataFrame, band_hz: tuple[float, float]) -> np.ndarr
 
 def onset_profiles(frame: pd.DataFrame, band_hz: tuple[float, float]) -> np.ndarray:
     """(rows, ONSET_QUANTILES): per row of a model input frame, the envelope TSA's sorted slot onsets
-    in ``band_hz`` (``features.synchronous.onset_profile``), the blades regressor's extra inputs."""
+    in ``band_hz`` (``features.envelope_slots.onset_profile``): what the blades regressor of a model
+    saved before ``severity_profiles`` reads."""
     return np.asarray(_per_row(frame, band_hz, onset_profile), float).reshape(len(frame), ONSET_QUANTILES)
+
+
+def severity_profiles(frame: pd.DataFrame, band_hz: tuple[float, float]) -> np.ndarray:
+    """(rows, PROFILE_SIZE): per row of a model input frame, ``features.envelope_slots.severity_profile``
+    in ``band_hz`` (Hz): the regressors' inputs after the features."""
+    return np.asarray(_per_row(frame, band_hz, severity_profile), float).reshape(len(frame), PROFILE_SIZE)
 
 
 class SeverityRegressors(BaseEstimator):
     """Fitted severity regressors over a feature matrix: contact fraction and blades in contact.
 
     ``blade_share``: the blades regressor estimates blades_in_contact / n_blades (models from
-    before it, without the attribute, estimate the count). ``onset_band_hz``: the band (Hz) of the
-    ``onset_profiles`` the blades regressor reads after the features (None, or absent in older
-    models: the features only). The CNN's model carries one beside its network, over the
-    baselines' features (``models.cnn_train``)."""
+    before it, without the attribute, estimate the count). ``onset_band_hz``: the casing band (Hz)
+    of the rows' extra inputs (``profiles_of``), read after the features: with ``profile`` by both
+    regressors, the ``severity_profiles``; without it (models saved before them) by the blades
+    regressor only, the ``onset_profiles``; None, or absent in older models: the features only. The
+    CNN's model carries one beside its network, over the baselines' features (``models.cnn_train``)."""
 
-    def __init__(self, fraction_regressor=None, blades_regressor=None, blade_share=True, onset_band_hz=None):
+    def __init__(self, fraction_regressor=None, blades_regressor=None, blade_share=True, onset_band_hz=None,
+                 profile=False):
         self.fraction_regressor = fraction_regressor
         self.blades_regressor = blades_regressor
         self.blade_share = blade_share
         self.onset_band_hz = onset_band_hz
+        self.profile = profile
 
     def __sklearn_is_fitted__(self) -> bool:
         return self.fraction_regressor is not None and self.blades_regressor is not None
@@ -89,26 +101,34 @@ class SeverityRegressors(BaseEstimator):
         raise NotImplementedError(f"{type(self).__name__} is assembled from fitted parts (fit_regressors, fit_severity)")
 
     @property
-    def reads_onsets(self) -> bool:
-        """Whether ``severity`` needs the rows' ``onset_profiles`` (of ``onset_band_hz``)."""
+    def reads_profiles(self) -> bool:
+        """Whether ``severity`` needs the rows' ``profiles_of``."""
         return getattr(self, "onset_band_hz", None) is not None
 
-    def severity(self, X, n_blades=None, onsets=None) -> tuple[np.ndarray, np.ndarray]:
+    def profiles_of(self, frame: pd.DataFrame) -> np.ndarray | None:
+        """The extra inputs ``severity`` reads for the rows of a model input frame (None: none)."""
+        if not self.reads_profiles:
+            return None
+        of = severity_profiles if getattr(self, "profile", False) else onset_profiles
+        return of(frame, tuple(self.onset_band_hz))
+
+    def severity(self, X, n_blades=None, profiles=None) -> tuple[np.ndarray, np.ndarray]:
         """Raw (contact fraction, blades in contact) estimates per row, before the label's bounds;
         ``n_blades`` per row (or one value) turns the estimated share of blades into a count;
-        ``onsets``: the rows' ``onset_profiles``, for a model that ``reads_onsets``."""
+        ``profiles``: the rows' ``profiles_of``, for a model that ``reads_profiles``."""
         name = type(self).__name__
-        if self.reads_onsets:
-            if onsets is None:
-                raise ValueError(f"{name}.severity: this model's blades regressor reads onset_profiles")
-            blades = np.asarray(self.blades_regressor.predict(np.column_stack([X, onsets])), float)
-        else:
-            blades = np.asarray(self.blades_regressor.predict(X), float)
+        with_profiles = X
+        if self.reads_profiles:
+            if profiles is None:
+                raise ValueError(f"{name}.severity: this model's regressors read the rows' profiles_of(frame)")
+            with_profiles = np.column_stack([X, profiles])
+        blades = np.asarray(self.blades_regressor.predict(with_profiles), float)
         if getattr(self, "blade_share", False):
             if n_blades is None:
                 raise ValueError(f"{name}.severity: n_blades is needed to count the blades")
             blades = blades * np.asarray(n_blades, float)
-        return np.asarray(self.fraction_regressor.predict(X), float), blades
+        fraction_in = with_profiles if getattr(self, "profile", False) else X
+        return np.asarray(self.fraction_regressor.predict(fraction_in), float), blades
 
 
 class SeverityClassifier(ClassifierMixin, SeverityRegressors):
@@ -116,8 +136,8 @@ class SeverityClassifier(ClassifierMixin, SeverityRegressors):
     of a baseline's pipeline (its ``predict_proba`` is the model's)."""
 
     def __init__(self, classifier=None, fraction_regressor=None, blades_regressor=None, blade_share=True,
-                 onset_band_hz=None):
-        super().__init__(fraction_regressor, blades_regressor, blade_share, onset_band_hz)
+                 onset_band_hz=None, profile=False):
+        super().__init__(fraction_regressor, blades_regressor, blade_share, onset_band_hz, profile)
         self.classifier = classifier
 
     def __sklearn_is_fitted__(self) -> bool:
@@ -135,30 +155,31 @@ class SeverityClassifier(ClassifierMixin, SeverityRegressors):
 
 
 def fit_regressors(F: np.ndarray, labels: np.ndarray, fraction: np.ndarray, blades: np.ndarray, seed: int,
-                   n_blades: np.ndarray, onsets: np.ndarray | None = None,
-                   onset_band_hz: tuple[float, float] | None = None) -> SeverityRegressors:
-    """Regressors for contact fraction (on the rub rows of ``F``) and the share of blades in contact
-    (``blades / n_blades``, on ``F`` and, when given, the rows' ``onsets``: ``onset_profiles`` of
-    ``onset_band_hz``)."""
+                   n_blades: np.ndarray, profiles: np.ndarray | None = None,
+                   band_hz: tuple[float, float] | None = None) -> SeverityRegressors:
+    """Regressors for contact fraction and for the share of blades in contact (``blades /
+    n_blades``), on the rub rows of ``F`` followed, when given, by the rows' ``profiles``
+    (``severity_profiles`` of ``band_hz``)."""
     from sklearn.ensemble import HistGradientBoostingRegressor
 
     rub = np.isin(labels, RUB_IDS)
+    X = (F if profiles is None else np.column_stack([F, profiles]))[rub]
     share = np.asarray(blades, float) / np.asarray(n_blades, float)
-    inputs = (F, F if onsets is None else np.column_stack([F, onsets]))
     regs = []
-    for X, target in zip(inputs, (fraction, share)):
+    for target in (fraction, share):
         reg = HistGradientBoostingRegressor(max_iter=200, min_samples_leaf=5, random_state=seed)
-        regs.append(reg.fit(X[rub], np.asarray(target, float)[rub]))
-    band = None if onsets is None else tuple(float(b) for b in onset_band_hz)
-    return SeverityRegressors(regs[0], regs[1], blade_share=True, onset_band_hz=band)
+        regs.append(reg.fit(X, np.asarray(target, float)[rub]))
+    band = None if profiles is None else tuple(float(b) for b in band_hz)
+    return SeverityRegressors(regs[0], regs[1], blade_share=True, onset_band_hz=band, profile=profiles is not None)
 
 
 def fit_severity(classifier, F: np.ndarray, labels: np.ndarray, fraction: np.ndarray, blades: np.ndarray,
-                 seed: int, n_blades: np.ndarray, onsets: np.ndarray | None = None,
-                 onset_band_hz: tuple[float, float] | None = None) -> SeverityClassifier:
+                 seed: int, n_blades: np.ndarray, profiles: np.ndarray | None = None,
+                 band_hz: tuple[float, float] | None = None) -> SeverityClassifier:
     """The fitted ``classifier`` with ``fit_regressors``' regressors (same arguments) beside it."""
-    r = fit_regressors(F, labels, fraction, blades, seed, n_blades, onsets, onset_band_hz)
-    return SeverityClassifier(classifier, r.fraction_regressor, r.blades_regressor, r.blade_share, r.onset_band_hz)
+    r = fit_regressors(F, labels, fraction, blades, seed, n_blades, profiles, band_hz)
+    return SeverityClassifier(classifier, r.fraction_regressor, r.blades_regressor, r.blade_share, r.onset_band_hz,
+                              r.profile)
 
 
 def consistent_severity(label_id: int, fraction: float, blades: float, n_blades: int) -> tuple[float, float]:

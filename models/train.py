@@ -22,8 +22,8 @@ from rubdx.models.domain import TrainingDomain
 from rubdx.models.explain import FEATURE_REFERENCE, feature_reference
 from rubdx.models.loading import MODEL_FORMAT, LoadedModel
 from rubdx.models.metrics import classification_metrics
-from rubdx.models.severity import (RUB_IDS, SeverityRegressors, fit_regressors, fit_severity, onset_profiles,
-                                   severity_metrics)
+from rubdx.models.severity import (RUB_IDS, SeverityRegressors, fit_regressors, fit_severity, severity_metrics,
+                                   severity_profiles)
 from rubdx.models.splits import split_records
 
 
@@ -91,7 +91,7 @@ def train_baseline(s: TrainSettings) -> str:
                 tracking.log_evaluation(m, f"{part}_", f"{model_cfg['name']}: {part} split")
                 print(f"{part}: macro-F1 {m['macro_f1']:.4f}  accuracy {m['accuracy']:.4f}  (n={m['n']})")
         _log_importances(clf, F.get("val", F["train"]), y["val"] if "val" in F else y["train"], names, s.seed)
-        log_severity(model, F["test"], splits["test"], tf.onsets["test"])
+        log_severity(model, F["test"], splits["test"], tf.profiles["test"])
         mlflow.log_text("\n".join(splits["test"]["record_id"]), "test_record_ids.txt")
         domain = baseline_domain(splits["train"], F["train"], names, data.fs_hz, data.n_samples, tf.healthy_1x)
         if s.level_log_rms is not None:
@@ -110,18 +110,18 @@ def train_baseline(s: TrainSettings) -> str:
 class TrainingFeatures:
     """A dataset's features as the baselines and the severity regressors are fitted on them.
 
-    ``F``/``y``: features and class ids per split; ``onsets``: the train and test rows'
-    ``severity.onset_profiles`` in the features' casing band ``band`` (Hz); ``F_fit``/``O_fit``/
+    ``F``/``y``: features and class ids per split; ``profiles``: the train and test rows'
+    ``severity.severity_profiles`` in the features' casing band ``band`` (Hz); ``F_fit``/``P_fit``/
     ``y_fit``: the training rows followed by ``copies - 1`` noisy copies of them (``_augmented``)."""
 
     feats: CasingFeatures
     names: list[str]
     F: dict[str, np.ndarray]
     y: dict[str, np.ndarray]
-    onsets: dict[str, np.ndarray]
+    profiles: dict[str, np.ndarray]
     band: tuple[float, float]
     F_fit: np.ndarray
-    O_fit: np.ndarray
+    P_fit: np.ndarray
     y_fit: np.ndarray
     copies: int
     healthy_1x: pd.Series | None
@@ -131,7 +131,7 @@ def training_features(data: Dataset, splits: dict[str, pd.DataFrame], feature_se
                       noise_snr_db: tuple[float, float], seed: int,
                       parts: tuple[str, ...] = ("train", "val", "test")) -> TrainingFeatures:
     """``CasingFeatures(**feature_settings)`` of ``parts`` of ``splits`` (each record's healthy 1X
-    beside it for relative levels), the train and test onsets, and the training rows with
+    beside it for relative levels), the train and test severity profiles, and the training rows with
     ``noise_copies`` noisy copies at an SNR in ``noise_snr_db`` (dB re. the record's RMS)."""
     feats = CasingFeatures(**feature_settings)
     healthy_1x = healthy_reference(data) if feats.level == "relative" else None
@@ -140,12 +140,12 @@ def training_features(data: Dataset, splits: dict[str, pd.DataFrame], feature_se
     names = list(feats.get_feature_names_out())
     F = {k: feats.transform(frame(splits[k])) for k in parts if len(splits[k])}
     y = {k: rows["label_id"].to_numpy() for k, rows in splits.items()}
-    band = tuple(feats.envelope_band_hz)  # the blades regressor's onsets: the features' casing band
-    onsets = {k: onset_profiles(frame(splits[k]), band) for k in ("train", "test")}
-    F_fit, y_fit = _augmented(_WithOnsets(feats, band), frame, splits["train"],
-                              np.column_stack([F["train"], onsets["train"]]), y["train"], noise_copies,
+    band = tuple(feats.envelope_band_hz)  # the regressors' profiles: the features' casing band
+    profiles = {k: severity_profiles(frame(splits[k]), band) for k in ("train", "test")}
+    F_fit, y_fit = _augmented(_WithProfiles(feats, band), frame, splits["train"],
+                              np.column_stack([F["train"], profiles["train"]]), y["train"], noise_copies,
                               noise_snr_db, seed)
-    return TrainingFeatures(feats, names, F, y, onsets, band, F_fit[:, : len(names)], F_fit[:, len(names):], y_fit,
+    return TrainingFeatures(feats, names, F, y, profiles, band, F_fit[:, : len(names)], F_fit[:, len(names):], y_fit,
                             len(y_fit) // len(y["train"]), healthy_1x)
 
 
@@ -157,7 +157,7 @@ def fit_beside(tf: TrainingFeatures, train_rows: pd.DataFrame, seed: int, classi
         return np.tile(train_rows[column].to_numpy(), tf.copies)
 
     args = (tf.F_fit, tf.y_fit, tiled("contact_fraction"), tiled("blades_in_contact"), seed, tiled("n_blades"),
-            tf.O_fit, tf.band)
+            tf.P_fit, tf.band)
     return fit_regressors(*args) if classifier is None else fit_severity(classifier, *args)
 
 
@@ -170,7 +170,7 @@ def severity_pipeline(data: Dataset, splits: dict[str, pd.DataFrame], feature_se
     tf = training_features(data, splits, feature_settings, noise_copies, noise_snr_db, seed, parts)
     regressors = fit_beside(tf, splits["train"], seed)
     if "test" in tf.F:
-        log_severity(regressors, tf.F["test"], splits["test"], tf.onsets["test"])
+        log_severity(regressors, tf.F["test"], splits["test"], tf.profiles["test"])
     return full_pipeline(tf.feats, regressors)
 
 
@@ -205,18 +205,18 @@ def model_frame_reader(data: Dataset, healthy_1x: pd.Series | None):
     return frame
 
 
-class _WithOnsets:
-    """``feats``' features followed by the rows' ``severity.onset_profiles`` in ``band`` (Hz): what
+class _WithProfiles:
+    """``feats``' features followed by the rows' ``severity.severity_profiles`` in ``band`` (Hz): what
     ``_augmented`` computes for the noisy copies, so that both see the same noise."""
 
     def __init__(self, feats: CasingFeatures, band: tuple[float, float]) -> None:
         self.feats, self.band = feats, band
 
     def transform(self, frame: pd.DataFrame) -> np.ndarray:
-        return np.column_stack([self.feats.transform(frame), onset_profiles(frame, self.band)])
+        return np.column_stack([self.feats.transform(frame), severity_profiles(frame, self.band)])
 
 
-def _augmented(feats: CasingFeatures | _WithOnsets, frame, rows: pd.DataFrame, F: np.ndarray, y: np.ndarray,
+def _augmented(feats: CasingFeatures | _WithProfiles, frame, rows: pd.DataFrame, F: np.ndarray, y: np.ndarray,
                copies: int, snr_db: tuple[float, float], seed: int) -> tuple[np.ndarray, np.ndarray]:
     """The training features plus ``copies`` noisy copies of every training record, each with
     white noise at an SNR drawn uniformly from ``snr_db`` (dB re. the record's RMS). Training side
@@ -250,12 +250,12 @@ def _log_pipeline(pipe, example: pd.DataFrame, metadata: dict) -> None:
         tracking.log_model({"pipeline": str(file)}, example, metadata, tracking.requirements())
 
 
-def log_severity(model: SeverityRegressors, F: np.ndarray, rows: pd.DataFrame, onsets: np.ndarray) -> None:
+def log_severity(model: SeverityRegressors, F: np.ndarray, rows: pd.DataFrame, profiles: np.ndarray) -> None:
     """Severity metrics on the test split's rub records (true labels: the regressors' own quality)."""
     rub = np.isin(rows["label_id"].to_numpy(), RUB_IDS)
     if rub.sum() < 3:
         return
-    fraction, blades = model.severity(F[rub], rows["n_blades"].to_numpy()[rub], onsets[rub])
+    fraction, blades = model.severity(F[rub], rows["n_blades"].to_numpy()[rub], profiles[rub])
     m = severity_metrics(rows["contact_fraction"].to_numpy()[rub], fraction,
                          rows["blades_in_contact"].to_numpy()[rub], blades)
     mlflow.log_metrics({f"test_severity_{k}": v for k, v in m.items()})

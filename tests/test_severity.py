@@ -8,8 +8,9 @@ import pytest
 from rubdx.datagen.rig import rig_params
 from rubdx.datagen.sensor import add_noise_at_snr
 from rubdx.datagen.simulate import simulate_rig
-from rubdx.features.synchronous import (UPSAMPLE, band_envelope, onset_profile, revolution_slots, ring_threshold,
-                                        ringing_slots)
+from rubdx.features.envelope_slots import (ONSET_QUANTILES, PROFILE_SIZE, band_envelope, mode_band, onset_profile,
+                                          pass_profile, severity_profile)
+from rubdx.features.synchronous import UPSAMPLE, revolution_slots, ring_threshold, ringing_slots
 from rubdx.models.severity import SYNC_EVIDENCE, SeverityClassifier, fit_severity
 from rubdx.report.blades import blade_slots
 
@@ -73,53 +74,63 @@ def test_white_noise_at_the_light_rubs_level_rings_no_slot(light_rub) -> None:
 
 
 def test_the_blade_share_is_counted_on_the_recordings_own_blade_count() -> None:
-    """The regressor learns the share of blades in contact on 12-blade records; a 16-blade
-    recording with the same share has 16/12 as many blades in contact."""
+    """The blades regressor learns the share of blades in contact on 12-blade records; a 24-blade
+    recording with the same share has twice as many blades in contact."""
     from sklearn.dummy import DummyClassifier
+    from sklearn.ensemble import HistGradientBoostingRegressor
 
     rng = np.random.default_rng(0)
-    share = rng.uniform(1 / 12, 1.0, 400)
+    share = rng.integers(1, 13, 400) / 12.0
     F = np.column_stack([share, rng.standard_normal(400)])
     labels = np.where(share > 0.5, 3, 2)
     model = fit_severity(DummyClassifier().fit(F, labels), F, labels, share, share * 12, 0, np.full(400, 12))
     probe = np.array([[0.25, 0.0], [0.75, 0.0]])
     assert model.severity(probe, 12)[1] == pytest.approx([3.0, 9.0], abs=0.5)
-    assert model.severity(probe, np.array([16, 16]))[1] == pytest.approx([4.0, 12.0], abs=0.6)
+    assert model.severity(probe, np.array([24, 24]))[1] == pytest.approx([6.0, 18.0], abs=0.9)
     with pytest.raises(ValueError, match="n_blades"):
         model.severity(probe)
-    legacy = SeverityClassifier(model.classifier, model.fraction_regressor, model.blades_regressor)
-    del legacy.blade_share  # a model saved before the share: its regressor estimates the count
-    del legacy.onset_band_hz  # ... and before the onsets: it reads the features only
-    assert model.blades_regressor.predict(probe) == pytest.approx(legacy.severity(probe, 16)[1])
+    counts = HistGradientBoostingRegressor(max_iter=50).fit(F, share * 12)
+    legacy = SeverityClassifier(model.classifier, model.fraction_regressor, counts)
+    for saved_later in ("blade_share", "onset_band_hz", "profile"):
+        delattr(legacy, saved_later)  # a model saved before these: its regressor estimates the count
+    assert counts.predict(probe) == pytest.approx(legacy.severity(probe, 24)[1])
 
 
-def test_a_model_with_onsets_reads_them_and_asks_for_them() -> None:
-    """The blades regressor reads the onset profile after the features; the fraction regressor does not."""
+def test_a_model_with_profiles_reads_them_in_both_regressors_and_asks_for_them() -> None:
+    """Both regressors read the rows' profiles after the features; a model saved before the
+    profiles read onsets in the blades regressor only."""
     from sklearn.dummy import DummyClassifier
 
     rng = np.random.default_rng(1)
-    share = rng.uniform(1 / 12, 1.0, 400)
+    share = rng.integers(1, 13, 400) / 12.0
     F = rng.standard_normal((400, 2))  # features that say nothing of the share ...
-    onsets = np.column_stack([share, rng.standard_normal(400)])  # ... the onsets that do
+    profiles = np.column_stack([share, rng.standard_normal(400)])  # ... the profiles that do
     labels = np.where(share > 0.5, 3, 2)
     model = fit_severity(DummyClassifier().fit(F, labels), F, labels, share, share * 12, 0, np.full(400, 12),
-                         onsets, BAND)
-    assert model.reads_onsets and model.onset_band_hz == BAND
-    probe_o = np.array([[0.25, 0.0], [0.75, 0.0]])
-    assert model.severity(np.zeros((2, 2)), 12, probe_o)[1] == pytest.approx([3.0, 9.0], abs=0.6)
-    with pytest.raises(ValueError, match="onset"):
+                         profiles, BAND)
+    assert model.reads_profiles and model.profile and model.onset_band_hz == BAND
+    probe = np.array([[0.25, 0.0], [0.75, 0.0]])
+    fraction, blades = model.severity(np.zeros((2, 2)), 12, probe)
+    assert blades == pytest.approx([3.0, 9.0], abs=0.6)
+    assert fraction == pytest.approx([0.25, 0.75], abs=0.05)
+    with pytest.raises(ValueError, match="profiles_of"):
         model.severity(np.zeros((2, 2)), 12)
+    older = SeverityClassifier(model.classifier, model.fraction_regressor, model.blades_regressor, True, BAND)
+    del older.profile  # a model saved before the profiles: its fraction regressor reads the features
+    with pytest.raises(ValueError, match="features"):  # ... which are 2 columns, not the 4 it was fitted on
+        older.severity(np.zeros((2, 2)), 12, probe)
 
 
-def _dephased_rub(blades: list[int], seed: int, snr_db: float, n_blades: int = 12, speed: float = 35.0) -> np.ndarray:
-    """1 s at FS: ``blades`` ring the casing mode (3.3 kHz, tau 2.4 ms: zeta 0.02) once per revolution
-    each, at a phase drawn afresh every revolution and +-0.1 ms of jitter (what the drive's speed
-    wander does to a kHz mode), in white noise ``snr_db`` below the rub's RMS."""
+def _dephased_rub(blades: list[int], seed: int, snr_db: float, n_blades: int = 12, speed: float = 35.0,
+                  every: int = 1) -> np.ndarray:
+    """1 s at FS: ``blades`` ring the casing mode (3.3 kHz, tau 2.4 ms: zeta 0.02) once in every
+    ``every`` revolutions each, at a phase drawn afresh each time and +-0.1 ms of jitter (what the
+    drive's speed wander does to a kHz mode), in white noise ``snr_db`` below the rub's RMS."""
     rng = np.random.default_rng(seed)
     t = np.arange(int(FS)) / FS
     x = np.zeros_like(t)
     tau, fc = 2.4e-3, 3300.0
-    for j in range(int(speed) + 1):
+    for j in range(0, int(speed) + 1, every):
         for b in blades:
             d = t - ((j + b / n_blades) / speed + rng.uniform(-1e-4, 1e-4))
             on = (d >= 0) & (d < 5 * tau)
@@ -151,3 +162,39 @@ def test_the_envelope_onsets_count_three_dephased_blades_the_tsa_misses(seed: in
 
 def test_the_onset_profile_needs_two_revolutions() -> None:
     assert np.isnan(onset_profile(np.random.default_rng(0).standard_normal(int(FS)), FS, 1.5, 12, BAND)).all()
+
+
+@pytest.mark.parametrize("seed", [0, 1])
+def test_the_sorted_blade_passes_fall_off_at_the_share_of_passes_in_contact(seed: int) -> None:
+    """Blades 2, 5, 9 of 12 at 0 dB: touching every revolution, 25 % of the passes ring and the
+    sorted passes fall off most between the quantiles 0.15 and 0.35 from the top; touching every
+    other revolution (12.5 %), between 0.05 and 0.15. The TSA's onsets cannot tell these apart by
+    shape (three slots either way); white noise falls off evenly."""
+    drops = {}
+    for every in (1, 2):
+        pooled = pass_profile(_dephased_rub([2, 5, 9], seed, 0.0, every=every), FS, 35.0, 12, BAND)[:ONSET_QUANTILES]
+        drops[every] = -np.diff(pooled)[:3]
+    assert int(np.argmax(drops[1])) in (1, 2) and drops[1].max() > 0.25
+    assert int(np.argmax(drops[2])) == 0 and drops[2].max() > 0.5
+    noise = pass_profile(np.random.default_rng(seed + 9).standard_normal(int(FS)), FS, 35.0, 12, BAND)
+    assert np.max(-np.diff(noise[:ONSET_QUANTILES])) < 0.2
+
+
+def test_the_mode_band_is_centred_on_the_ringing_mode() -> None:
+    """The 3.3 kHz mode the blades ring, at 0 dB in white noise: +-1 kHz round it, to one 20 Hz bin."""
+    lo, hi = mode_band(_dephased_rub([2, 5, 9], 0, 0.0), FS, BAND)
+    assert hi - lo == pytest.approx(2000.0)
+    assert abs(0.5 * (lo + hi) - 3300.0) <= 20.0
+    lo, hi = mode_band(_dephased_rub([2], 0, 0.0), FS, (3500.0, 8000.0))  # the mode's flank: kept inside
+    assert lo == 3500.0 and hi < 4700.0  # a block of the flank next to the mode
+
+
+def test_the_severity_profile_is_the_onsets_then_both_profiles_round_the_mode() -> None:
+    x = _dephased_rub([2, 5, 9], 1, 0.0)
+    p = severity_profile(x, FS, 35.0, 12, BAND)
+    narrow = mode_band(x, FS, BAND)
+    assert p.shape == (PROFILE_SIZE,)
+    assert p[:ONSET_QUANTILES] == pytest.approx(onset_profile(x, FS, 35.0, 12, BAND))
+    assert p[ONSET_QUANTILES: 2 * ONSET_QUANTILES] == pytest.approx(onset_profile(x, FS, 35.0, 12, narrow))
+    assert p[2 * ONSET_QUANTILES:] == pytest.approx(pass_profile(x, FS, 35.0, 12, narrow))
+    assert np.isnan(severity_profile(x, FS, 1.5, 12, BAND)).all()  # fewer than 2 revolutions

@@ -1,0 +1,202 @@
+"""The casing band's envelope per blade slot and per blade pass: what the severity regressors read
+beside the classifier's features (issue 15; ``rubdx.models.severity``). None of it is a feature of
+the classifier.
+
+The envelope, the squared magnitude of the band's analytic signal, does not lose its phase to the
+drive's speed wander the way the band itself does in the time-synchronous average
+(``features.synchronous``): a touching blade puts an energy burst into its slot every revolution,
+and a 0.1 ms jitter is small against a slot of 1.4-4.2 ms (12 blades, 20-50 Hz).
+
+- ``onset_profile`` averages the envelope over the revolutions (the TSA kernels), reads each
+  slot's sharpest rise (a burst rises, the ring-down spilling from the slot before only decays), in
+  units of the same statistic's sd on the +- average (alternate revolutions' signs flipped: what
+  repeats cancels, the noise stays; Schimmel, Science 1967), sorted.
+- ``pass_profile`` reads the same rise in every blade pass (slot x revolution), in units of one
+  revolution's noise sd: the contact fraction is the share of passes in contact (docs/contract.md),
+  which the average over revolutions cannot tell from a weaker contact in every pass.
+- ``severity_profile`` is what a model's regressors read: the onsets in the whole casing band, and
+  both profiles again in ``mode_band``, the 2 kHz around the band's strongest mode, which keeps
+  the mode's ringing and 2/7 of the band's white noise (benchmarks/results/severity.md).
+"""
+from __future__ import annotations
+
+import numpy as np
+import scipy.fft as sfft
+
+from rubdx.features.synchronous import SLOT_OFFSETS, UPSAMPLE, band_bins, revolution_average, revolution_matrix
+
+ONSET_WINDOW_S = 5e-4  # the envelope's rise is read over 0.5 ms, smoothed over as long: longer than a
+#                        contact (0.05-0.3 ms) plus the wander's jitter (~0.1 ms), shorter than a slot and
+#                        than the ring-down's energy decay (tau / 2 = 1.2 ms); 0.2 and 0.3 ms kept less
+#                        of the count under noise (benchmarks/results/severity.md)
+ONSET_QUANTILES = 10  # points of the sorted profile, a fixed length for any blade count
+ONSET_FLOOR = 1e-3  # a rise below a thousandth of the noise's sd is read as that (a finite log)
+MODE_HALF_WIDTH_HZ = 1000.0  # mode_band: +-1 kHz round the strongest mode, an envelope resolution of
+#                             1 / 2 kHz = ONSET_WINDOW_S, so the rise is read as sharply as in the whole
+#                             band; far wider than the mode's own half-power band (2 zeta f_c = 130 Hz at
+#                             zeta 0.02, 3.3 kHz). +-0.3, 0.5 and 1.5 kHz measured too (severity.md)
+ENVELOPE_OVERSAMPLE = 8  # an envelope is read at 8x its band's width (16 kHz round the mode): linear
+#                          interpolation onto the angle grid keeps sinc^2(1/8) = 95 % of its fastest
+#                          component (the whole 1-8 kHz band stays at UPSAMPLE x fs, 40.96 kHz)
+MODE_SEARCH_HZ = 20.0  # the mode search sums the periodogram over 20 Hz blocks: 6x finer than the mode's
+#                        half-power band, and ~20 bins of a 1 s record each (a Bartlett estimate's variance)
+PROFILE_SIZE = 4 * ONSET_QUANTILES  # severity_profile's length: onsets twice, the pass profile (two parts)
+
+
+def band_envelope(x: np.ndarray, fs_hz: float, band_hz: tuple[float, float]) -> np.ndarray:
+    """|z|^2, z the analytic signal of the band ``band_hz`` (Hz) of ``x`` (m/s^2 at ``fs_hz``), at
+    ``envelope_rate``, (m/s^2)^2: the band's positive bins doubled (Randall 2011, Sec. 5.5); a line
+    of amplitude A gives A^2 throughout."""
+    x = np.asarray(x, dtype=np.float64)
+    return _envelope_of(sfft.rfft(x), x.size, fs_hz, band_hz)[0]
+
+
+def envelope_rate(fs_hz: float, band_hz: tuple[float, float]) -> float:
+    """The rate (Hz) the envelope of ``band_hz`` is read at: ENVELOPE_OVERSAMPLE x the band's width,
+    at most UPSAMPLE x fs_hz (the time-synchronous average's grid, ``features.synchronous``)."""
+    return min(UPSAMPLE * fs_hz, ENVELOPE_OVERSAMPLE * (band_hz[1] - band_hz[0]))
+
+
+def _envelope_of(x_fft: np.ndarray, n: int, fs_hz: float, band_hz: tuple[float, float]) -> tuple[np.ndarray, float]:
+    """(``band_envelope`` from the rfft ``x_fft`` of ``n`` samples, its rate in Hz: ``envelope_rate``
+    rounded to whole samples over the record). |z|^2 does not change when the band is shifted down
+    to 0 Hz, so the ifft needs only as many points as that rate asks, however high the band; ifft's
+    1 / L is made 1 / n by the factor L / n."""
+    lo, hi = band_bins(n, fs_hz, band_hz, x_fft.size)
+    length = max(int(round(envelope_rate(fs_hz, band_hz) * n / fs_hz)), hi + 1 - lo)
+    spec = np.zeros(length, dtype=np.complex128)
+    spec[: hi + 1 - lo] = 2.0 * x_fft[lo: hi + 1]
+    z = sfft.ifft(spec) * (length / n)
+    return np.ascontiguousarray(z.real**2 + z.imag**2), length * fs_hz / n
+
+
+def envelope_rise(v: np.ndarray, w: int, axis: int = -1) -> np.ndarray:
+    """r_k = mean(v_k .. v_(k+w-1)) - mean(v_(k-w) .. v_(k-1)): the rise across sample k of ``v``
+    over ``w`` samples either side along ``axis``, circular (a revolution wraps round), so a burst's
+    rise sits at its onset."""
+    v = np.moveaxis(np.asarray(v, dtype=np.float64), axis, -1)
+    m = v.shape[-1]
+    padded = np.concatenate([v[..., -w:], v, v[..., :w]], axis=-1)
+    c = np.concatenate([np.zeros(v.shape[:-1] + (1,)), np.cumsum(padded, axis=-1)], axis=-1)
+    after = (c[..., 2 * w: 2 * w + m] - c[..., w: w + m]) / w
+    before = (c[..., w: w + m] - c[..., :m]) / w
+    return np.moveaxis(after - before, -1, axis)
+
+
+def slot_offset(r: np.ndarray, n_blades: int, per_blade: int) -> int:
+    """The slot start offset (samples; SLOT_OFFSETS tried per slot, as ``synchronous._slot_energies``)
+    with the least sum of the slots' largest ``r``: a rise cut by a slot boundary shows in both
+    slots, so the offset that keeps every rise in one slot counts each once (a largest spread would
+    favour the cut)."""
+    step = max(per_blade // SLOT_OFFSETS, 1)
+    offsets = list(range(0, per_blade, step))
+    sums = [np.roll(r, -off).reshape(n_blades, per_blade).max(axis=1).sum() for off in offsets]
+    return offsets[int(np.argmin(sums))]
+
+
+def _slot_quantiles(v: np.ndarray, n_blades: int) -> np.ndarray:
+    """``v`` (one value per slot) sorted from the largest down, read at the slot quantiles
+    (i + 0.5) / ONSET_QUANTILES: a fixed length for any blade count."""
+    q = (np.arange(ONSET_QUANTILES) + 0.5) / ONSET_QUANTILES * n_blades - 0.5
+    return np.interp(q, np.arange(n_blades), np.sort(v)[::-1])
+
+
+def _revolutions(env: np.ndarray, fs2: float, speed_hz: float, n_blades: int):
+    """The envelope ``env`` (``band_envelope``, sampled at ``fs2`` Hz) on the angle grid: (its
+    average over the revolutions, every revolution (R, m), angle samples per slot, the rise window
+    in samples, the rise's noise sd on the +- average of the revolutions); None with fewer than 2
+    revolutions (no noise estimate)."""
+    tsa, _, n_rev, per_blade = revolution_average(env, fs2, float(speed_hz), int(n_blades))
+    if n_rev < 2:
+        return None
+    revs = revolution_matrix(env, fs2, float(speed_hz), n_rev, tsa.size)
+    pairs = n_rev // 2
+    plus_minus = (revs[0: 2 * pairs: 2] - revs[1: 2 * pairs: 2]).sum(axis=0) / (2 * pairs)
+    w = max(int(round(ONSET_WINDOW_S * fs2)), 1)
+    noise_sd = max(float(np.sqrt(np.mean(envelope_rise(plus_minus, w) ** 2))), np.finfo(float).tiny)
+    return tsa, revs, per_blade, w, noise_sd
+
+
+def _onsets(got, n_blades: int) -> np.ndarray:
+    """``onset_profile`` from ``_revolutions``' output."""
+    if got is None:
+        return np.full(ONSET_QUANTILES, np.nan)
+    tsa, _, per_blade, w, noise_sd = got
+    r = envelope_rise(tsa, w)
+    off = slot_offset(r, n_blades, per_blade)
+    onsets = np.roll(r, -off).reshape(n_blades, per_blade).max(axis=1) / noise_sd
+    return _slot_quantiles(np.log10(np.maximum(onsets, ONSET_FLOOR)), n_blades)
+
+
+def _passes(got, n_blades: int) -> np.ndarray:
+    """``pass_profile`` from ``_revolutions``' output."""
+    if got is None:
+        return np.full(2 * ONSET_QUANTILES, np.nan)
+    tsa, revs, per_blade, w, noise_sd = got
+    off = slot_offset(envelope_rise(tsa, w), n_blades, per_blade)
+    one_rev_sd = noise_sd * np.sqrt(2 * (revs.shape[0] // 2))
+    rises = np.roll(envelope_rise(revs, w, axis=1), -off, axis=1).reshape(revs.shape[0], n_blades, per_blade)
+    z = np.log10(np.maximum(rises.max(axis=2) / one_rev_sd, ONSET_FLOOR))  # (R, n_blades)
+    pooled = np.quantile(z.ravel(), 1.0 - (np.arange(ONSET_QUANTILES) + 0.5) / ONSET_QUANTILES)
+    return np.concatenate([pooled, _slot_quantiles(np.median(z, axis=0), n_blades)])
+
+
+def onset_profile(x: np.ndarray, fs_hz: float, speed_hz: float, n_blades: int,
+                  band_hz: tuple[float, float]) -> np.ndarray:
+    """(ONSET_QUANTILES,) sorted slot onsets of the envelope's TSA, log10 of the noise's sd (module
+    docstring): each slot's largest rise over ONSET_WINDOW_S of the averaged ``band_envelope``, over
+    the rms of that rise on the +- average of the revolutions (an even number of them), from the
+    largest slot down, read at the slot quantiles (i + 0.5) / ONSET_QUANTILES. NaN with fewer than
+    2 revolutions (no noise estimate; the regressor's trees route missing values)."""
+    x = np.asarray(x, dtype=np.float64)
+    return _onsets(_revolutions(*_envelope_of(sfft.rfft(x), x.size, fs_hz, band_hz), speed_hz,
+                                n_blades), int(n_blades))
+
+
+def pass_profile(x: np.ndarray, fs_hz: float, speed_hz: float, n_blades: int,
+                 band_hz: tuple[float, float]) -> np.ndarray:
+    """(2 ONSET_QUANTILES,) the envelope's rise in every blade pass, log10 of one revolution's noise
+    sd (the +- average's sd times sqrt(R'), R' the revolutions it sums), in the slots of the TSA's
+    onsets: the quantiles (i + 0.5) / ONSET_QUANTILES of all the passes from the largest down, then
+    each slot's median over the revolutions sorted as ``onset_profile``'s. A pattern that does not
+    repeat every revolution stays partly in the +- average and raises that sd: the profile's shape,
+    which the regressors read, keeps the share of passes that ring (tests/test_severity.py). NaN
+    with fewer than 2 revolutions."""
+    x = np.asarray(x, dtype=np.float64)
+    return _passes(_revolutions(*_envelope_of(sfft.rfft(x), x.size, fs_hz, band_hz), speed_hz,
+                                n_blades), int(n_blades))
+
+
+def mode_band(x: np.ndarray, fs_hz: float, band_hz: tuple[float, float],
+              half_width_hz: float = MODE_HALF_WIDTH_HZ) -> tuple[float, float]:
+    """(low, high) Hz: ``half_width_hz`` either side of the strongest MODE_SEARCH_HZ block of the
+    periodogram of ``x`` (m/s^2 at ``fs_hz``) inside ``band_hz``, kept inside ``band_hz``."""
+    x = np.asarray(x, dtype=np.float64)
+    return _mode_band_of(sfft.rfft(x), x.size, fs_hz, band_hz, half_width_hz)
+
+
+def _mode_band_of(x_fft: np.ndarray, n: int, fs_hz: float, band_hz: tuple[float, float],
+                  half_width_hz: float = MODE_HALF_WIDTH_HZ) -> tuple[float, float]:
+    """``mode_band`` from the rfft ``x_fft`` of ``n`` samples."""
+    lo, hi = band_bins(n, fs_hz, band_hz, x_fft.size)
+    df = fs_hz / n
+    per = max(int(round(MODE_SEARCH_HZ / df)), 1)
+    blocks = (hi + 1 - lo) // per
+    if blocks < 1:
+        return band_hz
+    power = (np.abs(x_fft[lo: lo + blocks * per]) ** 2).reshape(blocks, per).sum(axis=1)
+    fc = (lo + (int(np.argmax(power)) + 0.5) * per - 0.5) * df  # the block's centre
+    return max(fc - half_width_hz, band_hz[0]), min(fc + half_width_hz, band_hz[1])
+
+
+def severity_profile(x: np.ndarray, fs_hz: float, speed_hz: float, n_blades: int,
+                     band_hz: tuple[float, float]) -> np.ndarray:
+    """(PROFILE_SIZE,): ``onset_profile`` in ``band_hz`` (Hz), then ``onset_profile`` and
+    ``pass_profile`` in its ``mode_band``: the severity regressors' inputs beside the features."""
+    x = np.asarray(x, dtype=np.float64)
+    n = int(n_blades)
+    x_fft = sfft.rfft(x)
+    wide = _revolutions(*_envelope_of(x_fft, x.size, fs_hz, band_hz), speed_hz, n)
+    narrow_band = _mode_band_of(x_fft, x.size, fs_hz, band_hz)
+    narrow = _revolutions(*_envelope_of(x_fft, x.size, fs_hz, narrow_band), speed_hz, n)
+    return np.concatenate([_onsets(wide, n), _onsets(narrow, n), _passes(narrow, n)])
