@@ -5,7 +5,7 @@ the classifier.
 The envelope, the squared magnitude of the band's analytic signal, does not lose its phase to the
 drive's speed wander the way the band itself does in the time-synchronous average
 (``features.synchronous``): a touching blade puts an energy burst into its slot every revolution,
-and a 0.1 ms jitter is small against a slot of 1.4-4.2 ms (12 blades, 20-50 Hz).
+and a 0.1 ms jitter is small against a slot of 1.7-4.2 ms (12 blades, 20-50 Hz).
 
 - ``onset_profile`` averages the envelope over the revolutions (the TSA kernels), reads each
   slot's sharpest rise (a burst rises, the ring-down spilling from the slot before only decays), in
@@ -15,8 +15,9 @@ and a 0.1 ms jitter is small against a slot of 1.4-4.2 ms (12 blades, 20-50 Hz).
   revolution's noise sd: the contact fraction is the share of passes in contact (docs/contract.md),
   which the average over revolutions cannot tell from a weaker contact in every pass.
 - ``severity_profile`` is what a model's regressors read: the onsets in the whole casing band, and
-  both profiles again in ``mode_band``, the 2 kHz around the band's strongest mode, which keeps
-  the mode's ringing and 2/7 of the band's white noise (benchmarks/results/severity.md).
+  both profiles again in ``mode_band``, the 2 kHz around the band's strongest mode (less where it
+  meets the band's edge), which keeps the mode's ringing and, for the 1-8 kHz band, 2/7 of its white
+  noise (benchmarks/results/severity.md).
 """
 from __future__ import annotations
 
@@ -35,18 +36,20 @@ MODE_HALF_WIDTH_HZ = 1000.0  # mode_band: +-1 kHz round the strongest mode, an e
 #                             1 / 2 kHz = ONSET_WINDOW_S, so the rise is read as sharply as in the whole
 #                             band; far wider than the mode's own half-power band (2 zeta f_c = 130 Hz at
 #                             zeta 0.02, 3.3 kHz). +-0.3, 0.5 and 1.5 kHz measured too (severity.md)
-ENVELOPE_OVERSAMPLE = 8  # an envelope is read at 8x its band's width (16 kHz round the mode): linear
+ENVELOPE_OVERSAMPLE = 8  # an envelope is read at 8x its band's width (16 kHz for 2 kHz round the mode): linear
 #                          interpolation onto the angle grid keeps sinc^2(1/8) = 95 % of its fastest
 #                          component (the whole 1-8 kHz band stays at UPSAMPLE x fs, 40.96 kHz)
 MODE_SEARCH_HZ = 20.0  # the mode search sums the periodogram over 20 Hz blocks: 6x finer than the mode's
-#                        half-power band, and ~20 bins of a 1 s record each (a Bartlett estimate's variance)
+#                        half-power band, and ~20 bins of a 1 s record each (Daniell smoothing: 1/20 of
+#                        a bin's variance)
 PROFILE_SIZE = 4 * ONSET_QUANTILES  # severity_profile's length: onsets twice, the pass profile (two parts)
 
 
 def band_envelope(x: np.ndarray, fs_hz: float, band_hz: tuple[float, float]) -> np.ndarray:
     """|z|^2, z the analytic signal of the band ``band_hz`` (Hz) of ``x`` (m/s^2 at ``fs_hz``), at
-    ``envelope_rate``, (m/s^2)^2: the band's positive bins doubled (Randall 2011, Sec. 5.5); a line
-    of amplitude A gives A^2 throughout."""
+    ``envelope_rate`` rounded to whole samples over the record (``size * fs_hz / x.size`` Hz),
+    (m/s^2)^2: the band's positive bins doubled (Randall 2011, Sec. 5.5); a line of amplitude A
+    gives A^2 throughout."""
     x = np.asarray(x, dtype=np.float64)
     return _envelope_of(sfft.rfft(x), x.size, fs_hz, band_hz)[0]
 
@@ -63,9 +66,10 @@ def _envelope_of(x_fft: np.ndarray, n: int, fs_hz: float, band_hz: tuple[float, 
     to 0 Hz, so the ifft needs only as many points as that rate asks, however high the band; ifft's
     1 / L is made 1 / n by the factor L / n."""
     lo, hi = band_bins(n, fs_hz, band_hz, x_fft.size)
-    length = max(int(round(envelope_rate(fs_hz, band_hz) * n / fs_hz)), hi + 1 - lo)
+    width = max(hi + 1 - lo, 0)  # no bins: a band above Nyquist
+    length = max(int(round(envelope_rate(fs_hz, band_hz) * n / fs_hz)), width, 1)
     spec = np.zeros(length, dtype=np.complex128)
-    spec[: hi + 1 - lo] = 2.0 * x_fft[lo: hi + 1]
+    spec[:width] = 2.0 * x_fft[lo: lo + width]
     z = sfft.ifft(spec) * (length / n)
     return np.ascontiguousarray(z.real**2 + z.imag**2), length * fs_hz / n
 

@@ -20,8 +20,10 @@ from rubdx.models.severity import SLOTS_RINGING, slots_ringing
 
 # bump when what predict needs from a model changes (2: the TSA features; 3: one import namespace,
 # rubdx.features / rubdx.models, so a format-2 model's pickled type names no longer resolve;
-# 4: CasingFeatures' level and baseline, the domain's min_samples)
-MODEL_FORMAT = 4
+# 4: CasingFeatures' level and baseline, the domain's min_samples; 5: severity regressors that read
+# the severity profile, which a format-4 rubdx would feed onsets)
+MODEL_FORMAT = 5
+READABLE_FORMATS = frozenset({4, MODEL_FORMAT})  # a format-4 model's regressors read onsets or features only
 DEFAULT_STORE = "mlflow.db"  # SQLite store in the directory rubdx starts in (docs/contract.md)
 # rubdx's own types in a skops pipeline (a baseline's, the CNN's severity); with scikit-learn's classes the only ones trusted
 RUBDX_TYPES = frozenset({"rubdx.features.transformer.CasingFeatures", "rubdx.models.severity.SeverityClassifier",
@@ -273,8 +275,8 @@ def load_model(uri: str, tracking: str | None = None) -> LoadedModel:
     except Exception as exc:
         raise ModelError(f"model {uri!r}: unreadable MLmodel ({type(exc).__name__}: {str(exc)[:200]})") from None
     fmt = meta.get("rubdx_model_format")
-    if fmt != MODEL_FORMAT:
-        raise ModelError(f"model {uri!r}: rubdx model format {fmt!r}, this rubdx reads format {MODEL_FORMAT} "
+    if fmt not in READABLE_FORMATS:
+        raise ModelError(f"model {uri!r}: rubdx model format {fmt!r}, this rubdx reads formats {sorted(READABLE_FORMATS)} "
                          "(retrain it with this rubdx: rubdx train data=DIR model=M)")
     if list(meta.get("classes", [])) != list(CLASSES):
         raise ModelError(f"model {uri!r}: class order {meta.get('classes')} differs from {list(CLASSES)}")

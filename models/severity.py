@@ -162,6 +162,9 @@ def fit_regressors(F: np.ndarray, labels: np.ndarray, fraction: np.ndarray, blad
     (``severity_profiles`` of ``band_hz``)."""
     from sklearn.ensemble import HistGradientBoostingRegressor
 
+    if profiles is not None and np.shape(profiles)[1:] != (PROFILE_SIZE,):
+        raise ValueError(f"fit_regressors: profiles must be severity_profiles, (rows, {PROFILE_SIZE}); "
+                         f"got {np.shape(profiles)}")
     rub = np.isin(labels, RUB_IDS)
     X = (F if profiles is None else np.column_stack([F, profiles]))[rub]
     share = np.asarray(blades, float) / np.asarray(n_blades, float)

@@ -3,6 +3,7 @@ blade count (issue 15)."""
 from __future__ import annotations
 
 import numpy as np
+import pandas as pd
 import pytest
 
 from rubdx.datagen.rig import rig_params
@@ -96,29 +97,61 @@ def test_the_blade_share_is_counted_on_the_recordings_own_blade_count() -> None:
     assert counts.predict(probe) == pytest.approx(legacy.severity(probe, 24)[1])
 
 
+def _profiled_fit(seed: int):
+    """(features F, profiles P, the blade share) of 400 rows whose profiles, not features, say the share."""
+    rng = np.random.default_rng(seed)
+    share = rng.integers(1, 13, 400) / 12.0
+    F = rng.standard_normal((400, 2))
+    P = np.column_stack([share, rng.standard_normal((400, PROFILE_SIZE - 1))])
+    return F, P, share
+
+
 def test_a_model_with_profiles_reads_them_in_both_regressors_and_asks_for_them() -> None:
-    """Both regressors read the rows' profiles after the features; a model saved before the
-    profiles read onsets in the blades regressor only."""
+    """Both regressors read the rows' severity profiles after the features."""
     from sklearn.dummy import DummyClassifier
 
-    rng = np.random.default_rng(1)
-    share = rng.integers(1, 13, 400) / 12.0
-    F = rng.standard_normal((400, 2))  # features that say nothing of the share ...
-    profiles = np.column_stack([share, rng.standard_normal(400)])  # ... the profiles that do
+    F, P, share = _profiled_fit(1)
     labels = np.where(share > 0.5, 3, 2)
-    model = fit_severity(DummyClassifier().fit(F, labels), F, labels, share, share * 12, 0, np.full(400, 12),
-                         profiles, BAND)
+    model = fit_severity(DummyClassifier().fit(F, labels), F, labels, share, share * 12, 0, np.full(400, 12), P, BAND)
     assert model.reads_profiles and model.profile and model.onset_band_hz == BAND
-    probe = np.array([[0.25, 0.0], [0.75, 0.0]])
+    probe = np.zeros((2, PROFILE_SIZE))
+    probe[:, 0] = [0.25, 0.75]
     fraction, blades = model.severity(np.zeros((2, 2)), 12, probe)
     assert blades == pytest.approx([3.0, 9.0], abs=0.6)
     assert fraction == pytest.approx([0.25, 0.75], abs=0.05)
     with pytest.raises(ValueError, match="profiles_of"):
         model.severity(np.zeros((2, 2)), 12)
-    older = SeverityClassifier(model.classifier, model.fraction_regressor, model.blades_regressor, True, BAND)
-    del older.profile  # a model saved before the profiles: its fraction regressor reads the features
-    with pytest.raises(ValueError, match="features"):  # ... which are 2 columns, not the 4 it was fitted on
-        older.severity(np.zeros((2, 2)), 12, probe)
+    with pytest.raises(ValueError, match="severity_profiles"):  # onsets are not a profile
+        fit_severity(DummyClassifier().fit(F, labels), F, labels, share, share * 12, 0, np.full(400, 12), P[:, :10], BAND)
+
+
+def test_a_model_saved_before_the_profiles_reads_onsets_in_its_blades_regressor_only() -> None:
+    """A model of the onsets' generation (no ``profile``): its fraction regressor reads the features,
+    its blades regressor the features and the 10 onsets, and ``profiles_of`` hands it onsets; a new
+    one gets the 40-column profile of the same recordings."""
+    from sklearn.dummy import DummyClassifier
+    from sklearn.ensemble import HistGradientBoostingRegressor
+
+    F, P, share = _profiled_fit(2)
+    onsets = P[:, :ONSET_QUANTILES]
+    labels = np.where(share > 0.5, 3, 2)
+    fraction_reg = HistGradientBoostingRegressor(max_iter=50).fit(np.column_stack([share, F[:, 1]]), share)
+    blades_reg = HistGradientBoostingRegressor(max_iter=50).fit(np.column_stack([F, onsets]), share)
+    older = SeverityClassifier(DummyClassifier().fit(F, labels), fraction_reg, blades_reg, True, BAND)
+    del older.profile
+    probe_f = np.array([[0.25, 0.0], [0.75, 0.0]])  # the fraction regressor reads these ...
+    probe_o = np.zeros((2, ONSET_QUANTILES))
+    probe_o[:, 0] = [0.5, 1.0]  # ... the blades regressor these (after the same features)
+    fraction, blades = older.severity(probe_f, 12, probe_o)
+    assert fraction == pytest.approx([0.25, 0.75], abs=0.05)
+    assert blades == pytest.approx([6.0, 12.0], abs=0.6)
+    x = [_dephased_rub([2, 5, 9], k, 10.0) for k in (0, 1)]
+    frame = pd.DataFrame({"signal": x, "fs_hz": FS, "speed_hz": 35.0, "n_blades": 12})
+    assert older.profiles_of(frame).shape == (2, ONSET_QUANTILES)
+    new = fit_severity(DummyClassifier().fit(F, labels), F, labels, share, share * 12, 0, np.full(400, 12), P, BAND)
+    got = new.profiles_of(frame)
+    assert got.shape == (2, PROFILE_SIZE)
+    assert got[:, :ONSET_QUANTILES] == pytest.approx(older.profiles_of(frame))
 
 
 def _dephased_rub(blades: list[int], seed: int, snr_db: float, n_blades: int = 12, speed: float = 35.0,
@@ -166,18 +199,23 @@ def test_the_onset_profile_needs_two_revolutions() -> None:
 
 @pytest.mark.parametrize("seed", [0, 1])
 def test_the_sorted_blade_passes_fall_off_at_the_share_of_passes_in_contact(seed: int) -> None:
-    """Blades 2, 5, 9 of 12 at 0 dB: touching every revolution, 25 % of the passes ring and the
-    sorted passes fall off most between the quantiles 0.15 and 0.35 from the top; touching every
-    other revolution (12.5 %), between 0.05 and 0.15. The TSA's onsets cannot tell these apart by
-    shape (three slots either way); white noise falls off evenly."""
-    drops = {}
+    """Blades 2, 5, 9 of 12 at 0 dB, read in the mode band as the regressors read them: touching
+    every revolution, 25 % of the passes ring and the sorted passes fall off most between the
+    quantiles 0.25 and 0.35 from the top; touching every other revolution (12.5 %), between 0.05
+    and 0.15. White noise falls off evenly (measured on seeds 0-5: knees 0.37-0.42 and 0.62-0.76,
+    noise's largest step 0.18-0.25)."""
+    knees = {}
     for every in (1, 2):
-        pooled = pass_profile(_dephased_rub([2, 5, 9], seed, 0.0, every=every), FS, 35.0, 12, BAND)[:ONSET_QUANTILES]
-        drops[every] = -np.diff(pooled)[:3]
-    assert int(np.argmax(drops[1])) in (1, 2) and drops[1].max() > 0.25
-    assert int(np.argmax(drops[2])) == 0 and drops[2].max() > 0.5
-    noise = pass_profile(np.random.default_rng(seed + 9).standard_normal(int(FS)), FS, 35.0, 12, BAND)
-    assert np.max(-np.diff(noise[:ONSET_QUANTILES])) < 0.2
+        x = _dephased_rub([2, 5, 9], seed, 0.0, every=every)
+        pooled = pass_profile(x, FS, 35.0, 12, mode_band(x, FS, BAND))[:ONSET_QUANTILES]
+        drops = -np.diff(pooled)[:3]
+        knees[every] = (int(np.argmax(drops)), float(drops.max()))
+    assert knees[1][0] == 2 and knees[1][1] > 0.3
+    assert knees[2][0] == 0 and knees[2][1] > 0.55
+    n = np.random.default_rng(seed + 9).standard_normal(int(FS))
+    noise = pass_profile(n, FS, 35.0, 12, mode_band(n, FS, BAND))
+    assert np.max(-np.diff(noise[:ONSET_QUANTILES])) < 0.3
+    assert np.max(np.abs(np.diff(noise[ONSET_QUANTILES:]))) < 0.1  # every slot's median alike
 
 
 def test_the_mode_band_is_centred_on_the_ringing_mode() -> None:
