@@ -12,8 +12,9 @@ The command layer (``rubdx.commands.train.cnn_settings``) parses conf/model/cnn1
   tracking the training records are first resampled, chunk by chunk, into one memory-mapped .npy
   in the run folder, and windows are read from there. Augmentation (gain, white noise, offset, time stretch)
   on the training side only; validation and test use the inference path (``CNNPredictor``).
-- AdamW, OneCycle (or cosine) learning rate per batch, early stopping on validation macro-F1
-  (ties: lower validation log-loss), the best epoch's weights kept.
+- AdamW, OneCycle (or cosine) learning rate per batch, early stopping on the validation records'
+  macro-F1, clean and with noise at ``val_noise_snr_db`` (their mean; ties: lower mean log-loss;
+  ``models.cnn_validation``), the best epoch's weights kept.
 - A checkpoint after every epoch in the run folder (model, optimizer, scheduler, RNG states,
   epoch, best score and weights, history); ``model.resume=true`` continues from it and ends
   where an unbroken run ends (bitwise: tests/test_cnn.py), re-opening the same MLflow run.
@@ -57,6 +58,7 @@ from rubdx.models.cnn_net import Architecture, build_network, make_deterministic
 from rubdx.models.domain import TrainingDomain
 from rubdx.models.loading import MODEL_FORMAT, SEVERITY
 from rubdx.models.metrics import classification_metrics
+from rubdx.models.cnn_validation import ValidationSets, predict_rows
 from rubdx.models.splits import split_records
 from rubdx.models.train import require_severity_columns, severity_pipeline
 from rubdx.classes import CLASSES
@@ -88,6 +90,7 @@ class TrainingParams:
     schedule: str  # onecycle | cosine
     pct_start: float = 0.3  # onecycle's warm-up share
     label_smoothing: float = 0.0
+    val_noise_snr_db: tuple[float, ...] = ()  # noisy copies of the validation records (models.cnn_validation)
 
 
 @dataclass(frozen=True)
@@ -153,14 +156,6 @@ def _scheduler(opt, t: TrainingParams, total_steps: int):
         return torch.optim.lr_scheduler.OneCycleLR(opt, max_lr=t.lr, total_steps=max(total_steps, 1),
                                                    pct_start=t.pct_start)
     return torch.optim.lr_scheduler.CosineAnnealingLR(opt, T_max=max(total_steps, 1))
-
-
-def predict_rows(predictor: CNNPredictor, data: Dataset, rows, chunk: int = 256) -> np.ndarray:
-    """(n, 4) probabilities for ``rows`` of ``data``, a chunk of records at a time."""
-    out = [np.zeros((0, len(CLASSES)))]
-    for a in range(0, len(rows), chunk):
-        out.append(predictor.predict_proba(data.frame(rows.iloc[a:a + chunk])))
-    return np.vstack(out)
 
 
 def record_log_rms(data: Dataset, rows, chunk: int = 256) -> np.ndarray:
@@ -246,6 +241,7 @@ def train_cnn(s: CNNTrainSettings) -> str:
     sched = _scheduler(opt, t, t.epochs * steps_per_epoch)
     loss_fn = torch.nn.CrossEntropyLoss(label_smoothing=t.label_smoothing)
     epochs, patience = t.epochs, t.patience
+    val_sets = ValidationSets(data, splits["val"] if len(splits["val"]) else train_rows, t.val_noise_snr_db, seed)
     start_epoch, best, bad, history, stopped = 0, None, 0, [], False
     if state is not None:
         net.load_state_dict(state["model"])
@@ -290,12 +286,9 @@ def train_cnn(s: CNNTrainSettings) -> str:
             acc, f1 = _window_metrics(np.concatenate(ys), np.concatenate(ps))
             rec = {"epoch": epoch + 1, "train_loss": tot / max(n, 1), "train_accuracy": acc, "train_macro_f1": f1,
                    "lr": float(sched.get_last_lr()[0])}
-            score_rows = splits["val"] if len(splits["val"]) else train_rows
-            m = classification_metrics(score_rows["label_id"].to_numpy(),
-                                       predict_rows(CNNPredictor(net, spec), data, score_rows))
+            score, m = val_sets.score(CNNPredictor(net, spec))
             net.train()
-            rec.update({"val_loss": m["log_loss"], "val_accuracy": m["accuracy"], "val_macro_f1": m["macro_f1"]})
-            score = [m["macro_f1"], -m["log_loss"]]
+            rec.update(m)
             if best is None or score > best["score"]:
                 best = {"score": score, "epoch": epoch + 1,
                         "state": {k: v.detach().clone() for k, v in net.state_dict().items()}}
@@ -309,8 +302,9 @@ def train_cnn(s: CNNTrainSettings) -> str:
                           "history": history, "stopped": stopped, "config_hash": h}, ckpt_path)
             _log_history(run.info.run_id, history[-1:])
             print(f"epoch {epoch + 1:3d}  loss {rec['train_loss']:.4f}  train acc {acc:.3f}  "
-                  f"val macro-F1 {m['macro_f1']:.4f}  val log-loss {m['log_loss']:.4f}"
-                  f"  ({n / t_train:.0f} windows/s)" + ("  *" if best["epoch"] == epoch + 1 else ""), flush=True)
+                  f"val macro-F1 {m['val_macro_f1']:.4f}  val log-loss {m['val_loss']:.4f}"
+                  + "".join(f"  {k[len('val_macro_f1_'):]} {v:.4f}" for k, v in m.items() if k.startswith("val_macro_f1_"))
+                  + f"  ({n / t_train:.0f} windows/s)" + ("  *" if best["epoch"] == epoch + 1 else ""), flush=True)
             if s.halt_after_epoch is not None and epoch + 1 >= s.halt_after_epoch:
                 raise TrainingHalted(f"halted after epoch {epoch + 1} (halt_after_epoch)")
 

@@ -75,13 +75,48 @@ def unbroken(tiny, work):
     ("model.training.augment.stretch=[1.5,1.0]", "model.training.augment"), ("model.device=tpu", "model.device"),
     ("model.training.augment.eq_prob=2", "model.training.augment"),
     ("model.training.augment.eq_band_hz=[9000.0,500.0]", "model.training.augment"),
-    ("model.training.augment.eq_bumps=2.5", "model.training.augment.eq_bumps")])
+    ("model.training.augment.eq_bumps=2.5", "model.training.augment.eq_bumps"),
+    ("model.training.val_noise_snr_db=loud", "model.training.val_noise_snr_db")])
 def test_settings_refuse_a_bad_key_before_any_work(override, key, tmp_path):
     """The parser names the key; no dataset is opened (``data`` does not exist), no run folder made."""
     cfg = _cfg(tmp_path / "no-such-data", tmp_path, "run", override)
     with pytest.raises(ConfigError, match=key.replace(".", r"\.")):
         cnn_settings(cfg)
     assert not (tmp_path / "run").exists()
+
+
+def test_the_epochs_are_scored_on_the_validation_records_clean_and_noisy(tiny) -> None:
+    """Each noisy copy is at its SNR re. the record's RMS and the same for every epoch (seeded);
+    the score is the mean macro-F1 over the clean and noisy sets: a model right on clean records
+    and wrong on noisy ones scores 1/3 with two SNRs."""
+    from rubdx.dataset import Dataset
+    from rubdx.models.cnn_validation import ValidationSets
+
+    data = Dataset(tiny)
+    rows = data.records
+    sets = ValidationSets(data, rows, (-5.0, 10.0), seed=3)
+    clean = data.signals(rows).astype(float)
+    for snr, frame in zip((-5.0, 10.0), sets.noisy):
+        noise = np.stack(frame["signal"].to_numpy()) - clean
+        ratio = np.mean(noise**2, axis=1) / np.mean((clean - clean.mean(axis=1, keepdims=True))**2, axis=1)
+        assert np.median(ratio) == pytest.approx(10 ** (-snr / 10), rel=0.05)
+    again = ValidationSets(data, rows, (-5.0, 10.0), seed=3)
+    assert np.array_equal(np.stack(again.noisy[0]["signal"]), np.stack(sets.noisy[0]["signal"]))
+    assert not np.array_equal(np.stack(ValidationSets(data, rows, (-5.0,), seed=4).noisy[0]["signal"]),
+                              np.stack(sets.noisy[0]["signal"]))
+
+    labels = rows["label_id"]
+
+    class RightWhenClean:
+        def predict_proba(self, frame):
+            sig = np.stack(frame["signal"].to_numpy()).astype(float)
+            is_clean = np.all(np.isclose(sig, data.signals(rows.loc[frame.index]).astype(float)), axis=1)
+            y = np.where(is_clean, labels.loc[frame.index], (labels.loc[frame.index] + 1) % 4)
+            return np.eye(4)[y] * 0.97 + 0.0075
+
+    score, metrics = sets.score(RightWhenClean())
+    assert metrics["val_macro_f1"] == 1.0 and metrics["val_macro_f1_snr-5"] == 0.0
+    assert metrics["val_macro_f1_snr10"] == 0.0 and score[0] == pytest.approx(1 / 3)
 
 
 def test_device_auto_is_the_gpu_when_there_is_one_else_the_cpu(tmp_path):

@@ -34,6 +34,9 @@ training:
   schedule: onecycle        # onecycle (per batch, over epochs) | cosine (per batch, to 0 at the last epoch)
   pct_start: 0.3            # onecycle: share of steps spent warming up
   label_smoothing: 0.1      # with weight_decay 0.01: better calibrated, same macro-F1 (benchmarks/results/cnn_order_tracking.md)
+  val_noise_snr_db: [-5.0, 0.0]  # epochs chosen on the validation records clean and with white noise at
+                            # these SNRs (mean macro-F1; [] for clean only): -5 dB 0.753 -> 0.901 on
+                            # another seed (benchmarks/results/cnn_val_noise.md)
   augment:                  # training side only
     enabled: true
     gain: 0.03              # x *= 1 + U(-0.03, 0.03): the sensors' calibration tolerance

@@ -4,6 +4,7 @@ the CNN ``cnn_settings``), pick the trainer by the model's kind (``sklearn`` bas
 from __future__ import annotations
 
 import copy
+import math
 from pathlib import Path
 
 from rubdx.errors import ConfigError
@@ -65,6 +66,16 @@ def _positive_int(cfg: dict, key: str, value=None) -> int:
 def _float(cfg: dict, key: str, default: float) -> float:
     """The number at ``key``, ``default`` where it is missing or null."""
     return float(default) if _get(cfg, key) is None else _number(cfg, key)
+
+
+def _snr_list(cfg: dict, key: str) -> tuple[float, ...]:
+    """A list of SNRs in dB at ``key`` (missing or null: none), each a finite number."""
+    v = _get(cfg, key)
+    v = [] if v is None else v
+    if not (isinstance(v, (list, tuple)) and all(isinstance(x, (int, float)) and not isinstance(x, bool)
+                                                 and math.isfinite(x) for x in v)):
+        raise ConfigError(f"{key}: a list of SNRs in dB, e.g. [-5.0, 0.0] ([] for clean validation only), got {v!r}")
+    return tuple(float(x) for x in v)
 
 
 def _pair(cfg: dict, key: str, default=None) -> tuple[float, float]:
@@ -138,7 +149,8 @@ def cnn_settings(cfg: dict, base: TrainSettings | None = None):
         batch_size=t["batch_size"], train_hop=t["train_hop"], eval_hop=t["eval_hop"],
         lr=_number(cfg, "model.training.lr"), weight_decay=_number(cfg, "model.training.weight_decay"),
         schedule=t["schedule"], pct_start=_float(cfg, "model.training.pct_start", 0.3),
-        label_smoothing=_float(cfg, "model.training.label_smoothing", 0.0))
+        label_smoothing=_float(cfg, "model.training.label_smoothing", 0.0),
+        val_noise_snr_db=_snr_list(cfg, "model.training.val_noise_snr_db"))
     device = str(m.get("device") or "auto")
     try:
         resolve_device(device)  # cuda without a GPU is refused before any work
