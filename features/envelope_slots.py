@@ -106,10 +106,10 @@ def _slot_quantiles(v: np.ndarray, n_blades: int) -> np.ndarray:
 
 
 def _revolutions(env: np.ndarray, fs2: float, speed_hz: float, n_blades: int):
-    """The envelope ``env`` (``band_envelope``, sampled at ``fs2`` Hz) on the angle grid: (its
-    average over the revolutions, every revolution (R, m), angle samples per slot, the rise window
-    in samples, the rise's noise sd on the +- average of the revolutions); None with fewer than 2
-    revolutions (no noise estimate)."""
+    """The envelope ``env`` (``band_envelope``, sampled at ``fs2`` Hz) on the angle grid: (every
+    revolution (R, m), angle samples per slot, the rise window in samples, the rise's noise sd on
+    the +- average of the revolutions, the average revolution's rise, its ``slot_offset``); None
+    with fewer than 2 revolutions (no noise estimate)."""
     tsa, _, n_rev, per_blade = revolution_average(env, fs2, float(speed_hz), int(n_blades))
     if n_rev < 2:
         return None
@@ -118,17 +118,16 @@ def _revolutions(env: np.ndarray, fs2: float, speed_hz: float, n_blades: int):
     plus_minus = (revs[0: 2 * pairs: 2] - revs[1: 2 * pairs: 2]).sum(axis=0) / (2 * pairs)
     w = max(int(round(ONSET_WINDOW_S * fs2)), 1)
     noise_sd = max(float(np.sqrt(np.mean(envelope_rise(plus_minus, w) ** 2))), np.finfo(float).tiny)
-    return tsa, revs, per_blade, w, noise_sd
+    rise = envelope_rise(tsa, w)
+    return revs, per_blade, w, noise_sd, rise, slot_offset(rise, int(n_blades), per_blade)
 
 
 def _onsets(got, n_blades: int) -> np.ndarray:
     """``onset_profile`` from ``_revolutions``' output."""
     if got is None:
         return np.full(ONSET_QUANTILES, np.nan)
-    tsa, _, per_blade, w, noise_sd = got
-    r = envelope_rise(tsa, w)
-    off = slot_offset(r, n_blades, per_blade)
-    onsets = np.roll(r, -off).reshape(n_blades, per_blade).max(axis=1) / noise_sd
+    _, per_blade, _, noise_sd, rise, off = got
+    onsets = np.roll(rise, -off).reshape(n_blades, per_blade).max(axis=1) / noise_sd
     return _slot_quantiles(np.log10(np.maximum(onsets, ONSET_FLOOR)), n_blades)
 
 
@@ -136,8 +135,7 @@ def _passes(got, n_blades: int) -> np.ndarray:
     """``pass_profile`` from ``_revolutions``' output."""
     if got is None:
         return np.full(2 * ONSET_QUANTILES, np.nan)
-    tsa, revs, per_blade, w, noise_sd = got
-    off = slot_offset(envelope_rise(tsa, w), n_blades, per_blade)
+    revs, per_blade, w, noise_sd, _, off = got
     one_rev_sd = noise_sd * np.sqrt(2 * (revs.shape[0] // 2))
     rises = np.roll(envelope_rise(revs, w, axis=1), -off, axis=1).reshape(revs.shape[0], n_blades, per_blade)
     z = np.log10(np.maximum(rises.max(axis=2) / one_rev_sd, ONSET_FLOOR))  # (R, n_blades)

@@ -42,7 +42,8 @@ class ValidationSets:
             frame = data.frame(rows)
             rng = np.random.default_rng([seed, 99, k])
             signals = np.stack(frame["signal"].to_numpy())
-            frame["signal"] = list(add_noise_at_snr(signals, np.full(len(frame), snr), rng))
+            noisy = add_noise_at_snr(signals, np.full(len(frame), snr), rng)
+            frame["signal"] = list(noisy.astype(np.float32))  # what CNNPredictor reads: half the memory
             self.noisy.append(frame)
 
     def score(self, predictor) -> tuple[list[float], dict[str, float]]:
