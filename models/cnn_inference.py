@@ -1,10 +1,17 @@
 """The CNN's inference: the model spec (everything besides the weights) and ``CNNPredictor``.
 
-A record's prediction aggregates its windows: the mean of the windows' log-probabilities,
-renormalised (the normalised geometric mean of their probabilities). Treating the windows as
-independent looks at the same record, their evidence adds in log space; a class that some
-windows find nearly impossible loses more than under an arithmetic mean, and the result does not
-depend on how many windows the record has (a mean, not a sum). ``predict_log_proba`` returns it.
+A record's prediction aggregates its windows, as the spec's ``aggregation`` says:
+
+- ``record_head`` (models trained since the record head, ``cnn_record_head``): the record head,
+  a linear layer fitted on noisy and augmented training records, on the mean of the windows'
+  embeddings; a window alone is read as a record of one window.
+- ``mean_log_proba`` (the network's own window head): the mean of the windows' log-probabilities,
+  renormalised (the normalised geometric mean of their probabilities). Treating the windows as
+  independent looks at the same record, their evidence adds in log space; a class that some
+  windows find nearly impossible loses more than under an arithmetic mean.
+
+Either is a mean over the windows, so the result does not depend on how many windows the record
+has. ``predict_log_proba`` returns it.
 """
 from __future__ import annotations
 
@@ -16,19 +23,25 @@ import torch
 
 from rubdx.classes import CLASSES
 from rubdx.models.cnn_input import OrderTracking, Preprocessing, window_offsets
-from rubdx.models.cnn_net import WDCNN, Architecture, build_network
+from rubdx.models.cnn_net import MEAN_LOG_PROBA, RECORD_HEAD, WDCNN, Architecture, build_network
 from rubdx.models.pooling import normalise_log_proba
 
-# version of the JSON spec written beside the weights (2: order_tracking.speed_search_hz)
-FORMAT = "rubdx-cnn1d/2"
+# version of the JSON spec written beside the weights (2: order_tracking.speed_search_hz;
+# 3: aggregation may be record_head)
+FORMAT = "rubdx-cnn1d/3"
+AGGREGATIONS = (MEAN_LOG_PROBA, RECORD_HEAD)
 
 
 def model_spec(window: int, eval_hop: int, fs_hz: float, scale: str, a0_m_s2: float, architecture: Architecture,
-               order_tracking: OrderTracking, speed_search_hz: tuple[float, float] | None = None) -> dict:
+               order_tracking: OrderTracking, speed_search_hz: tuple[float, float] | None = None,
+               aggregation: str = MEAN_LOG_PROBA) -> dict:
     """Everything besides the weights that inference needs (written as JSON beside them):
     ``window`` and ``eval_hop`` in samples, the training rate ``fs_hz``, the input scaling
-    (``cnn_net.SignedLog``), the network's sizes, and the preprocessing (``cnn_input``) with
-    where a missing speed is searched (the training domain's ``speed_search_hz``)."""
+    (``cnn_net.SignedLog``), the network's sizes, the preprocessing (``cnn_input``) with
+    where a missing speed is searched (the training domain's ``speed_search_hz``), and how a
+    record's windows are pooled (``AGGREGATIONS``)."""
+    if aggregation not in AGGREGATIONS:
+        raise ValueError(f"aggregation: one of {AGGREGATIONS}, got {aggregation!r}")
     ot = order_tracking
     return {"format": FORMAT, "classes": list(CLASSES), "window": int(window),
             "fs_hz": float(fs_hz), "eval_hop": int(eval_hop),
@@ -38,7 +51,7 @@ def model_spec(window: int, eval_hop: int, fs_hz: float, scale: str, a0_m_s2: fl
                                "speed_search_hz": None if speed_search_hz is None
                                else [float(v) for v in speed_search_hz]},
             "architecture": architecture.to_dict(),
-            "aggregation": "mean_log_proba"}
+            "aggregation": aggregation}
 
 
 @dataclass
@@ -86,24 +99,57 @@ class CNNPredictor:
         out = (np.concatenate(chunks), np.asarray(counts, dtype=np.int64))
         return (*out, np.concatenate(starts)) if offsets else out
 
+    @property
+    def pools_embeddings(self) -> bool:
+        """Whether records are read by the record head (``aggregation: record_head``)."""
+        return self.spec.get("aggregation") == RECORD_HEAD
+
     @torch.inference_mode()
-    def window_log_proba(self, windows: np.ndarray) -> np.ndarray:
-        out = np.empty((len(windows), len(self.spec["classes"])), dtype=np.float64)
+    def _batched(self, fn, x: np.ndarray, width: int) -> np.ndarray:
+        """``fn`` over ``x`` (rows) ``batch`` rows at a time on the network's device: (len(x), width) float64."""
+        out = np.empty((len(x), width), dtype=np.float64)
         device = next(self.net.parameters()).device  # the CPU, or a GPU during training
-        for a in range(0, len(windows), self.batch):
-            xb = torch.from_numpy(np.ascontiguousarray(windows[a:a + self.batch])).to(device)
-            out[a:a + self.batch] = torch.log_softmax(self.net(xb), dim=1).double().cpu().numpy()
+        for a in range(0, len(x), self.batch):
+            xb = torch.from_numpy(np.ascontiguousarray(x[a:a + self.batch], dtype=np.float32)).to(device)
+            out[a:a + self.batch] = fn(xb).double().cpu().numpy()
         return out
 
+    def window_embeddings(self, windows: np.ndarray) -> np.ndarray:
+        """(n_windows, fc) embeddings of the windows (``WDCNN.embed``)."""
+        return self._batched(self.net.embed, windows, int(self.spec["architecture"]["fc"]))
+
+    def window_log_proba(self, windows: np.ndarray) -> np.ndarray:
+        """(n_windows, 4) log-probabilities of each window read alone (by the record head when the
+        model has one: a record of one window)."""
+        n = len(self.spec["classes"])
+        if self.pools_embeddings:
+            return self._batched(lambda xb: torch.log_softmax(self.net.record_head(self.net.embed(xb)), dim=1),
+                                 windows, n)
+        return self._batched(lambda xb: torch.log_softmax(self.net(xb), dim=1), windows, n)
+
+    def record_embeddings(self, frame: pd.DataFrame) -> np.ndarray:
+        """(n, fc): the mean embedding of each record's windows (what the record head reads)."""
+        win, counts = self.windows(frame)
+        if len(counts) == 0:
+            return np.zeros((0, int(self.spec["architecture"]["fc"])))
+        return _record_means(self.window_embeddings(win), counts)
+
     def predict_log_proba(self, frame: pd.DataFrame) -> np.ndarray:
-        """(n, 4) normalised log-probabilities: the mean of each record's window log-probabilities."""
+        """(n, 4) normalised log-probabilities of the records (the module docstring's aggregation)."""
+        if self.pools_embeddings:
+            emb = self.record_embeddings(frame)
+            logits = self._batched(self.net.record_head, emb, len(self.spec["classes"]))
+            return normalise_log_proba(logits)  # in float64: the probabilities sum to 1 to its precision
         win, counts = self.windows(frame)
         if len(counts) == 0:
             return np.zeros((0, len(self.spec["classes"])))
-        lp = self.window_log_proba(win)
-        starts = np.concatenate([[0], np.cumsum(counts)[:-1]])
-        mean = np.add.reduceat(lp, starts, axis=0) / counts[:, None]
-        return normalise_log_proba(mean)
+        return normalise_log_proba(_record_means(self.window_log_proba(win), counts))
 
     def predict_proba(self, frame: pd.DataFrame) -> np.ndarray:
         return np.exp(self.predict_log_proba(frame))
+
+
+def _record_means(rows: np.ndarray, counts: np.ndarray) -> np.ndarray:
+    """The mean of each record's rows, records given as consecutive ``counts`` rows."""
+    starts = np.concatenate([[0], np.cumsum(counts)[:-1]])
+    return np.add.reduceat(rows, starts, axis=0) / counts[:, None]

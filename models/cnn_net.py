@@ -26,6 +26,9 @@ from torch import nn
 from rubdx.classes import CLASSES
 
 SCALES = ("signed_log", "linear")
+# how a record's windows make its prediction (the spec's ``aggregation``): the normalised mean of
+# the windows' log-probabilities, or the record head on the mean of their embeddings
+MEAN_LOG_PROBA, RECORD_HEAD = "mean_log_proba", "record_head"
 DEVICES = ("auto", "cpu", "cuda")
 
 
@@ -68,11 +71,16 @@ class SignedLog(nn.Module):
 
 
 class WDCNN(nn.Module):
-    """(batch, window) acceleration in m/s^2 -> (batch, n_classes) logits."""
+    """(batch, window) acceleration in m/s^2 -> (batch, n_classes) logits.
+
+    ``embed`` gives a window's embedding (the hidden dense layer's activations, ``fc`` values);
+    with ``record_head`` the network also holds a linear layer from the mean embedding of a
+    record's windows to the record's logits (``cnn_record_head``, fitted after the network)."""
 
     def __init__(self, window: int = 2048, channels=(16, 32, 64, 64, 64), first_kernel: int = 64,
                  first_stride: int = 16, kernel: int = 3, fc: int = 100, dropout: float = 0.3,
-                 a0: float = 0.01, scale: str = "signed_log", n_classes: int = len(CLASSES)):
+                 a0: float = 0.01, scale: str = "signed_log", n_classes: int = len(CLASSES),
+                 record_head: bool = False):
         super().__init__()
         channels = [int(c) for c in channels]
         if len(channels) < 2:
@@ -97,11 +105,18 @@ class WDCNN(nn.Module):
             raise ValueError(f"window={window} is too short for this architecture")
         self.classifier = nn.Sequential(nn.Flatten(), nn.Linear(n_flat, int(fc)), nn.ReLU(inplace=True),
                                         nn.Dropout(float(dropout)), nn.Linear(int(fc), n_classes))
+        self.record_head = nn.Linear(int(fc), n_classes) if record_head else None
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
         if x.ndim == 2:
             x = x[:, None, :]
         return self.classifier(self.features(self.input(x)))
+
+    def embed(self, x: torch.Tensor) -> torch.Tensor:
+        """(batch, window) -> (batch, fc): the windows' hidden-layer activations (after its ReLU)."""
+        if x.ndim == 2:
+            x = x[:, None, :]
+        return self.classifier[:3](self.features(self.input(x)))
 
 
 def build_network(spec: dict) -> WDCNN:
@@ -110,7 +125,7 @@ def build_network(spec: dict) -> WDCNN:
     return WDCNN(window=spec["window"], channels=arch["channels"], first_kernel=arch["first_kernel"],
                  first_stride=arch["first_stride"], kernel=arch["kernel"], fc=arch["fc"],
                  dropout=arch["dropout"], a0=spec["input"]["a0_m_s2"], scale=spec["input"]["scale"],
-                 n_classes=len(spec["classes"]))
+                 n_classes=len(spec["classes"]), record_head=spec.get("aggregation") == RECORD_HEAD)
 
 
 def n_parameters(net: nn.Module) -> int:

@@ -15,6 +15,9 @@ The command layer (``rubdx.commands.train.cnn_settings``) parses conf/model/cnn1
 - AdamW, OneCycle (or cosine) learning rate per batch, early stopping on the validation records'
   macro-F1, clean and with noise at ``val_noise_snr_db`` (their mean; ties: lower mean log-loss;
   ``models.cnn_validation``), the best epoch's weights kept.
+- Then the record head (``model.record_head``, ``models.cnn_record_head``) is fitted on the
+  training records' mean embeddings, before the val and test metrics, which score the model
+  as logged.
 - A checkpoint after every epoch in the run folder (model, optimizer, scheduler, RNG states,
   epoch, best score and weights, history); ``model.resume=true`` continues from it and ends
   where an unbroken run ends (bitwise: tests/test_cnn.py), re-opening the same MLflow run.
@@ -54,6 +57,7 @@ from rubdx.models.cnn_checkpoint import rng_state, save_atomic, set_rng_state
 from rubdx.models.cnn_data import Augment, DatasetStore, WindowDataset, build_flat_store
 from rubdx.models.cnn_inference import CNNPredictor, model_spec
 from rubdx.models.cnn_input import OrderTracking, Preprocessing
+from rubdx.models.cnn_record_head import fit_record_head
 from rubdx.models.cnn_net import Architecture, build_network, make_deterministic, n_parameters, resolve_device
 from rubdx.models.domain import TrainingDomain
 from rubdx.models.loading import MODEL_FORMAT, SEVERITY
@@ -132,6 +136,9 @@ class CNNTrainSettings:
     noise_snr_db: tuple[float, float]
     # rubdx adapt: the new machine's healthy recordings (model-input frame) its batch norm is
     # anchored to (``models.adabn``), what its domain must cover, and what travels with the model
+    # the record head (models.cnn_record_head): its C, fitted on the training records with the noisy
+    # copies above and the network's augmentation; None: records pool their windows' log-probabilities
+    record_head_c: float | None = None
     healthy: pd.DataFrame | None = None
     level_log_rms: tuple[float, float] | None = None
     extra_metadata: dict = field(default_factory=dict)
@@ -310,6 +317,10 @@ def train_cnn(s: CNNTrainSettings) -> str:
 
         net.load_state_dict(best["state"])
         predictor = CNNPredictor(net.cpu(), spec)  # inference, AdaBN and the logged weights on the CPU
+        if s.record_head_c is not None:
+            predictor = fit_record_head(predictor, data, train_rows, s.augment, s.noise_copies, s.noise_snr_db,
+                                        s.record_head_c, seed)
+            spec = predictor.spec
         mlflow.log_metrics({"best_epoch": best["epoch"], "epochs_run": len(history)})
         if s.level_log_rms is not None:
             domain = domain.widened(s.level_log_rms)

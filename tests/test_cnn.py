@@ -76,7 +76,8 @@ def unbroken(tiny, work):
     ("model.training.augment.eq_prob=2", "model.training.augment"),
     ("model.training.augment.eq_band_hz=[9000.0,500.0]", "model.training.augment"),
     ("model.training.augment.eq_bumps=2.5", "model.training.augment.eq_bumps"),
-    ("model.training.val_noise_snr_db=loud", "model.training.val_noise_snr_db")])
+    ("model.training.val_noise_snr_db=loud", "model.training.val_noise_snr_db"),
+    ("model.record_head.C=0", "model.record_head.C"), ("model.record_head.enabled=maybe", "model.record_head.enabled")])
 def test_settings_refuse_a_bad_key_before_any_work(override, key, tmp_path):
     """The parser names the key; no dataset is opened (``data`` does not exist), no run folder made."""
     cfg = _cfg(tmp_path / "no-such-data", tmp_path, "run", override)
@@ -380,11 +381,32 @@ def test_mlflow_model_loads_and_evaluates(tiny, work, unbroken):
     assert list(out["label"]) == [CLASSES[i] for i in p.argmax(axis=1)]
     run_dir = Path(cfg["model"]["run_dir"])
     ckpt = torch.load(run_dir / "checkpoint.pt", weights_only=True)
-    spec = model.estimator.predictor.spec  # the model's own spec.json
-    assert spec == cnn_settings(cfg).model_spec(data.fs_hz, TrainingDomain.from_dict(meta["domain"]).speed_search_hz())
+    spec = model.estimator.predictor.spec  # the model's own spec.json: the training spec, read by the record head
+    trained = cnn_settings(cfg).model_spec(data.fs_hz, TrainingDomain.from_dict(meta["domain"]).speed_search_hz())
+    assert trained["aggregation"] == "mean_log_proba" and spec == {**trained, "aggregation": "record_head"}
     net = build_network(spec)
-    net.load_state_dict(ckpt["best"]["state"])
-    assert np.allclose(CNNPredictor(net, spec).predict_proba(frame), p)
+    logged = model.estimator.predictor.net.state_dict()
+    assert all(torch.equal(logged[k], v) for k, v in ckpt["best"]["state"].items())  # the best epoch's network
+    net.load_state_dict(logged)
+    pred = CNNPredictor(net, spec)
+    assert np.allclose(pred.predict_proba(frame), p)
+    # the record head reads the mean of each record's window embeddings; a window alone is a record of one
+    win, counts = pred.windows(frame)
+    with torch.no_grad():
+        emb = net.embed(torch.from_numpy(win)).double()
+        mean = torch.stack([e.mean(0) for e in torch.split(emb, list(counts))])
+        by_hand = torch.softmax(mean @ net.record_head.weight.double().T + net.record_head.bias.double(), 1).numpy()
+    np.testing.assert_allclose(by_hand, p, atol=1e-5)
+    one = frame.iloc[:1].copy()
+    one["signal"] = [win[0]]
+    np.testing.assert_allclose(pred.predict_log_proba(one)[0], pred.window_log_proba(win[:1])[0], atol=1e-6)
+    # the same network under the older aggregation (a model from before the record head)
+    old = build_network(trained)
+    old.load_state_dict(ckpt["best"]["state"])
+    lp = CNNPredictor(old, trained).window_log_proba(win)
+    pooled = np.stack([w.mean(0) for w in np.split(lp, np.cumsum(counts)[:-1])])
+    expect = np.exp(pooled - np.logaddexp.reduce(pooled, axis=1, keepdims=True))
+    np.testing.assert_allclose(CNNPredictor(old, trained).predict_proba(frame), expect, atol=1e-9)
     # no pickle in the model: weights load with weights_only, the python model is code
     local = Path(mlflow.artifacts.download_artifacts(uri, tracking_uri=cfg["tracking_uri"]))
     assert not list(local.rglob("*.pkl"))

@@ -53,6 +53,14 @@ training:
     eq_width_oct: 0.5       # std of each bump, octaves. 0.5 and 12 dB: unseen casing 0.802 -> 0.90-0.97,
                             # 0.8 and 18 dB worse: benchmarks/results/cnn_transfer_eq.md
 
+record_head:                # a record read from the mean of its windows' embeddings by a logistic regression fitted
+  enabled: true             # after the network, on the training records clean and in train.yaml's noisy copies
+                            # (augment.noise_copies, noise_snr_db), each given one draw of training.augment's
+                            # transfer path, gain and stretch (models/cnn_record_head.py). false: the mean of
+                            # the windows' log-probabilities. -5 dB 0.905 -> 0.925, 0.921 -> 0.937 on another
+                            # seed (benchmarks/results/cnn_record_head.md)
+  C: 1.0                    # inverse L2 strength (scikit-learn's default; 0.05 measured the same)
+
 threads: 2                  # torch.set_num_threads (CPU)
 device: auto                # auto: a CUDA GPU when torch sees one, else cpu | cpu | cuda (refused without a GPU)
 deterministic: true         # torch.use_deterministic_algorithms(True)

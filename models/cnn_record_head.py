@@ -1,0 +1,113 @@
+"""The CNN's record head: a logistic regression on the mean of a record's window embeddings.
+
+The network is trained on windows (2048 samples, 3.5 revolutions at 35 Hz); a record is 10 of
+them. Pooling the windows' log-probabilities (``aggregation: mean_log_proba``) adds up ten
+decisions of a head fitted to single windows; at -5 dB each decision is a weak one. The record
+head reads the record's mean embedding instead (``WDCNN.embed``: the hidden layer, 100 values)
+and is fitted to records as the protocol's tests see them: the training records clean and in
+noisy copies, each record given one transfer path, gain and time stretch of
+``model.training.augment`` and one SNR. On another seed's 1000 records, with the same two
+networks: -5 dB 0.905 -> 0.925 and 0.921 -> 0.937, clean within +0.004
+(``benchmarks/results/cnn_record_head.md``). Without the per-record transfer path and stretch the
+head lost 0.06 on an unseen casing; with them it does not.
+
+The fit: scikit-learn's ``LogisticRegression`` (multinomial, L2 with ``C``) on the standardised
+embeddings; the scaler is folded into one ``torch.nn.Linear``: ``W' = W / sigma``,
+``b' = b - W' mu``, so inference is one matrix product (``cnn_inference.CNNPredictor``).
+"""
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pandas as pd
+import torch
+from sklearn.linear_model import LogisticRegression
+from sklearn.preprocessing import StandardScaler
+
+from rubdx.dataset import Dataset
+from rubdx.datagen.sensor import add_noise_at_snr
+from rubdx.models.cnn_data import Augment
+from rubdx.models.cnn_inference import CNNPredictor
+from rubdx.models.cnn_net import RECORD_HEAD, build_network
+
+CHUNK = 256  # records per batch of augmentation and embedding
+
+
+def stretch_record(x: np.ndarray, a: float) -> np.ndarray:
+    """``x(a t)`` of one record (every frequency times ``a``), linearly interpolated, as the
+    training windows' stretch (``cnn_data.WindowDataset``); a > 1 shortens the record to
+    ``floor((n - 1) / a) + 1`` samples."""
+    t = np.arange(int(np.floor((len(x) - 1) / a)) + 1) * a
+    return np.interp(t, np.arange(len(x)), x).astype(np.float32)
+
+
+def augmented_records(frame: pd.DataFrame, augment: Augment | None, snr_db: np.ndarray | None,
+                      g: torch.Generator, rng: np.random.Generator) -> pd.DataFrame:
+    """A copy of the model-input ``frame`` whose records were each given one draw of ``augment``'s
+    transfer path and gain (over the whole record) and its time stretch (the record's speed times
+    the same factor), then white noise at ``snr_db`` (dB re. the record's RMS, one per record;
+    None: none). ``augment`` None: noise only."""
+    out = frame.copy()
+    signals = [np.asarray(s, dtype=np.float32) for s in frame["signal"]]
+    speed = frame["speed_hz"].to_numpy(float).copy()
+    if augment is not None:
+        shape = dataclasses.replace(augment, noise_prob=0.0)  # the noise is drawn per record below
+        fs = frame["fs_hz"].to_numpy(float)
+        for k, x in enumerate(signals):
+            signals[k] = shape(torch.from_numpy(x)[None], g, float(fs[k]))[0].numpy()
+        a = augment.stretch_factors(len(signals), g) if augment.stretch_prob > 0 else np.ones(len(signals))
+        for k in np.flatnonzero(a != 1.0):
+            signals[k] = stretch_record(signals[k], float(a[k]))
+        speed = speed * a
+    if snr_db is not None:
+        signals = [add_noise_at_snr(x.astype(np.float64)[None], float(s), rng)[0] for x, s in zip(signals, snr_db)]
+    out["signal"] = signals
+    out["speed_hz"] = speed
+    return out
+
+
+def training_embeddings(predictor: CNNPredictor, data: Dataset, rows: pd.DataFrame, augment: Augment | None,
+                        noise_copies: int, noise_snr_db: tuple[float, float], seed: int) -> tuple[np.ndarray, np.ndarray]:
+    """(embeddings, labels) of ``rows`` of ``data``: each record once clean (``augment``'s shape,
+    no noise) and ``noise_copies`` times with noise at an SNR uniform in ``noise_snr_db``."""
+    g = torch.Generator().manual_seed(int(seed) + 7919)
+    rng = np.random.default_rng([int(seed), 7919])
+    E, y = [], []
+    for a in range(0, len(rows), CHUNK):
+        part = rows.iloc[a:a + CHUNK]
+        frame = data.frame(part)
+        for copy in range(noise_copies + 1):
+            snr = None if copy == 0 else rng.uniform(noise_snr_db[0], noise_snr_db[1], len(part))
+            E.append(predictor.record_embeddings(augmented_records(frame, augment, snr, g, rng)))
+            y.append(part["label_id"].to_numpy())
+    return np.concatenate(E), np.concatenate(y)
+
+
+def folded_linear(scaler: StandardScaler, lr: LogisticRegression) -> tuple[np.ndarray, np.ndarray]:
+    """(W', b') of ``lr`` applied after ``scaler``, as one linear map of the raw embeddings:
+    ``W' = W / sigma``, ``b' = b - W' mu`` (a multinomial model: its softmax gives the same
+    probabilities as the two steps)."""
+    w = lr.coef_ / scaler.scale_[None, :]
+    return w, lr.intercept_ - w @ scaler.mean_
+
+
+def fit_record_head(predictor: CNNPredictor, data: Dataset, rows: pd.DataFrame, augment: Augment | None,
+                    noise_copies: int, noise_snr_db: tuple[float, float], C: float, seed: int) -> CNNPredictor:
+    """A predictor of the same network with a record head fitted on ``rows`` (``training_embeddings``)
+    and the spec's ``aggregation: record_head``; ``predictor`` itself is left as it was."""
+    if not C > 0:
+        raise ValueError(f"record_head.C must be > 0, got {C}")
+    E, y = training_embeddings(predictor, data, rows, augment, noise_copies, noise_snr_db, seed)
+    scaler = StandardScaler().fit(E)
+    classes = np.arange(len(predictor.spec["classes"]))
+    if not np.isin(classes, y).all():
+        raise ValueError("record head: the training records lack a class")
+    w, b = folded_linear(scaler, LogisticRegression(C=float(C), max_iter=5000).fit(scaler.transform(E), y))
+    spec = {**predictor.spec, "aggregation": RECORD_HEAD}
+    net = build_network(spec)
+    state = {k: v.detach().clone() for k, v in predictor.net.state_dict().items()}
+    state["record_head.weight"] = torch.from_numpy(w.astype(np.float32))
+    state["record_head.bias"] = torch.from_numpy(b.astype(np.float32))
+    net.load_state_dict(state)
+    return CNNPredictor(net.to(next(predictor.net.parameters()).device), spec)
