@@ -71,8 +71,10 @@ def main() -> None:
     rows = split_records(data.records, s.val_fraction, s.test_fraction, s.seed)["train"]
     base = model.estimator.predictor
     t0 = time.perf_counter()
-    head = fit_record_head(base, data, rows, s.augment, s.noise_copies, s.noise_snr_db, s.record_head_c or 1.0, s.seed)
+    head, head_c = fit_record_head(base, data, rows, s.augment, s.noise_copies, s.noise_snr_db,
+                                   s.record_head_cs or (1.0,), s.seed)
     fit_s = time.perf_counter() - t0
+    print(f"record head: C = {head_c:g}, fitted in {fit_s:.0f} s", flush=True)
     models = {name: dataclasses.replace(model, estimator=CNNModel(p, model.estimator.severity))
               for name, p in (("pooled", pooled_predictor(base)), ("record head", head))}
     limits = margins(compose("predict", ["model=x", "input=x", "out=x.csv"]))
@@ -94,7 +96,7 @@ def main() -> None:
                      f"{f['pooled']:.3f} | {f['record head']:.3f} | {f['record head'] - f['pooled']:+.3f} |")
         print(lines[-1], flush=True)
     text = "\n".join(lines) + f"\n\nRecord head fitted in {fit_s:.0f} s on {len(rows)} training records " \
-                              f"x {s.noise_copies + 1} copies.\n"
+                              f"x {s.noise_copies + 1} copies; C = {head_c:g}.\n"
     if args.out:
         save_text_atomic(args.out, text)
 

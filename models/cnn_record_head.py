@@ -12,8 +12,10 @@ networks: -5 dB 0.905 -> 0.925 and 0.921 -> 0.937, clean within +0.004
 head lost 0.06 on an unseen casing; with them it does not.
 
 The fit: scikit-learn's ``LogisticRegression`` (multinomial, L2 with ``C``) on the standardised
-embeddings; the scaler is folded into one ``torch.nn.Linear``: ``W' = W / sigma``,
-``b' = b - W' mu``, so inference is one matrix product (``cnn_inference.CNNPredictor``).
+embeddings, C chosen from ``model.record_head.C`` by cross-validation whose folds keep each
+record's copies together (``chosen_c``); the scaler is folded into one ``torch.nn.Linear``:
+``W' = W / sigma``, ``b' = b - W' mu``, so inference is one matrix product
+(``cnn_inference.CNNPredictor``).
 """
 from __future__ import annotations
 
@@ -23,6 +25,8 @@ import numpy as np
 import pandas as pd
 import torch
 from sklearn.linear_model import LogisticRegression
+from sklearn.metrics import log_loss
+from sklearn.model_selection import StratifiedGroupKFold
 from sklearn.preprocessing import StandardScaler
 
 from rubdx.dataset import Dataset
@@ -32,6 +36,7 @@ from rubdx.models.cnn_inference import CNNPredictor
 from rubdx.models.cnn_net import RECORD_HEAD, build_network
 
 CHUNK = 256  # records per batch of augmentation and embedding
+CV_FOLDS = 5  # folds of the choice of C
 
 
 def stretch_record(x: np.ndarray, a: float) -> np.ndarray:
@@ -68,12 +73,14 @@ def augmented_records(frame: pd.DataFrame, augment: Augment | None, snr_db: np.n
 
 
 def training_embeddings(predictor: CNNPredictor, data: Dataset, rows: pd.DataFrame, augment: Augment | None,
-                        noise_copies: int, noise_snr_db: tuple[float, float], seed: int) -> tuple[np.ndarray, np.ndarray]:
-    """(embeddings, labels) of ``rows`` of ``data``: each record once clean (``augment``'s shape,
-    no noise) and ``noise_copies`` times with noise at an SNR uniform in ``noise_snr_db``."""
+                        noise_copies: int, noise_snr_db: tuple[float, float],
+                        seed: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(embeddings, labels, record index into ``rows``) of ``rows`` of ``data``: each record once
+    clean (``augment``'s shape, no noise) and ``noise_copies`` times with noise at an SNR uniform
+    in ``noise_snr_db``."""
     g = torch.Generator().manual_seed(int(seed) + 7919)
     rng = np.random.default_rng([int(seed), 7919])
-    E, y = [], []
+    E, y, groups = [], [], []
     for a in range(0, len(rows), CHUNK):
         part = rows.iloc[a:a + CHUNK]
         frame = data.frame(part)
@@ -81,7 +88,27 @@ def training_embeddings(predictor: CNNPredictor, data: Dataset, rows: pd.DataFra
             snr = None if copy == 0 else rng.uniform(noise_snr_db[0], noise_snr_db[1], len(part))
             E.append(predictor.record_embeddings(augmented_records(frame, augment, snr, g, rng)))
             y.append(part["label_id"].to_numpy())
-    return np.concatenate(E), np.concatenate(y)
+            groups.append(np.arange(a, a + len(part)))
+    return np.concatenate(E), np.concatenate(y), np.concatenate(groups)
+
+
+def chosen_c(Z: np.ndarray, y: np.ndarray, groups: np.ndarray, Cs: tuple[float, ...]) -> float:
+    """The C of ``Cs`` with the lowest log-loss over ``CV_FOLDS`` class-stratified folds that keep
+    each record's copies together (``groups``: copies of one record on both sides would favour the
+    weakest regularisation). One value is taken as it is; with fewer than two records of some
+    class there are no folds, and the C nearest scikit-learn's default of 1 is taken."""
+    if len(Cs) == 1:
+        return float(Cs[0])
+    record_labels = pd.Series(y).groupby(groups).first()
+    n_splits = min(CV_FOLDS, int(record_labels.value_counts().min()))
+    if n_splits < 2:
+        return float(Cs[int(np.argmin(np.abs(np.log(Cs))))])
+    loss = np.zeros(len(Cs))
+    for fit, held in StratifiedGroupKFold(n_splits=n_splits).split(Z, y, groups):
+        for k, C in enumerate(Cs):
+            lr = LogisticRegression(C=C, max_iter=5000).fit(Z[fit], y[fit])
+            loss[k] += log_loss(y[held], lr.predict_proba(Z[held]), labels=lr.classes_) * len(held)
+    return float(Cs[int(np.argmin(loss))])
 
 
 def folded_linear(scaler: StandardScaler, lr: LogisticRegression) -> tuple[np.ndarray, np.ndarray]:
@@ -93,21 +120,26 @@ def folded_linear(scaler: StandardScaler, lr: LogisticRegression) -> tuple[np.nd
 
 
 def fit_record_head(predictor: CNNPredictor, data: Dataset, rows: pd.DataFrame, augment: Augment | None,
-                    noise_copies: int, noise_snr_db: tuple[float, float], C: float, seed: int) -> CNNPredictor:
-    """A predictor of the same network with a record head fitted on ``rows`` (``training_embeddings``)
-    and the spec's ``aggregation: record_head``; ``predictor`` itself is left as it was."""
-    if not C > 0:
-        raise ValueError(f"record_head.C must be > 0, got {C}")
-    E, y = training_embeddings(predictor, data, rows, augment, noise_copies, noise_snr_db, seed)
+                    noise_copies: int, noise_snr_db: tuple[float, float], Cs: tuple[float, ...],
+                    seed: int) -> tuple[CNNPredictor, float]:
+    """(a predictor of the same network with a record head fitted on ``rows``
+    (``training_embeddings``) and the spec's ``aggregation: record_head``, the C used: ``chosen_c``
+    of ``Cs``); ``predictor`` itself is left as it was."""
+    Cs = tuple(float(c) for c in np.atleast_1d(Cs))
+    if not Cs or not all(c > 0 for c in Cs):
+        raise ValueError(f"record_head.C must be > 0, got {Cs}")
+    E, y, groups = training_embeddings(predictor, data, rows, augment, noise_copies, noise_snr_db, seed)
     scaler = StandardScaler().fit(E)
     classes = np.arange(len(predictor.spec["classes"]))
     if not np.isin(classes, y).all():
         raise ValueError("record head: the training records lack a class")
-    w, b = folded_linear(scaler, LogisticRegression(C=float(C), max_iter=5000).fit(scaler.transform(E), y))
+    Z = scaler.transform(E)
+    C = chosen_c(Z, y, groups, Cs)
+    w, b = folded_linear(scaler, LogisticRegression(C=C, max_iter=5000).fit(Z, y))
     spec = {**predictor.spec, "aggregation": RECORD_HEAD}
     net = build_network(spec)
     state = {k: v.detach().clone() for k, v in predictor.net.state_dict().items()}
     state["record_head.weight"] = torch.from_numpy(w.astype(np.float32))
     state["record_head.bias"] = torch.from_numpy(b.astype(np.float32))
     net.load_state_dict(state)
-    return CNNPredictor(net.to(next(predictor.net.parameters()).device), spec)
+    return CNNPredictor(net.to(next(predictor.net.parameters()).device), spec), C

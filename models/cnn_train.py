@@ -136,9 +136,10 @@ class CNNTrainSettings:
     noise_snr_db: tuple[float, float]
     # rubdx adapt: the new machine's healthy recordings (model-input frame) its batch norm is
     # anchored to (``models.adabn``), what its domain must cover, and what travels with the model
-    # the record head (models.cnn_record_head): its C, fitted on the training records with the noisy
-    # copies above and the network's augmentation; None: records pool their windows' log-probabilities
-    record_head_c: float | None = None
+    # the record head (models.cnn_record_head): its C (several: chosen by grouped cross-validation),
+    # fitted on the training records with the noisy copies above and the network's augmentation;
+    # None: records pool their windows' log-probabilities
+    record_head_cs: tuple[float, ...] | None = None
     healthy: pd.DataFrame | None = None
     level_log_rms: tuple[float, float] | None = None
     extra_metadata: dict = field(default_factory=dict)
@@ -317,10 +318,12 @@ def train_cnn(s: CNNTrainSettings) -> str:
 
         net.load_state_dict(best["state"])
         predictor = CNNPredictor(net.cpu(), spec)  # inference, AdaBN and the logged weights on the CPU
-        if s.record_head_c is not None:
-            predictor = fit_record_head(predictor, data, train_rows, s.augment, s.noise_copies, s.noise_snr_db,
-                                        s.record_head_c, seed)
+        if s.record_head_cs is not None:
+            predictor, head_c = fit_record_head(predictor, data, train_rows, s.augment, s.noise_copies,
+                                                s.noise_snr_db, s.record_head_cs, seed)
             spec = predictor.spec
+            mlflow.log_metric("record_head_C", head_c)
+            print(f"record head: C = {head_c:g} (cross-validated)", flush=True)
         mlflow.log_metrics({"best_epoch": best["epoch"], "epochs_run": len(history)})
         if s.level_log_rms is not None:
             domain = domain.widened(s.level_log_rms)

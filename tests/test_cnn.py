@@ -415,6 +415,7 @@ def test_mlflow_model_loads_and_evaluates(tiny, work, unbroken):
     # tracked: per-epoch metrics, final val/test metrics and confusion matrices
     run = mlflow.get_run(uri.split("/")[1])
     assert {"test_macro_f1", "val_macro_f1", "test_accuracy", "epoch_train_loss"} <= set(run.data.metrics)
+    assert run.data.metrics["record_head_C"] in cfg["model"]["record_head"]["C"]  # the C cross-validation chose
     arts = {a.path for a in mlflow.MlflowClient().list_artifacts(run.info.run_id)}
     assert {"test_confusion_matrix.png", "val_confusion_matrix.png", "test_metrics.json"} <= arts
     m = evaluate(compose("evaluate", [f"model={uri}", f"data={tiny}", f"tracking_uri={cfg['tracking_uri']}"]))

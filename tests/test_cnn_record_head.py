@@ -10,7 +10,7 @@ from sklearn.linear_model import LogisticRegression
 from sklearn.preprocessing import StandardScaler
 
 from rubdx.models.cnn_data import Augment
-from rubdx.models.cnn_record_head import augmented_records, folded_linear, stretch_record
+from rubdx.models.cnn_record_head import augmented_records, chosen_c, folded_linear, stretch_record
 
 
 def test_the_folded_layer_gives_the_scaled_regressions_probabilities():
@@ -49,3 +49,19 @@ def test_each_record_gets_one_stretch_its_speed_and_noise_at_its_snr():
         assert abs(ratio_db - snr) < 0.3, (k, ratio_db)
     bare = augmented_records(frame, None, None, torch.Generator().manual_seed(0), rng)
     assert all(np.array_equal(a, b) for a, b in zip(bare["signal"], clean))
+
+
+def test_c_is_chosen_on_folds_that_keep_a_records_copies_together():
+    """Labels that no feature explains, each record copied 5 times: a fold that split the copies
+    would reward memorising them (the weakest regularisation); kept together, the strongest wins.
+    A label the features do explain, with many records: the weakest regularisation wins."""
+    rng = np.random.default_rng(2)
+    Cs = (0.001, 0.1, 10.0)
+    records = rng.normal(size=(300, 20))
+    y = rng.integers(0, 4, 300)
+    E = np.repeat(records, 5, axis=0) + 0.01 * rng.normal(size=(1500, 20))
+    assert chosen_c(E, np.repeat(y, 5), np.repeat(np.arange(300), 5), Cs) == 0.001
+    X = rng.normal(size=(2000, 5))
+    y = np.argmax(X[:, :4] * 3, axis=1)
+    assert chosen_c(X, y, np.arange(2000), Cs) == 10.0
+    assert chosen_c(X, y, np.arange(2000), (0.5,)) == 0.5

@@ -59,7 +59,8 @@ record_head:                # a record read from the mean of its windows' embedd
                             # transfer path, gain and stretch (models/cnn_record_head.py). false: the mean of
                             # the windows' log-probabilities. -5 dB 0.905 -> 0.925, 0.921 -> 0.937 on another
                             # seed (benchmarks/results/cnn_record_head.md)
-  C: 1.0                    # inverse L2 strength (scikit-learn's default; 0.05 measured the same)
+  C: [0.01, 0.03, 0.1, 0.3, 1.0]  # inverse L2 strength: the one of these with the lowest log-loss in 5-fold
+                            # cross-validation that keeps a record's copies in one fold (or one number)
 
 threads: 2                  # torch.set_num_threads (CPU)
 device: auto                # auto: a CUDA GPU when torch sees one, else cpu | cpu | cuda (refused without a GPU)

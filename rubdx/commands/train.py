@@ -162,9 +162,13 @@ def cnn_settings(cfg: dict, base: TrainSettings | None = None):
         raise ConfigError(f"model.record_head: a mapping of enabled and C, got {head!r}")
     if not isinstance(head.get("enabled", False), bool):
         raise ConfigError(f"model.record_head.enabled: true or false, got {head.get('enabled')!r}")
-    record_head_c = _number(cfg, "model.record_head.C") if head.get("enabled") else None
-    if record_head_c is not None and not record_head_c > 0:
-        raise ConfigError(f"model.record_head.C: must be > 0, got {record_head_c}")
+    record_head_cs = None
+    if head.get("enabled"):
+        cs = head.get("C")
+        cs = list(cs) if isinstance(cs, (list, tuple)) else [cs]
+        if not cs or any(isinstance(c, bool) or not isinstance(c, (int, float)) or not c > 0 for c in cs):
+            raise ConfigError(f"model.record_head.C: a number > 0 or a list of them, got {head.get('C')!r}")
+        record_head_cs = tuple(float(c) for c in cs)
     model = {k: v for k, v in m.items() if k not in VOLATILE}
     # the baselines' features and noisy copies (features, augment) are what the severity
     # regressors beside the network are fitted on; the network's own augmentation is model.training.augment
@@ -182,7 +186,7 @@ def cnn_settings(cfg: dict, base: TrainSettings | None = None):
                                 "features": {k: v for k, v in base.features.items() if k not in FEATURE_RUNTIME},
                                 "augment": cfg.get("augment") or {}}),
         params={**flatten(top), **flatten(model, "model.")}, features=base.features,
-        noise_copies=base.noise_copies, noise_snr_db=base.noise_snr_db, record_head_c=record_head_c)
+        noise_copies=base.noise_copies, noise_snr_db=base.noise_snr_db, record_head_cs=record_head_cs)
 
 
 def train(cfg: dict) -> str:
