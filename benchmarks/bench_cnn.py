@@ -4,7 +4,7 @@
         training windows/s end to end (windows read from the dataset's memory maps, augmented as
         conf/model/cnn1d.yaml says (time stretch included),
         forward/backward/AdamW step) and inference windows/s end to end (records read, windowed,
-        forward, aggregated: CNNPredictor.predict_proba), each against a bare forward(/backward)
+        embedded and read by the record head: CNNPredictor.predict_proba), each against a bare forward(/backward)
         of the same network on in-memory tensors in the same process (ratios; wall clock varies
         with the machine's load). Targets: >= 5000 training and >= 25000 inference windows/s.
     python benchmarks/bench_cnn.py noise --model URI [URI ...] --data DIR [--snr 10 0 -5]
@@ -71,7 +71,7 @@ def speed(args) -> None:
     from rubdx.dataset import Dataset
     from rubdx.models.cnn_data import DatasetStore, WindowDataset
     from rubdx.models.cnn_inference import CNNPredictor
-    from rubdx.models.cnn_net import build_network, make_deterministic, n_parameters
+    from rubdx.models.cnn_net import RECORD_HEAD, build_network, make_deterministic, n_parameters
 
     torch.set_num_threads(args.threads)
     make_deterministic(torch.device("cpu"))
@@ -122,6 +122,11 @@ def speed(args) -> None:
             net(xi)
 
     bare_infer = _rate(fwd, 256, args.repeat * 2)
+    if settings.record_head_cs is not None:  # the default: records read by the record head (its weights' values
+        spec = {**spec, "aggregation": RECORD_HEAD}  # do not change the time)
+        with_head = build_network(spec)
+        with_head.load_state_dict({**with_head.state_dict(), **net.state_dict()})
+        net = with_head
     pred = CNNPredictor(net, spec)
     chunk = data.records.iloc[: min(len(data.records), 256)]
     frame = data.frame(chunk)

@@ -2,16 +2,18 @@
 
 A record's prediction aggregates its windows, as the spec's ``aggregation`` says:
 
-- ``record_head`` (models trained since the record head, ``cnn_record_head``): the record head,
-  a linear layer fitted on noisy and augmented training records, on the mean of the windows'
-  embeddings; a window alone is read as a record of one window.
 - ``mean_log_proba`` (the network's own window head): the mean of the windows' log-probabilities,
   renormalised (the normalised geometric mean of their probabilities). Treating the windows as
   independent looks at the same record, their evidence adds in log space; a class that some
   windows find nearly impossible loses more than under an arithmetic mean.
+- ``record_head`` (models trained since the record head, ``cnn_record_head``): the record head,
+  a linear layer refitted on noisy and augmented training records, on the mean of the windows'
+  embeddings; a window alone is read as a record of one window.
 
-Either is a mean over the windows, so the result does not depend on how many windows the record
-has. ``predict_log_proba`` returns it.
+For a linear last layer the two are the same rule (the normalised mean of log-softmaxes is the
+softmax of the mean logits, and the mean logit is the layer applied to the mean embedding): what
+differs is the layer, fitted to single windows or to records. Either is a mean over the windows,
+so the result does not depend on how many windows the record has. ``predict_log_proba`` returns it.
 """
 from __future__ import annotations
 
@@ -64,6 +66,12 @@ class CNNPredictor:
     prep: Preprocessing = field(init=False)
 
     def __post_init__(self):
+        aggregation = self.spec.get("aggregation", MEAN_LOG_PROBA)
+        if aggregation not in AGGREGATIONS:
+            raise ValueError(f"CNN spec: aggregation must be one of {AGGREGATIONS}, got {aggregation!r}")
+        if (getattr(self.net, "record_head", None) is not None) != (aggregation == RECORD_HEAD):
+            raise ValueError(f"CNN spec: aggregation {aggregation!r} does not match the network, which "
+                             f"{'has' if getattr(self.net, 'record_head', None) is not None else 'has no'} record head")
         self.prep = Preprocessing.from_spec(self.spec)
         self.net.eval()
 

@@ -1,15 +1,16 @@
-"""The CNN's record head: a logistic regression on the mean of a record's window embeddings.
+"""The CNN's record head: its last layer refitted to records, on the mean of their window embeddings.
 
 The network is trained on windows (2048 samples, 3.5 revolutions at 35 Hz); a record is 10 of
-them. Pooling the windows' log-probabilities (``aggregation: mean_log_proba``) adds up ten
-decisions of a head fitted to single windows; at -5 dB each decision is a weak one. The record
-head reads the record's mean embedding instead (``WDCNN.embed``: the hidden layer, 100 values)
-and is fitted to records as the protocol's tests see them: the training records clean and in
-noisy copies, each record given one transfer path, gain and time stretch of
-``model.training.augment`` and one SNR. On another seed's 1000 records, with the same two
-networks: -5 dB 0.905 -> 0.925 and 0.921 -> 0.937, clean within +0.004
-(``benchmarks/results/cnn_record_head.md``). Without the per-record transfer path and stretch the
-head lost 0.06 on an unseen casing; with them it does not.
+them. Its last layer was fitted to single windows, clean or noisy at random. The record head is a
+new last layer, fitted to records as the protocol's tests see them: the mean of a record's
+window embeddings (``WDCNN.embed``: the hidden layer, 100 values) for the training records clean
+and in noisy copies, each record given one transfer path, gain and time stretch of
+``model.training.augment`` and one SNR. A linear layer on the mean embedding is the normalised
+mean of its windows' log-probabilities (``cnn_inference``), so the gain is the refit, not the
+pooling: the window head applied to the mean embedding reads as before to the third decimal. On
+another seed's 1000 records, with the same two networks: -5 dB 0.901 -> 0.920 and 0.920 -> 0.933,
+clean within +0.004 (``benchmarks/results/cnn_record_head.md``). Without the per-record transfer
+path and stretch the head lost 0.06 on an unseen casing; with them it does not.
 
 The fit: scikit-learn's ``LogisticRegression`` (multinomial, L2 with ``C``) on the standardised
 embeddings, C chosen from ``model.record_head.C`` by cross-validation whose folds keep each
@@ -50,12 +51,12 @@ def stretch_record(x: np.ndarray, a: float) -> np.ndarray:
 def augmented_records(frame: pd.DataFrame, augment: Augment | None, snr_db: np.ndarray | None,
                       g: torch.Generator, rng: np.random.Generator) -> pd.DataFrame:
     """A copy of the model-input ``frame`` whose records were each given one draw of ``augment``'s
-    transfer path and gain (over the whole record) and its time stretch (the record's speed times
-    the same factor), then white noise at ``snr_db`` (dB re. the record's RMS, one per record;
-    None: none). ``augment`` None: noise only."""
+    transfer path and gain (over the whole record) and its time stretch, then white noise at
+    ``snr_db`` (dB re. the record's RMS, one per record; None: none). ``augment`` None: noise only.
+    The speed column is left as it was: the training windows are stretched after order tracking
+    (when it is on), so a stretched record moves every order, as here."""
     out = frame.copy()
     signals = [np.asarray(s, dtype=np.float32) for s in frame["signal"]]
-    speed = frame["speed_hz"].to_numpy(float).copy()
     if augment is not None:
         shape = dataclasses.replace(augment, noise_prob=0.0)  # the noise is drawn per record below
         fs = frame["fs_hz"].to_numpy(float)
@@ -64,11 +65,9 @@ def augmented_records(frame: pd.DataFrame, augment: Augment | None, snr_db: np.n
         a = augment.stretch_factors(len(signals), g) if augment.stretch_prob > 0 else np.ones(len(signals))
         for k in np.flatnonzero(a != 1.0):
             signals[k] = stretch_record(signals[k], float(a[k]))
-        speed = speed * a
     if snr_db is not None:
         signals = [add_noise_at_snr(x.astype(np.float64)[None], float(s), rng)[0] for x, s in zip(signals, snr_db)]
     out["signal"] = signals
-    out["speed_hz"] = speed
     return out
 
 
@@ -103,11 +102,14 @@ def chosen_c(Z: np.ndarray, y: np.ndarray, groups: np.ndarray, Cs: tuple[float, 
     n_splits = min(CV_FOLDS, int(record_labels.value_counts().min()))
     if n_splits < 2:
         return float(Cs[int(np.argmin(np.abs(np.log(Cs))))])
+    classes = np.unique(y)
     loss = np.zeros(len(Cs))
     for fit, held in StratifiedGroupKFold(n_splits=n_splits).split(Z, y, groups):
         for k, C in enumerate(Cs):
             lr = LogisticRegression(C=C, max_iter=5000).fit(Z[fit], y[fit])
-            loss[k] += log_loss(y[held], lr.predict_proba(Z[held]), labels=lr.classes_) * len(held)
+            proba = np.zeros((len(held), len(classes)))  # a class missing from a fold's fit part: p = 0
+            proba[:, np.searchsorted(classes, lr.classes_)] = lr.predict_proba(Z[held])
+            loss[k] += log_loss(y[held], proba, labels=classes) * len(held)
     return float(Cs[int(np.argmin(loss))])
 
 
@@ -128,11 +130,10 @@ def fit_record_head(predictor: CNNPredictor, data: Dataset, rows: pd.DataFrame, 
     Cs = tuple(float(c) for c in np.atleast_1d(Cs))
     if not Cs or not all(c > 0 for c in Cs):
         raise ValueError(f"record_head.C must be > 0, got {Cs}")
+    if not np.isin(np.arange(len(predictor.spec["classes"])), rows["label_id"].to_numpy()).all():
+        raise ValueError("record head: the training records lack a class")
     E, y, groups = training_embeddings(predictor, data, rows, augment, noise_copies, noise_snr_db, seed)
     scaler = StandardScaler().fit(E)
-    classes = np.arange(len(predictor.spec["classes"]))
-    if not np.isin(classes, y).all():
-        raise ValueError("record head: the training records lack a class")
     Z = scaler.transform(E)
     C = chosen_c(Z, y, groups, Cs)
     w, b = folded_linear(scaler, LogisticRegression(C=C, max_iter=5000).fit(Z, y))

@@ -134,12 +134,12 @@ class CNNTrainSettings:
     features: dict
     noise_copies: int
     noise_snr_db: tuple[float, float]
-    # rubdx adapt: the new machine's healthy recordings (model-input frame) its batch norm is
-    # anchored to (``models.adabn``), what its domain must cover, and what travels with the model
     # the record head (models.cnn_record_head): its C (several: chosen by grouped cross-validation),
     # fitted on the training records with the noisy copies above and the network's augmentation;
     # None: records pool their windows' log-probabilities
     record_head_cs: tuple[float, ...] | None = None
+    # rubdx adapt: the new machine's healthy recordings (model-input frame) its batch norm is
+    # anchored to (``models.adabn``), what its domain must cover, and what travels with the model
     healthy: pd.DataFrame | None = None
     level_log_rms: tuple[float, float] | None = None
     extra_metadata: dict = field(default_factory=dict)

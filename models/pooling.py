@@ -1,6 +1,7 @@
 """How rubdx pools probabilities: the normalised mean of log-probabilities.
 
-One rule for a recording's windows (``cnn_inference``, ``predict``) and for an ensemble's members
+One rule for the records a recording is cut into (``predict``), for the windows of a CNN without a
+record head (``cnn_inference``) and for an ensemble's members
 (``ensemble``): the geometric mean of the distributions, renormalised, i.e. the product of the
 likelihoods of independent looks at the same class (a window that is sure it is not a rub vetoes
 more strongly than an arithmetic mean lets it).

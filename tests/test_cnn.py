@@ -77,7 +77,9 @@ def unbroken(tiny, work):
     ("model.training.augment.eq_band_hz=[9000.0,500.0]", "model.training.augment"),
     ("model.training.augment.eq_bumps=2.5", "model.training.augment.eq_bumps"),
     ("model.training.val_noise_snr_db=loud", "model.training.val_noise_snr_db"),
-    ("model.record_head.C=0", "model.record_head.C"), ("model.record_head.enabled=maybe", "model.record_head.enabled")])
+    ("model.record_head.C=0", "model.record_head.C"), ("model.record_head.enabled=maybe", "model.record_head.enabled"),
+    ("model.record_head.C=inf", "model.record_head.C"), ("model.record_head=null", "model.record_head"),
+    ("~model.record_head.enabled", "model.record_head")])
 def test_settings_refuse_a_bad_key_before_any_work(override, key, tmp_path):
     """The parser names the key; no dataset is opened (``data`` does not exist), no run folder made."""
     cfg = _cfg(tmp_path / "no-such-data", tmp_path, "run", override)
@@ -356,6 +358,11 @@ def test_resume_equals_unbroken(tiny, work, unbroken):
     hist = mlflow.MlflowClient().get_metric_history(run_id, "epoch_val_macro_f1")
     assert sorted(m.step for m in hist) == [1, 2, 3]
     assert _train(cfg) == uri  # a finished run resumed again: nothing to do
+    # the record head, fitted after the last epoch, is the unbroken run's too
+    from rubdx.models.loading import load_model
+
+    heads = [load_model(u, cfg["tracking_uri"]).estimator.predictor.net.record_head for u in (unbroken[1], uri)]
+    assert torch.equal(heads[0].weight, heads[1].weight) and torch.equal(heads[0].bias, heads[1].bias)
 
 
 def test_mlflow_model_loads_and_evaluates(tiny, work, unbroken):
@@ -400,6 +407,8 @@ def test_mlflow_model_loads_and_evaluates(tiny, work, unbroken):
     one = frame.iloc[:1].copy()
     one["signal"] = [win[0]]
     np.testing.assert_allclose(pred.predict_log_proba(one)[0], pred.window_log_proba(win[:1])[0], atol=1e-6)
+    with pytest.raises(ValueError, match="record head"):  # a spec that does not match its network
+        CNNPredictor(build_network(trained), spec)
     # the same network under the older aggregation (a model from before the record head)
     old = build_network(trained)
     old.load_state_dict(ckpt["best"]["state"])

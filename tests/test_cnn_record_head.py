@@ -32,15 +32,16 @@ def test_stretch_moves_every_frequency_by_the_factor():
     assert abs(peak - 1250.0) < 2.0, peak
 
 
-def test_each_record_gets_one_stretch_its_speed_and_noise_at_its_snr():
+def test_each_record_gets_one_stretch_and_noise_at_its_snr():
     fs, n = 20480.0, 8192
     rng = np.random.default_rng(1)
     clean = [np.sin(2 * np.pi * 420 * np.arange(n) / fs).astype(np.float32) * (k + 1) for k in range(3)]
     frame = pd.DataFrame({"signal": clean, "fs_hz": fs, "speed_hz": [35.0, 30.0, 25.0], "n_blades": 12})
     aug = Augment(gain=0.0, noise_prob=1.0, stretch_prob=1.0, stretch=(1.25, 1.25))  # noise_prob: not used
     out = augmented_records(frame, aug, np.array([0.0, 0.0, 10.0]), torch.Generator().manual_seed(0), rng)
-    np.testing.assert_allclose(out["speed_hz"], [43.75, 37.5, 31.25])
-    assert list(frame["speed_hz"]) == [35.0, 30.0, 25.0]  # the input frame is left as it was
+    # the speed as it was (training stretches windows after order tracking: the orders move too)
+    assert list(out["speed_hz"]) == list(frame["speed_hz"]) == [35.0, 30.0, 25.0]
+    assert all(len(x) == n for x in frame["signal"])  # the input frame is left as it was
     for k, (x, snr) in enumerate(zip(out["signal"], [0.0, 0.0, 10.0])):
         ref = stretch_record(clean[k], 1.25)
         assert len(x) == len(ref)

@@ -57,7 +57,7 @@ record_head:                # a record read from the mean of its windows' embedd
   enabled: true             # after the network, on the training records clean and in train.yaml's noisy copies
                             # (augment.noise_copies, noise_snr_db), each given one draw of training.augment's
                             # transfer path, gain and stretch (models/cnn_record_head.py). false: the mean of
-                            # the windows' log-probabilities. -5 dB 0.905 -> 0.925, 0.921 -> 0.937 on another
+                            # the windows' log-probabilities. -5 dB 0.901 -> 0.920, 0.920 -> 0.933 on another
                             # seed (benchmarks/results/cnn_record_head.md)
   C: [0.01, 0.03, 0.1, 0.3, 1.0]  # inverse L2 strength: the one of these with the lowest log-loss in 5-fold
                             # cross-validation that keeps a record's copies in one fold (or one number)

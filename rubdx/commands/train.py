@@ -157,18 +157,15 @@ def cnn_settings(cfg: dict, base: TrainSettings | None = None):
     except ValueError as exc:
         raise ConfigError(f"model.{exc}") from None
     halt = m.get("halt_after_epoch")
-    head = m.get("record_head") or {}
-    if not isinstance(head, dict) or set(head) - {"enabled", "C"}:
+    head = m.get("record_head")
+    if not isinstance(head, dict) or set(head) != {"enabled", "C"}:
         raise ConfigError(f"model.record_head: a mapping of enabled and C, got {head!r}")
-    if not isinstance(head.get("enabled", False), bool):
-        raise ConfigError(f"model.record_head.enabled: true or false, got {head.get('enabled')!r}")
-    record_head_cs = None
-    if head.get("enabled"):
-        cs = head.get("C")
-        cs = list(cs) if isinstance(cs, (list, tuple)) else [cs]
-        if not cs or any(isinstance(c, bool) or not isinstance(c, (int, float)) or not c > 0 for c in cs):
-            raise ConfigError(f"model.record_head.C: a number > 0 or a list of them, got {head.get('C')!r}")
-        record_head_cs = tuple(float(c) for c in cs)
+    if not isinstance(head["enabled"], bool):
+        raise ConfigError(f"model.record_head.enabled: true or false, got {head['enabled']!r}")
+    cs = list(head["C"]) if isinstance(head["C"], (list, tuple)) else [head["C"]]
+    if not cs or any(isinstance(c, bool) or not isinstance(c, (int, float)) or not 0 < c < math.inf for c in cs):
+        raise ConfigError(f"model.record_head.C: a finite number > 0 or a list of them, got {head['C']!r}")
+    record_head_cs = tuple(float(c) for c in cs) if head["enabled"] else None
     model = {k: v for k, v in m.items() if k not in VOLATILE}
     # the baselines' features and noisy copies (features, augment) are what the severity
     # regressors beside the network are fitted on; the network's own augmentation is model.training.augment
