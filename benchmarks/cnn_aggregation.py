@@ -1,16 +1,17 @@
 """The CNN's record head against the mean of its windows' log-probabilities, on one network.
 
     .venv/bin/python benchmarks/cnn_aggregation.py --model URI [--tracking-uri URI] --train DATA \\
-        --noisy DIR [--snr 0,-5] [--clean DIR,DIR,...] [--seed 0] [--out FILE.md]
+        --noisy DIR [--snr 0,-5] [--clean DIR,DIR,...] [--seed 0] [--set KEY=VALUE ...] [--out FILE.md]
 
 Takes a CNN trained by ``rubdx train model=cnn1d`` on DATA and reads its network two ways:
 "pooled", the mean of the windows' log-probabilities (``aggregation: mean_log_proba``), and
 "record head", a head fitted anew by ``models.cnn_record_head.fit_record_head`` on DATA's training
-split (the split, noisy copies, augmentation and C of conf/train.yaml with ``model=cnn1d`` and
-``--seed``: what ``rubdx train`` fits). Both are scored through ``rubdx predict``'s path
-(``models.predict.classify``): ``--noisy`` clean and with white noise at each ``--snr`` (dB re. the
-record's RMS, on the prepared windows, seeded), each ``--clean`` dataset as it is. Prints (and with
-``--out`` writes) one Markdown row per condition: macro-F1 pooled, with the head, and the change.
+split: the split, noisy copies, augmentation and C of conf/train.yaml with ``model=cnn1d``,
+``--seed`` and the ``--set`` overrides (what ``rubdx train`` fits). Both are scored through
+``rubdx predict``'s path (``models.predict.classify``): ``--noisy`` clean and with white noise at
+each ``--snr`` (dB re. the record's RMS, on the prepared windows, seeded), each ``--clean`` dataset
+as it is. Prints (and with ``--out`` writes) one Markdown row per condition: macro-F1 pooled, with
+the head, and the change.
 """
 from __future__ import annotations
 
@@ -62,11 +63,12 @@ def main() -> None:
     ap.add_argument("--snr", default="0,-5")
     ap.add_argument("--clean", default="")
     ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--set", nargs="*", default=[], metavar="KEY=VALUE", help="train overrides for the head's fit")
     ap.add_argument("--out", type=Path, default=None)
     args = ap.parse_args()
 
     model = load_model(args.model, args.tracking_uri)
-    s = cnn_settings(compose("train", [f"data={args.train}", "model=cnn1d", f"seed={args.seed}"]))
+    s = cnn_settings(compose("train", [f"data={args.train}", "model=cnn1d", f"seed={args.seed}", *args.set]))
     data = Dataset(args.train)
     rows = split_records(data.records, s.val_fraction, s.test_fraction, s.seed)["train"]
     base = model.estimator.predictor
