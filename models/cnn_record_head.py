@@ -10,7 +10,7 @@ mean of its windows' log-probabilities (``cnn_inference``), so the gain is the r
 pooling: the window head applied to the mean embedding reads as before to the third decimal. On
 another seed's 1000 records, with the same two networks: -5 dB 0.901 -> 0.920 and 0.920 -> 0.933,
 clean within +0.004 (``benchmarks/results/cnn_record_head.md``). Without the per-record transfer
-path and stretch the head lost 0.06 on an unseen casing; with them it does not.
+path and stretch the head lost 0.06 on an unseen casing; with them it moves -0.010 to +0.030.
 
 The fit: scikit-learn's ``LogisticRegression`` (multinomial, L2 with ``C``) on the standardised
 embeddings, C chosen from ``model.record_head.C`` by cross-validation whose folds keep each
