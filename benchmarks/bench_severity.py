@@ -23,6 +23,19 @@ import pandas as pd
 ROOT = Path(__file__).resolve().parents[1]
 
 
+def noisy_preps(preps: list, snr_db: float, seed: int) -> list:
+    """Copies of prepared recordings (``models.predict.Prepared``) with white noise ``snr_db`` below
+    each window's own RMS (``datagen.sensor.add_noise_at_snr``), seeded by ``seed`` and the SNR."""
+    from rubdx.datagen.sensor import add_noise_at_snr
+
+    rng = np.random.default_rng([seed, int(snr_db * 10) + 1000])
+    noisy = copy.deepcopy(preps)
+    for p in noisy:
+        if p.windows is not None:
+            p.windows = add_noise_at_snr(p.windows, snr_db, rng)
+    return noisy
+
+
 def rows_metrics(table: pd.DataFrame, truth: pd.DataFrame) -> dict:
     from rubdx.models.severity import severity_metrics
 
@@ -37,7 +50,6 @@ def rows_metrics(table: pd.DataFrame, truth: pd.DataFrame) -> dict:
 def main() -> None:
     from rubdx.commands.predict import margins
     from rubdx.commands.cli import compose
-    from rubdx.datagen.sensor import add_noise_at_snr
     from rubdx.models.loading import load_model
     from rubdx.models.predict import classify, prepare_dataset_rows
 
@@ -61,11 +73,7 @@ def main() -> None:
         if k:
             continue
         for snr in a.snr:
-            rng = np.random.default_rng([a.seed, int(snr * 10) + 1000])
-            noisy = copy.deepcopy(preps)
-            for p in noisy:
-                if p.windows is not None:
-                    p.windows = add_noise_at_snr(p.windows, snr, rng)
+            noisy = noisy_preps(preps, snr, a.seed)
             rows.append({"condition": f"{name}, SNR {snr:g} dB",
                          **rows_metrics(classify(model, noisy, limits), truth)})
             print(rows[-1], flush=True)

@@ -16,8 +16,8 @@ the head, and the change.
 from __future__ import annotations
 
 import argparse
-import copy
 import dataclasses
+import sys
 import time
 from pathlib import Path
 
@@ -30,7 +30,6 @@ from rubdx.classes import CLASSES
 from rubdx.commands.cli import compose
 from rubdx.commands.predict import margins
 from rubdx.commands.train import cnn_settings
-from rubdx.datagen.sensor import add_noise_at_snr
 from rubdx.dataset import Dataset
 from rubdx.models.cnn_inference import CNNPredictor
 from rubdx.models.cnn_net import MEAN_LOG_PROBA, build_network
@@ -38,6 +37,9 @@ from rubdx.models.cnn_record_head import fit_record_head
 from rubdx.models.loading import CNNModel, load_model
 from rubdx.models.predict import classify, prepare_dataset_rows
 from rubdx.models.splits import split_records
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from bench_severity import noisy_preps  # noqa: E402  (the noisy copies bench_severity scores)
 
 
 def pooled_predictor(predictor: CNNPredictor) -> CNNPredictor:
@@ -88,11 +90,7 @@ def main() -> None:
         truth = pd.read_parquet(folder / "records.parquet")
         preps = prepared.setdefault(folder, prepare_dataset_rows(folder, model.domain))
         if snr is not None:
-            rng = np.random.default_rng([args.seed, int(round(snr * 10)) + 1000])
-            preps = copy.deepcopy(preps)
-            for p in preps:
-                if p.windows is not None:
-                    p.windows = add_noise_at_snr(p.windows, snr, rng)
+            preps = noisy_preps(preps, snr, args.seed)
         f = {name: macro_f1(m, preps, truth, limits) for name, m in models.items()}
         lines.append(f"| {folder.name} | {len(truth)} | {'clean' if snr is None else f'{snr:g} dB'} | "
                      f"{f['pooled']:.3f} | {f['record head']:.3f} | {f['record head'] - f['pooled']:+.3f} |")
