@@ -47,6 +47,34 @@ def rows_metrics(table: pd.DataFrame, truth: pd.DataFrame) -> dict:
     return {"n_rub": len(rub), **{k: round(v, 3) for k, v in out.items()}}
 
 
+def comparison_conditions(noisy: Path, snr: str, clean: str, domain, seed: int):
+    """(folder, SNR in dB or None, truth records, prepared recordings) per condition of the
+    comparison benchmarks: ``noisy`` clean and at each SNR of the comma list ``snr``
+    (``noisy_preps``), then each folder of the comma list ``clean`` as it is; each DATASET is
+    prepared once for the model's ``domain`` (``models.predict.prepare_dataset_rows``)."""
+    from rubdx.models.predict import prepare_dataset_rows
+
+    conditions = [(noisy, None)] + [(noisy, float(v)) for v in snr.split(",") if v]
+    conditions += [(Path(d), None) for d in clean.split(",") if d]
+    prepared: dict[Path, list] = {}
+    for folder, db in conditions:
+        truth = pd.read_parquet(folder / "records.parquet")
+        preps = prepared.setdefault(folder, prepare_dataset_rows(folder, domain))
+        yield folder, db, truth, (preps if db is None else noisy_preps(preps, db, seed))
+
+
+def table_macro_f1(table: pd.DataFrame, truth: pd.DataFrame) -> float:
+    """Macro-F1 of a predictions table (``models.predict.classify``) against the DATASET's labels;
+    a refused record counts as wrong."""
+    from sklearn.metrics import f1_score
+
+    from rubdx.classes import CLASSES
+
+    t = table.merge(truth[["record_id", "label_id"]], on="record_id")
+    proba = np.nan_to_num(t[[f"p_{c}" for c in CLASSES]].to_numpy(float), nan=0.25)
+    return float(f1_score(t["label_id"], proba.argmax(1), average="macro", labels=np.arange(len(CLASSES))))
+
+
 def main() -> None:
     from rubdx.commands.predict import margins
     from rubdx.commands.cli import compose

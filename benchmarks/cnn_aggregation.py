@@ -21,12 +21,9 @@ import sys
 import time
 from pathlib import Path
 
-import numpy as np
 import pandas as pd
-from sklearn.metrics import f1_score
 
 from rubdx.atomic import save_text_atomic
-from rubdx.classes import CLASSES
 from rubdx.commands.cli import compose
 from rubdx.commands.predict import margins
 from rubdx.commands.train import cnn_settings
@@ -35,11 +32,11 @@ from rubdx.models.cnn_inference import CNNPredictor
 from rubdx.models.cnn_net import MEAN_LOG_PROBA, build_network
 from rubdx.models.cnn_record_head import fit_record_head
 from rubdx.models.loading import CNNModel, load_model
-from rubdx.models.predict import classify, prepare_dataset_rows
+from rubdx.models.predict import classify
 from rubdx.models.splits import split_records
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from bench_severity import noisy_preps  # noqa: E402  (the noisy copies bench_severity scores)
+from bench_severity import table_macro_f1, comparison_conditions  # noqa: E402  (the noisy copies bench_severity scores)
 
 
 def pooled_predictor(predictor: CNNPredictor) -> CNNPredictor:
@@ -51,9 +48,7 @@ def pooled_predictor(predictor: CNNPredictor) -> CNNPredictor:
 
 
 def macro_f1(model, preps, truth: pd.DataFrame, limits) -> float:
-    t = classify(model, preps, limits).merge(truth[["record_id", "label_id"]], on="record_id")
-    proba = np.nan_to_num(t[[f"p_{c}" for c in CLASSES]].to_numpy(float), nan=0.25)  # a refused record is wrong
-    return float(f1_score(t["label_id"], proba.argmax(1), average="macro", labels=np.arange(len(CLASSES))))
+    return table_macro_f1(classify(model, preps, limits), truth)
 
 
 def main() -> None:
@@ -82,15 +77,8 @@ def main() -> None:
     models = {name: dataclasses.replace(model, estimator=CNNModel(p, model.estimator.severity))
               for name, p in (("pooled", pooled_predictor(base)), ("record head", head))}
     limits = margins(compose("predict", ["model=x", "input=x", "out=x.csv"]))
-    conditions = [(args.noisy, None)] + [(args.noisy, float(v)) for v in args.snr.split(",") if v]
-    conditions += [(Path(d), None) for d in args.clean.split(",") if d]
     lines = ["| test set | records | noise | pooled | record head | change |", "|---|---:|---|---:|---:|---:|"]
-    prepared: dict[Path, list] = {}
-    for folder, snr in conditions:
-        truth = pd.read_parquet(folder / "records.parquet")
-        preps = prepared.setdefault(folder, prepare_dataset_rows(folder, model.domain))
-        if snr is not None:
-            preps = noisy_preps(preps, snr, args.seed)
+    for folder, snr, truth, preps in comparison_conditions(args.noisy, args.snr, args.clean, model.domain, args.seed):
         f = {name: macro_f1(m, preps, truth, limits) for name, m in models.items()}
         lines.append(f"| {folder.name} | {len(truth)} | {'clean' if snr is None else f'{snr:g} dB'} | "
                      f"{f['pooled']:.3f} | {f['record head']:.3f} | {f['record head'] - f['pooled']:+.3f} |")

@@ -329,18 +329,20 @@ def train_cnn(s: CNNTrainSettings) -> str:
             domain = domain.widened(s.level_log_rms)
         for name, text in s.artifacts.items():
             mlflow.log_text(text, name)
-        for part in ("val", "test"):
-            rows = splits[part]
-            if len(rows):
-                m = classification_metrics(rows["label_id"].to_numpy(), predict_rows(predictor, data, rows))
-                tracking.log_evaluation(m, f"{part}_", f"{s.name}: {part} split")
-                print(f"{part}: macro-F1 {m['macro_f1']:.4f}  accuracy {m['accuracy']:.4f}  (n={m['n']})")
+        # the splits' metrics describe the network on the simulated data it was trained on (before
+        # adapt's AdaBN anchoring), read as predict reads it: light and severe parted by the
+        # severity regressors' estimated fraction (models.rub_split)
+        net_proba = {part: predict_rows(predictor, data, splits[part]) for part in ("val", "test") if len(splits[part])}
         mlflow.log_text("\n".join(splits["test"]["record_id"]), "test_record_ids.txt")
-        if s.healthy is not None:  # rubdx adapt: AdaBN anchored on the healthy class (after the splits'
-            # metrics, which describe the network on the simulated data it was trained on)
+        if s.healthy is not None:  # rubdx adapt: AdaBN anchored on the healthy class
             moved = anchor_predictor(predictor, data.frame(train_rows[train_rows["label"] == "normal"]), s.healthy)
             mlflow.log_metrics({f"adabn_{k}_{i}": v for i, layer in enumerate(moved) for k, v in layer.items()})
-        severity = severity_pipeline(data, splits, s.features, s.noise_copies, s.noise_snr_db, seed)
+        severity, fractions = severity_pipeline(data, splits, s.features, s.noise_copies, s.noise_snr_db, seed)
+        for part, proba in net_proba.items():
+            proba = severity.steps[-1][1].split_proba(proba, fractions[part])
+            m = classification_metrics(splits[part]["label_id"].to_numpy(), proba)
+            tracking.log_evaluation(m, f"{part}_", f"{s.name}: {part} split")
+            print(f"{part}: macro-F1 {m['macro_f1']:.4f}  accuracy {m['accuracy']:.4f}  (n={m['n']})")
         uri = _log_model(predictor, severity, spec, data, splits["train"], domain, s.name, run.info.run_id,
                          s.extra_metadata)
         info = json.loads(run_file.read_text())

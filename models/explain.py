@@ -1,13 +1,18 @@
 """What weighed most in one reading (issue 15): per-recording attributions behind a label.
 
 All three are occlusions: a part of the input is replaced by a neutral value and the drop in the
-label's log-probability is that part's weight (Zeiler & Fergus, ECCV 2014, for images; for
+label's log-probability (for the features: its log-odds) is that part's weight (Zeiler & Fergus, ECCV 2014, for images; for
 features, the single-feature case of Strumbelj & Kononenko, JMLR 2010). A positive weight pushed
 the reading towards its label, a negative one away from it. Interactions between parts are not
 split out: the weights do not add up to the prediction, they rank what it leaned on.
 
 - ``feature_contributions`` (the baselines): each feature set to its training median
-  (``feature_reference``, logged with the model) in every window, one at a time.
+  (``feature_reference``, logged with the model) in every window, one at a time, read by the
+  classifier. The drop is in the label's log-odds against the other classes: a confident reading
+  (p = 0.995) moves its log-probability by thousandths where its log-odds move by the feature's
+  share, so the ranking is the features', not the rounding's. Where the model parts light from
+  severe by the estimated contact fraction (``models.rub_split``: the severity the report shows),
+  a rub label's features weigh the rub, light plus severe, against normal and unbalance.
 - ``cnn_window_weights`` (the CNN): the label's log-probability in each of the network's windows
   against their mean; the recording's reading is their mean (``models.pooling``).
 - ``revolution_weights`` (any model, drawn for the CNN): each sector of the shaft revolution set
@@ -23,6 +28,7 @@ import pandas as pd
 
 from rubdx.models.loading import CNNModel, LoadedModel, small_batch_threads
 from rubdx.models.pooling import log_proba
+from rubdx.models.severity import RUB_IDS
 
 REVOLUTION_SECTORS = 36  # 10 deg of shaft angle per occluded sector: a third of a 12-blade pitch
 FEATURE_REFERENCE = "feature_reference"  # the model metadata's training medians, per feature name
@@ -47,7 +53,7 @@ def _row_starts(frame: pd.DataFrame) -> np.ndarray:
 @dataclass(frozen=True)
 class FeatureContribution:
     """One feature's part in a reading: its value (median over the windows), the training
-    median it is set to, and the mean drop of the label's log-probability when it is."""
+    median it is set to, and the mean drop of the label's log-odds when it is."""
 
     name: str
     value: float
@@ -78,8 +84,13 @@ def feature_contributions(model: LoadedModel, frame: pd.DataFrame, label_id: int
     occluded = np.repeat(F[:, None, :], f, axis=1)  # (window, occluded feature, feature)
     occluded[:, np.arange(f), np.arange(f)] = ref
     both = np.vstack([F, occluded.reshape(w * f, f)])
+    # light and severe are parted by the estimated fraction (models.rub_split, the report's severity):
+    # for a rub label read so, the features weigh the rub, light plus severe, against the rest
+    split = getattr(classifier, "rub_split", None) is not None and label_id in RUB_IDS
     with small_batch_threads(len(both)):
-        lp = _log_label(classifier.predict_proba(both), label_id)
+        proba = classifier.predict_proba(both)
+    p = proba[:, list(RUB_IDS)].sum(axis=1) if split else proba[:, label_id]
+    lp = log_proba(p) - log_proba(1.0 - p)  # log-odds
     weight = (lp[:w, None] - lp[w:].reshape(w, f)).mean(axis=0)
     value = np.median(F, axis=0)
     out = [FeatureContribution(n, float(v), float(r), float(d)) for n, v, r, d in zip(names, value, ref, weight)]

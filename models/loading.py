@@ -21,9 +21,11 @@ from rubdx.models.severity import SLOTS_RINGING, slots_ringing
 # bump when what predict needs from a model changes (2: the TSA features; 3: one import namespace,
 # rubdx.features / rubdx.models, so a format-2 model's pickled type names no longer resolve;
 # 4: CasingFeatures' level and baseline, the domain's min_samples; 5: severity regressors that read
-# the severity profile, which a format-4 rubdx would feed onsets)
-MODEL_FORMAT = 5
-READABLE_FORMATS = frozenset({4, MODEL_FORMAT})  # a format-4 model's regressors read onsets or features only
+# the severity profile, which a format-4 rubdx would feed onsets; 6: light and severe parted by the
+# estimated contact fraction, models.rub_split, which a format-5 rubdx would leave to the classifier)
+MODEL_FORMAT = 6
+READABLE_FORMATS = frozenset({4, 5, MODEL_FORMAT})  # format 4 and 5: the classifier's own light/severe split;
+#                                                  format 4's regressors read onsets or features only
 DEFAULT_STORE = "mlflow.db"  # SQLite store in the directory rubdx starts in (docs/contract.md)
 # rubdx's own types in a skops pipeline (a baseline's, the CNN's severity); with scikit-learn's classes the only ones trusted
 RUBDX_TYPES = frozenset({"rubdx.features.transformer.CasingFeatures", "rubdx.models.severity.SeverityClassifier",
@@ -45,7 +47,15 @@ class LoadedModel:
         return TrainingDomain.from_dict(self.metadata["domain"])
 
     def predict_proba(self, frame: pd.DataFrame) -> np.ndarray:
-        """(n, 4) probabilities in CLASSES order for a CasingFeatures-style frame."""
+        """(n, 4) probabilities in CLASSES order for a CasingFeatures-style frame: the classifier's
+        (or the CNN's network's), with light and severe parted by the estimated contact fraction in
+        a model whose regressors carry the split (``severity.SeverityRegressors.split_proba``)."""
+        parts = self.severity_steps()
+        if parts is not None and getattr(parts[1], "rub_split", None) is not None:
+            return self._read(frame, parts)[0]
+        return self._classifier_proba(frame)
+
+    def _classifier_proba(self, frame: pd.DataFrame) -> np.ndarray:
         steps = getattr(self.estimator, "steps", None)
         if not steps:
             return np.asarray(self.estimator.predict_proba(frame), dtype=float)
@@ -63,25 +73,31 @@ class LoadedModel:
             return None
         return steps[0][1], steps[-1][1]
 
-    def predict_explained(self, frame: pd.DataFrame) -> tuple[np.ndarray, pd.DataFrame | None, np.ndarray | None]:
-        """(probabilities, the features the model read as a named frame plus the share of blade
-        slots that ring, ``severity.SLOTS_RINGING``, raw severity estimates (n, 2): contact
-        fraction and blades in contact). The CNN reads its features beside its network (its
-        probabilities are the network's). Features and severity are None for a model without
-        them (``severity_steps``)."""
-        parts = self.severity_steps()
-        if parts is None:
-            return self.predict_proba(frame), None, None
+    def _read(self, frame: pd.DataFrame, parts: tuple[object, object]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(probabilities after the light/severe split, features, raw severity (n, 2)) of a model with
+        severity steps ``parts``."""
         features, model = parts
         F = features.transform(frame)
         profiles = model.profiles_of(frame)
-        proba = None if hasattr(model, "predict_proba") else self.predict_proba(frame)  # the CNN's network
+        proba = None if hasattr(model, "predict_proba") else self._classifier_proba(frame)  # the CNN's network
         with small_batch_threads(len(frame)):
             if proba is None:
                 proba = np.asarray(model.predict_proba(F), dtype=float)
             severity = np.column_stack(model.severity(F, frame["n_blades"].to_numpy(float), profiles))
-        named = pd.DataFrame(F, columns=list(features.get_feature_names_out()))
-        named[SLOTS_RINGING] = slots_ringing(frame, tuple(features.envelope_band_hz))
+        return model.split_proba(proba, severity[:, 0]), F, severity
+
+    def predict_explained(self, frame: pd.DataFrame) -> tuple[np.ndarray, pd.DataFrame | None, np.ndarray | None]:
+        """(probabilities, the features the model read as a named frame plus the share of blade
+        slots that ring, ``severity.SLOTS_RINGING``, raw severity estimates (n, 2): contact
+        fraction and blades in contact). The CNN reads its features beside its network (its
+        probabilities are the network's, parted as ``predict_proba`` does). Features and severity
+        are None for a model without them (``severity_steps``)."""
+        parts = self.severity_steps()
+        if parts is None:
+            return self.predict_proba(frame), None, None
+        proba, F, severity = self._read(frame, parts)
+        named = pd.DataFrame(F, columns=list(parts[0].get_feature_names_out()))
+        named[SLOTS_RINGING] = slots_ringing(frame, tuple(parts[0].envelope_band_hz))
         return proba, named, severity
 
 

@@ -33,6 +33,7 @@ from rubdx.classes import CLASS_ID, NORMAL_MAX_GRADE_MM_S
 from rubdx.datagen.reference import REFERENCE_GRADE_MM_S
 from rubdx.features.envelope_slots import ONSET_QUANTILES, PROFILE_SIZE, onset_profile, severity_profile
 from rubdx.features.synchronous import RING_FALSE_ALARM, ringing_share
+from rubdx.models.rub_split import SPLIT_FOLDS, fit_rub_split, out_of_fold, split_rubs
 
 RUB_IDS = (CLASS_ID["light_rub"], CLASS_ID["severe_rub"])
 SYNC_EVIDENCE = 0.1  # the synchronous-share signature is "present" when a tenth of the band repeats every
@@ -84,15 +85,19 @@ class SeverityRegressors(BaseEstimator):
     of the rows' extra inputs (``profiles_of``), read after the features: with ``profile`` by both
     regressors, the ``severity_profiles``; without it (models saved before them) by the blades
     regressor only, the ``onset_profiles``; None, or absent in older models: the features only. The
-    CNN's model carries one beside its network, over the baselines' features (``models.cnn_train``)."""
+    CNN's model carries one beside its network, over the baselines' features (``models.cnn_train``).
+    ``rub_split``: (slope, intercept) of ``models.rub_split``, with which the model parts light from
+    severe by the estimated fraction (``split_proba``); None, or absent in models saved before it:
+    the classifier's own split."""
 
     def __init__(self, fraction_regressor=None, blades_regressor=None, blade_share=True, onset_band_hz=None,
-                 profile=False):
+                 profile=False, rub_split=None):
         self.fraction_regressor = fraction_regressor
         self.blades_regressor = blades_regressor
         self.blade_share = blade_share
         self.onset_band_hz = onset_band_hz
         self.profile = profile
+        self.rub_split = rub_split
 
     def __sklearn_is_fitted__(self) -> bool:
         return self.fraction_regressor is not None and self.blades_regressor is not None
@@ -130,14 +135,20 @@ class SeverityRegressors(BaseEstimator):
         fraction_in = with_profiles if getattr(self, "profile", False) else X
         return np.asarray(self.fraction_regressor.predict(fraction_in), float), blades
 
+    def split_proba(self, proba: np.ndarray, fraction: np.ndarray) -> np.ndarray:
+        """``proba`` with its rub probability parted into light and severe by the raw ``fraction``
+        estimates (``rub_split.split_rubs``); unchanged for a model without ``rub_split``."""
+        split = getattr(self, "rub_split", None)
+        return np.asarray(proba, float) if split is None else split_rubs(proba, fraction, tuple(split))
+
 
 class SeverityClassifier(ClassifierMixin, SeverityRegressors):
     """A fitted classifier plus ``SeverityRegressors`` over the same feature matrix: the last step
     of a baseline's pipeline (its ``predict_proba`` is the model's)."""
 
     def __init__(self, classifier=None, fraction_regressor=None, blades_regressor=None, blade_share=True,
-                 onset_band_hz=None, profile=False):
-        super().__init__(fraction_regressor, blades_regressor, blade_share, onset_band_hz, profile)
+                 onset_band_hz=None, profile=False, rub_split=None):
+        super().__init__(fraction_regressor, blades_regressor, blade_share, onset_band_hz, profile, rub_split)
         self.classifier = classifier
 
     def __sklearn_is_fitted__(self) -> bool:
@@ -148,6 +159,8 @@ class SeverityClassifier(ClassifierMixin, SeverityRegressors):
         return self.classifier.classes_
 
     def predict_proba(self, X) -> np.ndarray:
+        """The classifier's probabilities (the model's reads ``split_proba`` after them, with the
+        rows' profiles: ``models.loading.LoadedModel``)."""
         return self.classifier.predict_proba(X)
 
     def predict(self, X) -> np.ndarray:
@@ -156,10 +169,13 @@ class SeverityClassifier(ClassifierMixin, SeverityRegressors):
 
 def fit_regressors(F: np.ndarray, labels: np.ndarray, fraction: np.ndarray, blades: np.ndarray, seed: int,
                    n_blades: np.ndarray, profiles: np.ndarray | None = None,
-                   band_hz: tuple[float, float] | None = None) -> SeverityRegressors:
+                   band_hz: tuple[float, float] | None = None, groups: np.ndarray | None = None) -> SeverityRegressors:
     """Regressors for contact fraction and for the share of blades in contact (``blades /
     n_blades``), on the rub rows of ``F`` followed, when given, by the rows' ``profiles``
-    (``severity_profiles`` of ``band_hz``)."""
+    (``severity_profiles`` of ``band_hz``). With ``groups`` (the record of each row: a record and
+    its noisy copies share one) and at least ``rub_split.SPLIT_FOLDS`` records of each rub class,
+    also the light/severe split by the estimated fraction, fitted on out-of-fold estimates
+    (``rub_split``)."""
     from sklearn.ensemble import HistGradientBoostingRegressor
 
     if profiles is not None and np.shape(profiles)[1:] != (PROFILE_SIZE,):
@@ -168,21 +184,31 @@ def fit_regressors(F: np.ndarray, labels: np.ndarray, fraction: np.ndarray, blad
     rub = np.isin(labels, RUB_IDS)
     X = (F if profiles is None else np.column_stack([F, profiles]))[rub]
     share = np.asarray(blades, float) / np.asarray(n_blades, float)
-    regs = []
-    for target in (fraction, share):
-        reg = HistGradientBoostingRegressor(max_iter=200, min_samples_leaf=5, random_state=seed)
-        regs.append(reg.fit(X, np.asarray(target, float)[rub]))
+
+    def regressor() -> HistGradientBoostingRegressor:
+        return HistGradientBoostingRegressor(max_iter=200, min_samples_leaf=5, random_state=seed)
+
+    regs = [regressor().fit(X, np.asarray(target, float)[rub]) for target in (fraction, share)]
+    split = None
+    if groups is not None:
+        severe = np.asarray(labels)[rub] == CLASS_ID["severe_rub"]
+        g = np.asarray(groups)[rub]
+        if min(len(np.unique(g[severe])), len(np.unique(g[~severe]))) >= SPLIT_FOLDS:
+            fraction_in = X if profiles is not None else np.asarray(F)[rub]
+            oof = out_of_fold(regressor, fraction_in, np.asarray(fraction, float)[rub], g, severe, seed)
+            split = fit_rub_split(oof, severe)
     band = None if profiles is None else tuple(float(b) for b in band_hz)
-    return SeverityRegressors(regs[0], regs[1], blade_share=True, onset_band_hz=band, profile=profiles is not None)
+    return SeverityRegressors(regs[0], regs[1], blade_share=True, onset_band_hz=band, profile=profiles is not None,
+                              rub_split=split)
 
 
 def fit_severity(classifier, F: np.ndarray, labels: np.ndarray, fraction: np.ndarray, blades: np.ndarray,
                  seed: int, n_blades: np.ndarray, profiles: np.ndarray | None = None,
-                 band_hz: tuple[float, float] | None = None) -> SeverityClassifier:
+                 band_hz: tuple[float, float] | None = None, groups: np.ndarray | None = None) -> SeverityClassifier:
     """The fitted ``classifier`` with ``fit_regressors``' regressors (same arguments) beside it."""
-    r = fit_regressors(F, labels, fraction, blades, seed, n_blades, profiles, band_hz)
+    r = fit_regressors(F, labels, fraction, blades, seed, n_blades, profiles, band_hz, groups)
     return SeverityClassifier(classifier, r.fraction_regressor, r.blades_regressor, r.blade_share, r.onset_band_hz,
-                              r.profile)
+                              r.profile, r.rub_split)
 
 
 def consistent_severity(label_id: int, fraction: float, blades: float, n_blades: int) -> tuple[float, float]:

@@ -87,7 +87,8 @@ def train_baseline(s: TrainSettings) -> str:
         tracking.log_dataset(data, "training")
         for part in ("val", "test"):
             if part in F:
-                m = classification_metrics(y[part], clf.predict_proba(F[part]))
+                proba = model.split_proba(clf.predict_proba(F[part]), raw_fraction(model, tf, splits[part], part))
+                m = classification_metrics(y[part], proba)
                 tracking.log_evaluation(m, f"{part}_", f"{model_cfg['name']}: {part} split")
                 print(f"{part}: macro-F1 {m['macro_f1']:.4f}  accuracy {m['accuracy']:.4f}  (n={m['n']})")
         _log_importances(clf, F.get("val", F["train"]), y["val"] if "val" in F else y["train"], names, s.seed)
@@ -111,7 +112,7 @@ class TrainingFeatures:
     """A dataset's features as the baselines and the severity regressors are fitted on them.
 
     ``F``/``y``: features and class ids per split; ``profiles``: the train and test rows'
-    ``severity.severity_profiles`` in the features' casing band ``band`` (Hz); ``F_fit``/``P_fit``/
+    ``severity.severity_profiles`` in the features' casing band ``band`` (Hz), for every part in ``F``; ``F_fit``/``P_fit``/
     ``y_fit``: the training rows followed by ``copies - 1`` noisy copies of them (``_augmented``)."""
 
     feats: CasingFeatures
@@ -133,6 +134,8 @@ def training_features(data: Dataset, splits: dict[str, pd.DataFrame], feature_se
     """``CasingFeatures(**feature_settings)`` of ``parts`` of ``splits`` (each record's healthy 1X
     beside it for relative levels), the train and test severity profiles, and the training rows with
     ``noise_copies`` noisy copies at an SNR in ``noise_snr_db`` (dB re. the record's RMS)."""
+    if "train" not in parts:
+        raise ValueError("training_features: the parts must include train")
     feats = CasingFeatures(**feature_settings)
     healthy_1x = healthy_reference(data) if feats.level == "relative" else None
     frame = model_frame_reader(data, healthy_1x)
@@ -141,7 +144,7 @@ def training_features(data: Dataset, splits: dict[str, pd.DataFrame], feature_se
     F = {k: feats.transform(frame(splits[k])) for k in parts if len(splits[k])}
     y = {k: rows["label_id"].to_numpy() for k, rows in splits.items()}
     band = tuple(feats.envelope_band_hz)  # the regressors' profiles: the features' casing band
-    profiles = {k: severity_profiles(frame(splits[k]), band) for k in ("train", "test")}
+    profiles = {k: severity_profiles(frame(splits[k]), band) for k in F}
     F_fit, y_fit = _augmented(_WithProfiles(feats, band), frame, splits["train"],
                               np.column_stack([F["train"], profiles["train"]]), y["train"], noise_copies,
                               noise_snr_db, seed)
@@ -150,28 +153,36 @@ def training_features(data: Dataset, splits: dict[str, pd.DataFrame], feature_se
 
 
 def fit_beside(tf: TrainingFeatures, train_rows: pd.DataFrame, seed: int, classifier=None):
-    """Severity regressors on ``tf``'s training rows and their noisy copies
-    (``severity.fit_regressors``), beside the fitted ``classifier`` when given
-    (``severity.fit_severity``: a baseline's last step); the CNN keeps them on their own."""
+    """Severity regressors and the light/severe split on ``tf``'s training rows and their noisy
+    copies, grouped by record (``severity.fit_regressors``), beside the fitted ``classifier`` when
+    given (``severity.fit_severity``: a baseline's last step); the CNN keeps them on their own."""
     def tiled(column: str) -> np.ndarray:
         return np.tile(train_rows[column].to_numpy(), tf.copies)
 
+    groups = np.tile(np.arange(len(train_rows)), tf.copies)  # a record and its noisy copies
     args = (tf.F_fit, tf.y_fit, tiled("contact_fraction"), tiled("blades_in_contact"), seed, tiled("n_blades"),
-            tf.P_fit, tf.band)
+            tf.P_fit, tf.band, groups)
     return fit_regressors(*args) if classifier is None else fit_severity(classifier, *args)
+
+
+def raw_fraction(model: SeverityRegressors, tf: TrainingFeatures, rows: pd.DataFrame, part: str) -> np.ndarray:
+    """The raw contact-fraction estimates of ``model`` for the ``part`` rows of ``tf``."""
+    return model.severity(tf.F[part], rows["n_blades"].to_numpy(), tf.profiles[part])[0]
 
 
 def severity_pipeline(data: Dataset, splits: dict[str, pd.DataFrame], feature_settings: dict, noise_copies: int,
                       noise_snr_db: tuple[float, float], seed: int):
     """The features and ``severity.SeverityRegressors`` a model without features of its own carries
     (the CNN), fitted as a baseline's (``training_features``, ``fit_beside``) and scored on the
-    test split's rub records into the active MLflow run (``log_severity``)."""
-    parts = ("train", "test") if len(splits["test"]) else ("train",)
+    test split's rub records into the active MLflow run (``log_severity``); with the raw fraction
+    estimates of the val and test rows (part -> (rows,)), which part light from severe."""
+    parts = ("train",) + tuple(k for k in ("val", "test") if len(splits[k]))
     tf = training_features(data, splits, feature_settings, noise_copies, noise_snr_db, seed, parts)
     regressors = fit_beside(tf, splits["train"], seed)
     if "test" in tf.F:
         log_severity(regressors, tf.F["test"], splits["test"], tf.profiles["test"])
-    return full_pipeline(tf.feats, regressors)
+    fractions = {k: raw_fraction(regressors, tf, splits[k], k) for k in parts if k != "train"}
+    return full_pipeline(tf.feats, regressors), fractions
 
 
 def require_severity_columns(data: Dataset) -> None:

@@ -461,6 +461,17 @@ def test_cnn_model_carries_the_baselines_severity_and_evidence(tiny, work, unbro
     assert s_cnn.shape == (len(frame), 2) and np.all(np.isfinite(s_cnn))
     np.testing.assert_allclose(s_cnn, s_lr)
     np.testing.assert_allclose(f_cnn.to_numpy(), f_lr.to_numpy())
+    # light and severe parted by the estimated fraction (models.rub_split): 4 training records per rub
+    # class are too few for its 5 folds, so this model has no split; given one, the network's rub
+    # probability is parted by the regressors' raw estimate
+    from rubdx.models.rub_split import split_rubs
+
+    regressors = cnn.severity_steps()[1]
+    assert regressors.rub_split is None
+    regressors.rub_split = (20.0, 0.0)
+    np.testing.assert_allclose(cnn.predict_proba(frame), split_rubs(p_cnn, s_cnn[:, 0], (20.0, 0.0)))
+    np.testing.assert_allclose(cnn.predict_explained(frame)[0], cnn.predict_proba(frame))
+    regressors.rub_split = None
 
     preps = [Prepared(file=r, record_id=r, windows=np.asarray(x, np.float32)[None], fs_hz=data.fs_hz, speed_hz=v,
                       speed_source="given", n_blades=int(n))

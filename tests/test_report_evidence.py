@@ -142,9 +142,11 @@ RUB_SIGNATURE_PREFIXES = ("ceps_", "tsa_", "env_", "sideband", "log_bpf", "log_a
 
 def test_the_baselines_reading_leans_on_the_rub_signatures(three_long_blades, model, tmp_path) -> None:
     """The report's "What weighed most" ranks the features by occlusion to the training median: on
-    three rubbing blades the three heaviest are rub signatures (cepstrum, TSA, envelope, BPF,
-    impulsiveness), not the 1X or the level, and push towards the rub label; a feature whose
-    training median is this recording's own value weighs exactly nothing."""
+    three rubbing blades (a contact fraction of 3/12: a light rub, which the model reads where its
+    classifier alone reads severe, models.rub_split) the features weigh the rub against normal
+    and unbalance; of the eight heaviest at least three are rub signatures (cepstrum, TSA,
+    envelope, BPF, impulsiveness) and every one of them pushes towards the rub label; a feature
+    whose training median is this recording's own value weighs exactly nothing."""
     from dataclasses import replace
 
     from rubdx.classes import CLASSES
@@ -159,12 +161,15 @@ def test_the_baselines_reading_leans_on_the_rub_signatures(three_long_blades, mo
     weights = [abs(float(r[1])) for r in rows]
     assert weights == sorted(weights, reverse=True)
     label = rows[0][3]
-    assert label in ("light_rub", "severe_rub")
-    for name, weight, direction, _ in rows[:3]:
-        assert name.startswith(RUB_SIGNATURE_PREFIXES) and direction == "towards" and float(weight) > 0, rows[:3]
+    assert label == "light_rub"
+    signatures = [r for r in rows if r[0].startswith(RUB_SIGNATURE_PREFIXES)]
+    assert len(signatures) >= 3 and all(d == "towards" and float(w) > 0 for _, w, d, _ in signatures), rows
 
     loaded = load_model(*model)
     frame = window_frame(three_long_blades[None, :], FS, 35.0, N_BLADES)
+    features, last = loaded.severity_steps()
+    assert last.rub_split is not None
+    assert np.argmax(last.predict_proba(features.transform(frame))[0]) == CLASSES.index("severe_rub")
     items = feature_contributions(loaded, frame, CLASSES.index(label))
     top = items[0]
     at_home = replace(loaded, metadata={**loaded.metadata, FEATURE_REFERENCE: {

@@ -276,3 +276,32 @@ def test_registering_a_run_model_is_clean_and_its_version_loads(logreg_uri, stor
     model = load_model(f"models:/rubdx-logreg/{version.version}", store)
     frame = Dataset(train_dataset).frame(Dataset(train_dataset).records.iloc[:2])
     assert np.allclose(model.predict_proba(frame), load_model(logreg_uri, store).predict_proba(frame))
+
+
+def test_light_and_severe_are_parted_by_the_estimated_fraction_and_the_run_logs_that_reading(logreg_uri, store,
+                                                                                              train_dataset) -> None:
+    """models.rub_split: the model keeps its classifier's rub probability and parts it by the
+    regressors' raw contact-fraction estimate; the run's test metrics are of that reading."""
+    from rubdx.models.metrics import classification_metrics
+    from rubdx.models.rub_split import split_rubs
+
+    model = load_model(logreg_uri, store)
+    features, last = model.severity_steps()
+    slope, _ = last.rub_split
+    assert slope > 0  # severe grows with the estimated fraction
+    run_id = logreg_uri.split("/")[1]
+    ids = Path(mlflow.artifacts.download_artifacts(f"runs:/{run_id}/test_record_ids.txt", tracking_uri=store)).read_text()
+    data = Dataset(train_dataset)
+    rows = data.records[data.records["record_id"].isin(ids.split())]
+    frame = data.frame(rows)
+    F = features.transform(frame)
+    raw = last.severity(F, rows["n_blades"].to_numpy(), last.profiles_of(frame))[0]
+    classifier = last.classifier.predict_proba(F)
+    got = model.predict_proba(frame)
+    assert got == pytest.approx(split_rubs(classifier, raw, last.rub_split))
+    assert got[:, :2] == pytest.approx(classifier[:, :2])
+    assert not np.allclose(got, classifier)  # the split moved light and severe
+    logged = MlflowClient(store).get_run(run_id).data.metrics["test_log_loss"]
+    assert logged == pytest.approx(classification_metrics(rows["label_id"].to_numpy(), got)["log_loss"], rel=1e-9)
+    at = np.flatnonzero(data.records["record_id"].isin(ids.split()))
+    assert np.allclose(predict_dataset(model, data)[at], got)

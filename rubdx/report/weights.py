@@ -1,8 +1,8 @@
 """The report's "What weighed most" section (issue 15): the attributions of ``rubdx.models.explain``
 for the model's reading of this recording.
 
-A baseline: a table of the features that moved the label's log-probability most when set to their
-training median. The CNN: ``weights.png``, the label's log-probability per network window against
+A baseline: a table of the features that moved the label's log-odds most when set to their
+training median (for a rub label parted by the estimated fraction: the rub's, light plus severe). The CNN: ``weights.png``, the label's log-probability per network window against
 time and the drop when each 10-degree sector of the shaft revolution is silenced, the ringing
 blade slots marked on it, with the heaviest window and sector named in the text.
 """
@@ -30,9 +30,10 @@ def features_html(items: list[FeatureContribution], label: str, top: int = TOP_F
         f"<tr><th>{html.escape(c.name)}</th><td>{c.value:.4g}</td><td>{c.reference:.4g}</td><td>{c.weight:+.3f}</td>"
         f"<td>{'towards' if c.weight > 0 else 'away from'} {html.escape(label)}</td></tr>" for c in items[:top])
     head = ("<tr><th>feature</th><th>this recording</th><th>training median</th>"
-            "<th>weight (log-probability)</th><th>pushed the reading</th></tr>")
+            "<th>weight (log-odds)</th><th>pushed the reading</th></tr>")
     return (f"<p>Each feature set to its training median in every window, one at a time: the drop in the "
-            f"log-probability of {html.escape(label)} is its weight (occlusion; interactions are not split "
+            f"log-odds of {html.escape(label)} (of a rub, light plus severe, where the estimated contact "
+            f"fraction parts them) is its weight (occlusion; interactions are not split "
             f"out, so the weights rank what the reading leaned on rather than add up to it).</p>"
             f'<table class="weights">\n{head}\n{rows}\n</table>')
 
