@@ -36,7 +36,7 @@ from rubdx.models.predict import classify
 from rubdx.models.splits import split_records
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from bench_severity import table_macro_f1, comparison_conditions  # noqa: E402  (the noisy copies bench_severity scores)
+from bench_severity import comparison_conditions, table_macro_f1  # noqa: E402  (the conditions and score rub_split.py uses)
 
 
 def pooled_predictor(predictor: CNNPredictor) -> CNNPredictor:

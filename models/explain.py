@@ -1,10 +1,11 @@
 """What weighed most in one reading (issue 15): per-recording attributions behind a label.
 
 All three are occlusions: a part of the input is replaced by a neutral value and the drop in the
-label's log-probability (for the features: its log-odds) is that part's weight (Zeiler & Fergus, ECCV 2014, for images; for
-features, the single-feature case of Strumbelj & Kononenko, JMLR 2010). A positive weight pushed
-the reading towards its label, a negative one away from it. Interactions between parts are not
-split out: the weights do not add up to the prediction, they rank what it leaned on.
+label's log-probability (for the features: its log-odds) is that part's weight (Zeiler & Fergus,
+ECCV 2014, for images; for features, the single-feature case of Strumbelj & Kononenko, JMLR 2010).
+A positive weight pushed the reading towards its label, a negative one away from it. Interactions
+between parts are not split out: the weights do not add up to the prediction, they rank what it
+leaned on.
 
 - ``feature_contributions`` (the baselines): each feature set to its training median
   (``feature_reference``, logged with the model) in every window, one at a time, read by the

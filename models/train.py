@@ -111,8 +111,8 @@ def train_baseline(s: TrainSettings) -> str:
 class TrainingFeatures:
     """A dataset's features as the baselines and the severity regressors are fitted on them.
 
-    ``F``/``y``: features and class ids per split; ``profiles``: the train and test rows'
-    ``severity.severity_profiles`` in the features' casing band ``band`` (Hz), for every part in ``F``; ``F_fit``/``P_fit``/
+    ``F``/``y``: features and class ids per split; ``profiles``: the rows' ``severity.severity_profiles``
+    in the features' casing band ``band`` (Hz), for every part in ``F``; ``F_fit``/``P_fit``/
     ``y_fit``: the training rows followed by ``copies - 1`` noisy copies of them (``_augmented``)."""
 
     feats: CasingFeatures
@@ -132,10 +132,8 @@ def training_features(data: Dataset, splits: dict[str, pd.DataFrame], feature_se
                       noise_snr_db: tuple[float, float], seed: int,
                       parts: tuple[str, ...] = ("train", "val", "test")) -> TrainingFeatures:
     """``CasingFeatures(**feature_settings)`` of ``parts`` of ``splits`` (each record's healthy 1X
-    beside it for relative levels), the train and test severity profiles, and the training rows with
+    beside it for relative levels), their severity profiles, and the training rows with
     ``noise_copies`` noisy copies at an SNR in ``noise_snr_db`` (dB re. the record's RMS)."""
-    if "train" not in parts:
-        raise ValueError("training_features: the parts must include train")
     feats = CasingFeatures(**feature_settings)
     healthy_1x = healthy_reference(data) if feats.level == "relative" else None
     frame = model_frame_reader(data, healthy_1x)
