@@ -1,7 +1,7 @@
 """The evaluation protocol: how far the models can be trusted off their training distribution.
 
     .venv/bin/python benchmarks/evaluation_protocol.py --work /tmp/protocol [--n-train 200] [--n-test 50]
-        [--models logreg,svm,rf,hgb[,cnn1d,hgb+cnn1d]] [--out benchmarks/results/evaluation_current.md]
+        [--n-test-in-distribution 250] [--models logreg,svm,rf,hgb[,cnn1d,hgb+cnn1d]] [--out benchmarks/results/evaluation_current.md]
         [--readme README.md]
 
 A model name ``A+B`` is the ensemble of models A and B trained in the same run (``rubdx predict
@@ -12,8 +12,11 @@ Generates (or reuses, resumably) the datasets below with `rubdx generate`, train
 (experiment ``rubdx-evaluation``, one run per model) and the table is written as Markdown (and,
 with ``--readme``, into the README between its evaluation markers).
 
-Conditions (test sets always drawn with seeds the training never used):
-- in distribution: the training config, another seed; macro-F1, per-class F1, the reliability
+Conditions (test sets always drawn with seeds the training never used; every macro-F1 with its 95 %
+interval from the test set's size, ``rubdx.models.metrics.macro_f1_interval``):
+- in distribution: the training config, another seed, ``--n-test-in-distribution`` records per
+  class (250: this set also carries the noise conditions and the estimated speed, and at 50 per class
+  a macro-F1 near 0.95 is known to +-0.03 only); macro-F1, per-class F1, the reliability
   table and expected calibration error (10 bins of the top probability) and the share `predict`
   flags out of domain;
 - noise: white noise added at SNR 20, 10, 0, -5 dB relative to each record's RMS;
@@ -41,7 +44,7 @@ from rubdx.commands.generate import generate
 from rubdx.datagen.sensor import add_noise_at_snr
 from rubdx.models.ensemble import EnsembleModel
 from rubdx.models.loading import load_model
-from rubdx.models.metrics import classification_metrics
+from rubdx.models.metrics import classification_metrics, macro_f1_interval
 from rubdx.models.predict import classify, prepare_dataset_rows
 from rubdx.commands.predict import margins
 from rubdx.commands.train import train
@@ -102,9 +105,16 @@ def _score(model, data: Dataset, signals: np.ndarray | None = None) -> dict:
         frame["signal"] = list(signals)
         proba = np.vstack([model.predict_proba(frame.iloc[i: i + 256]) for i in range(0, len(frame), 256)])
     y = data.records["label_id"].to_numpy()
-    m = classification_metrics(y, proba)
-    m["ece"] = expected_calibration_error(y, proba)
+    m = _metrics(y, proba)
     m["reliability"] = reliability_table(y, proba)
+    return m
+
+
+def _metrics(y: np.ndarray, proba: np.ndarray) -> dict:
+    """``classification_metrics`` with the macro-F1's 95 % interval and the ECE."""
+    m = classification_metrics(y, proba)
+    m["macro_f1_low"], m["macro_f1_high"] = macro_f1_interval(y, proba.argmax(axis=1))
+    m["ece"] = expected_calibration_error(y, proba)
     return m
 
 
@@ -119,8 +129,7 @@ def _predict_score(model, data_dir: Path, speed: str = "given") -> tuple[dict, f
     table = _predict_table(model, data_dir, speed)
     y = Dataset(data_dir).records["label_id"].to_numpy()
     proba = np.nan_to_num(table[[f"p_{c}" for c in CLASSES]].to_numpy(), nan=0.25)  # error rows: uniform
-    m = classification_metrics(y, proba)
-    m["ece"] = expected_calibration_error(y, proba)
+    m = _metrics(y, proba)
     flagged = float(table["out_of_domain"].astype(bool).mean())
     return m, flagged
 
@@ -138,12 +147,31 @@ README_BEGIN = "<!-- evaluation-protocol:begin -->"
 README_END = "<!-- evaluation-protocol:end -->"
 
 
-def readme_table(wide: pd.DataFrame, command: str) -> str:
-    """The macro-F1 table for the README: conditions x models, and each model's worst case."""
+def _interval_text(low: float, high: float) -> str:
+    return f"{low:.3f}-{high:.3f}"
+
+
+def macro_f1_frame(wide: pd.DataFrame, intervals: pd.DataFrame | None = None,
+                   sizes: pd.Series | None = None) -> pd.DataFrame:
+    """Conditions x models as text, and each model's worst case; with ``intervals`` (the same shape,
+    ``_interval_text`` cells) each value followed by its 95 % interval, with ``sizes`` (records per
+    condition) an ``n`` column first."""
+    def cell(cond: str, model: str) -> str:
+        return f"{wide.at[cond, model]:.3f}" + (f" ({intervals.at[cond, model]})" if intervals is not None else "")
+
+    frame = pd.DataFrame({m: [cell(c, m) for c in wide.index] for m in wide.columns}, index=wide.index)
+    if sizes is not None:
+        frame.insert(0, "n", [str(int(sizes[c])) for c in wide.index])
     worst = {m: f"**{wide[m].min():.3f}** ({wide[m].idxmin()})" for m in wide.columns}
-    frame = pd.concat([wide.map(lambda v: f"{v:.3f}"), pd.DataFrame([worst], index=["**worst case**"])])
+    frame = pd.concat([frame, pd.DataFrame([worst], index=["**worst case**"])]).fillna("")
     frame.index.name = "condition"
-    return "\n".join([f"`{command}`:", "", markdown_table(frame)])
+    return frame
+
+
+def readme_table(wide: pd.DataFrame, command: str, intervals: pd.DataFrame | None = None,
+                 sizes: pd.Series | None = None) -> str:
+    """The macro-F1 table for the README (``macro_f1_frame``) under the command that measured it."""
+    return "\n".join([f"`{command}`:", "", markdown_table(macro_f1_frame(wide, intervals, sizes))])
 
 
 def write_readme_block(path: Path, text: str) -> None:
@@ -176,6 +204,8 @@ def main() -> None:
     ap.add_argument("--work", type=Path, required=True)
     ap.add_argument("--n-train", type=int, default=200)
     ap.add_argument("--n-test", type=int, default=50)
+    ap.add_argument("--n-test-in-distribution", type=int, default=250, help="records per class of the "
+                    "in-distribution set, which the noise conditions and the estimated speed reuse")
     ap.add_argument("--models", default="logreg,svm,rf,hgb")
     ap.add_argument("--out", type=Path, default=Path("benchmarks/results/evaluation_current.md"))
     ap.add_argument("--train-override", nargs="*", default=[], help="extra `rubdx train` overrides, e.g. "
@@ -190,7 +220,7 @@ def main() -> None:
     train_dir = _dataset(work, "train", args.n_train, 0)
     narrow_dir = _dataset(work, "train_narrow_speed", args.n_train, 10, NARROW_SPEED)
     tests = {
-        "in distribution": _dataset(work, "test", args.n_test, 1),
+        "in distribution": _dataset(work, "test", args.n_test_in_distribution, 1),
         "speed 20-26 Hz (trained 28-42)": _dataset(work, "test_slow", args.n_test, 2, "speed_hz=[20.0,26.0]"),
         "speed 44-50 Hz (trained 28-42)": _dataset(work, "test_fast", args.n_test, 3, "speed_hz=[44.0,50.0]"),
         "9 blades": _dataset(work, "test_9_blades", args.n_test, 4, "n_blades=9"),
@@ -249,28 +279,36 @@ def main() -> None:
         with mlflow.start_run(run_name=f"protocol {name}"):
             mlflow.log_params({"model": name, "model_uri": uri, "train_overrides": " ".join(args.train_override), "narrow_speed_model_uri": narrow_uri,
                                "train": str(train_dir), "n_train_per_class": args.n_train,
-                               "n_test_per_class": args.n_test})
+                               "n_test_per_class": args.n_test,
+                               "n_test_in_distribution_per_class": args.n_test_in_distribution})
             reliability[name] = results["in distribution"]["reliability"]
             mlflow.log_table(reliability[name], artifact_file="reliability_in_distribution.json")
             for cond, m in results.items():
                 key = "".join(ch if ch.isalnum() else "_" for ch in cond).strip("_")
-                mlflow.log_metrics({f"{key}.macro_f1": m["macro_f1"], **{f"{key}.f1_{c}": m[f"f1_{c}"] for c in CLASSES},
+                mlflow.log_metrics({f"{key}.macro_f1": m["macro_f1"], f"{key}.macro_f1_low": m["macro_f1_low"],
+                                    f"{key}.macro_f1_high": m["macro_f1_high"],
+                                    **{f"{key}.f1_{c}": m[f"f1_{c}"] for c in CLASSES},
                                     **({f"{key}.ece": m["ece"]} if "ece" in m else {}),
                                     **({f"{key}.ood_flagged": m["ood_flagged"]} if "ood_flagged" in m else {})})
         for cond, m in results.items():
-            rows.append({"model": name, "condition": cond, "macro_f1": m["macro_f1"],
+            rows.append({"model": name, "condition": cond, "n": m["n"], "macro_f1": m["macro_f1"],
+                         "interval_95": _interval_text(m["macro_f1_low"], m["macro_f1_high"]),
                          **{f"f1_{c}": m[f"f1_{c}"] for c in CLASSES}, "ece": m.get("ece", np.nan),
                          "ood_flagged": m.get("ood_flagged", np.nan)})
         print(pd.DataFrame(rows).tail(len(results)).to_string(index=False))
     table = pd.DataFrame(rows)
     wide = table.pivot(index="condition", columns="model", values="macro_f1").reindex(list(results))
     wide = wide[args.models.split(",")]
+    intervals = table.pivot(index="condition", columns="model", values="interval_95").reindex(list(results))
+    sizes = table.drop_duplicates("condition").set_index("condition")["n"].reindex(list(results))
     args.out.parent.mkdir(parents=True, exist_ok=True)
     command = (f".venv/bin/python benchmarks/evaluation_protocol.py --work {work} --n-train {args.n_train} "
-               f"--n-test {args.n_test} --models {args.models}"
+               f"--n-test {args.n_test} --n-test-in-distribution {args.n_test_in_distribution} --models {args.models}"
                + (f" --train-override {' '.join(args.train_override)}" if args.train_override else ""))
     lines = ["# Evaluation protocol", "", f"`{command}` ({time.perf_counter() - t0:.0f} s).", "",
-             "Macro-F1 per condition (rows) and model (columns):", "", markdown_table(wide), "",
+             "Macro-F1 per condition (rows) and model (columns), each with its 95 % interval from the test "
+             "set's size (stratified bootstrap) and the records it was scored on:", "",
+             markdown_table(macro_f1_frame(wide, intervals, sizes)), "",
              "Every number, with per-class F1, calibration (ECE, in distribution) and the share of records "
              "`predict` flags out of the training domain:", "", markdown_table(table, index=False), "",
              "Reliability in distribution: per bin of the top probability, accuracy / mean confidence "
@@ -279,7 +317,7 @@ def main() -> None:
     args.out.write_text("\n".join(lines))
     print(f"wrote {args.out}")
     if args.readme:
-        write_readme_block(args.readme, readme_table(wide, command))
+        write_readme_block(args.readme, readme_table(wide, command, intervals, sizes))
         print(f"wrote the table into {args.readme}")
 
 

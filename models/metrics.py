@@ -1,4 +1,5 @@
-"""Classification metrics in the class order of docs/contract.md, and the confusion-matrix figure."""
+"""Classification metrics in the class order of docs/contract.md, their sampling intervals, and the
+confusion-matrix figure."""
 from __future__ import annotations
 
 import numpy as np
@@ -29,6 +30,37 @@ def classification_metrics(y_true: np.ndarray, proba: np.ndarray) -> dict:
         out[f"support_{name}"] = int(support[i])
     out["confusion_matrix"] = confusion_matrix(y_true, y_pred, labels=labels).tolist()
     return out
+
+
+def macro_f1_interval(y_true: np.ndarray, y_pred: np.ndarray, level: float = 0.95, n_boot: int = 2000,
+                      seed: int = 0) -> tuple[float, float]:
+    """(low, high): the percentile interval of macro-F1 over CLASSES (F1 0 for a class neither true nor
+    predicted, as ``classification_metrics``) by the bootstrap stratified by true class (Efron &
+    Tibshirani, An Introduction to the Bootstrap, 1993, Ch. 13): each class's records are redrawn
+    with replacement to their own count, so every replicate keeps the test set's class balance, as
+    the datasets' ``n_per_class`` does. What the test set's size alone leaves uncertain: on 200
+    records at 0.93 it is about +-0.035, on 1000 about +-0.015.
+
+    y_true, y_pred: class ids (0..3); ``n_boot`` replicates, seeded."""
+    y_true = np.asarray(y_true, dtype=int)
+    y_pred = np.asarray(y_pred, dtype=int)
+    if y_true.shape != y_pred.shape or y_true.ndim != 1 or y_true.size == 0:
+        raise ValueError(f"y_true and y_pred must be equal non-empty 1-D arrays, got {y_true.shape} and {y_pred.shape}")
+    if not 0.0 < level < 1.0:
+        raise ValueError(f"level must lie in (0, 1), got {level}")
+    k = len(CLASSES)
+    rng = np.random.default_rng(seed)
+    conf = np.zeros((n_boot, k, k), dtype=np.int64)  # replicate, true, predicted
+    rows = np.arange(n_boot)[:, None]
+    for c in np.unique(y_true):
+        pred_c = y_pred[y_true == c]
+        drawn = pred_c[rng.integers(0, pred_c.size, (n_boot, pred_c.size))]
+        conf[:, c, :] = np.bincount((rows * k + drawn).ravel(), minlength=n_boot * k).reshape(n_boot, k)
+    tp = np.diagonal(conf, axis1=1, axis2=2)
+    denominator = conf.sum(axis=1) + conf.sum(axis=2)  # 2 tp + fp + fn
+    f1 = np.divide(2.0 * tp, denominator, out=np.zeros(tp.shape), where=denominator > 0)
+    low, high = np.quantile(f1.mean(axis=1), [(1.0 - level) / 2.0, (1.0 + level) / 2.0])
+    return float(low), float(high)
 
 
 def scalar_metrics(metrics: dict, prefix: str) -> dict[str, float]:

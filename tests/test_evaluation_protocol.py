@@ -56,7 +56,61 @@ def test_readme_table_goes_between_the_markers_and_nowhere_else(tmp_path) -> Non
     doc = readme.read_text()
     assert doc.startswith("# top\n") and doc.endswith("## after\n") and "old table" not in doc
     assert doc.count(protocol.README_BEGIN) == 1 and "| noise SNR -5 dB | 0.930 | 0.970 |" in doc
+    intervals = pd.DataFrame({"hgb": ["0.940-0.975", "0.900-0.955"], "logreg": ["0.930-0.968", "0.950-0.985"]},
+                             index=wide.index)
+    sizes = pd.Series([1000, 200], index=wide.index)
+    text = protocol.readme_table(wide, "cmd", intervals, sizes)
+    assert "| in distribution | 1000 | 0.960 (0.940-0.975) | 0.950 (0.930-0.968) |" in text
+    assert "| **worst case** |  | **0.930** (noise SNR -5 dB) | **0.950** (in distribution) |" in text
     readme.write_text("no markers")
     with pytest.raises(SystemExit, match="needs one"):
         protocol.write_readme_block(readme, text)
     assert readme.read_text() == "no markers"  # refused, file untouched
+
+
+def _population_draw(rng: np.random.Generator, n_per_class: int, confusion: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """A balanced test set read by a model whose row-stochastic ``confusion`` gives P(pred | true)."""
+    y = np.repeat(np.arange(4), n_per_class)
+    u = rng.uniform(size=y.size)[:, None]
+    pred = (u > np.cumsum(confusion[y], axis=1)).sum(axis=1)
+    return y, pred
+
+
+# normal and unbalance swapped 6 % of the time, a light rub read severe 4 %: macro-F1 near 0.95
+_CONFUSION = np.array([[0.94, 0.06, 0.0, 0.0], [0.06, 0.94, 0.0, 0.0], [0.0, 0.0, 0.96, 0.04], [0.0, 0.0, 0.0, 1.0]])
+
+
+def test_macro_f1_interval_covers_the_models_population_value_as_often_as_it_says() -> None:
+    """Of 300 test sets of 200 records, the 95 % interval holds the macro-F1 the same model reaches on
+    400 000 records in 88-99 % of them (the percentile bootstrap runs a little
+    narrow on few errors: 93 % measured over 600 sets); a perfect reading's interval is the point."""
+    from sklearn.metrics import f1_score
+
+    from rubdx.models.metrics import macro_f1_interval
+
+    rng = np.random.default_rng(5)
+    y, pred = _population_draw(rng, 100_000, _CONFUSION)
+    truth = f1_score(y, pred, average="macro")
+    hits = 0
+    for i in range(300):
+        y, pred = _population_draw(rng, 50, _CONFUSION)
+        low, high = macro_f1_interval(y, pred, n_boot=500, seed=i)
+        assert low <= f1_score(y, pred, average="macro") <= high
+        hits += low <= truth <= high
+    assert 0.88 <= hits / 300 <= 0.99
+    assert macro_f1_interval(y, y) == (1.0, 1.0)
+
+
+def test_macro_f1_interval_narrows_as_the_square_root_of_the_records() -> None:
+    """Five times the records: the interval sqrt(5) = 2.24 times narrower (within 20 %)."""
+    from rubdx.models.metrics import macro_f1_interval
+
+    rng = np.random.default_rng(6)
+    widths = {}
+    for n in (50, 250):
+        spans = [np.subtract(*macro_f1_interval(*_population_draw(rng, n, _CONFUSION), seed=k)[::-1])
+                 for k in range(20)]
+        widths[n] = float(np.mean(spans))
+    assert widths[50] / widths[250] == pytest.approx(np.sqrt(5.0), rel=0.2)
+    with pytest.raises(ValueError, match="equal non-empty"):
+        macro_f1_interval(np.zeros(3), np.zeros(4))
