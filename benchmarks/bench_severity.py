@@ -42,9 +42,27 @@ def rows_metrics(table: pd.DataFrame, truth: pd.DataFrame) -> dict:
     m = table.merge(truth[["record_id", "label", "contact_fraction", "blades_in_contact"]], on="record_id",
                     suffixes=("", "_true"))
     rub = m[m["label_true"].isin(["light_rub", "severe_rub"]) & (m["status"] == "ok")]
-    out = severity_metrics(rub["contact_fraction"].to_numpy(float), rub["est_contact_fraction"].to_numpy(float),
-                           rub["blades_in_contact"].to_numpy(float), rub["est_blades_in_contact"].to_numpy(float))
-    return {"n_rub": len(rub), **{k: round(v, 3) for k, v in out.items()}}
+    truth_f, est_f = rub["contact_fraction"].to_numpy(float), rub["est_contact_fraction"].to_numpy(float)
+    truth_b, est_b = rub["blades_in_contact"].to_numpy(float), rub["est_blades_in_contact"].to_numpy(float)
+    out = {k: round(v, 3) for k, v in severity_metrics(truth_f, est_f, truth_b, est_b).items()}
+    return {"n_rub": len(rub), **out, **severity_intervals(truth_f, est_f, truth_b, est_b)}
+
+
+def severity_intervals(fraction_true: np.ndarray, fraction_est: np.ndarray, blades_true: np.ndarray,
+                       blades_est: np.ndarray) -> dict[str, str]:
+    """95 % intervals from the number of rub records: the fraction's MAE (a mean of independent
+    absolute errors: +- 1.96 sd / sqrt(n)) and the share of counts within one (Wilson,
+    ``models.metrics.proportion_interval``)."""
+    from rubdx.models.metrics import proportion_interval
+
+    n = len(fraction_true)
+    if n < 2:
+        return {"fraction_mae_95": "", "blades_within_one_95": ""}
+    err = np.abs(fraction_true - fraction_est)
+    half = 1.96 * err.std(ddof=1) / np.sqrt(n)
+    low, high = proportion_interval(int(np.sum(np.abs(np.rint(blades_est) - blades_true) <= 1)), n)
+    return {"fraction_mae_95": f"{err.mean() - half:.3f}-{err.mean() + half:.3f}",
+            "blades_within_one_95": f"{low:.3f}-{high:.3f}"}
 
 
 def comparison_conditions(noisy: Path, snr: str, clean: str, domain, seed: int):

@@ -74,13 +74,14 @@ class EnsembleModel:
 
     def predict_members(self, frame: pd.DataFrame) -> tuple[list[np.ndarray], pd.DataFrame | None, np.ndarray | None]:
         """(each member's (n, 4) probabilities, the first features and severity any member gives;
-        the members after it are only asked for probabilities)."""
-        probas, features, severity = [], None, None
+        the members after it are only asked for probabilities). Members with the same feature step
+        or severity profiles compute them once (``models.loading``'s ``shared`` inputs)."""
+        probas, features, severity, shared = [], None, None, {}
         for m in self.members:
             if features is not None:
-                probas.append(m.predict_proba(frame))
+                probas.append(m.predict_proba(frame, shared))
                 continue
-            p, features, severity = m.predict_explained(frame)
+            p, features, severity = m.predict_explained(frame, shared)
             probas.append(p)
         return probas, features, severity
 
@@ -89,4 +90,5 @@ class EnsembleModel:
         return combine(probas), features, severity
 
     def predict_proba(self, frame: pd.DataFrame) -> np.ndarray:
-        return combine([m.predict_proba(frame) for m in self.members])
+        shared: dict = {}
+        return combine([m.predict_proba(frame, shared) for m in self.members])

@@ -46,13 +46,14 @@ class LoadedModel:
         """What the model was trained on (its metadata's ``domain``)."""
         return TrainingDomain.from_dict(self.metadata["domain"])
 
-    def predict_proba(self, frame: pd.DataFrame) -> np.ndarray:
+    def predict_proba(self, frame: pd.DataFrame, shared: dict | None = None) -> np.ndarray:
         """(n, 4) probabilities in CLASSES order for a CasingFeatures-style frame: the classifier's
         (or the CNN's network's), with light and severe parted by the estimated contact fraction in
-        a model whose regressors carry the split (``severity.SeverityRegressors.split_proba``)."""
+        a model whose regressors carry the split (``severity.SeverityRegressors.split_proba``).
+        ``shared``: the inputs computed for this ``frame`` by other models (``_inputs``)."""
         parts = self.severity_steps()
         if parts is not None and getattr(parts[1], "rub_split", None) is not None:
-            return self._read(frame, parts)[0]
+            return self._read(frame, parts, shared)[0]
         return self._classifier_proba(frame)
 
     def _classifier_proba(self, frame: pd.DataFrame) -> np.ndarray:
@@ -73,12 +74,12 @@ class LoadedModel:
             return None
         return steps[0][1], steps[-1][1]
 
-    def _read(self, frame: pd.DataFrame, parts: tuple[object, object]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    def _read(self, frame: pd.DataFrame, parts: tuple[object, object],
+              shared: dict | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(probabilities after the light/severe split, features, raw severity (n, 2)) of a model with
         severity steps ``parts``."""
         features, model = parts
-        F = features.transform(frame)
-        profiles = model.profiles_of(frame)
+        F, profiles = _inputs(frame, features, model, {} if shared is None else shared)
         proba = None if hasattr(model, "predict_proba") else self._classifier_proba(frame)  # the CNN's network
         with small_batch_threads(len(frame)):
             if proba is None:
@@ -86,16 +87,17 @@ class LoadedModel:
             severity = np.column_stack(model.severity(F, frame["n_blades"].to_numpy(float), profiles))
         return model.split_proba(proba, severity[:, 0]), F, severity
 
-    def predict_explained(self, frame: pd.DataFrame) -> tuple[np.ndarray, pd.DataFrame | None, np.ndarray | None]:
+    def predict_explained(self, frame: pd.DataFrame, shared: dict | None = None,
+                          ) -> tuple[np.ndarray, pd.DataFrame | None, np.ndarray | None]:
         """(probabilities, the features the model read as a named frame plus the share of blade
         slots that ring, ``severity.SLOTS_RINGING``, raw severity estimates (n, 2): contact
         fraction and blades in contact). The CNN reads its features beside its network (its
         probabilities are the network's, parted as ``predict_proba`` does). Features and severity
-        are None for a model without them (``severity_steps``)."""
+        are None for a model without them (``severity_steps``). ``shared`` as ``predict_proba``'s."""
         parts = self.severity_steps()
         if parts is None:
             return self.predict_proba(frame), None, None
-        proba, F, severity = self._read(frame, parts)
+        proba, F, severity = self._read(frame, parts, shared)
         named = pd.DataFrame(F, columns=list(parts[0].get_feature_names_out()))
         named[SLOTS_RINGING] = slots_ringing(frame, tuple(parts[0].envelope_band_hz))
         return proba, named, severity
@@ -111,6 +113,25 @@ class CNNModel:
 
     def predict_proba(self, frame: pd.DataFrame) -> np.ndarray:
         return self.predictor.predict_proba(frame)
+
+
+def _inputs(frame: pd.DataFrame, features, regressors, shared: dict) -> tuple[np.ndarray, np.ndarray | None]:
+    """(feature matrix, the regressors' ``profiles_of``) of ``frame``, each taken from ``shared`` when
+    a model read the same frame with an identical feature step (the same pickled state: settings
+    and anything fitted, e.g. a machine's healthy baseline) or the same profiles, and left there
+    for the next: an ensemble's members (``models.ensemble``) compute them once. ``shared`` belongs
+    to one frame."""
+    import pickle
+
+    key = ("features", pickle.dumps(features))
+    if key not in shared:
+        shared[key] = features.transform(frame)
+    if not regressors.reads_profiles:
+        return shared[key], None
+    pkey = ("profiles", bool(getattr(regressors, "profile", False)), tuple(regressors.onset_band_hz))
+    if pkey not in shared:
+        shared[pkey] = regressors.profiles_of(frame)
+    return shared[key], shared[pkey]
 
 
 def small_batch_threads(n_rows: int):

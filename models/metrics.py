@@ -63,6 +63,21 @@ def macro_f1_interval(y_true: np.ndarray, y_pred: np.ndarray, level: float = 0.9
     return float(low), float(high)
 
 
+def proportion_interval(successes: int, n: int, level: float = 0.95) -> tuple[float, float]:
+    """(low, high): the Wilson score interval of a share ``successes / n`` (Wilson, JASA 22, 1927;
+    Brown, Cai & DasGupta, Statistical Science 16, 2001, recommend it over the normal one): on 500
+    records at 85 % about +-3 points."""
+    from scipy.stats import norm
+
+    if n < 1 or not 0 <= successes <= n:
+        raise ValueError(f"need 0 <= successes <= n and n >= 1, got {successes} of {n}")
+    z = float(norm.ppf((1.0 + level) / 2.0))
+    p = successes / n
+    centre = (p + z * z / (2 * n)) / (1 + z * z / n)
+    half = z * np.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / (1 + z * z / n)
+    return float(max(centre - half, 0.0)), float(min(centre + half, 1.0))
+
+
 def scalar_metrics(metrics: dict, prefix: str) -> dict[str, float]:
     """The numeric entries, prefixed (for mlflow.log_metrics)."""
     return {f"{prefix}{k}": float(v) for k, v in metrics.items() if isinstance(v, (int, float))}

@@ -107,3 +107,33 @@ def test_a_list_of_one_or_a_repeated_model_is_refused(tmp_path) -> None:
     for spec in ("[runs:/a/model]", "[runs:/a/model,runs:/a/model]"):
         with pytest.raises(ConfigError, match="two or more different"):
             predict(compose("predict", [f"model={spec}", f"input={tmp_path}", f"out={tmp_path / 'o.csv'}"]))
+
+
+def test_members_with_the_same_feature_step_compute_it_once(members, store, other_seed_dataset, monkeypatch) -> None:
+    """An ensemble's members read one frame's features and severity profiles once when their feature
+    steps hold the same state (``loading._inputs``): a copy reuses them, the same numbers; a step
+    with another setting computes its own; a model read with the shared inputs says what it says
+    alone."""
+    import copy
+
+    from rubdx.dataset import Dataset
+    from rubdx.models.loading import _inputs, load_model
+
+    model = load_model(members[0], store)
+    features, regressors = model.severity_steps()
+    data = Dataset(other_seed_dataset)
+    frame = data.frame(data.records.iloc[:6])
+    alone = model.predict_proba(frame)
+    calls: list[int] = []
+    transform = type(features).transform
+    monkeypatch.setattr(type(features), "transform", lambda self, X: calls.append(1) or transform(self, X))
+    shared: dict = {}
+    F, profiles = _inputs(frame, features, regressors, shared)
+    F_twin, profiles_twin = _inputs(frame, copy.deepcopy(features), regressors, shared)
+    assert len(calls) == 1 and F_twin is F and profiles_twin is profiles
+    other = copy.deepcopy(features)
+    other.floor_snr = 2.0 * features.floor_snr  # the sideband count's threshold
+    F_other, profiles_other = _inputs(frame, other, regressors, shared)
+    assert len(calls) == 2 and F_other is not F and profiles_other is profiles
+    np.testing.assert_array_equal(F, transform(features, frame))
+    np.testing.assert_allclose(model.predict_proba(frame, shared), alone, rtol=0, atol=0)

@@ -114,3 +114,17 @@ def test_macro_f1_interval_narrows_as_the_square_root_of_the_records() -> None:
     assert widths[50] / widths[250] == pytest.approx(np.sqrt(5.0), rel=0.2)
     with pytest.raises(ValueError, match="equal non-empty"):
         macro_f1_interval(np.zeros(3), np.zeros(4))
+
+
+def test_proportion_interval_is_wilsons() -> None:
+    """Wilson's interval: 85 of 100 gives 0.767-0.907 (by hand from Wilson 1927), it stays in
+    [0, 1] at 0 and n successes, and it narrows as 1/sqrt(n)."""
+    from rubdx.models.metrics import proportion_interval
+
+    low, high = proportion_interval(85, 100)
+    assert (low, high) == (pytest.approx(0.7672, abs=5e-4), pytest.approx(0.9069, abs=5e-4))
+    assert proportion_interval(0, 20)[0] == 0.0 and proportion_interval(20, 20)[1] == 1.0
+    wide, narrow = proportion_interval(426, 500), proportion_interval(4260, 5000)
+    assert (wide[1] - wide[0]) / (narrow[1] - narrow[0]) == pytest.approx(np.sqrt(10.0), rel=0.02)
+    with pytest.raises(ValueError, match="successes"):
+        proportion_interval(5, 4)
