@@ -123,6 +123,8 @@ def _inputs(frame: pd.DataFrame, features, regressors, shared: dict) -> tuple[np
     to one frame."""
     import pickle
 
+    if shared.setdefault("frame", frame) is not frame:
+        raise ValueError("shared inputs belong to one frame: pass a new dict for another")
     key = ("features", pickle.dumps(features))
     if key not in shared:
         shared[key] = features.transform(frame)

@@ -49,6 +49,8 @@ def macro_f1_interval(y_true: np.ndarray, y_pred: np.ndarray, level: float = 0.9
     if not 0.0 < level < 1.0:
         raise ValueError(f"level must lie in (0, 1), got {level}")
     k = len(CLASSES)
+    if min(y_true.min(), y_pred.min()) < 0 or max(y_true.max(), y_pred.max()) >= k:
+        raise ValueError(f"class ids must lie in 0..{k - 1}")
     rng = np.random.default_rng(seed)
     conf = np.zeros((n_boot, k, k), dtype=np.int64)  # replicate, true, predicted
     rows = np.arange(n_boot)[:, None]

@@ -118,6 +118,7 @@ def test_members_with_the_same_feature_step_compute_it_once(members, store, othe
 
     from rubdx.dataset import Dataset
     from rubdx.models.loading import _inputs, load_model
+    from rubdx.models.severity import SLOTS_RINGING
 
     model = load_model(members[0], store)
     features, regressors = model.severity_steps()
@@ -137,3 +138,16 @@ def test_members_with_the_same_feature_step_compute_it_once(members, store, othe
     assert len(calls) == 2 and F_other is not F and profiles_other is profiles
     np.testing.assert_array_equal(F, transform(features, frame))
     np.testing.assert_allclose(model.predict_proba(frame, shared), alone, rtol=0, atol=0)
+    with pytest.raises(ValueError, match="one frame"):
+        _inputs(frame.iloc[:3], features, regressors, shared)
+    # through the ensemble: a second load of the model, made to part light from severe by the
+    # fraction (a tiny dataset gives too few rubs to fit that split) so that its probabilities
+    # read the features too, takes them from the first member
+    twin = load_model(members[0], store)
+    twin.severity_steps()[1].rub_split = (10.0, 0.0)
+    calls.clear()
+    probas, named, _ = EnsembleModel([model, twin]).predict_members(frame)
+    assert len(calls) == 1
+    np.testing.assert_array_equal(probas[0], alone)
+    np.testing.assert_array_equal(named.drop(columns=SLOTS_RINGING).to_numpy(), F)
+    assert not np.array_equal(probas[1], alone)  # the twin's own split, read from the shared features

@@ -114,6 +114,8 @@ def test_macro_f1_interval_narrows_as_the_square_root_of_the_records() -> None:
     assert widths[50] / widths[250] == pytest.approx(np.sqrt(5.0), rel=0.2)
     with pytest.raises(ValueError, match="equal non-empty"):
         macro_f1_interval(np.zeros(3), np.zeros(4))
+    with pytest.raises(ValueError, match="class ids"):
+        macro_f1_interval(np.zeros(3), np.array([0, 1, 4]))
 
 
 def test_proportion_interval_is_wilsons() -> None:
