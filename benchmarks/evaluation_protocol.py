@@ -44,7 +44,7 @@ from rubdx.commands.generate import generate
 from rubdx.datagen.sensor import add_noise_at_snr
 from rubdx.models.ensemble import EnsembleModel
 from rubdx.models.loading import load_model
-from rubdx.models.metrics import classification_metrics, macro_f1_interval
+from rubdx.models.metrics import classification_metrics, macro_f1_difference_interval, macro_f1_interval
 from rubdx.models.predict import classify, prepare_dataset_rows
 from rubdx.commands.predict import margins
 from rubdx.commands.train import train
@@ -115,7 +115,34 @@ def _metrics(y: np.ndarray, proba: np.ndarray) -> dict:
     m = classification_metrics(y, proba)
     m["macro_f1_low"], m["macro_f1_high"] = macro_f1_interval(y, proba.argmax(axis=1))
     m["ece"] = expected_calibration_error(y, proba)
+    m["labels"] = (np.asarray(y), proba.argmax(axis=1))  # true and read, for the paired comparison
     return m
+
+
+def paired_to_best(wide: pd.DataFrame, readings: dict[str, dict[str, tuple[np.ndarray, np.ndarray]]]) -> pd.DataFrame:
+    """Per condition (rows of ``wide``, macro-F1 per model column) and model: ``best`` for the
+    condition's best model, else the model's macro-F1 minus the best's with its paired 95 % interval
+    (``macro_f1_difference_interval`` on the same records: ``readings[model][condition]`` = (true,
+    read) class ids); a last row counts the conditions where the model is the best or its interval
+    reaches 0 (it cannot be told from the best)."""
+    frame = pd.DataFrame(index=wide.index, columns=wide.columns, dtype=object)
+    level = dict.fromkeys(wide.columns, 0)
+    for cond in wide.index:
+        best = wide.loc[cond].idxmax()
+        y, read_best = readings[best][cond]
+        for model in wide.columns:
+            if model == best:
+                frame.at[cond, model] = "best"
+                level[model] += 1
+                continue
+            low, high = macro_f1_difference_interval(y, readings[model][cond][1], read_best)
+            frame.at[cond, model] = f"{wide.at[cond, model] - wide.at[cond, best]:+.3f} ({low:+.3f} to {high:+.3f})"
+            level[model] += high >= 0.0
+    counts = pd.DataFrame([{m: f"{level[m]} of {len(wide.index)}" for m in wide.columns}],
+                          index=["**level with the best**"])
+    out = pd.concat([frame, counts])
+    out.index.name = "condition"
+    return out
 
 
 def _predict_table(model, data_dir: Path, speed: str = "given") -> pd.DataFrame:
@@ -168,10 +195,16 @@ def macro_f1_frame(wide: pd.DataFrame, intervals: pd.DataFrame | None = None,
     return frame
 
 
+PAIRED_HEADING = ("Each model against the condition's best, on the same records (macro-F1 difference, paired "
+                  "bootstrap 95 % interval; an interval that reaches 0 cannot tell the model from the best):")
+
+
 def readme_table(wide: pd.DataFrame, command: str, intervals: pd.DataFrame | None = None,
-                 sizes: pd.Series | None = None) -> str:
-    """The macro-F1 table for the README (``macro_f1_frame``) under the command that measured it."""
-    return "\n".join([f"`{command}`:", "", markdown_table(macro_f1_frame(wide, intervals, sizes))])
+                 sizes: pd.Series | None = None, paired: pd.DataFrame | None = None) -> str:
+    """The macro-F1 table for the README (``macro_f1_frame``) under the command that measured it,
+    and with ``paired`` (``paired_to_best``) the models against each condition's best."""
+    lines = [f"`{command}`:", "", markdown_table(macro_f1_frame(wide, intervals, sizes))]
+    return "\n".join(lines + (["", PAIRED_HEADING, "", markdown_table(paired)] if paired is not None else []))
 
 
 def write_readme_block(path: Path, text: str) -> None:
@@ -233,6 +266,7 @@ def main() -> None:
     }
     print(f"datasets ready in {time.perf_counter() - t0:.0f} s")
     rows = []
+    readings: dict[str, dict] = {}
     reliability: dict[str, pd.DataFrame] = {}
     mlflow.set_tracking_uri(store)
     trained: dict[str, tuple[str, str]] = {}
@@ -295,12 +329,14 @@ def main() -> None:
                          "interval_95": _interval_text(m["macro_f1_low"], m["macro_f1_high"]),
                          **{f"f1_{c}": m[f"f1_{c}"] for c in CLASSES}, "ece": m.get("ece", np.nan),
                          "ood_flagged": m.get("ood_flagged", np.nan)})
+        readings[name] = {cond: m["labels"] for cond, m in results.items()}
         print(pd.DataFrame(rows).tail(len(results)).to_string(index=False))
     table = pd.DataFrame(rows)
     wide = table.pivot(index="condition", columns="model", values="macro_f1").reindex(list(results))
     wide = wide[args.models.split(",")]
     intervals = table.pivot(index="condition", columns="model", values="interval_95").reindex(list(results))
     sizes = table.drop_duplicates("condition").set_index("condition")["n"].reindex(list(results))
+    paired = paired_to_best(wide, readings) if len(wide.columns) > 1 else None
     args.out.parent.mkdir(parents=True, exist_ok=True)
     command = (f".venv/bin/python benchmarks/evaluation_protocol.py --work {work} --n-train {args.n_train} "
                f"--n-test {args.n_test} --n-test-in-distribution {args.n_test_in_distribution} --models {args.models}"
@@ -309,6 +345,7 @@ def main() -> None:
              "Macro-F1 per condition (rows) and model (columns), each with its 95 % interval from the test "
              "set's size (stratified bootstrap) and the records it was scored on:", "",
              markdown_table(macro_f1_frame(wide, intervals, sizes)), "",
+             *([PAIRED_HEADING, "", markdown_table(paired), ""] if paired is not None else []),
              "Every number, with per-class F1, calibration (ECE, in distribution) and the share of records "
              "`predict` flags out of the training domain:", "", markdown_table(table, index=False), "",
              "Reliability in distribution: per bin of the top probability, accuracy / mean confidence "
@@ -317,7 +354,7 @@ def main() -> None:
     args.out.write_text("\n".join(lines))
     print(f"wrote {args.out}")
     if args.readme:
-        write_readme_block(args.readme, readme_table(wide, command, intervals, sizes))
+        write_readme_block(args.readme, readme_table(wide, command, intervals, sizes, paired))
         print(f"wrote the table into {args.readme}")
 
 

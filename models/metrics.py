@@ -42,27 +42,49 @@ def macro_f1_interval(y_true: np.ndarray, y_pred: np.ndarray, level: float = 0.9
     records at 0.93 it is about +-0.035, on 1000 about +-0.015.
 
     y_true, y_pred: class ids (0..3); ``n_boot`` replicates, seeded."""
-    y_true = np.asarray(y_true, dtype=int)
-    y_pred = np.asarray(y_pred, dtype=int)
-    if y_true.shape != y_pred.shape or y_true.ndim != 1 or y_true.size == 0:
-        raise ValueError(f"y_true and y_pred must be equal non-empty 1-D arrays, got {y_true.shape} and {y_pred.shape}")
+    return _percentiles(_bootstrap_macro_f1(y_true, [y_pred], n_boot, seed)[:, 0], level)
+
+
+def macro_f1_difference_interval(y_true: np.ndarray, y_pred_a: np.ndarray, y_pred_b: np.ndarray,
+                                 level: float = 0.95, n_boot: int = 2000, seed: int = 0) -> tuple[float, float]:
+    """(low, high): the percentile interval of macro-F1(a) - macro-F1(b) for two models read on the
+    same records, by the paired bootstrap (``macro_f1_interval``'s redraws, the same records for
+    both in every replicate): what the records both models got right or wrong alike cancels, so the
+    interval is far narrower than either model's own. An interval that holds 0 does not tell the
+    two apart."""
+    f1 = _bootstrap_macro_f1(y_true, [y_pred_a, y_pred_b], n_boot, seed)
+    return _percentiles(f1[:, 0] - f1[:, 1], level)
+
+
+def _percentiles(values: np.ndarray, level: float) -> tuple[float, float]:
     if not 0.0 < level < 1.0:
         raise ValueError(f"level must lie in (0, 1), got {level}")
+    low, high = np.quantile(values, [(1.0 - level) / 2.0, (1.0 + level) / 2.0])
+    return float(low), float(high)
+
+
+def _bootstrap_macro_f1(y_true: np.ndarray, preds: list[np.ndarray], n_boot: int, seed: int) -> np.ndarray:
+    """(n_boot, len(preds)) macro-F1 of each prediction on the same stratified redraws of the records."""
+    y_true = np.asarray(y_true, dtype=int)
+    preds = [np.asarray(p, dtype=int) for p in preds]
+    if y_true.ndim != 1 or y_true.size == 0 or any(p.shape != y_true.shape for p in preds):
+        raise ValueError(f"y_true and y_pred must be equal non-empty 1-D arrays, got {y_true.shape} and "
+                         f"{[p.shape for p in preds]}")
     k = len(CLASSES)
-    if min(y_true.min(), y_pred.min()) < 0 or max(y_true.max(), y_pred.max()) >= k:
+    if min(y_true.min(), *(p.min() for p in preds)) < 0 or max(y_true.max(), *(p.max() for p in preds)) >= k:
         raise ValueError(f"class ids must lie in 0..{k - 1}")
     rng = np.random.default_rng(seed)
-    conf = np.zeros((n_boot, k, k), dtype=np.int64)  # replicate, true, predicted
+    conf = np.zeros((len(preds), n_boot, k, k), dtype=np.int64)  # prediction, replicate, true, read
     rows = np.arange(n_boot)[:, None]
     for c in np.unique(y_true):
-        pred_c = y_pred[y_true == c]
-        drawn = pred_c[rng.integers(0, pred_c.size, (n_boot, pred_c.size))]
-        conf[:, c, :] = np.bincount((rows * k + drawn).ravel(), minlength=n_boot * k).reshape(n_boot, k)
-    tp = np.diagonal(conf, axis1=1, axis2=2)
-    denominator = conf.sum(axis=1) + conf.sum(axis=2)  # 2 tp + fp + fn
+        members = np.flatnonzero(y_true == c)
+        drawn = members[rng.integers(0, members.size, (n_boot, members.size))]
+        for j, p in enumerate(preds):
+            conf[j, :, c, :] = np.bincount((rows * k + p[drawn]).ravel(), minlength=n_boot * k).reshape(n_boot, k)
+    tp = np.diagonal(conf, axis1=2, axis2=3)
+    denominator = conf.sum(axis=2) + conf.sum(axis=3)  # 2 tp + fp + fn
     f1 = np.divide(2.0 * tp, denominator, out=np.zeros(tp.shape), where=denominator > 0)
-    low, high = np.quantile(f1.mean(axis=1), [(1.0 - level) / 2.0, (1.0 + level) / 2.0])
-    return float(low), float(high)
+    return f1.mean(axis=2).T
 
 
 def proportion_interval(successes: int, n: int, level: float = 0.95) -> tuple[float, float]:

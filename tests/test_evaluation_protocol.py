@@ -130,3 +130,48 @@ def test_proportion_interval_is_wilsons() -> None:
     assert (wide[1] - wide[0]) / (narrow[1] - narrow[0]) == pytest.approx(np.sqrt(10.0), rel=0.02)
     with pytest.raises(ValueError, match="successes"):
         proportion_interval(5, 4)
+
+
+def test_paired_difference_tells_apart_models_whose_own_intervals_overlap() -> None:
+    """Model b reads 1000 records as a does but errs on 12 more: each one's own interval overlaps
+    the other's, the paired interval of a - b lies above 0, holds the true difference and is narrower
+    than either own interval (0.57 of it measured; independent redraws would give 1.4); the same
+    predictions differ by exactly 0."""
+    from sklearn.metrics import f1_score
+
+    from rubdx.models.metrics import macro_f1_difference_interval, macro_f1_interval
+
+    rng = np.random.default_rng(8)
+    y, a = _population_draw(rng, 250, _CONFUSION)
+    b = a.copy()
+    right = np.flatnonzero(a == y)
+    extra = rng.choice(right, 12, replace=False)
+    b[extra] = (y[extra] + 1) % 4
+    own_a, own_b = macro_f1_interval(y, a), macro_f1_interval(y, b)
+    assert own_b[1] > own_a[0]  # the two models' own intervals overlap
+    low, high = macro_f1_difference_interval(y, a, b)
+    diff = f1_score(y, a, average="macro") - f1_score(y, b, average="macro")
+    assert 0.0 < low <= diff <= high and high - low < 0.7 * (own_a[1] - own_a[0])
+    assert macro_f1_difference_interval(y, a, a) == (0.0, 0.0)
+
+
+def test_paired_to_best_marks_the_best_and_counts_who_is_level_with_it() -> None:
+    """Two conditions: in the first, model b errs on 40 more of 400 records than a (told apart),
+    in the second both read alike (level); a is level with the best twice, b once."""
+    rng = np.random.default_rng(9)
+    y, a = _population_draw(rng, 100, _CONFUSION)
+    b = a.copy()
+    extra = rng.choice(np.flatnonzero(a == y), 40, replace=False)
+    b[extra] = (y[extra] + 1) % 4
+    from sklearn.metrics import f1_score
+
+    f1 = lambda p: f1_score(y, p, average="macro")  # noqa: E731
+    wide = pd.DataFrame({"a": [f1(a), f1(a)], "b": [f1(b), f1(a)]}, index=pd.Index(["harsh", "easy"], name="condition"))
+    readings = {"a": {"harsh": (y, a), "easy": (y, a)}, "b": {"harsh": (y, b), "easy": (y, a)}}
+    t = protocol.paired_to_best(wide, readings)
+    assert t.at["harsh", "a"] == "best" and t.at["easy", "a"] == "best"
+    assert t.at["harsh", "b"].startswith(f"{f1(b) - f1(a):+.3f} (") and " to -" in t.at["harsh", "b"]
+    assert t.at["easy", "b"] == "+0.000 (+0.000 to +0.000)"
+    assert t.loc["**level with the best**"].tolist() == ["2 of 2", "1 of 2"]
+    text = protocol.readme_table(wide, "cmd", paired=t)
+    assert protocol.PAIRED_HEADING in text and "| **level with the best** | 2 of 2 | 1 of 2 |" in text
