@@ -44,15 +44,15 @@ def rows_metrics(table: pd.DataFrame, truth: pd.DataFrame) -> dict:
     rub = m[m["label_true"].isin(["light_rub", "severe_rub"]) & (m["status"] == "ok")]
     truth_f, est_f = rub["contact_fraction"].to_numpy(float), rub["est_contact_fraction"].to_numpy(float)
     truth_b, est_b = rub["blades_in_contact"].to_numpy(float), rub["est_blades_in_contact"].to_numpy(float)
-    out = {k: round(v, 3) for k, v in severity_metrics(truth_f, est_f, truth_b, est_b).items()}
-    return {"n_rub": len(rub), **out, **severity_intervals(truth_f, est_f, truth_b, est_b)}
+    out = severity_metrics(truth_f, est_f, truth_b, est_b)
+    return {"n_rub": len(rub), **{k: round(v, 3) for k, v in out.items()},
+            **severity_intervals(truth_f, est_f, out["blades_within_one"])}
 
 
-def severity_intervals(fraction_true: np.ndarray, fraction_est: np.ndarray, blades_true: np.ndarray,
-                       blades_est: np.ndarray) -> dict[str, str]:
+def severity_intervals(fraction_true: np.ndarray, fraction_est: np.ndarray, within_one: float) -> dict[str, str]:
     """95 % intervals from the number of rub records: the fraction's MAE (a mean of independent
-    absolute errors: +- 1.96 sd / sqrt(n)) and the share of counts within one (Wilson,
-    ``models.metrics.proportion_interval``)."""
+    absolute errors: +- 1.96 sd / sqrt(n)) and ``within_one``, the share of blade counts within one
+    (``severity.severity_metrics``), by Wilson's (``models.metrics.proportion_interval``)."""
     from rubdx.models.metrics import proportion_interval
 
     n = len(fraction_true)
@@ -60,7 +60,7 @@ def severity_intervals(fraction_true: np.ndarray, fraction_est: np.ndarray, blad
         return {"fraction_mae_95": "", "blades_within_one_95": ""}
     err = np.abs(fraction_true - fraction_est)
     half = 1.96 * err.std(ddof=1) / np.sqrt(n)
-    low, high = proportion_interval(int(np.sum(np.abs(np.rint(blades_est) - blades_true) <= 1)), n)
+    low, high = proportion_interval(int(round(within_one * n)), n)
     return {"fraction_mae_95": f"{err.mean() - half:.3f}-{err.mean() + half:.3f}",
             "blades_within_one_95": f"{low:.3f}-{high:.3f}"}
 

@@ -39,7 +39,7 @@ def macro_f1_interval(y_true: np.ndarray, y_pred: np.ndarray, level: float = 0.9
     Tibshirani, An Introduction to the Bootstrap, 1993, Ch. 13): each class's records are redrawn
     with replacement to their own count, so every replicate keeps the test set's class balance, as
     the datasets' ``n_per_class`` does. What the test set's size alone leaves uncertain: on 200
-    records at 0.93 it is about +-0.035, on 1000 about +-0.015.
+    records at 0.93 it is about +-0.035, on 1000 at 0.97 about +-0.01 (benchmarks/results/evaluation_current.md).
 
     y_true, y_pred: class ids (0..3); ``n_boot`` replicates, seeded."""
     return _percentiles(_bootstrap_macro_f1(y_true, [y_pred], n_boot, seed)[:, 0], level)
