@@ -116,6 +116,32 @@ def test_speed_estimate_of_a_modulated_impact_train() -> None:
     assert estimate_speed_hz(x, fs)[0] == pytest.approx(f_r, rel=1e-3)
 
 
+def test_a_mains_line_is_no_shaft_speed() -> None:
+    """A healthy record whose 1X is lost in the sensor noise, with the cable's 50 Hz pick-up
+    (datagen.sensor.mains_lines, the paper rig's 1 mm/s^2): the refinement finds the mains line,
+    but a line on the mains fundamental is no evidence of the shaft, so no speed is estimated
+    (20 such records of 1000 were read at 50 or 60 Hz before). The same record with a clear 1X at
+    33 Hz is estimated there, with confidence 1; one whose shaft turns within 0.5 Hz of 50 Hz cannot
+    be told from the grid (give its speed)."""
+    from rubdx.datagen.sensor import mains_lines
+    from rubdx.features.speed import estimate_record_speed, record_speed_confidence
+
+    fs, n, f_r = 20480.0, 20480, 33.0
+    t = np.arange(n) / fs
+    rng = np.random.default_rng(5)
+    quiet = 0.004 * rng.standard_normal(n) + mains_lines(n, fs, 50.0, 0.001, rng)
+    search = (20.0, 50.0)
+    est, confident = estimate_speed_hz(quiet, fs, *search, return_confidence=True)
+    assert not confident[0]
+    assert estimate_record_speed(quiet[None], fs, search) is None
+    shaft = quiet + 0.003 * np.sin(2 * np.pi * f_r * t)
+    speed = estimate_record_speed(shaft[None], fs, search)
+    assert speed == pytest.approx(f_r, rel=1e-3)
+    assert record_speed_confidence(shaft[None], fs, search, speed) == 1.0
+    at_mains = quiet + 0.003 * np.sin(2 * np.pi * 49.8 * t)
+    assert not estimate_speed_hz(at_mains, fs, *search, return_confidence=True)[1][0]
+
+
 def test_transformer_in_a_pipeline_with_feature_names(train_dataset) -> None:
     data = Dataset(train_dataset)
     frame = data.frame()
