@@ -3,6 +3,7 @@
     .venv/bin/python benchmarks/evaluation_protocol.py --work /tmp/protocol [--n-train 200] [--n-test 50]
         [--n-test-in-distribution 250] [--models logreg,svm,rf,hgb[,cnn1d,hgb+cnn1d]] [--out benchmarks/results/evaluation_current.md]
         [--readme README.md]
+    .venv/bin/python benchmarks/evaluation_protocol.py --compare WORK/predictions/cnn1d.csv WORK/predictions/hgb.csv
 
 A model name ``A+B`` is the ensemble of models A and B trained in the same run (``rubdx predict
 model=[A,B]``, ``rubdx.models.ensemble``).
@@ -10,7 +11,10 @@ model=[A,B]``, ``rubdx.models.ensemble``).
 Generates (or reuses, resumably) the datasets below with `rubdx generate`, trains every model with
 `rubdx train` on the training set, and scores each condition; every number is logged to MLflow
 (experiment ``rubdx-evaluation``, one run per model) and the table is written as Markdown (and,
-with ``--readme``, into the README between its evaluation markers).
+with ``--readme``, into the README between its evaluation markers). Every record's reading is
+kept, per model, in ``WORK/predictions/NAME.csv`` (and in the MLflow run's ``predictions/``):
+``--compare A.csv B.csv`` then sets any two models against each other, paired on the same records,
+without training or scoring anything again.
 
 Conditions (test sets always drawn with seeds the training never used; every macro-F1 with its 95 %
 interval from the test set's size, ``rubdx.models.metrics.macro_f1_interval``):
@@ -39,6 +43,7 @@ from pathlib import Path
 import mlflow
 import numpy as np
 import pandas as pd
+from sklearn.metrics import f1_score
 
 from rubdx.commands.generate import generate
 from rubdx.datagen.sensor import add_noise_at_snr
@@ -52,6 +57,7 @@ from rubdx.models.train import predict_dataset
 from rubdx.classes import CLASSES
 from rubdx.commands.cli import compose
 from rubdx.dataset import Dataset
+from rubdx.atomic import write_atomic
 
 SNRS_DB = (20, 10, 0, -5)
 NARROW_SPEED = "speed_hz=[28.0,42.0]"
@@ -105,18 +111,57 @@ def _score(model, data: Dataset, signals: np.ndarray | None = None) -> dict:
         frame["signal"] = list(signals)
         proba = np.vstack([model.predict_proba(frame.iloc[i: i + 256]) for i in range(0, len(frame), 256)])
     y = data.records["label_id"].to_numpy()
-    m = _metrics(y, proba)
+    m = _metrics(y, proba, data.records["record_id"].to_numpy())
     m["reliability"] = reliability_table(y, proba)
     return m
 
 
-def _metrics(y: np.ndarray, proba: np.ndarray) -> dict:
-    """``classification_metrics`` with the macro-F1's 95 % interval and the ECE."""
+def _metrics(y: np.ndarray, proba: np.ndarray, record_ids: np.ndarray) -> dict:
+    """``classification_metrics`` with the macro-F1's 95 % interval and the ECE; the records'
+    ids and probabilities kept for ``predictions_frame``."""
     m = classification_metrics(y, proba)
     m["macro_f1_low"], m["macro_f1_high"] = macro_f1_interval(y, proba.argmax(axis=1))
     m["ece"] = expected_calibration_error(y, proba)
     m["labels"] = (np.asarray(y), proba.argmax(axis=1))  # true and read, for the paired comparison
+    m["records"] = (np.asarray(record_ids), np.asarray(proba, float))
     return m
+
+
+def predictions_frame(results: dict[str, dict]) -> pd.DataFrame:
+    """One row per condition and record of a model's ``results`` (condition -> ``_metrics``):
+    ``condition, record_id, label_id, read_id`` and the probabilities ``p_<class>``."""
+    parts = []
+    for cond, m in results.items():
+        ids, proba = m["records"]
+        y, read = m["labels"]
+        parts.append(pd.DataFrame({"condition": cond, "record_id": ids, "label_id": y, "read_id": read,
+                                   **{f"p_{c}": proba[:, i] for i, c in enumerate(CLASSES)}}))
+    return pd.concat(parts, ignore_index=True)
+
+
+def compare_predictions(a: pd.DataFrame, b: pd.DataFrame, names: tuple[str, str] = ("A", "B")) -> pd.DataFrame:
+    """Two models' ``predictions_frame``s set against each other on the same records, per
+    condition (in ``a``'s order; conditions both hold): n, each model's macro-F1, A minus B with its
+    paired 95 % interval (``macro_f1_difference_interval``) and the records only one of them reads
+    wrong. Refuses frames whose records or true labels differ in a condition."""
+    rows = []
+    for cond in a["condition"].drop_duplicates():
+        x, z = a[a["condition"] == cond], b[b["condition"] == cond]
+        if z.empty:
+            continue
+        if len(x) != len(z) or (x["record_id"].to_numpy() != z["record_id"].to_numpy()).any() \
+                or (x["label_id"].to_numpy() != z["label_id"].to_numpy()).any():
+            raise ValueError(f"compare_predictions: {cond!r} holds other records or labels in the two frames")
+        y, ra, rb = (x["label_id"].to_numpy(), x["read_id"].to_numpy(), z["read_id"].to_numpy())
+        fa, fb = (f1_score(y, r, labels=np.arange(len(CLASSES)), average="macro", zero_division=0) for r in (ra, rb))
+        low, high = macro_f1_difference_interval(y, ra, rb)
+        rows.append({"condition": cond, "n": len(y), names[0]: round(fa, 3), names[1]: round(fb, 3),
+                     f"{names[0]} - {names[1]}": f"{fa - fb:+.3f} ({low:+.3f} to {high:+.3f})",
+                     f"wrong only by {names[0]}": int(((ra != y) & (rb == y)).sum()),
+                     f"wrong only by {names[1]}": int(((rb != y) & (ra == y)).sum())})
+    if not rows:
+        raise ValueError("compare_predictions: the two frames share no condition")
+    return pd.DataFrame(rows).set_index("condition")
 
 
 def paired_to_best(wide: pd.DataFrame, readings: dict[str, dict[str, tuple[np.ndarray, np.ndarray]]]) -> pd.DataFrame:
@@ -156,7 +201,7 @@ def _predict_score(model, data_dir: Path, speed: str = "given") -> tuple[dict, f
     table = _predict_table(model, data_dir, speed)
     y = Dataset(data_dir).records["label_id"].to_numpy()
     proba = np.nan_to_num(table[[f"p_{c}" for c in CLASSES]].to_numpy(), nan=0.25)  # error rows: uniform
-    m = _metrics(y, proba)
+    m = _metrics(y, proba, table["record_id"].to_numpy())
     flagged = float(table["out_of_domain"].astype(bool).mean())
     return m, flagged
 
@@ -234,7 +279,9 @@ def _overrides_for(model: str, overrides: list[str]) -> list[str]:
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--work", type=Path, required=True)
+    ap.add_argument("--work", type=Path, help="where the datasets, the MLflow store and predictions/ live")
+    ap.add_argument("--compare", nargs=2, type=Path, metavar=("A_CSV", "B_CSV"), help="set two models' "
+                    "WORK/predictions/NAME.csv against each other, paired, and print the table (nothing else runs)")
     ap.add_argument("--n-train", type=int, default=200)
     ap.add_argument("--n-test", type=int, default=50)
     ap.add_argument("--n-test-in-distribution", type=int, default=250, help="records per class of the "
@@ -246,6 +293,12 @@ def main() -> None:
     ap.add_argument("--readme", type=Path, default=None, help="also write the macro-F1 table between the "
                     f"{README_BEGIN} / {README_END} lines of this file (README.md)")
     args = ap.parse_args()
+    if args.compare:
+        a, b = args.compare
+        print(markdown_table(compare_predictions(pd.read_csv(a), pd.read_csv(b), (a.stem, b.stem))))
+        return
+    if args.work is None:
+        ap.error("--work is needed (or --compare A_CSV B_CSV)")
     work = args.work
     work.mkdir(parents=True, exist_ok=True)
     store = f"sqlite:///{(work / 'mlflow.db').resolve()}"
@@ -317,6 +370,9 @@ def main() -> None:
                                "n_test_in_distribution_per_class": args.n_test_in_distribution})
             reliability[name] = results["in distribution"]["reliability"]
             mlflow.log_table(reliability[name], artifact_file="reliability_in_distribution.json")
+            predictions = work / "predictions" / f"{name}.csv"
+            write_atomic(predictions, lambda tmp: predictions_frame(results).to_csv(tmp, index=False))
+            mlflow.log_artifact(str(predictions), artifact_path="predictions")
             for cond, m in results.items():
                 key = "".join(ch if ch.isalnum() else "_" for ch in cond).strip("_")
                 mlflow.log_metrics({f"{key}.macro_f1": m["macro_f1"], f"{key}.macro_f1_low": m["macro_f1_low"],

@@ -175,3 +175,44 @@ def test_paired_to_best_marks_the_best_and_counts_who_is_level_with_it() -> None
     assert t.loc["**level with the best**"].tolist() == ["2 of 2", "1 of 2"]
     text = protocol.readme_table(wide, "cmd", paired=t)
     assert protocol.PAIRED_HEADING in text and "| **level with the best** | 2 of 2 | 1 of 2 |" in text
+
+
+def test_saved_predictions_set_two_models_against_each_other_without_a_rerun(tmp_path) -> None:
+    """Each model's readings saved per record (``predictions_frame``, as the protocol writes them)
+    and compared later by ``--compare``, a real process: b errs on 40 more of 400 records than a in
+    one condition (A - B positive, told apart; 40 wrong only by b), both read alike in the other;
+    frames of other records are refused."""
+    import subprocess
+    import sys
+
+    from sklearn.metrics import f1_score
+
+    rng = np.random.default_rng(4)
+    y, a = _population_draw(rng, 100, _CONFUSION)
+    b = a.copy()
+    extra = rng.choice(np.flatnonzero(a == y), 40, replace=False)
+    b[extra] = (y[extra] + 1) % 4
+    ids = np.array([f"r{i}" for i in range(len(y))])
+
+    def results(read: np.ndarray) -> dict:
+        p = np.eye(4)[read] * 0.7 + 0.075
+        return {c: {"labels": (y, read), "records": (ids, p)} for c in ("harsh", "easy")}
+
+    ra, rb = results(a), results(b)
+    rb["easy"] = ra["easy"]
+    fa, fb = protocol.predictions_frame(ra), protocol.predictions_frame(rb)
+    assert len(fa) == 800 and list(fa.columns[:4]) == ["condition", "record_id", "label_id", "read_id"]
+    np.testing.assert_allclose(fa[[f"p_{c}" for c in protocol.CLASSES]].sum(axis=1), 1.0)
+    for name, frame in (("a", fa), ("b", fb)):
+        frame.to_csv(tmp_path / f"{name}.csv", index=False)
+    t = protocol.compare_predictions(pd.read_csv(tmp_path / "a.csv"), pd.read_csv(tmp_path / "b.csv"), ("a", "b"))
+    diff = f1_score(y, a, average="macro") - f1_score(y, b, average="macro")
+    assert t.at["harsh", "a - b"].startswith(f"{diff:+.3f} (+") and t.at["harsh", "wrong only by b"] == 40
+    assert t.at["harsh", "wrong only by a"] == 0 and t.at["easy", "a - b"] == "+0.000 (+0.000 to +0.000)"
+    with pytest.raises(ValueError, match="other records"):
+        protocol.compare_predictions(fa, fb.assign(record_id=fb["record_id"][::-1].to_numpy()))
+    script = Path(__file__).resolve().parents[1] / "benchmarks" / "evaluation_protocol.py"
+    res = subprocess.run([sys.executable, str(script), "--compare", str(tmp_path / "a.csv"), str(tmp_path / "b.csv")],
+                         capture_output=True, text=True, timeout=120)
+    assert res.returncode == 0, res.stderr
+    assert "| harsh | 400 |" in res.stdout and "| 40 |" in res.stdout
