@@ -39,14 +39,30 @@ def noisy_preps(preps: list, snr_db: float, seed: int) -> list:
 def rows_metrics(table: pd.DataFrame, truth: pd.DataFrame) -> dict:
     from rubdx.models.severity import severity_metrics
 
-    m = table.merge(truth[["record_id", "label", "contact_fraction", "blades_in_contact"]], on="record_id",
-                    suffixes=("", "_true"))
+    m = table.merge(truth[["record_id", "label", "contact_fraction", "blades_in_contact", "n_blades"]],
+                    on="record_id", suffixes=("", "_true"))
     rub = m[m["label_true"].isin(["light_rub", "severe_rub"]) & (m["status"] == "ok")]
     truth_f, est_f = rub["contact_fraction"].to_numpy(float), rub["est_contact_fraction"].to_numpy(float)
     truth_b, est_b = rub["blades_in_contact"].to_numpy(float), rub["est_blades_in_contact"].to_numpy(float)
     out = severity_metrics(truth_f, est_f, truth_b, est_b)
+    bound = count_follows_fraction(truth_f, est_f, truth_b, rub["n_blades"].to_numpy(float))
     return {"n_rub": len(rub), **{k: round(v, 3) for k, v in out.items()},
-            **severity_intervals(truth_f, est_f, out["blades_within_one"])}
+            **severity_intervals(truth_f, est_f, out["blades_within_one"]), **{k: round(v, 2) for k, v in bound.items()}}
+
+
+def count_follows_fraction(fraction_true: np.ndarray, fraction_est: np.ndarray, blades_true: np.ndarray,
+                           n_blades: np.ndarray) -> dict[str, float]:
+    """How far the blade count can be right, given the fraction: ``count_is_fraction``, the share of
+    rub records whose true count is the fraction's worth of blades, max(1, rint(f N)) (a steady rub
+    on k of N blades has f = k / N); and ``fraction_err_p85_x_n``, the 85th percentile of
+    |fraction error| x N. Where the first is near 1, a count within one blade is a fraction within
+    about 1.5 / N, so 85 % of counts within one needs the second at or below about 1.5."""
+    n = np.asarray(n_blades, float)
+    if len(n) == 0:
+        return {"count_is_fraction": float("nan"), "fraction_err_p85_x_n": float("nan")}
+    steady = np.asarray(blades_true, float) == np.maximum(1.0, np.rint(np.asarray(fraction_true, float) * n))
+    err = np.abs(np.asarray(fraction_est, float) - np.asarray(fraction_true, float)) * n
+    return {"count_is_fraction": float(steady.mean()), "fraction_err_p85_x_n": float(np.quantile(err, 0.85))}
 
 
 def severity_intervals(fraction_true: np.ndarray, fraction_est: np.ndarray, within_one: float) -> dict[str, str]:
@@ -128,7 +144,9 @@ def main() -> None:
 
     text = (f"`{' '.join(sys.argv)}`\n\n{markdown_table(pd.DataFrame(rows), index=False)}\n\n"
             "Over the rub records of each set; targets (issue 15): rank correlation >= 0.9, MAE <= 0.08, "
-            "blades within one >= 85 %.\n")
+            "blades within one >= 85 %. `count_is_fraction`: the share whose true count is max(1, rint(fraction x "
+            "blades)); `fraction_err_p85_x_n`: the 85th percentile of |fraction error| x blades (85 % within one "
+            "needs about 1.5 or less: `count_follows_fraction`).\n")
     print(text)
     if a.out:
         from rubdx.atomic import save_text_atomic

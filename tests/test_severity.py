@@ -236,3 +236,26 @@ def test_the_severity_profile_is_the_onsets_then_both_profiles_round_the_mode() 
     assert p[ONSET_QUANTILES: 2 * ONSET_QUANTILES] == pytest.approx(onset_profile(x, FS, 35.0, 12, narrow))
     assert p[2 * ONSET_QUANTILES:] == pytest.approx(pass_profile(x, FS, 35.0, 12, narrow))
     assert np.isnan(severity_profile(x, FS, 1.5, 12, BAND)).all()  # fewer than 2 revolutions
+
+
+def test_the_true_blade_count_is_the_fractions_worth_of_blades(train_dataset) -> None:
+    """On the simulator's rub records a count within one blade is a fraction within about 1.5 / N
+    (benchmarks/bench_severity.py, ``count_follows_fraction``): the truth's count is max(1,
+    rint(f N)) for nearly every record (95-99 % of 500-1000 rub records in severity.md); a fraction
+    read 0.1 off on 12 blades is 1.2 blades off, 0.2 off 2.4."""
+    import importlib.util
+    from pathlib import Path
+
+    from rubdx.dataset import Dataset
+
+    spec = importlib.util.spec_from_file_location(
+        "bench_severity", Path(__file__).resolve().parents[1] / "benchmarks" / "bench_severity.py")
+    bench = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(bench)
+    r = Dataset(train_dataset).records
+    rub = r[r["label"].isin(["light_rub", "severe_rub"])]
+    f, k, n = (rub[c].to_numpy(float) for c in ("contact_fraction", "blades_in_contact", "n_blades"))
+    assert len(rub) == 24 and bench.count_follows_fraction(f, f, k, n)["count_is_fraction"] >= 0.9
+    assert bench.count_follows_fraction(f, f + 0.1, k, n)["fraction_err_p85_x_n"] == pytest.approx(1.2)
+    half_worse = f - np.where(np.arange(len(f)) % 2, 0.1, 0.2)  # the 85th percentile is among the worse half
+    assert bench.count_follows_fraction(f, half_worse, k, n)["fraction_err_p85_x_n"] == pytest.approx(2.4)
