@@ -2,7 +2,7 @@
 adaptation, and the wall time of ``adapt``.
 
     .venv/bin/python benchmarks/bench_adapt.py --work /tmp/bench_adapt [--before-model URI] [--model hgb] \\
-        [--machines fan20,comp8,blisk24] [--n-test 50] [--n-per-class 60] [--out benchmarks/results/adapt.md]
+        [--machines fan20,comp8,blisk24] [--n-test 50] [--n-per-class N] [--out benchmarks/results/adapt.md]
 
 Each machine of ``benchmarks/adapt_machines.py`` gets 5 healthy recordings and a labelled test
 set of ``--n-test`` records per class (another seed). "Before" classifies the test set with
@@ -61,7 +61,8 @@ def main() -> None:
     ap.add_argument("--machines", default=",".join([*machines.MACHINES, *machines.HELD_OUT]))
     ap.add_argument("--set", nargs="*", default=[], metavar="KEY=VALUE", help="more adapt overrides, e.g. adabn=false")
     ap.add_argument("--n-test", type=int, default=50, help="test records per class")
-    ap.add_argument("--n-per-class", type=int, default=60, help="adapt's matched dataset, records per class")
+    ap.add_argument("--n-per-class", type=int, default=None, help="adapt's matched dataset, records per class "
+                    "(default: adapt's own, conf/adapt.yaml)")
     ap.add_argument("--out", type=Path, default=None)
     a = ap.parse_args()
     a.work.mkdir(parents=True, exist_ok=True)
@@ -75,7 +76,7 @@ def main() -> None:
         out = a.work / f"{name}_adapted"
         started = time.perf_counter()
         uri = adapt(compose("adapt", [f"healthy={healthy}", f"meta={healthy / 'meta.csv'}", f"out={out}",
-                                      f"n_per_class={a.n_per_class}", f"tracking_uri={store}",
+                                      *([f"n_per_class={a.n_per_class}"] if a.n_per_class else []), f"tracking_uri={store}",
                                       f"model={a.model}", *a.set]))  # the matched dataset is reused across models
         wall = time.perf_counter() - started
         tag = "_".join([a.model, *a.set]).replace("=", "-")
@@ -87,7 +88,7 @@ def main() -> None:
     table = pd.DataFrame(rows)
     text = (f"`{' '.join(sys.argv)}`\n\n{markdown_table(table, index=False)}\n\n"
             f"{a.n_test} test records per class per machine (another seed than its healthy recordings); "
-            f"adapt's matched dataset {a.n_per_class} records per class; 2 cores.\n")
+            f"adapt's matched dataset {a.n_per_class or 'the default number of'} records per class; 2 cores.\n")
     print(text)
     if a.out:
         save_text_atomic(a.out, text)
