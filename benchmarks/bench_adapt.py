@@ -76,7 +76,8 @@ def main() -> None:
         out = a.work / f"{name}_adapted"
         started = time.perf_counter()
         uri = adapt(compose("adapt", [f"healthy={healthy}", f"meta={healthy / 'meta.csv'}", f"out={out}",
-                                      *([f"n_per_class={a.n_per_class}"] if a.n_per_class else []), f"tracking_uri={store}",
+                                      *([f"n_per_class={a.n_per_class}"] if a.n_per_class is not None else []),
+                                      f"tracking_uri={store}",
                                       f"model={a.model}", *a.set]))  # the matched dataset is reused across models
         wall = time.perf_counter() - started
         tag = "_".join([a.model, *a.set]).replace("=", "-")
@@ -86,9 +87,10 @@ def main() -> None:
                      "refused before": refused, f"after ({' '.join([a.model, *a.set])})": round(after, 3), "adapt wall (s)": round(wall)})
         print(rows[-1], flush=True)
     table = pd.DataFrame(rows)
+    n_per_class = a.n_per_class if a.n_per_class is not None else compose("adapt", ["healthy=x", "out=x"])["n_per_class"]
     text = (f"`{' '.join(sys.argv)}`\n\n{markdown_table(table, index=False)}\n\n"
             f"{a.n_test} test records per class per machine (another seed than its healthy recordings); "
-            f"adapt's matched dataset {a.n_per_class or 'the default number of'} records per class; 2 cores.\n")
+            f"adapt's matched dataset {n_per_class} records per class; 2 cores.\n")
     print(text)
     if a.out:
         save_text_atomic(a.out, text)

@@ -116,20 +116,30 @@ def _score(model, data: Dataset, signals: np.ndarray | None = None) -> dict:
     return m
 
 
-def _metrics(y: np.ndarray, proba: np.ndarray, record_ids: np.ndarray) -> dict:
+def _metrics(y: np.ndarray, proba: np.ndarray, record_ids: np.ndarray, refused: np.ndarray | None = None) -> dict:
     """``classification_metrics`` with the macro-F1's 95 % interval and the ECE; the records'
-    ids and probabilities kept for ``predictions_frame``."""
+    ids and probabilities kept for ``predictions_frame``. ``refused``: the records `predict` gave
+    no label (an error row): read as -1, a miss of their true class in every F1 (their uniform
+    probabilities still enter the log-loss and the ECE)."""
     m = classification_metrics(y, proba)
-    m["macro_f1_low"], m["macro_f1_high"] = macro_f1_interval(y, proba.argmax(axis=1))
+    read = proba.argmax(axis=1)
+    if refused is not None and np.any(refused):
+        read = np.where(refused, -1, read)
+        f1 = f1_score(y, read, labels=np.arange(len(CLASSES)), average=None, zero_division=0)
+        m["macro_f1"] = float(f1.mean())
+        m.update({f"f1_{c}": float(v) for c, v in zip(CLASSES, f1)})
+    m["refused"] = int(np.sum(read < 0))
+    m["macro_f1_low"], m["macro_f1_high"] = macro_f1_interval(y, read)
     m["ece"] = expected_calibration_error(y, proba)
-    m["labels"] = (np.asarray(y), proba.argmax(axis=1))  # true and read, for the paired comparison
+    m["labels"] = (np.asarray(y), read)  # true and read (-1: refused), for the paired comparison
     m["records"] = (np.asarray(record_ids), np.asarray(proba, float))
     return m
 
 
 def predictions_frame(results: dict[str, dict]) -> pd.DataFrame:
     """One row per condition and record of a model's ``results`` (condition -> ``_metrics``):
-    ``condition, record_id, label_id, read_id`` and the probabilities ``p_<class>``."""
+    ``condition, record_id, label_id, read_id`` (-1: `predict` gave the record no label) and the
+    probabilities ``p_<class>`` (uniform for a refused record)."""
     parts = []
     for cond, m in results.items():
         ids, proba = m["records"]
@@ -143,7 +153,9 @@ def compare_predictions(a: pd.DataFrame, b: pd.DataFrame, names: tuple[str, str]
     """Two models' ``predictions_frame``s set against each other on the same records, per
     condition (in ``a``'s order; conditions both hold): n, each model's macro-F1, A minus B with its
     paired 95 % interval (``macro_f1_difference_interval``) and the records only one of them reads
-    wrong. Refuses frames whose records or true labels differ in a condition."""
+    wrong. Refuses frames whose records or true labels differ in a condition, and two equal names."""
+    if names[0] == names[1]:
+        raise ValueError(f"compare_predictions: two models named {names[0]!r}; name them apart")
     rows = []
     for cond in a["condition"].drop_duplicates():
         x, z = a[a["condition"] == cond], b[b["condition"] == cond]
@@ -200,8 +212,8 @@ def _predict_score(model, data_dir: Path, speed: str = "given") -> tuple[dict, f
     or, ``speed="estimated"``, speeds estimated from the signals) and the share flagged."""
     table = _predict_table(model, data_dir, speed)
     y = Dataset(data_dir).records["label_id"].to_numpy()
-    proba = np.nan_to_num(table[[f"p_{c}" for c in CLASSES]].to_numpy(), nan=0.25)  # error rows: uniform
-    m = _metrics(y, proba, table["record_id"].to_numpy())
+    proba = np.nan_to_num(table[[f"p_{c}" for c in CLASSES]].to_numpy(), nan=0.25)  # error rows: uniform...
+    m = _metrics(y, proba, table["record_id"].to_numpy(), (table["status"] != "ok").to_numpy())  # ...and wrong
     flagged = float(table["out_of_domain"].astype(bool).mean())
     return m, flagged
 
@@ -295,7 +307,8 @@ def main() -> None:
     args = ap.parse_args()
     if args.compare:
         a, b = args.compare
-        print(markdown_table(compare_predictions(pd.read_csv(a), pd.read_csv(b), (a.stem, b.stem))))
+        names = (a.stem, b.stem) if a.stem != b.stem else (str(a.with_suffix("")), str(b.with_suffix("")))
+        print(markdown_table(compare_predictions(pd.read_csv(a), pd.read_csv(b), names)))
         return
     if args.work is None:
         ap.error("--work is needed (or --compare A_CSV B_CSV)")
@@ -379,12 +392,13 @@ def main() -> None:
                                     f"{key}.macro_f1_high": m["macro_f1_high"],
                                     **{f"{key}.f1_{c}": m[f"f1_{c}"] for c in CLASSES},
                                     **({f"{key}.ece": m["ece"]} if "ece" in m else {}),
-                                    **({f"{key}.ood_flagged": m["ood_flagged"]} if "ood_flagged" in m else {})})
+                                    **({f"{key}.ood_flagged": m["ood_flagged"]} if "ood_flagged" in m else {}),
+                                    f"{key}.refused": m["refused"]})
         for cond, m in results.items():
             rows.append({"model": name, "condition": cond, "n": m["n"], "macro_f1": m["macro_f1"],
                          "interval_95": _interval_text(m["macro_f1_low"], m["macro_f1_high"]),
                          **{f"f1_{c}": m[f"f1_{c}"] for c in CLASSES}, "ece": m.get("ece", np.nan),
-                         "ood_flagged": m.get("ood_flagged", np.nan)})
+                         "ood_flagged": m.get("ood_flagged", np.nan), "refused": m["refused"]})
         readings[name] = {cond: m["labels"] for cond, m in results.items()}
         print(pd.DataFrame(rows).tail(len(results)).to_string(index=False))
     table = pd.DataFrame(rows)

@@ -17,8 +17,9 @@ scale: 1.0                  # raw -> m/s^2 for files without a metadata row
 min_recordings: 3           # fewer healthy recordings than this are refused (5 or more recommended)
 n_per_class: 250            # matched dataset: records per class (4 x 250 = 1000 records). Against 60: the
                             # contact fraction's MAE 0.064 -> 0.053 (fan20), 0.046 -> 0.027 (comp8), 0.094 -> 0.072
-                            # (ring16, held out), macro-F1 level or better (ring16 0.925 -> 0.960); adapt 4-7x longer
-                            # (benchmarks/results/adapt.md, session 11). 60 for a quick look
+                            # (ring16, held out), macro-F1 level or better (ring16 0.925 -> 0.960); adapt takes
+                            # longer: fan20 95 s on 2 cores against 21-27 s (benchmarks/results/adapt.md, session 11).
+                            # 60 for a quick look
 seed: 0                     # matched dataset and training seed
 adabn: true                 # cnn1d: batch norm anchored to the healthy recordings (models/adabn.py); false to compare
 workers: 2                  # generation processes

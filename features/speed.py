@@ -21,10 +21,8 @@ How far a recording's estimated speed can be trusted (``record_speed_confidence`
 ``speed_confidence`` column of ``rubdx predict``): each window is cut into three half-length
 segments (first, middle, last half) and the speed estimated again on each, independently; the
 confidence is the share of these segments whose estimate rests on evidence and lands within
-SPEED_AGREEMENT of the recording's speed (a clear line on the mains fundamental is no evidence,
-there as in ``estimate_speed_hz``: it is the mains pick-up whatever the shaft does; before that
-rule held in both, 20 of 1000 healthy records with a 1X lost in the noise were read at 50 or
-60 Hz, tests/test_features.py). 1 when every segment finds the same
+SPEED_AGREEMENT of the recording's speed (a clear line on the mains fundamental is no evidence
+there: it is the mains pick-up whatever the shaft does). 1 when every segment finds the same
 speed, 0 when none does. A speed read off a real line of the shaft holds in every half of the record; one the comb
 fitted to noise, to a rub's fractional orders or to a notched 1X wanders from half to half
 (measured on 100 records of the default dataset: 91 at 1, 4 at 2/3, 4 weak-1X healthy ones at
@@ -72,8 +70,7 @@ def estimate_speed_hz(signals: np.ndarray, fs_hz: float, low_hz: float = 15.0, h
     """Shaft frequency (Hz) of each row of ``signals`` (m/s^2 at ``fs_hz``) within [low, high].
 
     With ``return_confidence`` also a boolean per row: the estimate rests on evidence, either a
-    1X line standing CONFIDENT_1X times over its floor at the estimate, not on a mains fundamental
-    (``on_mains_fundamental``: that line is the grid's pick-up), or the cepstral shaft period
+    1X line standing THRESHOLD times over its floor at the estimate or the cepstral shaft period
     agreeing with the comb; without either, the comb's best guess in noise is no speed. The 1X
     threshold is CONFIDENT_1X, not THRESHOLD: in white noise the largest of three bins reaches 2-5x
     the running median at some candidate (measured on 400 noise records: tests/test_features.py)."""
@@ -128,19 +125,8 @@ def _comb_estimate(signals: np.ndarray, fs_hz: float, low_hz: float, high_hz: fl
         weight += np.where(ok, a, 0.0)
     mean_h = np.where(weight > 0, est / np.maximum(weight, tiny), best)
     speed = np.where(strong_1x, f1, mean_h)
-    # a clear "1X" on the mains fundamental is the mains pick-up itself: only the cepstrum counts there
-    clear_1x = np.isfinite(a1) & (a1 > CONFIDENT_1X * floor1) & ~on_mains_fundamental(speed)
+    clear_1x = np.isfinite(a1) & (a1 > CONFIDENT_1X * floor1)
     return speed, clear_1x, take
-
-
-def on_mains_fundamental(speed_hz: np.ndarray) -> np.ndarray:
-    """Whether each speed (Hz) lies on a mains fundamental (50 or 60 Hz, within MAINS_TOLERANCE_HZ or
-    SPEED_AGREEMENT): a line there is the grid's pick-up, no evidence of the shaft."""
-    speed_hz = np.asarray(speed_hz, float)
-    out = np.zeros(speed_hz.shape, dtype=bool)
-    for mains in MAINS_HZ:
-        out |= np.abs(speed_hz - mains) <= max(MAINS_TOLERANCE_HZ, SPEED_AGREEMENT * mains)
-    return out
 
 
 def _cepstral_shaft_hz(X: np.ndarray, fs_hz: float, low_hz: float, high_hz: float) -> np.ndarray:
@@ -187,6 +173,10 @@ def record_speed_confidence(windows: np.ndarray, fs_hz: float, search_hz: tuple[
     except ValueError:  # too short to resolve the range
         return float("nan")
     est, clear_1x, take = (np.concatenate(a) for a in zip(*parts))
-    confident = take | clear_1x
+    # a clear "1X" on the mains fundamental is the mains pick-up itself: only the cepstrum counts there
+    on_mains = np.zeros(est.shape, dtype=bool)
+    for mains in MAINS_HZ:
+        on_mains |= np.abs(est - mains) <= max(MAINS_TOLERANCE_HZ, SPEED_AGREEMENT * mains)
+    confident = take | (clear_1x & ~on_mains)
     agree = confident & np.isfinite(est) & (np.abs(est - speed_hz) <= SPEED_AGREEMENT * speed_hz)
     return float(agree.mean())

@@ -41,7 +41,9 @@ def macro_f1_interval(y_true: np.ndarray, y_pred: np.ndarray, level: float = 0.9
     the datasets' ``n_per_class`` does. What the test set's size alone leaves uncertain: on 200
     records at 0.93 it is about +-0.035, on 1000 at 0.97 about +-0.01 (benchmarks/results/evaluation_current.md).
 
-    y_true, y_pred: class ids (0..3); ``n_boot`` replicates, seeded."""
+    y_true, y_pred: class ids (0..3); a read of -1 is a record given no label (refused: a miss of
+    its true class, no false alarm of another, as sklearn's ``f1_score`` with ``labels=0..3``
+    counts it); ``n_boot`` replicates, seeded."""
     return _percentiles(_bootstrap_macro_f1(y_true, [y_pred], n_boot, seed)[:, 0], level)
 
 
@@ -64,25 +66,28 @@ def _percentiles(values: np.ndarray, level: float) -> tuple[float, float]:
 
 
 def _bootstrap_macro_f1(y_true: np.ndarray, preds: list[np.ndarray], n_boot: int, seed: int) -> np.ndarray:
-    """(n_boot, len(preds)) macro-F1 of each prediction on the same stratified redraws of the records."""
+    """(n_boot, len(preds)) macro-F1 of each prediction on the same stratified redraws of the records
+    (a prediction of -1: no label, ``macro_f1_interval``)."""
     y_true = np.asarray(y_true, dtype=int)
     preds = [np.asarray(p, dtype=int) for p in preds]
     if y_true.ndim != 1 or y_true.size == 0 or any(p.shape != y_true.shape for p in preds):
         raise ValueError(f"y_true and y_pred must be equal non-empty 1-D arrays, got {y_true.shape} and "
                          f"{[p.shape for p in preds]}")
     k = len(CLASSES)
-    if min(y_true.min(), *(p.min() for p in preds)) < 0 or max(y_true.max(), *(p.max() for p in preds)) >= k:
-        raise ValueError(f"class ids must lie in 0..{k - 1}")
+    if y_true.min() < 0 or y_true.max() >= k or min(p.min() for p in preds) < -1 or max(p.max() for p in preds) >= k:
+        raise ValueError(f"class ids must lie in 0..{k - 1} (a read of -1: no label)")
+    preds = [np.where(p < 0, k, p) for p in preds]  # no label: a read column of its own
     rng = np.random.default_rng(seed)
-    conf = np.zeros((len(preds), n_boot, k, k), dtype=np.int64)  # prediction, replicate, true, read
+    conf = np.zeros((len(preds), n_boot, k, k + 1), dtype=np.int64)  # prediction, replicate, true, read
     rows = np.arange(n_boot)[:, None]
     for c in np.unique(y_true):
         members = np.flatnonzero(y_true == c)
         drawn = members[rng.integers(0, members.size, (n_boot, members.size))]
         for j, p in enumerate(preds):
-            conf[j, :, c, :] = np.bincount((rows * k + p[drawn]).ravel(), minlength=n_boot * k).reshape(n_boot, k)
-    tp = np.diagonal(conf, axis1=2, axis2=3)
-    denominator = conf.sum(axis=2) + conf.sum(axis=3)  # 2 tp + fp + fn
+            conf[j, :, c, :] = np.bincount((rows * (k + 1) + p[drawn]).ravel(),
+                                           minlength=n_boot * (k + 1)).reshape(n_boot, k + 1)
+    tp = np.diagonal(conf[..., :k], axis1=2, axis2=3)
+    denominator = conf[..., :k].sum(axis=2) + conf.sum(axis=3)  # (tp + fp) + (tp + fn, refused included)
     f1 = np.divide(2.0 * tp, denominator, out=np.zeros(tp.shape), where=denominator > 0)
     return f1.mean(axis=2).T
 

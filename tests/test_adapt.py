@@ -28,7 +28,7 @@ _spec.loader.exec_module(machines)
 
 RUBDX = [sys.executable, "-m", "rubdx"]
 N_TEST_PER_CLASS = 10
-MATCHED_PER_CLASS = 60  # adapt's default is 250 (conf/adapt.yaml); 60 keeps these tests 4-7x faster
+MATCHED_PER_CLASS = 60  # adapt's default is 250 (conf/adapt.yaml); 60 keeps these tests about 4x faster
 
 
 def macro_f1(pred: pd.DataFrame, truth: pd.DataFrame) -> float:

@@ -211,8 +211,48 @@ def test_saved_predictions_set_two_models_against_each_other_without_a_rerun(tmp
     assert t.at["harsh", "wrong only by a"] == 0 and t.at["easy", "a - b"] == "+0.000 (+0.000 to +0.000)"
     with pytest.raises(ValueError, match="other records"):
         protocol.compare_predictions(fa, fb.assign(record_id=fb["record_id"][::-1].to_numpy()))
+    with pytest.raises(ValueError, match="other records or labels"):
+        protocol.compare_predictions(fa, fb.assign(label_id=(fb["label_id"] + 1) % 4))
+    with pytest.raises(ValueError, match="name them apart"):
+        protocol.compare_predictions(fa, fb, ("cnn1d", "cnn1d"))
+    # a record `predict` refused (read -1) is wrong for both the F1 and the count
+    refused = fb.assign(read_id=np.where(np.arange(len(fb)) == 0, -1, fb["read_id"]))
+    row0 = fb.iloc[0]
+    t2 = protocol.compare_predictions(fb, refused, ("b", "b refused"))
+    cond0 = row0["condition"]
+    assert t2.at[cond0, "wrong only by b refused"] == int(row0["read_id"] == row0["label_id"])
+    x = fb[fb["condition"] == cond0]
+    own = f1_score(x["label_id"], np.where(np.arange(len(x)) == 0, -1, x["read_id"]), labels=range(4), average="macro")
+    assert t2.at[cond0, "b refused"] == round(own, 3)
     script = Path(__file__).resolve().parents[1] / "benchmarks" / "evaluation_protocol.py"
     res = subprocess.run([sys.executable, str(script), "--compare", str(tmp_path / "a.csv"), str(tmp_path / "b.csv")],
                          capture_output=True, text=True, timeout=120)
     assert res.returncode == 0, res.stderr
     assert "| harsh | 400 |" in res.stdout and "| 40 |" in res.stdout
+    (tmp_path / "run2").mkdir()  # the same model name from two runs: named by their folders
+    fb.to_csv(tmp_path / "run2" / "a.csv", index=False)
+    res = subprocess.run([sys.executable, str(script), "--compare", str(tmp_path / "a.csv"),
+                          str(tmp_path / "run2" / "a.csv")], capture_output=True, text=True, timeout=120)
+    assert res.returncode == 0, res.stderr
+    assert f"{tmp_path / 'a'} - {tmp_path / 'run2' / 'a'}" in res.stdout
+
+
+def test_a_refused_record_is_a_miss_of_its_class_in_the_interval_too() -> None:
+    """A read of -1 (no label) costs its true class's recall and no other class's precision, as
+    sklearn's f1_score with labels=0..3: the bootstrap's replicates centre on that value, and a
+    refusal counts against a model where reading it as class 0 would have been right."""
+    from sklearn.metrics import f1_score
+
+    from rubdx.models.metrics import macro_f1_interval
+
+    rng = np.random.default_rng(2)
+    y, read = _population_draw(rng, 100, _CONFUSION)
+    refused = read.copy()
+    refused[np.flatnonzero(y == 0)[:20]] = -1
+    want = f1_score(y, refused, labels=range(4), average="macro")
+    low, high = macro_f1_interval(y, refused)
+    assert low < want < high and high - low < 0.15
+    as_normal = np.where(refused < 0, 0, refused)
+    assert f1_score(y, as_normal, labels=range(4), average="macro") > want + 0.02
+    with pytest.raises(ValueError, match="no label"):
+        macro_f1_interval(y, refused - 1)

@@ -116,30 +116,28 @@ def test_speed_estimate_of_a_modulated_impact_train() -> None:
     assert estimate_speed_hz(x, fs)[0] == pytest.approx(f_r, rel=1e-3)
 
 
-def test_a_mains_line_is_no_shaft_speed() -> None:
+def test_a_speed_read_off_the_mains_line_has_no_confidence() -> None:
     """A healthy record whose 1X is lost in the sensor noise, with the cable's 50 Hz pick-up
-    (datagen.sensor.mains_lines, the paper rig's 1 mm/s^2): the refinement finds the mains line,
-    but a line on the mains fundamental is no evidence of the shaft, so no speed is estimated
-    (20 such records of 1000 were read at 50 or 60 Hz before). The same record with a clear 1X at
-    33 Hz is estimated there, with confidence 1; one whose shaft turns within 0.5 Hz of 50 Hz cannot
-    be told from the grid (give its speed)."""
+    (datagen.sensor.mains_lines, the paper rig's 1 mm/s^2): the estimate lands on the mains line,
+    and its confidence is 0, so `predict` flags the row (give speed_hz); 20 of the protocol's 1000
+    in-distribution records. The same record with a clear 1X at 33 Hz is read there, confidence 1.
+    Refusing such records instead (no speed) was measured and not kept (README, "Classifying
+    recordings")."""
     from rubdx.datagen.sensor import mains_lines
-    from rubdx.features.speed import estimate_record_speed, record_speed_confidence
+    from rubdx.features.speed import SPEED_CONFIDENCE_MIN, estimate_record_speed, record_speed_confidence
 
     fs, n, f_r = 20480.0, 20480, 33.0
     t = np.arange(n) / fs
     rng = np.random.default_rng(5)
     quiet = 0.004 * rng.standard_normal(n) + mains_lines(n, fs, 50.0, 0.001, rng)
     search = (20.0, 50.0)
-    est, confident = estimate_speed_hz(quiet, fs, *search, return_confidence=True)
-    assert not confident[0]
-    assert estimate_record_speed(quiet[None], fs, search) is None
+    on_mains = estimate_record_speed(quiet[None], fs, search)
+    assert on_mains == pytest.approx(50.0, abs=0.2)
+    assert record_speed_confidence(quiet[None], fs, search, on_mains) == 0.0 < SPEED_CONFIDENCE_MIN
     shaft = quiet + 0.003 * np.sin(2 * np.pi * f_r * t)
     speed = estimate_record_speed(shaft[None], fs, search)
     assert speed == pytest.approx(f_r, rel=1e-3)
     assert record_speed_confidence(shaft[None], fs, search, speed) == 1.0
-    at_mains = quiet + 0.003 * np.sin(2 * np.pi * 49.8 * t)
-    assert not estimate_speed_hz(at_mains, fs, *search, return_confidence=True)[1][0]
 
 
 def test_transformer_in_a_pipeline_with_feature_names(train_dataset) -> None:

@@ -241,7 +241,7 @@ def test_the_severity_profile_is_the_onsets_then_both_profiles_round_the_mode() 
 def test_the_true_blade_count_is_the_fractions_worth_of_blades(train_dataset) -> None:
     """On the simulator's rub records a count within one blade is a fraction within about 1.5 / N
     (benchmarks/bench_severity.py, ``count_follows_fraction``): the truth's count is max(1,
-    rint(f N)) for nearly every record (95-99 % of 500-1000 rub records in severity.md); a fraction
+    rint(f N)) for nearly every record (89-99 % of the rub records of each set in severity.md); a fraction
     read 0.1 off on 12 blades is 1.2 blades off, 0.2 off 2.4."""
     import importlib.util
     from pathlib import Path
