@@ -43,13 +43,13 @@ from pathlib import Path
 import mlflow
 import numpy as np
 import pandas as pd
-from sklearn.metrics import f1_score
 
 from rubdx.commands.generate import generate
 from rubdx.datagen.sensor import add_noise_at_snr
 from rubdx.models.ensemble import EnsembleModel
 from rubdx.models.loading import load_model
-from rubdx.models.metrics import classification_metrics, macro_f1_difference_interval, macro_f1_interval
+from rubdx.models.metrics import (classification_metrics, f1_per_class, macro_f1_difference_interval,
+                                  macro_f1_interval)
 from rubdx.models.predict import classify, prepare_dataset_rows
 from rubdx.commands.predict import margins
 from rubdx.commands.train import train
@@ -125,7 +125,7 @@ def _metrics(y: np.ndarray, proba: np.ndarray, record_ids: np.ndarray, refused: 
     read = proba.argmax(axis=1)
     if refused is not None and np.any(refused):
         read = np.where(refused, -1, read)
-        f1 = f1_score(y, read, labels=np.arange(len(CLASSES)), average=None, zero_division=0)
+        f1 = f1_per_class(y, read)
         m["macro_f1"] = float(f1.mean())
         m.update({f"f1_{c}": float(v) for c, v in zip(CLASSES, f1)})
     m["refused"] = int(np.sum(read < 0))
@@ -165,7 +165,7 @@ def compare_predictions(a: pd.DataFrame, b: pd.DataFrame, names: tuple[str, str]
                 or (x["label_id"].to_numpy() != z["label_id"].to_numpy()).any():
             raise ValueError(f"compare_predictions: {cond!r} holds other records or labels in the two frames")
         y, ra, rb = (x["label_id"].to_numpy(), x["read_id"].to_numpy(), z["read_id"].to_numpy())
-        fa, fb = (f1_score(y, r, labels=np.arange(len(CLASSES)), average="macro", zero_division=0) for r in (ra, rb))
+        fa, fb = (float(f1_per_class(y, r).mean()) for r in (ra, rb))
         low, high = macro_f1_difference_interval(y, ra, rb)
         rows.append({"condition": cond, "n": len(y), names[0]: round(fa, 3), names[1]: round(fb, 3),
                      f"{names[0]} - {names[1]}": f"{fa - fb:+.3f} ({low:+.3f} to {high:+.3f})",

@@ -32,6 +32,13 @@ def classification_metrics(y_true: np.ndarray, proba: np.ndarray) -> dict:
     return out
 
 
+def f1_per_class(y_true: np.ndarray, y_pred: np.ndarray) -> np.ndarray:
+    """F1 of each of CLASSES (0 for a class neither true nor read); a read of -1 is a record given
+    no label, a miss of its true class and no false alarm of another (``macro_f1_interval``). Its
+    mean is the macro-F1."""
+    return f1_score(y_true, y_pred, labels=np.arange(len(CLASSES)), average=None, zero_division=0)
+
+
 def macro_f1_interval(y_true: np.ndarray, y_pred: np.ndarray, level: float = 0.95, n_boot: int = 2000,
                       seed: int = 0) -> tuple[float, float]:
     """(low, high): the percentile interval of macro-F1 over CLASSES (F1 0 for a class neither true nor
