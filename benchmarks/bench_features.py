@@ -163,6 +163,7 @@ def plain_features(x: np.ndarray, fs: float, speed: float, blades: float,
     power = np.cumsum(np.square(mag, dtype=np.float64))
     edges = np.clip(np.floor(np.asarray(s.band_edges_hz) / df).astype(int), 0, len(power) - 1)
     feats += [(power[edges[i + 1]] - power[edges[i]]) / power[-1] for i in range(len(edges) - 1)]
+    feats += [np.log10(speed)] if s.speed else []
     return np.asarray(feats, dtype=np.float64)
 
 

@@ -71,7 +71,7 @@ def main() -> None:
     base = model.estimator.predictor
     t0 = time.perf_counter()
     head, head_c = fit_record_head(base, data, rows, s.augment, s.noise_copies, s.noise_snr_db,
-                                   s.record_head_cs or (1.0,), s.seed)
+                                   s.record_head_cs or (1.0,), s.seed, s.record_head_speed_knots)
     fit_s = time.perf_counter() - t0
     print(f"record head: C = {head_c:g}, fitted in {fit_s:.0f} s", flush=True)
     models = {name: dataclasses.replace(model, estimator=CNNModel(p, model.estimator.severity))

@@ -26,6 +26,10 @@ workers: 2                  # generation processes
 split:
   val_fraction: 0.15
   test_fraction: 0.15
+features:
+  speed: false              # no log_speed_hz: adapt reads every level against the machine's healthy 1X at the record's
+                            # speed (level: relative), which already takes the speed out; with it macro-F1 fell
+                            # fan20 0.955 -> 0.950, comp8 0.960 -> 0.935 (benchmarks/results/speed_feature.md)
 augment:
   noise_copies: 4           # as rubdx train (conf/train.yaml)
   noise_snr_db: [-10.0, 20.0]

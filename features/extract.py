@@ -7,7 +7,11 @@ from the same bins) and the time-synchronous average of that band (features/sync
 Records of a batch share length and sampling rate; shaft speed and blade count are per record.
 
 Amplitude features are log10 of m/s^2 (levels separate normal from unbalance); ratios, counts and
-shape factors are dimensionless. Definitions: Randall, Vibration-based Condition Monitoring (2011)
+shape factors are dimensionless. The last feature, ``log_speed_hz``, is the record's own shaft speed
+(log10 Hz): the 1X level that parts G2.5 from G6.3 depends on it (ISO 1940 grades e*Omega, and the
+rotor's 1X response to e rises as Omega^2 below its critical speed and levels off above it), so the
+level features are read against it. With it the protocol's hgb reads 15 -> 8 of 500 held-out
+normal/unbalance records wrong (benchmarks/results/speed_feature.md). Definitions: Randall, Vibration-based Condition Monitoring (2011)
 for cepstrum and envelope; Lei et al., MSSP 2008 for the time-domain factors.
 """
 from __future__ import annotations
@@ -39,6 +43,7 @@ class FeatureSettings:
     envelope_band_hz: tuple[float, float] = (1000.0, 8000.0)  # casing modes (kHz): enveloped, and averaged (TSA)
     band_edges_hz: tuple[float, ...] = (0.0, 200.0, 1000.0, 10240.0)  # orders | blade pass | casing modes
     workers: int = 2  # scipy.fft threads
+    speed: bool = True  # log10 of the shaft speed (Hz) as the last feature (module docstring)
 
     def __post_init__(self) -> None:
         if not self.orders or min(self.orders) <= 0:
@@ -66,7 +71,7 @@ class FeatureSettings:
         n += list(SYNC_NAMES)
         edges = self.band_edges_hz
         n += [f"band_{int(edges[i])}_{int(edges[i + 1])}_hz" for i in range(len(edges) - 1)]
-        return n
+        return n + ["log_speed_hz"] if self.speed else n
 
 
 def _order_tag(order: float) -> str:
@@ -228,8 +233,9 @@ def casing_features(signals: np.ndarray, fs_hz: float, speed_hz: np.ndarray, n_b
     edges = np.clip(np.floor(np.asarray(s.band_edges_hz) / df).astype(int), 0, power.shape[1] - 1)
     for i in range(len(edges) - 1):
         feats.append((power[:, edges[i + 1]] - power[:, edges[i]]) / total)
-    out = np.column_stack(feats)
-    return out
+    if s.speed:
+        feats.append(np.log10(speed))
+    return np.column_stack(feats)
 
 
 def _local_median(spec: np.ndarray, df: float, low: np.ndarray, high: np.ndarray) -> np.ndarray:

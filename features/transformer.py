@@ -51,7 +51,7 @@ class CasingFeatures(TransformerMixin, BaseEstimator):
     def __init__(self, orders=(0.5, 1.0, 1.5, 2.0, 3.0), order_tolerance=0.02, bpf_harmonics=3,
                  n_sidebands=3, floor_snr=3.0, rahmonics=3, envelope_band_hz=(1000.0, 8000.0),
                  band_edges_hz=(0.0, 200.0, 1000.0, 10240.0), chunk_size=64, workers=2, level="absolute",
-                 baseline=None):
+                 baseline=None, speed=True):
         self.orders = orders
         self.order_tolerance = order_tolerance
         self.bpf_harmonics = bpf_harmonics
@@ -64,11 +64,17 @@ class CasingFeatures(TransformerMixin, BaseEstimator):
         self.workers = workers
         self.level = level
         self.baseline = baseline
+        self.speed = speed
+
+    def __setstate__(self, state: dict) -> None:
+        # a model saved before the speed feature (features.extract) reads the features it was fitted on
+        super().__setstate__({"speed": False, **state})
 
     def settings(self) -> FeatureSettings:
         return FeatureSettings(tuple(self.orders), float(self.order_tolerance), int(self.bpf_harmonics),
                                int(self.n_sidebands), float(self.floor_snr), int(self.rahmonics),
-                               tuple(self.envelope_band_hz), tuple(self.band_edges_hz), int(self.workers))
+                               tuple(self.envelope_band_hz), tuple(self.band_edges_hz), int(self.workers),
+                               bool(self.speed))
 
     def fit(self, X: pd.DataFrame, y=None) -> "CasingFeatures":
         _check_frame(X)

@@ -8,7 +8,8 @@ A record's prediction aggregates its windows, as the spec's ``aggregation`` says
   windows find nearly impossible loses more than under an arithmetic mean.
 - ``record_head`` (models trained since the record head, ``cnn_record_head``): the record head,
   a linear layer refitted on noisy and augmented training records, on the mean of the windows'
-  embeddings; a window alone is read as a record of one window.
+  embeddings and, in a spec with a ``speed_basis`` (models since the speed input), the record's
+  shaft speed (``cnn_net.speed_basis``); a window alone is read as a record of one window.
 
 For a linear last layer the two are the same rule (the normalised mean of log-softmaxes is the
 softmax of the mean logits, and the mean logit is the layer applied to the mean embedding): what
@@ -25,12 +26,12 @@ import torch
 
 from rubdx.classes import CLASSES
 from rubdx.models.cnn_input import OrderTracking, Preprocessing, window_offsets
-from rubdx.models.cnn_net import MEAN_LOG_PROBA, RECORD_HEAD, WDCNN, Architecture, build_network
+from rubdx.models.cnn_net import MEAN_LOG_PROBA, RECORD_HEAD, WDCNN, Architecture, build_network, speed_basis
 from rubdx.models.pooling import normalise_log_proba
 
 # version of the JSON spec written beside the weights (2: order_tracking.speed_search_hz;
-# 3: aggregation may be record_head)
-FORMAT = "rubdx-cnn1d/3"
+# 3: aggregation may be record_head; 4: the record head may read the speed, speed_basis)
+FORMAT = "rubdx-cnn1d/4"
 AGGREGATIONS = (MEAN_LOG_PROBA, RECORD_HEAD)
 
 
@@ -87,8 +88,7 @@ class CNNPredictor:
         given (before order tracking resamples it)."""
         signals = [np.asarray(s, dtype=np.float32) for s in frame["signal"]]
         fs = frame["fs_hz"].to_numpy(float)
-        speed = self.prep.speeds(signals, fs, frame["speed_hz"].to_numpy(float)) \
-            if self.prep.order_tracking else frame["speed_hz"].to_numpy(float)
+        speed = self.record_speeds(frame)
         W, hop = int(self.spec["window"]), int(self.spec["eval_hop"])
         chunks, counts, starts = [], [], []
         for x, f, s in zip(signals, fs, speed):
@@ -106,6 +106,15 @@ class CNNPredictor:
             return (*out, np.zeros(0)) if offsets else out
         out = (np.concatenate(chunks), np.asarray(counts, dtype=np.int64))
         return (*out, np.concatenate(starts)) if offsets else out
+
+    def record_speeds(self, frame: pd.DataFrame) -> np.ndarray:
+        """The shaft speed (Hz) each record is read at: its ``speed_hz``, or under order tracking
+        the preprocessing's (``cnn_input.Preprocessing.speeds``: estimated where missing)."""
+        speed = frame["speed_hz"].to_numpy(float)
+        if not self.prep.order_tracking:
+            return speed
+        return self.prep.speeds([np.asarray(s, dtype=np.float32) for s in frame["signal"]],
+                                frame["fs_hz"].to_numpy(float), speed)
 
     @property
     def pools_embeddings(self) -> bool:
@@ -126,13 +135,24 @@ class CNNPredictor:
         """(n_windows, fc) embeddings of the windows (``WDCNN.embed``)."""
         return self._batched(self.net.embed, windows, int(self.spec["architecture"]["fc"]))
 
-    def window_log_proba(self, windows: np.ndarray) -> np.ndarray:
+    def head_inputs(self, embeddings: np.ndarray, speed_hz: np.ndarray | None) -> np.ndarray:
+        """What the record head reads: ``embeddings`` (n, fc), then the ``speed_basis`` of each
+        row's shaft speed (Hz) when the spec has one (``speed_hz`` is then required)."""
+        basis = self.spec.get("speed_basis")
+        if not basis:
+            return embeddings
+        if speed_hz is None:
+            raise ValueError("this CNN's record head reads the shaft speed: give each window's speed_hz")
+        return np.column_stack([embeddings, speed_basis(speed_hz, basis)])
+
+    def window_log_proba(self, windows: np.ndarray, speed_hz: np.ndarray | None = None) -> np.ndarray:
         """(n_windows, 4) log-probabilities of each window read alone (by the record head when the
-        model has one: a record of one window)."""
+        model has one: a record of one window, at its ``speed_hz``, one per window, which a head
+        with a ``speed_basis`` needs)."""
         n = len(self.spec["classes"])
         if self.pools_embeddings:
-            return self._batched(lambda xb: torch.log_softmax(self.net.record_head(self.net.embed(xb)), dim=1),
-                                 windows, n)
+            z = self.head_inputs(self.window_embeddings(windows), speed_hz)
+            return self._batched(lambda zb: torch.log_softmax(self.net.record_head(zb), dim=1), z, n)
         return self._batched(lambda xb: torch.log_softmax(self.net(xb), dim=1), windows, n)
 
     def record_embeddings(self, frame: pd.DataFrame) -> np.ndarray:
@@ -145,8 +165,9 @@ class CNNPredictor:
     def predict_log_proba(self, frame: pd.DataFrame) -> np.ndarray:
         """(n, 4) normalised log-probabilities of the records (the module docstring's aggregation)."""
         if self.pools_embeddings:
-            emb = self.record_embeddings(frame)
-            logits = self._batched(self.net.record_head, emb, len(self.spec["classes"]))
+            speed = self.record_speeds(frame) if self.spec.get("speed_basis") else None
+            z = self.head_inputs(self.record_embeddings(frame), speed)
+            logits = self._batched(self.net.record_head, z, len(self.spec["classes"]))
             return normalise_log_proba(logits)  # in float64: the probabilities sum to 1 to its precision
         win, counts = self.windows(frame)
         if len(counts) == 0:

@@ -20,6 +20,7 @@ from __future__ import annotations
 import os
 from dataclasses import dataclass
 
+import numpy as np
 import torch
 from torch import nn
 
@@ -75,12 +76,13 @@ class WDCNN(nn.Module):
 
     ``embed`` gives a window's embedding (the hidden dense layer's activations, ``fc`` values);
     with ``record_head`` the network also holds a linear layer from the mean embedding of a
-    record's windows to the record's logits (``cnn_record_head``, fitted after the network)."""
+    record's windows, followed by ``head_inputs`` values of the record's ``speed_basis``, to the
+    record's logits (``cnn_record_head``, fitted after the network)."""
 
     def __init__(self, window: int = 2048, channels=(16, 32, 64, 64, 64), first_kernel: int = 64,
                  first_stride: int = 16, kernel: int = 3, fc: int = 100, dropout: float = 0.3,
                  a0: float = 0.01, scale: str = "signed_log", n_classes: int = len(CLASSES),
-                 record_head: bool = False):
+                 record_head: bool = False, head_inputs: int = 0):
         super().__init__()
         channels = [int(c) for c in channels]
         if len(channels) < 2:
@@ -105,7 +107,7 @@ class WDCNN(nn.Module):
             raise ValueError(f"window={window} is too short for this architecture")
         self.classifier = nn.Sequential(nn.Flatten(), nn.Linear(n_flat, int(fc)), nn.ReLU(inplace=True),
                                         nn.Dropout(float(dropout)), nn.Linear(int(fc), n_classes))
-        self.record_head = nn.Linear(int(fc), n_classes) if record_head else None
+        self.record_head = nn.Linear(int(fc) + int(head_inputs), n_classes) if record_head else None
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
         if x.ndim == 2:
@@ -125,7 +127,27 @@ def build_network(spec: dict) -> WDCNN:
     return WDCNN(window=spec["window"], channels=arch["channels"], first_kernel=arch["first_kernel"],
                  first_stride=arch["first_stride"], kernel=arch["kernel"], fc=arch["fc"],
                  dropout=arch["dropout"], a0=spec["input"]["a0_m_s2"], scale=spec["input"]["scale"],
-                 n_classes=len(spec["classes"]), record_head=spec.get("aggregation") == RECORD_HEAD)
+                 n_classes=len(spec["classes"]), record_head=spec.get("aggregation") == RECORD_HEAD,
+                 head_inputs=int((spec.get("speed_basis") or {}).get("knots", 0)))
+
+
+def speed_basis(speed_hz: np.ndarray, basis: dict | None) -> np.ndarray:
+    """(n, knots): the record head's speed inputs, hat functions of log speed with ``knots`` knots
+    evenly spaced over the training records' ``speed_hz`` range [low, high] (Hz), held at the
+    end knots beyond it; (n, 0) for a spec without a ``speed_basis``. A linear layer on them adds
+    any piecewise-linear function of log speed to each class's logit: the 1X level that parts
+    G2.5 from G6.3 rises with speed to the critical and falls after it (``features.extract``)."""
+    speed = np.asarray(speed_hz, dtype=np.float64).reshape(-1)
+    if not basis:
+        return np.zeros((len(speed), 0))
+    k = int(basis["knots"])
+    lo, hi = (float(v) for v in basis["speed_hz"])
+    if k < 2 or not 0 < lo < hi:
+        raise ValueError(f"speed_basis: knots >= 2 over 0 < low < high Hz, got {basis!r}")
+    if not np.all(np.isfinite(speed) & (speed > 0)):
+        raise ValueError("speed_basis: every record needs a speed_hz > 0")
+    u = np.clip(np.log(speed / lo) / np.log(hi / lo), 0.0, 1.0) * (k - 1)
+    return np.maximum(0.0, 1.0 - np.abs(u[:, None] - np.arange(k)[None, :]))
 
 
 def n_parameters(net: nn.Module) -> int:

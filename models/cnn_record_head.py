@@ -12,6 +12,15 @@ another seed's 1000 records, with the same two networks: -5 dB 0.901 -> 0.920 an
 clean within +0.004 (``benchmarks/results/cnn_record_head.md``). Without the per-record transfer
 path and stretch the head lost 0.06 on an unseen casing; with them it moves -0.010 to +0.030.
 
+With ``speed_knots`` the head also reads the record's shaft speed (``cnn_net.speed_basis``, hat
+functions of log speed over the training records' range): the network sees a window's level and
+spectrum, not the speed the level must be judged at (normal is G2.5 or less, unbalance G6.3 or
+more, and the 1X those grades give rises with speed to the critical and falls after it). A
+stretched copy keeps the speed it was drawn at: its level is that speed's, and a head given the
+stretched speed learned nothing (normal/unbalance errors 11 -> 11 of 500 on another seed, against
+11 -> 10 with the drawn one; 0 dB 12 -> 8, -5 dB 12 -> 8, 16 blades 4 -> 1, speeds below the
+trained range 12 -> 8: benchmarks/results/speed_feature.md).
+
 The fit: scikit-learn's ``LogisticRegression`` (multinomial, L2 with ``C``) on the standardised
 embeddings, C chosen from ``model.record_head.C`` by cross-validation whose folds keep each
 record's copies together (``chosen_c``); the scaler is folded into one ``torch.nn.Linear``:
@@ -34,7 +43,7 @@ from rubdx.dataset import Dataset
 from rubdx.datagen.sensor import add_noise_at_snr
 from rubdx.models.cnn_data import Augment
 from rubdx.models.cnn_inference import CNNPredictor
-from rubdx.models.cnn_net import RECORD_HEAD, build_network
+from rubdx.models.cnn_net import RECORD_HEAD, build_network, speed_basis
 
 CHUNK = 256  # records per batch of augmentation and embedding
 CV_FOLDS = 5  # folds of the choice of C
@@ -73,13 +82,13 @@ def augmented_records(frame: pd.DataFrame, augment: Augment | None, snr_db: np.n
 
 def training_embeddings(predictor: CNNPredictor, data: Dataset, rows: pd.DataFrame, augment: Augment | None,
                         noise_copies: int, noise_snr_db: tuple[float, float],
-                        seed: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """(embeddings, labels, record index into ``rows``) of ``rows`` of ``data``: each record once
-    clean (``augment``'s shape, no noise) and ``noise_copies`` times with noise at an SNR uniform
-    in ``noise_snr_db``."""
+                        seed: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """(embeddings, labels, record index into ``rows``, the record's speed_hz) of ``rows`` of
+    ``data``: each record once clean (``augment``'s shape, no noise) and ``noise_copies`` times
+    with noise at an SNR uniform in ``noise_snr_db``."""
     g = torch.Generator().manual_seed(int(seed) + 7919)
     rng = np.random.default_rng([int(seed), 7919])
-    E, y, groups = [], [], []
+    E, y, groups, speed = [], [], [], []
     for a in range(0, len(rows), CHUNK):
         part = rows.iloc[a:a + CHUNK]
         frame = data.frame(part)
@@ -88,7 +97,8 @@ def training_embeddings(predictor: CNNPredictor, data: Dataset, rows: pd.DataFra
             E.append(predictor.record_embeddings(augmented_records(frame, augment, snr, g, rng)))
             y.append(part["label_id"].to_numpy())
             groups.append(np.arange(a, a + len(part)))
-    return np.concatenate(E), np.concatenate(y), np.concatenate(groups)
+            speed.append(part["speed_hz"].to_numpy(float))
+    return np.concatenate(E), np.concatenate(y), np.concatenate(groups), np.concatenate(speed)
 
 
 def chosen_c(Z: np.ndarray, y: np.ndarray, groups: np.ndarray, Cs: tuple[float, ...]) -> float:
@@ -123,21 +133,32 @@ def folded_linear(scaler: StandardScaler, lr: LogisticRegression) -> tuple[np.nd
 
 def fit_record_head(predictor: CNNPredictor, data: Dataset, rows: pd.DataFrame, augment: Augment | None,
                     noise_copies: int, noise_snr_db: tuple[float, float], Cs: tuple[float, ...],
-                    seed: int) -> tuple[CNNPredictor, float]:
+                    seed: int, speed_knots: int = 0) -> tuple[CNNPredictor, float]:
     """(a predictor of the same network with a record head fitted on ``rows``
     (``training_embeddings``) and the spec's ``aggregation: record_head``, the C used: ``chosen_c``
-    of ``Cs``); ``predictor`` itself is left as it was."""
+    of ``Cs``); ``predictor`` itself is left as it was. ``speed_knots`` >= 2: the head also reads
+    the ``speed_basis`` of that many knots over the rows' speed range (the spec's ``speed_basis``);
+    0: the embeddings only."""
     Cs = tuple(float(c) for c in np.atleast_1d(Cs))
     if not Cs or not all(c > 0 for c in Cs):
         raise ValueError(f"record_head.C must be > 0, got {Cs}")
     if not np.isin(np.arange(len(predictor.spec["classes"])), rows["label_id"].to_numpy()).all():
         raise ValueError("record head: the training records lack a class")
-    E, y, groups = training_embeddings(predictor, data, rows, augment, noise_copies, noise_snr_db, seed)
+    if isinstance(speed_knots, bool) or not isinstance(speed_knots, int) or speed_knots < 0 or speed_knots == 1:
+        raise ValueError(f"record_head.speed_knots must be 0 (no speed) or >= 2, got {speed_knots}")
+    E, y, groups, speed = training_embeddings(predictor, data, rows, augment, noise_copies, noise_snr_db, seed)
+    spec = {**predictor.spec, "aggregation": RECORD_HEAD}
+    spec.pop("speed_basis", None)
+    if speed_knots:
+        lo, hi = float(rows["speed_hz"].min()), float(rows["speed_hz"].max())
+        if not lo < hi:
+            raise ValueError(f"record head: the training records' speeds span nothing ({lo:g} Hz) to read speed by")
+        spec["speed_basis"] = {"knots": int(speed_knots), "speed_hz": [lo, hi]}
+        E = np.column_stack([E, speed_basis(speed, spec["speed_basis"])])
     scaler = StandardScaler().fit(E)
     Z = scaler.transform(E)
     C = chosen_c(Z, y, groups, Cs)
     w, b = folded_linear(scaler, LogisticRegression(C=C, max_iter=5000).fit(Z, y))
-    spec = {**predictor.spec, "aggregation": RECORD_HEAD}
     net = build_network(spec)
     state = {k: v.detach().clone() for k, v in predictor.net.state_dict().items()}
     state["record_head.weight"] = torch.from_numpy(w.astype(np.float32))

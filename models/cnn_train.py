@@ -138,6 +138,7 @@ class CNNTrainSettings:
     # fitted on the training records with the noisy copies above and the network's augmentation;
     # None: records pool their windows' log-probabilities
     record_head_cs: tuple[float, ...] | None = None
+    record_head_speed_knots: int = 0  # the head's speed inputs (cnn_record_head; 0: none)
     # rubdx adapt: the new machine's healthy recordings (model-input frame) its batch norm is
     # anchored to (``models.adabn``), what its domain must cover, and what travels with the model
     healthy: pd.DataFrame | None = None
@@ -320,7 +321,7 @@ def train_cnn(s: CNNTrainSettings) -> str:
         predictor = CNNPredictor(net.cpu(), spec)  # inference, AdaBN and the logged weights on the CPU
         if s.record_head_cs is not None:
             predictor, head_c = fit_record_head(predictor, data, train_rows, s.augment, s.noise_copies,
-                                                s.noise_snr_db, s.record_head_cs, seed)
+                                                s.noise_snr_db, s.record_head_cs, seed, s.record_head_speed_knots)
             spec = predictor.spec
             mlflow.log_metric("record_head_C", head_c)
             print(f"record head: C = {head_c:g} (cross-validated)", flush=True)

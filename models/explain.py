@@ -106,7 +106,7 @@ def cnn_window_weights(model: LoadedModel, frame: pd.DataFrame, label_id: int) -
         return None
     predictor = model.estimator.predictor
     windows, counts, starts = predictor.windows(frame, offsets=True)
-    lp = predictor.window_log_proba(windows)[:, label_id]
+    lp = predictor.window_log_proba(windows, np.repeat(predictor.record_speeds(frame), counts))[:, label_id]
     t = (np.repeat(_row_starts(frame), counts) + starts) / frame["fs_hz"].to_numpy(float)[0]
     return t, lp - lp.mean()
 

@@ -18,7 +18,7 @@ from rubdx.errors import ConfigError
 from rubdx.models.cnn_data import Augment, DatasetStore, WindowDataset
 from rubdx.models.cnn_inference import CNNPredictor
 from rubdx.models.cnn_input import Preprocessing, fft_resample, order_track, window_offsets
-from rubdx.models.cnn_net import WDCNN, build_network, n_parameters
+from rubdx.models.cnn_net import WDCNN, build_network, n_parameters, speed_basis
 from rubdx.models.cnn_train import TrainingHalted, train_cnn
 from rubdx.models.domain import TrainingDomain
 from rubdx.models.metrics import classification_metrics
@@ -79,7 +79,8 @@ def unbroken(tiny, work):
     ("model.training.val_noise_snr_db=loud", "model.training.val_noise_snr_db"),
     ("model.record_head.C=0", "model.record_head.C"), ("model.record_head.enabled=maybe", "model.record_head.enabled"),
     ("model.record_head.C=inf", "model.record_head.C"), ("model.record_head=null", "model.record_head"),
-    ("~model.record_head.enabled", "model.record_head")])
+    ("~model.record_head.enabled", "model.record_head"), ("model.record_head.speed_knots=1", "model.record_head.speed_knots"),
+    ("model.record_head.speed_knots=2.5", "model.record_head.speed_knots")])
 def test_settings_refuse_a_bad_key_before_any_work(override, key, tmp_path):
     """The parser names the key; no dataset is opened (``data`` does not exist), no run folder made."""
     cfg = _cfg(tmp_path / "no-such-data", tmp_path, "run", override)
@@ -390,7 +391,10 @@ def test_mlflow_model_loads_and_evaluates(tiny, work, unbroken):
     ckpt = torch.load(run_dir / "checkpoint.pt", weights_only=True)
     spec = model.estimator.predictor.spec  # the model's own spec.json: the training spec, read by the record head
     trained = cnn_settings(cfg).model_spec(data.fs_hz, TrainingDomain.from_dict(meta["domain"]).speed_search_hz())
-    assert trained["aggregation"] == "mean_log_proba" and spec == {**trained, "aggregation": "record_head"}
+    assert trained["aggregation"] == "mean_log_proba" and "speed_basis" not in trained
+    assert spec == {**trained, "aggregation": "record_head", "speed_basis": spec["speed_basis"]}
+    lo, hi = spec["speed_basis"]["speed_hz"]  # the training split's speeds
+    assert data.records["speed_hz"].min() <= lo < hi <= data.records["speed_hz"].max()
     net = build_network(spec)
     logged = model.estimator.predictor.net.state_dict()
     assert all(torch.equal(logged[k], v) for k, v in ckpt["best"]["state"].items())  # the best epoch's network
@@ -398,15 +402,26 @@ def test_mlflow_model_loads_and_evaluates(tiny, work, unbroken):
     pred = CNNPredictor(net, spec)
     assert np.allclose(pred.predict_proba(frame), p)
     # the record head reads the mean of each record's window embeddings; a window alone is a record of one
+    # and the hat functions of its shaft speed (cnn_net.speed_basis): one knot per config knot, a
+    # partition of unity over the training speeds, held at the ends
     win, counts = pred.windows(frame)
+    basis = spec["speed_basis"]
+    assert basis["knots"] == 6 and basis["speed_hz"][0] < basis["speed_hz"][1]
+    hats = speed_basis(frame["speed_hz"].to_numpy(float), basis)
+    np.testing.assert_allclose(hats.sum(axis=1), 1.0, atol=1e-12)
+    np.testing.assert_allclose(speed_basis(np.array([1e-3, 1e3]), basis), np.eye(6)[[0, -1]])
     with torch.no_grad():
         emb = net.embed(torch.from_numpy(win)).double()
         mean = torch.stack([e.mean(0) for e in torch.split(emb, list(counts))])
-        by_hand = torch.softmax(mean @ net.record_head.weight.double().T + net.record_head.bias.double(), 1).numpy()
+        z = torch.cat([mean, torch.from_numpy(hats)], 1)
+        by_hand = torch.softmax(z @ net.record_head.weight.double().T + net.record_head.bias.double(), 1).numpy()
     np.testing.assert_allclose(by_hand, p, atol=1e-5)
     one = frame.iloc[:1].copy()
     one["signal"] = [win[0]]
-    np.testing.assert_allclose(pred.predict_log_proba(one)[0], pred.window_log_proba(win[:1])[0], atol=1e-6)
+    at_speed = frame["speed_hz"].to_numpy(float)[:1]
+    np.testing.assert_allclose(pred.predict_log_proba(one)[0], pred.window_log_proba(win[:1], at_speed)[0], atol=1e-6)
+    with pytest.raises(ValueError, match="speed_hz"):  # a head that reads the speed is not read without it
+        pred.window_log_proba(win[:1])
     with pytest.raises(ValueError, match="record head"):  # a spec that does not match its network
         CNNPredictor(build_network(trained), spec)
     # the same network under the older aggregation (a model from before the record head)
@@ -518,7 +533,8 @@ def test_cnn_attributions_place_its_windows_and_the_revolution(tiny, work, unbro
     t, w = cnn_window_weights(model, frame, label)
     W = model.estimator.predictor.spec["window"]
     np.testing.assert_allclose(t, np.arange(len(x) // W) * W / fs)
-    lp = model.estimator.predictor.window_log_proba(model.estimator.predictor.windows(frame)[0])[:, label]
+    windows = model.estimator.predictor.windows(frame)[0]
+    lp = model.estimator.predictor.window_log_proba(windows, np.full(len(windows), speed))[:, label]
     np.testing.assert_allclose(w, lp - lp.mean(), atol=1e-9)
     assert feature_contributions(model, frame, label) is None  # the network reads no named features
 

@@ -87,6 +87,45 @@ def test_features_do_not_depend_on_record_length(rig_cfg) -> None:
         assert half[name] == pytest.approx(whole[name], rel=0.15), name
 
 
+def test_the_1x_level_parts_normal_from_unbalance_only_beside_the_speed(rig_cfg) -> None:
+    """Why the shaft speed is a feature (``log_speed_hz``). At one speed the rig is linear in its
+    unbalance: G6.3 gives 6.3 / 2.5 times G2.5's 1X (0.40 decades). Across speeds the 1X of a grade
+    rises to the 24.8 Hz critical (Table 2) and falls after it, so a normal rotor near the critical
+    shows more 1X than an unbalanced one at 50 Hz: the level alone cannot part the classes."""
+    cases = [(25.0, 2.5), (25.0, 6.3), (50.0, 2.5), (50.0, 6.3)]
+    ps = [rig_params(rig_cfg, speed_hz=s, unbalance_grade_mm_s=g, blade_clearance_m=1e-3) for s, g in cases]
+    sim = simulate_rig(ps, duration_s=1.0, rngs=[np.random.default_rng(0) for _ in ps])
+    assert not np.any(sim.contact_fraction)
+    F = casing_features(sim.acceleration_m_s2, 20480.0, [s for s, _ in cases], [12] * len(cases))
+    one_x = F[:, NAMES.index("log_amp_1x")]
+    for k in (0, 2):  # within 7 %: the bearing's Hertzian contact (paper Eq. 2) is mildly nonlinear
+        assert one_x[k + 1] - one_x[k] == pytest.approx(np.log10(6.3 / 2.5), abs=0.03)
+    assert one_x[0] > one_x[3] + 0.2  # normal at the critical over unbalance at 50 Hz: x1.6 or more
+    assert NAMES[-1] == "log_speed_hz"
+    np.testing.assert_allclose(F[:, -1], np.log10([s for s, _ in cases]), rtol=0, atol=1e-12)
+    without = FeatureSettings(speed=False)
+    assert without.names() == NAMES[:-1]
+    np.testing.assert_allclose(casing_features(sim.acceleration_m_s2, 20480.0, [s for s, _ in cases],
+                                               [12] * len(cases), without), F[:, :-1], rtol=0, atol=0)
+
+
+def test_a_transformer_saved_before_the_speed_feature_reads_its_own_features(train_dataset) -> None:
+    """A pickled ``CasingFeatures`` without the ``speed`` parameter (every model saved before it)
+    unpickles to the features it was fitted on, without ``log_speed_hz``."""
+    import pickle
+
+    frame = Dataset(train_dataset).frame()
+    now = CasingFeatures().fit(frame)
+    state = dict(now.__getstate__())
+    state.pop("speed")
+    state["feature_names_out_"] = state["feature_names_out_"][:-1]
+    old = CasingFeatures.__new__(CasingFeatures)
+    old.__setstate__(state)
+    old = pickle.loads(pickle.dumps(old))
+    assert old.speed is False and "log_speed_hz" not in old.get_feature_names_out()
+    np.testing.assert_allclose(old.transform(frame), now.transform(frame)[:, :-1], rtol=0, atol=0)
+
+
 def test_speed_estimate_on_records_of_known_speed(train_dataset) -> None:
     """Measured on 308 records of 1 s (three seeds): 97 % within 0.5 %; the misses are octave
     errors, mostly on rub records whose dense spectra fit a sub- or super-harmonic of the shaft.

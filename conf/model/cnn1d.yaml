@@ -61,6 +61,10 @@ record_head:                # a record read from the mean of its windows' embedd
                             # seed (benchmarks/results/cnn_record_head.md)
   C: [0.01, 0.03, 0.1, 0.3, 1.0]  # inverse L2 strength: the one of these with the lowest log-loss in 5-fold
                             # cross-validation that keeps a record's copies in one fold (or one number)
+  speed_knots: 6            # the head also reads the record's shaft speed, as hat functions of log speed with this many
+                            # knots over the training speeds (0: none): the 1X level that parts G2.5 from G6.3 depends
+                            # on speed. Normal/unbalance errors on another seed 11 -> 10 of 500, at 0 and -5 dB 12 -> 8
+                            # (benchmarks/results/speed_feature.md)
 
 threads: 2                  # torch.set_num_threads (CPU)
 device: auto                # auto: a CUDA GPU when torch sees one, else cpu | cpu | cuda (refused without a GPU)

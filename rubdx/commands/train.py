@@ -158,8 +158,11 @@ def cnn_settings(cfg: dict, base: TrainSettings | None = None):
         raise ConfigError(f"model.{exc}") from None
     halt = m.get("halt_after_epoch")
     head = m.get("record_head")
-    if not isinstance(head, dict) or set(head) != {"enabled", "C"}:
-        raise ConfigError(f"model.record_head: a mapping of enabled and C, got {head!r}")
+    if not isinstance(head, dict) or not {"enabled", "C"} <= set(head) <= {"enabled", "C", "speed_knots"}:
+        raise ConfigError(f"model.record_head: a mapping of enabled, C and speed_knots, got {head!r}")
+    knots = head.get("speed_knots", 0)
+    if isinstance(knots, bool) or not isinstance(knots, int) or knots < 0 or knots == 1:
+        raise ConfigError(f"model.record_head.speed_knots: 0 (no speed) or an integer >= 2, got {knots!r}")
     if not isinstance(head["enabled"], bool):
         raise ConfigError(f"model.record_head.enabled: true or false, got {head['enabled']!r}")
     cs = list(head["C"]) if isinstance(head["C"], (list, tuple)) else [head["C"]]
@@ -183,7 +186,8 @@ def cnn_settings(cfg: dict, base: TrainSettings | None = None):
                                 "features": {k: v for k, v in base.features.items() if k not in FEATURE_RUNTIME},
                                 "augment": cfg.get("augment") or {}}),
         params={**flatten(top), **flatten(model, "model.")}, features=base.features,
-        noise_copies=base.noise_copies, noise_snr_db=base.noise_snr_db, record_head_cs=record_head_cs)
+        noise_copies=base.noise_copies, noise_snr_db=base.noise_snr_db, record_head_cs=record_head_cs,
+        record_head_speed_knots=int(knots))
 
 
 def train(cfg: dict) -> str:
