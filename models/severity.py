@@ -16,6 +16,14 @@ whole band and round its strongest mode), which the classifier does not. Models 
 read the envelope's onsets in the blades regressor only (``profile`` absent), and older ones
 (``onset_band_hz`` None or absent) the features only.
 
+The regressors do not read the shaft speed (``UNREAD_FEATURES``), which the classifier does: in the
+simulated draw severe rubs are more often at high speed (40 % of the rubs at 20-25 Hz, 56 % at
+40-50 Hz: a severe rub at low speed more often breaks the interference cap and is redrawn), a prior
+no machine shares. Read by the regressors, it cost the light/severe split 2-3 records on every
+protocol set (hgb in distribution 10 -> 12, 9 blades 3 -> 5, the 6-8 kHz casing 6 -> 9;
+benchmarks/results/speed_feature.md). Models saved before it read every feature
+(``feature_columns`` absent).
+
 The blade slots that ring are counted by one rule, ``features.synchronous.ringing_slots``, here
 (``slots_ringing``: the ``evidence`` column) as in the report (``rubdx.report.blades``).
 """
@@ -40,6 +48,17 @@ SYNC_EVIDENCE = 0.1  # the synchronous-share signature is "present" when a tenth
 #                      revolution (no longer a gate on the slots: they are judged against the noise)
 SEVERE_FLOOR = 0.5  # the contract's light/severe boundary: severe has more than half the passes
 SLOTS_RINGING = "tsa_slots_ringing"  # share of the blade slots that ring (``ringing_slots``), beside the features
+UNREAD_FEATURES = ("log_speed_hz",)  # features the regressors leave to the classifier (module docstring)
+
+
+def regressor_columns(names) -> list[int] | None:
+    """Indices of the features named ``names`` that the regressors read: all but UNREAD_FEATURES
+    (None: all of them, or no names given)."""
+    if names is None:
+        return None
+    names = list(names)
+    keep = [i for i, n in enumerate(names) if n not in UNREAD_FEATURES]
+    return None if len(keep) == len(names) else keep
 
 
 def _per_row(frame: pd.DataFrame, band_hz: tuple[float, float], fn) -> list:
@@ -88,16 +107,18 @@ class SeverityRegressors(BaseEstimator):
     CNN's model carries one beside its network, over the baselines' features (``models.cnn_train``).
     ``rub_split``: (slope, intercept) of ``models.rub_split``, with which the model parts light from
     severe by the estimated fraction (``split_proba``); None, or absent in models saved before it:
-    the classifier's own split."""
+    the classifier's own split. ``feature_columns``: the columns of the feature matrix the
+    regressors read (``regressor_columns``); None, or absent in models saved before it: all."""
 
     def __init__(self, fraction_regressor=None, blades_regressor=None, blade_share=True, onset_band_hz=None,
-                 profile=False, rub_split=None):
+                 profile=False, rub_split=None, feature_columns=None):
         self.fraction_regressor = fraction_regressor
         self.blades_regressor = blades_regressor
         self.blade_share = blade_share
         self.onset_band_hz = onset_band_hz
         self.profile = profile
         self.rub_split = rub_split
+        self.feature_columns = feature_columns
 
     def __sklearn_is_fitted__(self) -> bool:
         return self.fraction_regressor is not None and self.blades_regressor is not None
@@ -122,6 +143,8 @@ class SeverityRegressors(BaseEstimator):
         ``n_blades`` per row (or one value) turns the estimated share of blades into a count;
         ``profiles``: the rows' ``profiles_of``, for a model that ``reads_profiles``."""
         name = type(self).__name__
+        columns = getattr(self, "feature_columns", None)
+        X = np.asarray(X) if columns is None else np.asarray(X)[:, columns]
         with_profiles = X
         if self.reads_profiles:
             if profiles is None:
@@ -147,8 +170,9 @@ class SeverityClassifier(ClassifierMixin, SeverityRegressors):
     of a baseline's pipeline (its ``predict_proba`` is the model's)."""
 
     def __init__(self, classifier=None, fraction_regressor=None, blades_regressor=None, blade_share=True,
-                 onset_band_hz=None, profile=False, rub_split=None):
-        super().__init__(fraction_regressor, blades_regressor, blade_share, onset_band_hz, profile, rub_split)
+                 onset_band_hz=None, profile=False, rub_split=None, feature_columns=None):
+        super().__init__(fraction_regressor, blades_regressor, blade_share, onset_band_hz, profile, rub_split,
+                         feature_columns)
         self.classifier = classifier
 
     def __sklearn_is_fitted__(self) -> bool:
@@ -169,19 +193,25 @@ class SeverityClassifier(ClassifierMixin, SeverityRegressors):
 
 def fit_regressors(F: np.ndarray, labels: np.ndarray, fraction: np.ndarray, blades: np.ndarray, seed: int,
                    n_blades: np.ndarray, profiles: np.ndarray | None = None,
-                   band_hz: tuple[float, float] | None = None, groups: np.ndarray | None = None) -> SeverityRegressors:
+                   band_hz: tuple[float, float] | None = None, groups: np.ndarray | None = None,
+                   feature_names=None) -> SeverityRegressors:
     """Regressors for contact fraction and for the share of blades in contact (``blades /
     n_blades``), on the rub rows of ``F`` followed, when given, by the rows' ``profiles``
     (``severity_profiles`` of ``band_hz``). With ``groups`` (the record of each row: a record and
     its noisy copies share one) and at least ``rub_split.SPLIT_FOLDS`` records of each rub class,
     also the light/severe split by the estimated fraction, fitted on out-of-fold estimates
-    (``rub_split``)."""
+    (``rub_split``). ``feature_names`` (of ``F``'s columns): the regressors leave out
+    ``UNREAD_FEATURES``; None: they read every column."""
     from sklearn.ensemble import HistGradientBoostingRegressor
 
     if profiles is not None and np.shape(profiles)[1:] != (PROFILE_SIZE,):
         raise ValueError(f"fit_regressors: profiles must be severity_profiles, (rows, {PROFILE_SIZE}); "
                          f"got {np.shape(profiles)}")
     rub = np.isin(labels, RUB_IDS)
+    columns = regressor_columns(feature_names)
+    if columns is not None and len(feature_names) != np.shape(F)[1]:
+        raise ValueError(f"fit_regressors: {len(feature_names)} feature names for {np.shape(F)[1]} columns")
+    F = np.asarray(F) if columns is None else np.asarray(F)[:, columns]
     X = (F if profiles is None else np.column_stack([F, profiles]))[rub]
     share = np.asarray(blades, float) / np.asarray(n_blades, float)
 
@@ -199,16 +229,17 @@ def fit_regressors(F: np.ndarray, labels: np.ndarray, fraction: np.ndarray, blad
             split = fit_rub_split(oof, severe)
     band = None if profiles is None else tuple(float(b) for b in band_hz)
     return SeverityRegressors(regs[0], regs[1], blade_share=True, onset_band_hz=band, profile=profiles is not None,
-                              rub_split=split)
+                              rub_split=split, feature_columns=columns)
 
 
 def fit_severity(classifier, F: np.ndarray, labels: np.ndarray, fraction: np.ndarray, blades: np.ndarray,
                  seed: int, n_blades: np.ndarray, profiles: np.ndarray | None = None,
-                 band_hz: tuple[float, float] | None = None, groups: np.ndarray | None = None) -> SeverityClassifier:
+                 band_hz: tuple[float, float] | None = None, groups: np.ndarray | None = None,
+                 feature_names=None) -> SeverityClassifier:
     """The fitted ``classifier`` with ``fit_regressors``' regressors (same arguments) beside it."""
-    r = fit_regressors(F, labels, fraction, blades, seed, n_blades, profiles, band_hz, groups)
+    r = fit_regressors(F, labels, fraction, blades, seed, n_blades, profiles, band_hz, groups, feature_names)
     return SeverityClassifier(classifier, r.fraction_regressor, r.blades_regressor, r.blade_share, r.onset_band_hz,
-                              r.profile, r.rub_split)
+                              r.profile, r.rub_split, r.feature_columns)
 
 
 def consistent_severity(label_id: int, fraction: float, blades: float, n_blades: int) -> tuple[float, float]:

@@ -159,7 +159,7 @@ def fit_beside(tf: TrainingFeatures, train_rows: pd.DataFrame, seed: int, classi
 
     groups = np.tile(np.arange(len(train_rows)), tf.copies)  # a record and its noisy copies
     args = (tf.F_fit, tf.y_fit, tiled("contact_fraction"), tiled("blades_in_contact"), seed, tiled("n_blades"),
-            tf.P_fit, tf.band, groups)
+            tf.P_fit, tf.band, groups, tf.names)
     return fit_regressors(*args) if classifier is None else fit_severity(classifier, *args)
 
 

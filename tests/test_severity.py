@@ -97,6 +97,35 @@ def test_the_blade_share_is_counted_on_the_recordings_own_blade_count() -> None:
     assert counts.predict(probe) == pytest.approx(legacy.severity(probe, 24)[1])
 
 
+def test_the_regressors_leave_the_speed_to_the_classifier() -> None:
+    """A fraction that the draw ties to the speed (as the simulator's redraws tie severe rubs to
+    high speeds) is not learnt from the speed: the regressors skip ``log_speed_hz`` (the classifier
+    keeps it), read the fraction off the other features, and a model saved before reads them all."""
+    from sklearn.dummy import DummyClassifier
+
+    rng = np.random.default_rng(1)
+    fraction = rng.uniform(0.05, 0.95, 600)
+    speed = np.log10(20.0 + 30.0 * fraction)  # the speed carries the fraction exactly, the evidence with noise
+    evidence = fraction + rng.normal(0.0, 0.05, 600)
+    F = np.column_stack([evidence, speed])
+    labels = np.where(fraction > 0.5, 3, 2)
+    names = ["tsa_blade_participation", "log_speed_hz"]
+    model = fit_severity(DummyClassifier().fit(F, labels), F, labels, fraction, fraction * 12, 0, np.full(600, 12),
+                         feature_names=names)
+    assert model.feature_columns == [0]
+    probe = np.array([[0.3, np.log10(20.0)], [0.3, np.log10(50.0)]])
+    got = model.severity(probe, 12)[0]
+    assert got[0] == got[1] == pytest.approx(0.3, abs=0.06)  # the speed column moves nothing
+    reads_all = fit_severity(DummyClassifier().fit(F, labels), F, labels, fraction, fraction * 12, 0, np.full(600, 12))
+    assert reads_all.feature_columns is None
+    assert abs(np.diff(reads_all.severity(probe, 12)[0])[0]) > 0.3  # read from the speed, it follows it
+    delattr(reads_all, "feature_columns")  # a model saved before the attribute
+    np.testing.assert_allclose(reads_all.severity(probe, 12)[0], reads_all.fraction_regressor.predict(probe))
+    with pytest.raises(ValueError, match="feature names"):
+        fit_severity(DummyClassifier().fit(F, labels), F, labels, fraction, fraction * 12, 0, np.full(600, 12),
+                     feature_names=names[:1] + ["a", "log_speed_hz"])
+
+
 def _profiled_fit(seed: int):
     """(features F, profiles P, the blade share) of 400 rows whose profiles, not features, say the share."""
     rng = np.random.default_rng(seed)
