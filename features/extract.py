@@ -10,8 +10,8 @@ Amplitude features are log10 of m/s^2 (levels separate normal from unbalance); r
 shape factors are dimensionless. The last feature, ``log_speed_hz``, is the record's own shaft speed
 (log10 Hz): the 1X level that parts G2.5 from G6.3 depends on it (ISO 1940 grades e*Omega, and the
 rotor's 1X response to e rises as Omega^2 below its critical speed and levels off above it), so the
-level features are read against it. With it the protocol's hgb reads 15 -> 8 of 500 held-out
-normal/unbalance records wrong (benchmarks/results/speed_feature.md). Definitions: Randall, Vibration-based Condition Monitoring (2011)
+level features are read against it. With it the protocol's hgb reads 9 of 500 held-out
+normal/unbalance records wrong instead of 12 (benchmarks/results/speed_feature.md). Definitions: Randall, Vibration-based Condition Monitoring (2011)
 for cepstrum and envelope; Lei et al., MSSP 2008 for the time-domain factors.
 """
 from __future__ import annotations

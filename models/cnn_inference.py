@@ -82,13 +82,14 @@ class CNNPredictor:
         net.load_state_dict(torch.load(weights_path, map_location="cpu", weights_only=True))
         return cls(net, spec)
 
-    def windows(self, frame: pd.DataFrame, offsets: bool = False) -> tuple[np.ndarray, ...]:
+    def windows(self, frame: pd.DataFrame, offsets: bool = False,
+                speeds: np.ndarray | None = None) -> tuple[np.ndarray, ...]:
         """All windows (n_windows, window) of the frame's records and each record's window count;
         with ``offsets``, also where each window starts in its record, in samples of the record as
         given (before order tracking resamples it)."""
         signals = [np.asarray(s, dtype=np.float32) for s in frame["signal"]]
         fs = frame["fs_hz"].to_numpy(float)
-        speed = self.record_speeds(frame)
+        speed = self.record_speeds(frame) if speeds is None else speeds  # ``record_speeds``, once
         W, hop = int(self.spec["window"]), int(self.spec["eval_hop"])
         chunks, counts, starts = [], [], []
         for x, f, s in zip(signals, fs, speed):
@@ -155,9 +156,10 @@ class CNNPredictor:
             return self._batched(lambda zb: torch.log_softmax(self.net.record_head(zb), dim=1), z, n)
         return self._batched(lambda xb: torch.log_softmax(self.net(xb), dim=1), windows, n)
 
-    def record_embeddings(self, frame: pd.DataFrame) -> np.ndarray:
-        """(n, fc): the mean embedding of each record's windows (what the record head reads)."""
-        win, counts = self.windows(frame)
+    def record_embeddings(self, frame: pd.DataFrame, speeds: np.ndarray | None = None) -> np.ndarray:
+        """(n, fc): the mean embedding of each record's windows (what the record head reads);
+        ``speeds``: the frame's ``record_speeds`` when already found."""
+        win, counts = self.windows(frame, speeds=speeds)
         if len(counts) == 0:
             return np.zeros((0, int(self.spec["architecture"]["fc"])))
         return _record_means(self.window_embeddings(win), counts)
@@ -166,7 +168,7 @@ class CNNPredictor:
         """(n, 4) normalised log-probabilities of the records (the module docstring's aggregation)."""
         if self.pools_embeddings:
             speed = self.record_speeds(frame) if self.spec.get("speed_basis") else None
-            z = self.head_inputs(self.record_embeddings(frame), speed)
+            z = self.head_inputs(self.record_embeddings(frame, speed), speed)
             logits = self._batched(self.net.record_head, z, len(self.spec["classes"]))
             return normalise_log_proba(logits)  # in float64: the probabilities sum to 1 to its precision
         win, counts = self.windows(frame)

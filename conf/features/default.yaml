@@ -13,5 +13,5 @@ band_edges_hz: [0.0, 200.0, 1000.0, 10240.0]
 chunk_size: 64
 workers: 2
 speed: true                            # the shaft speed itself (log10 Hz) as the last feature: the 1X level that parts
-                                       # G2.5 from G6.3 depends on it; hgb normal/unbalance errors 15 -> 8 of 500
+                                       # G2.5 from G6.3 depends on it; the protocol's hgb normal/unbalance errors 12 -> 9 of 500
                                        # (benchmarks/results/speed_feature.md)
