@@ -127,6 +127,9 @@ def test_missing_model_fails_at_once(store, tmp_path, train_dataset) -> None:
                           f"tracking_uri={store}", f"hydra.run.dir={tmp_path / 'h'}"],
                          capture_output=True, text=True, timeout=120)
     assert res.returncode == 2 and "no manifest.json" in res.stderr and "cannot be found" not in res.stderr
+    res = subprocess.run([*RUBDX, "train", f"data={tmp_path / 'nope'}", f"hydra.run.dir={tmp_path / 'h'}"],
+                         capture_output=True, text=True, timeout=120)
+    assert res.returncode == 2 and "nope: does not exist" in res.stderr, res.stderr
 
 
 def _free_port() -> int:
@@ -305,3 +308,28 @@ def test_light_and_severe_are_parted_by_the_estimated_fraction_and_the_run_logs_
     assert logged == pytest.approx(classification_metrics(rows["label_id"].to_numpy(), got)["log_loss"], rel=1e-9)
     at = np.flatnonzero(data.records["record_id"].isin(ids.split()))
     assert np.allclose(predict_dataset(model, data)[at], got)
+
+
+@pytest.mark.parametrize("name", ["logreg", "svm"])
+def test_linear_and_kernel_baselines_hold_a_feature_to_its_training_range(name) -> None:
+    """A record past the training speeds reads as one at the nearest trained speed, as a tree and
+    the CNN's speed basis read it: a logistic model would otherwise carry its slope on past 28 Hz."""
+    from omegaconf import OmegaConf
+
+    from rubdx.models.baselines import classifier_pipeline
+
+    cfg = OmegaConf.to_container(OmegaConf.load(Path(__file__).parents[1] / "conf" / "model" / f"{name}.yaml"))
+    rng = np.random.default_rng(0)
+    log_speed = rng.uniform(np.log10(28.0), np.log10(42.0), 300)
+    level = rng.normal(0.0, 1.0, 300)
+    F = np.column_stack([log_speed, level])
+    y = (level + 8.0 * (log_speed - np.log10(35.0)) > 0).astype(int)  # the class boundary moves with speed
+    pipe = classifier_pipeline(cfg, 0).fit(F, y)
+    lo, hi = F[:, 0].min(), F[:, 0].max()
+    probe = np.array([[np.log10(20.0), 0.3], [lo, 0.3], [np.log10(50.0), -0.3], [hi, -0.3]])
+    p = pipe.predict_proba(probe)
+    np.testing.assert_allclose(p[0], p[1], atol=1e-12)  # 20 Hz reads as the lowest trained speed
+    np.testing.assert_allclose(p[2], p[3], atol=1e-12)
+    inside = np.array([[np.log10(35.0), 0.3]])
+    bare = classifier_pipeline(cfg, 0)[1:].fit(F, y)  # standardisation alone, as before the hold
+    np.testing.assert_allclose(pipe.predict_proba(inside), bare.predict_proba(inside), atol=1e-6)
