@@ -320,8 +320,9 @@ def _diff_keys(a: dict, b: dict, prefix: str = "") -> list[str]:
     return keys
 
 
-def _open_output(spec: GenerateSpec) -> dict:
-    """The manifest to continue from: new, or the existing one when its config is the same."""
+def open_output(spec: GenerateSpec) -> dict:
+    """The manifest to continue from: new, or the existing one when its config is the same;
+    ``ConfigError`` for an ``out`` of another config. Writes nothing (``rubdx adapt`` checks first)."""
     out = spec.out
     if out.exists() and not out.is_dir():
         raise ConfigError(f"out: {out} exists and is not a directory")
@@ -360,7 +361,7 @@ def _finish(spec: GenerateSpec, manifest: dict) -> None:
 
 def run_generation(spec: GenerateSpec, log: Callable[[str], None] = print) -> Path:
     """Run (or finish) the generation job ``spec``; return the DATASET path."""
-    manifest = _open_output(spec)
+    manifest = open_output(spec)
     spec.out.mkdir(parents=True, exist_ok=True)
     ds.remove_stale_temporaries(spec.out)
     if manifest.get("complete") and (spec.out / ds.RECORDS).is_file():

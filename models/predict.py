@@ -136,11 +136,11 @@ def prepare_file(path: Path, meta: RecordingMeta | None, defaults: Defaults, dom
     how = resolve_meta(path, meta, defaults)
     prep = Prepared(file=str(path), n_blades=how.n_blades)
     try:
-        if meta is None and meta_given and defaults.fs_hz is None and path.suffix.lower() not in (".wav", ".tdms"):
+        rec = read_meta_recording(how)  # a file that cannot be read says why before what its row lacks
+        prep.scaling = rec.scaling
+        if rec.fs_hz is None and meta is None and meta_given:
             raise RecordingError(path, "no row in the metadata CSV (its file cells resolve against the CSV's own "
                                         "folder), and its format carries no sampling rate")
-        rec = read_meta_recording(how)
-        prep.scaling = rec.scaling
         if rec.fs_hz is None:
             raise RecordingError(path, "no sampling rate: give fs_hz in the metadata CSV or fs_hz=")
         speed = how.speed_hz

@@ -59,6 +59,8 @@ def config_hash(config: dict) -> str:
 
 def read_manifest(root: Path) -> dict:
     path = Path(root) / MANIFEST
+    if not Path(root).exists():
+        raise DatasetError(f"{root}: does not exist (rubdx generate out={root} makes a DATASET there)")
     if not path.is_file():
         raise DatasetError(f"{root}: no {MANIFEST}; not a rubdx DATASET")
     try:

@@ -202,3 +202,15 @@ def test_too_few_matched_records_for_the_split_are_refused_before_simulation(ada
         adapt(compose("adapt", [f"healthy={healthy}", f"meta={healthy / 'meta.csv'}", f"out={tmp_path / 'o'}",
                                 "n_per_class=4"]))
     assert not (tmp_path / "o").exists()
+
+
+def test_a_rerun_refused_for_its_dataset_leaves_the_profile_alone(adapted) -> None:
+    """out/data holds the matched dataset of another config: refused before machine.yaml and the
+    presets are rewritten, so they still describe that dataset and the model trained on it."""
+    _, healthy, _, out, _ = adapted
+    files = [out / "machine.yaml", out / "conf" / "rig" / "machine.yaml", out / "conf" / "dataset" / "machine.yaml"]
+    before = [(f.read_bytes(), f.stat().st_ino, f.stat().st_mtime_ns) for f in files]
+    with pytest.raises(ConfigError, match="another config"):
+        adapt(compose("adapt", [f"healthy={healthy}", f"meta={healthy / 'meta.csv'}", f"out={out}",
+                                f"n_per_class={MATCHED_PER_CLASS + 2}"]))
+    assert [(f.read_bytes(), f.stat().st_ino, f.stat().st_mtime_ns) for f in files] == before

@@ -163,6 +163,14 @@ def test_unknown_top_level_key_is_usage_error(tmp_path: Path) -> None:
     assert res.returncode == 2 and "n_per_klass" in res.stderr
 
 
+def test_a_misspelt_config_group_option_names_the_options(tmp_path: Path) -> None:
+    res = subprocess.run([*RUBDX, "generate", f"out={tmp_path / 'x'}", "dataset=paper_rigg",
+                          f"hydra.run.dir={tmp_path / 'h'}"], capture_output=True, text=True, timeout=120)
+    assert res.returncode == 2
+    assert "dataset=paper_rigg: no such dataset config; one of paper_rig | smoke" in res.stderr, res.stderr
+    assert not (tmp_path / "x").exists()
+
+
 def test_a_different_config_on_an_existing_dataset_is_refused(reference: Path, tmp_path: Path) -> None:
     res = subprocess.run([*RUBDX, "generate", f"out={reference}", *TINY, "fs_hz=25600",
                           f"hydra.run.dir={tmp_path / 'h'}"], capture_output=True, text=True, timeout=120)

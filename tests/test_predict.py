@@ -149,13 +149,19 @@ def test_a_file_without_metadata_where_it_is_needed(model_uri, store, tmp_path) 
     root.mkdir()
     np.save(root / "a.npy", np.sin(np.arange(int(FS)) * 0.01))
     np.save(root / "b.npy", np.sin(np.arange(int(FS)) * 0.02))
+    (root / "c.docx").write_text("minutes of the test")
+    (root / "d.csv").write_text("")
     (root / "meta.csv").write_text(f"file,fs_hz,speed_hz\na.npy,{FS},35\n")
     out = tmp_path / "p.csv"
     res = _run(model_uri, store, root, out, f"meta={root / 'meta.csv'}")
     assert res.returncode == 3
-    pred = pd.read_csv(out, keep_default_na=False).set_index(pd.Series(["a", "b"]))
+    pred = pd.read_csv(out, keep_default_na=False)
+    pred = pred.set_index(pd.Series([Path(f).stem for f in pred["file"]]))
     assert pred.loc["a", "status"] == "ok"
     assert pred.loc["b", "status"] == "error" and "metadata" in pred.loc["b", "error"]
+    # a file that cannot be read at all says why, not that its row is missing
+    assert "extension" in pred.loc["c", "error"] and "metadata" not in pred.loc["c", "error"]
+    assert "empty" in pred.loc["d", "error"] and "metadata" not in pred.loc["d", "error"]
 
 
 def test_bad_usage_fails_before_reading_any_file(store, tmp_path) -> None:

@@ -173,7 +173,8 @@ def _train_cnn(train_cfg: dict, travels: dict, recs: list[HealthyRecording] | No
 
 def adapt(cfg: dict) -> str:
     """Run ``rubdx adapt``; return (and print last) the model URI."""
-    from rubdx.commands.generate import generate
+    from rubdx.commands.generate import check_generation
+    from rubdx.datagen.generate import run_generation
 
     _check(cfg)
     started = time.perf_counter()
@@ -194,12 +195,13 @@ def adapt(cfg: dict) -> str:
     fit = fit_transfer(prof, gen_base["rig"])
     prof.baseline = fit.baseline
     rig, dataset, notes = matched_presets(prof, gen_base["rig"], gen_base["randomize"], fit)
+    gen = {**gen_base, **dataset, "rig": rig, "seed": int(cfg["seed"]), "n_per_class": int(cfg["n_per_class"]),
+           "workers": int(cfg["workers"]), "out": str(out / "data")}
+    spec = check_generation(gen)  # an out/data of another config is refused before the profile is rewritten
     write_profile(out, prof, rig, dataset, notes)
     _log(f"{len(recs)} healthy recordings: {prof.fs_hz:g} Hz, {prof.duration_s:.3g} s, {prof.n_blades} blades, "
          f"{prof.speeds_seen_hz[0]:.4g}-{prof.speeds_seen_hz[1]:.4g} Hz; profile in {out / 'machine.yaml'}")
-    gen = {**gen_base, **dataset, "rig": rig, "seed": int(cfg["seed"]), "n_per_class": int(cfg["n_per_class"]),
-           "workers": int(cfg["workers"]), "out": str(out / "data")}
-    data_dir = generate(gen, log=_log)
+    data_dir = run_generation(spec, log=_log)
     train_cfg["data"] = str(data_dir)
     travels = {"params": {**train_cfg, "healthy": str(cfg["healthy"]), "out": str(out)},
                "artifacts": {"machine.yaml": (out / "machine.yaml").read_text(),

@@ -122,7 +122,12 @@ def _check_overrides(sub: str, rest: list[str]) -> None:
     except (HydraException, OmegaConfBaseException) as exc:
         text = str(exc)
         for a in overrides:
-            key = a.split("=", 1)[0]
+            key, value = a.split("=", 1)
+            if f"Could not find '{key}/{value}'" in text:  # a config group's option that does not exist
+                options = sorted(p.stem for p in (config_dir(sub) / key).glob("*.yaml"))
+                print(f"rubdx {sub}: error: {key}={value}: no such {key} config; one of {' | '.join(options)}",
+                      file=sys.stderr)
+                raise SystemExit(2) from None
             if f"'{key}'" in text and ("Could not override" in text or "not in struct" in text
                                         or "Could not find" in text):
                 groups = [a2.split("=", 1)[0] for a2 in overrides if a2 != a]

@@ -4,13 +4,20 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Callable
 
-from rubdx.datagen.generate import GenerateSpec, run_generation, unapplied_rig_keys
+from rubdx.datagen.generate import GenerateSpec, open_output, run_generation, unapplied_rig_keys
 from rubdx.errors import ConfigError
 
 
 def generate(cfg: dict, log: Callable[[str], None] = print) -> Path:
     """Validate ``cfg`` (every key, before any simulation), then run or finish the job."""
     return run_generation(GenerateSpec.from_config(cfg), log=log)
+
+
+def check_generation(cfg: dict) -> GenerateSpec:
+    """``cfg`` validated, and its ``out`` checked as the job would check it (nothing written)."""
+    spec = GenerateSpec.from_config(cfg)
+    open_output(spec)
+    return spec
 
 
 def check_overrides(overrides: list[str], cfg: dict) -> None:
