@@ -19,7 +19,7 @@ from sklearn.svm import SVC
 
 from rubdx.features.transformer import CasingFeatures
 
-# estimator name in conf/model -> (class, needs standardised inputs, held to the training range)
+# estimator name in conf/model -> (class, needs standardised inputs: held to the training range first)
 ESTIMATORS = {
     "logistic_regression": (LogisticRegression, True),
     "svc": (SVC, True),
