@@ -45,7 +45,10 @@ def rows_metrics(table: pd.DataFrame, truth: pd.DataFrame) -> dict:
     truth_f, est_f = rub["contact_fraction"].to_numpy(float), rub["est_contact_fraction"].to_numpy(float)
     truth_b, est_b = rub["blades_in_contact"].to_numpy(float), rub["est_blades_in_contact"].to_numpy(float)
     out = severity_metrics(truth_f, est_f, truth_b, est_b)
-    bound = count_follows_fraction(truth_f, est_f, truth_b, rub["n_blades"].to_numpy(float))
+    n = rub["n_blades"].to_numpy(float)
+    bound = count_follows_fraction(truth_f, est_f, truth_b, n)
+    from_fraction = np.where(est_f > 0, np.maximum(1.0, np.rint(est_f * n)), 0.0)  # 0: read as no rub
+    out["fraction_count_within_one"] = float(np.mean(np.abs(from_fraction - truth_b) <= 1)) if len(rub) else np.nan
     return {"n_rub": len(rub), **{k: round(v, 3) for k, v in out.items()},
             **severity_intervals(truth_f, est_f, out["blades_within_one"]), **{k: round(v, 2) for k, v in bound.items()}}
 
@@ -146,7 +149,8 @@ def main() -> None:
             "Over the rub records of each set; targets (issue 15): rank correlation >= 0.9, MAE <= 0.08, "
             "blades within one >= 85 %. `count_is_fraction`: the share whose true count is max(1, rint(fraction x "
             "blades)); `fraction_err_p85_x_n`: the 85th percentile of |fraction error| x blades (85 % within one "
-            "needs about 1.5 or less: `count_follows_fraction`).\n")
+            "needs about 1.5 or less: `count_follows_fraction`); `fraction_count_within_one`: the count read as the "
+            "estimated fraction's worth of blades, max(1, rint(f x blades)), within one.\n")
     print(text)
     if a.out:
         from rubdx.atomic import save_text_atomic

@@ -33,6 +33,8 @@ features:
 augment:
   noise_copies: 4           # as rubdx train (conf/train.yaml)
   noise_snr_db: [-10.0, 20.0]
+  severity_copies: 2
+  severity_snr_db: [-10.0, 0.0]
 tracking_uri: null          # null: sqlite mlflow.db in the directory rubdx starts in
 experiment: rubdx-adapt
 run_name: null              # default: MODEL for MACHINE-FOLDER

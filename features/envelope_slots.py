@@ -14,10 +14,15 @@ and a 0.1 ms jitter is small against a slot of 1.7-4.2 ms (12 blades, 20-50 Hz).
 - ``pass_profile`` reads the same rise in every blade pass (slot x revolution), in units of one
   revolution's noise sd: the contact fraction is the share of passes in contact (docs/contract.md),
   which the average over revolutions cannot tell from a weaker contact in every pass.
+- ``onset_readings`` reads every blade pass at its slot's onset, where the TSA's rise is largest
+  (within the wander's jitter), not at the slot's largest rise: a pass's maximum over the slot
+  reads the noise's extreme in an empty slot. The rise is read over 0.5, 1 and 2 ms after the
+  onset, the longer keeping more of the ring-down (tau / 2 = 1.2 ms) against the noise.
 - ``severity_profile`` is what a model's regressors read: the onsets in the whole casing band, and
   both profiles again in ``mode_band``, the 2 kHz around the band's strongest mode (less where it
   meets the band's edge), which keeps the mode's ringing and, for the 1-8 kHz band, 2/7 of its white
-  noise (benchmarks/results/severity.md).
+  noise; with ``readings`` (models since session 14) the pass profile round the mode and the
+  ``onset_readings`` of both bands (benchmarks/results/severity.md).
 """
 from __future__ import annotations
 
@@ -43,6 +48,14 @@ MODE_SEARCH_HZ = 20.0  # the mode search sums the periodogram over 20 Hz blocks:
 #                        half-power band, and ~20 bins of a 1 s record each (Daniell smoothing: 1/20 of
 #                        a bin's variance)
 PROFILE_SIZE = 4 * ONSET_QUANTILES  # severity_profile's length: onsets twice, the pass profile (two parts)
+READ_WINDOWS_S = (5e-4, 1e-3, 2e-3)  # onset_readings: the rise over 0.5, 1 and 2 ms after the onset against
+#                                      ONSET_WINDOW_S before: up to 1.7 tau of the ring-down's energy; the
+#                                      three together measured best at -5 dB (severity.md, session 14)
+READ_JITTER_S = 1e-4  # a pass is read within +-0.1 ms of its slot's onset: the drive's wander moves a
+#                       revolution by up to ~0.1 ms (0.05-0.3 % of a 20-50 Hz period; datagen rig draw)
+READ_LEVELS_SD = (1.0, 2.0, 3.0, 5.0)  # onset_readings: shares of all passes over these many noise sd
+READING_SIZE = len(READ_WINDOWS_S) * (3 * ONSET_QUANTILES + len(READ_LEVELS_SD))  # onset_readings' length
+READINGS_PROFILE_SIZE = 2 * ONSET_QUANTILES + 2 * READING_SIZE  # severity_profile(readings=True)'s length
 
 
 def band_envelope(x: np.ndarray, fs_hz: float, band_hz: tuple[float, float]) -> np.ndarray:
@@ -93,9 +106,10 @@ def slot_offset(r: np.ndarray, n_blades: int, per_blade: int) -> int:
     slots, so the offset that keeps every rise in one slot counts each once (a largest spread would
     favour the cut)."""
     step = max(per_blade // SLOT_OFFSETS, 1)
-    offsets = list(range(0, per_blade, step))
-    sums = [np.roll(r, -off).reshape(n_blades, per_blade).max(axis=1).sum() for off in offsets]
-    return offsets[int(np.argmin(sums))]
+    offsets = np.arange(0, per_blade, step)
+    rolled = r[(offsets[:, None] + np.arange(n_blades * per_blade)) % r.size]  # np.roll(r, -off) per offset
+    sums = rolled.reshape(offsets.size, n_blades, per_blade).max(axis=2).sum(axis=1)
+    return int(offsets[int(np.argmin(sums))])
 
 
 def _slot_quantiles(v: np.ndarray, n_blades: int) -> np.ndarray:
@@ -114,12 +128,18 @@ def _revolutions(env: np.ndarray, fs2: float, speed_hz: float, n_blades: int):
     if n_rev < 2:
         return None
     revs = revolution_matrix(env, fs2, float(speed_hz), n_rev, tsa.size)
-    pairs = n_rev // 2
-    plus_minus = (revs[0: 2 * pairs: 2] - revs[1: 2 * pairs: 2]).sum(axis=0) / (2 * pairs)
+    plus_minus = _plus_minus(revs)
     w = max(int(round(ONSET_WINDOW_S * fs2)), 1)
     noise_sd = max(float(np.sqrt(np.mean(envelope_rise(plus_minus, w) ** 2))), np.finfo(float).tiny)
     rise = envelope_rise(tsa, w)
     return revs, per_blade, w, noise_sd, rise, slot_offset(rise, int(n_blades), per_blade)
+
+
+def _plus_minus(revs: np.ndarray) -> np.ndarray:
+    """The +- average of the revolutions ``revs`` (R, m): alternate ones' signs flipped over an even
+    number of them, so what repeats every revolution cancels and the noise stays (R / 2R' of it)."""
+    pairs = revs.shape[0] // 2
+    return (revs[0: 2 * pairs: 2] - revs[1: 2 * pairs: 2]).sum(axis=0) / (2 * pairs)
 
 
 def _onsets(got, n_blades: int) -> np.ndarray:
@@ -141,6 +161,61 @@ def _passes(got, n_blades: int) -> np.ndarray:
     z = np.log10(np.maximum(rises.max(axis=2) / one_rev_sd, ONSET_FLOOR))  # (R, n_blades)
     pooled = np.quantile(z.ravel(), 1.0 - (np.arange(ONSET_QUANTILES) + 0.5) / ONSET_QUANTILES)
     return np.concatenate([pooled, _slot_quantiles(np.median(z, axis=0), n_blades)])
+
+
+def _rise_at(c: np.ndarray, k: np.ndarray, before: int, after: int) -> np.ndarray:
+    """mean(v_k .. v_(k+after-1)) - mean(v_(k-before) .. v_(k-1)) from ``c``, the cumulative sum
+    (with a leading 0) of ``v`` padded circularly by ``pad`` samples each side, at ``k`` given in the
+    padded samples (``k = index + pad``), along the last axis."""
+    return (c[..., k + after] - c[..., k]) / after - (c[..., k] - c[..., k - before]) / before
+
+
+def _cumsum_padded(v: np.ndarray, pad: int) -> np.ndarray:
+    """``_rise_at``'s ``c``: ``v`` wrapped round by ``pad`` samples each side along its last axis,
+    summed cumulatively after a 0."""
+    padded = np.concatenate([v[..., -pad:], v, v[..., :pad]], axis=-1)
+    return np.concatenate([np.zeros(v.shape[:-1] + (1,)), np.cumsum(padded, axis=-1)], axis=-1)
+
+
+def _readings(got, fs2: float, n_blades: int) -> np.ndarray:
+    """``onset_readings`` from ``_revolutions``' output for an envelope at ``fs2`` Hz."""
+    if got is None:
+        return np.full(READING_SIZE, np.nan)
+    revs, per_blade, w, _, _, _ = got
+    r, m = revs.shape
+    one_rev = np.sqrt(2 * (r // 2))  # a revolution's noise sd over the +- average's
+    afters = [max(int(round(a * fs2)), 1) for a in READ_WINDOWS_S]
+    pad = max(afters + [w])
+    tsa, pm = _cumsum_padded(revs.mean(axis=0), pad), _cumsum_padded(_plus_minus(revs), pad)
+    c_revs = _cumsum_padded(revs, pad)
+    every = np.arange(m) + pad
+    j = max(int(round(READ_JITTER_S * fs2)), 1)
+    out = []
+    for after in afters:
+        rise = _rise_at(tsa, every, w, after)
+        noise_sd = max(float(np.sqrt(np.mean(_rise_at(pm, every, w, after) ** 2))), np.finfo(float).tiny)
+        off = slot_offset(rise, n_blades, per_blade)
+        slots = np.roll(rise, -off).reshape(n_blades, per_blade)
+        within = np.clip(slots.argmax(axis=1)[:, None] + np.arange(-j, j + 1), 0, per_blade - 1)  # of each slot
+        near = (off + np.arange(n_blades)[:, None] * per_blade + within) % m + pad  # (n_blades, 2j + 1)
+        z = _rise_at(c_revs, near, w, after).max(axis=-1) / (noise_sd * one_rev)  # (R, n_blades)
+        out += [_slot_quantiles(np.log10(np.maximum(slots.max(axis=1) / noise_sd, ONSET_FLOOR)), n_blades),
+                _slot_quantiles(z.mean(axis=0), n_blades), _slot_quantiles((z > 2.0).mean(axis=0), n_blades),
+                [float((z > level).mean()) for level in READ_LEVELS_SD]]
+    return np.concatenate(out)
+
+
+def onset_readings(x: np.ndarray, fs_hz: float, speed_hz: float, n_blades: int,
+                   band_hz: tuple[float, float]) -> np.ndarray:
+    """(READING_SIZE,) every blade pass read at its slot's onset in the envelope of ``band_hz`` (Hz).
+    Per rise window of READ_WINDOWS_S after the onset (ONSET_WINDOW_S before it): the TSA's slot
+    onsets as ``onset_profile`` (log10 of the +- average's sd, sorted), then per slot over the
+    revolutions the mean of the passes' rise at the onset (the largest within READ_JITTER_S, inside
+    the slot) and the share of them over 2 sd, in one revolution's noise sd, sorted, then the shares
+    of all passes over READ_LEVELS_SD. NaN with fewer than 2 revolutions."""
+    x = np.asarray(x, dtype=np.float64)
+    env, fs2 = _envelope_of(sfft.rfft(x), x.size, fs_hz, band_hz)
+    return _readings(_revolutions(env, fs2, speed_hz, int(n_blades)), fs2, int(n_blades))
 
 
 def onset_profile(x: np.ndarray, fs_hz: float, speed_hz: float, n_blades: int,
@@ -192,13 +267,19 @@ def _mode_band_of(x_fft: np.ndarray, n: int, fs_hz: float, band_hz: tuple[float,
 
 
 def severity_profile(x: np.ndarray, fs_hz: float, speed_hz: float, n_blades: int,
-                     band_hz: tuple[float, float]) -> np.ndarray:
-    """(PROFILE_SIZE,): ``onset_profile`` in ``band_hz`` (Hz), then ``onset_profile`` and
-    ``pass_profile`` in its ``mode_band``: the severity regressors' inputs beside the features."""
+                     band_hz: tuple[float, float], readings: bool = False) -> np.ndarray:
+    """The severity regressors' inputs beside the features. (PROFILE_SIZE,): ``onset_profile`` in
+    ``band_hz`` (Hz), then ``onset_profile`` and ``pass_profile`` in its ``mode_band``. With
+    ``readings``, (READINGS_PROFILE_SIZE,): ``pass_profile`` in the ``mode_band``, then the
+    ``onset_readings`` of ``band_hz`` and of the ``mode_band`` (whose first ONSET_QUANTILES are
+    the two ``onset_profile``)."""
     x = np.asarray(x, dtype=np.float64)
     n = int(n_blades)
     x_fft = sfft.rfft(x)
-    wide = _revolutions(*_envelope_of(x_fft, x.size, fs_hz, band_hz), speed_hz, n)
-    narrow_band = _mode_band_of(x_fft, x.size, fs_hz, band_hz)
-    narrow = _revolutions(*_envelope_of(x_fft, x.size, fs_hz, narrow_band), speed_hz, n)
+    wide_env, wide_fs = _envelope_of(x_fft, x.size, fs_hz, band_hz)
+    wide = _revolutions(wide_env, wide_fs, speed_hz, n)
+    narrow_env, narrow_fs = _envelope_of(x_fft, x.size, fs_hz, _mode_band_of(x_fft, x.size, fs_hz, band_hz))
+    narrow = _revolutions(narrow_env, narrow_fs, speed_hz, n)
+    if readings:
+        return np.concatenate([_passes(narrow, n), _readings(wide, wide_fs, n), _readings(narrow, narrow_fs, n)])
     return np.concatenate([_onsets(wide, n), _onsets(narrow, n), _passes(narrow, n)])

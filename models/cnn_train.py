@@ -134,6 +134,8 @@ class CNNTrainSettings:
     features: dict
     noise_copies: int
     noise_snr_db: tuple[float, float]
+    severity_copies: int  # the regressors' own noisy copies of the training rub records (train.yaml's augment)
+    severity_snr_db: tuple[float, float]
     # the record head (models.cnn_record_head): its C (several: chosen by grouped cross-validation),
     # fitted on the training records with the noisy copies above and the network's augmentation;
     # None: records pool their windows' log-probabilities
@@ -338,7 +340,8 @@ def train_cnn(s: CNNTrainSettings) -> str:
         if s.healthy is not None:  # rubdx adapt: AdaBN anchored on the healthy class
             moved = anchor_predictor(predictor, data.frame(train_rows[train_rows["label"] == "normal"]), s.healthy)
             mlflow.log_metrics({f"adabn_{k}_{i}": v for i, layer in enumerate(moved) for k, v in layer.items()})
-        severity, fractions = severity_pipeline(data, splits, s.features, s.noise_copies, s.noise_snr_db, seed)
+        severity, fractions = severity_pipeline(data, splits, s.features, s.noise_copies, s.noise_snr_db, seed,
+                                                s.severity_copies, s.severity_snr_db)
         for part, proba in net_proba.items():
             proba = severity.steps[-1][1].split_proba(proba, fractions[part])
             m = classification_metrics(splits[part]["label_id"].to_numpy(), proba)

@@ -2,18 +2,22 @@
 evidence behind a label (issue 15).
 
 ``SeverityClassifier`` is the last step of a baseline's pipeline: the fitted classifier (its
-``predict_proba`` is the model's) and two regressors fitted on the same features of the training
-split's rub records, for ``contact_fraction`` and the share of the record's blades in contact,
-``blades_in_contact / n_blades`` (docs/contract.md, Dataset layout), multiplied back by the
-recording's own ``n_blades``: a share carries over to a machine with another blade count, a count
-does not (benchmarks/results/severity.md). ``consistent_severity`` makes an estimate agree with
+``predict_proba`` is the model's) and a regressor fitted on the same features of the training
+split's rub records for ``contact_fraction`` (docs/contract.md, Dataset layout). The blade count is
+the estimated fraction's worth of the recording's own blades, fraction x ``n_blades`` rounded: a
+steady rub on k of N blades has a fraction of k / N, and the truth's ``blades_in_contact`` is that
+on 89-99 % of the simulated rub records. Models saved before session 14 carry a second regressor,
+of the share of blades in contact ``blades_in_contact / n_blades`` (older ones: of the count), which
+read the count worse than the fraction's worth on 12 of 19 test conditions, unseen machines most
+(benchmarks/results/severity.md); they keep it. ``consistent_severity`` makes an estimate agree with
 the label: 0 for a record read as normal or unbalance, a fraction of at most 0.5 for a light rub
 and above 0.5 for a severe one (the contract's boundary).
 
-Both regressors read, beside those features, the record's ``severity_profile``
+The regressors read, beside those features, the record's ``severity_profile``
 (``features.envelope_slots``: the casing band's envelope per blade slot and per blade pass, in the
-whole band and round its strongest mode), which the classifier does not. Models saved before it
-read the envelope's onsets in the blades regressor only (``profile`` absent), and older ones
+whole band and round its strongest mode), which the classifier does not; models fitted since session
+14 read it with the ``onset_readings`` (``readings``), older ones without. Models saved before the
+profile read the envelope's onsets in the blades regressor only (``profile`` absent), and older ones
 (``onset_band_hz`` None or absent) the features only.
 
 The regressors do not read the shaft speed (``UNREAD_FEATURES``), which the classifier does: in the
@@ -39,7 +43,8 @@ from sklearn.base import BaseEstimator, ClassifierMixin
 
 from rubdx.classes import CLASS_ID, NORMAL_MAX_GRADE_MM_S
 from rubdx.datagen.reference import REFERENCE_GRADE_MM_S
-from rubdx.features.envelope_slots import ONSET_QUANTILES, PROFILE_SIZE, onset_profile, severity_profile
+from rubdx.features.envelope_slots import (ONSET_QUANTILES, PROFILE_SIZE, READINGS_PROFILE_SIZE, onset_profile,
+                                          severity_profile)
 from rubdx.features.synchronous import RING_FALSE_ALARM, ringing_share
 from rubdx.models.rub_split import SPLIT_FOLDS, fit_rub_split, out_of_fold, split_rubs
 
@@ -90,17 +95,24 @@ def onset_profiles(frame: pd.DataFrame, band_hz: tuple[float, float]) -> np.ndar
     return np.asarray(_per_row(frame, band_hz, onset_profile), float).reshape(len(frame), ONSET_QUANTILES)
 
 
-def severity_profiles(frame: pd.DataFrame, band_hz: tuple[float, float]) -> np.ndarray:
-    """(rows, PROFILE_SIZE): per row of a model input frame, ``features.envelope_slots.severity_profile``
-    in ``band_hz`` (Hz): the regressors' inputs after the features."""
-    return np.asarray(_per_row(frame, band_hz, severity_profile), float).reshape(len(frame), PROFILE_SIZE)
+def severity_profiles(frame: pd.DataFrame, band_hz: tuple[float, float], readings: bool = False) -> np.ndarray:
+    """(rows, PROFILE_SIZE), with ``readings`` (rows, READINGS_PROFILE_SIZE): per row of a model input
+    frame, ``features.envelope_slots.severity_profile`` in ``band_hz`` (Hz): the regressors' inputs
+    after the features."""
+    size = READINGS_PROFILE_SIZE if readings else PROFILE_SIZE
+
+    def one(x, fs, speed, n, band) -> np.ndarray:
+        return severity_profile(x, fs, speed, n, band, readings)
+
+    return np.asarray(_per_row(frame, band_hz, one), float).reshape(len(frame), size)
 
 
 class SeverityRegressors(BaseEstimator):
     """Fitted severity regressors over a feature matrix: contact fraction and blades in contact.
 
-    ``blade_share``: the blades regressor estimates blades_in_contact / n_blades (models from
-    before it, without the attribute, estimate the count). ``onset_band_hz``: the casing band (Hz)
+    ``blades_regressor`` None (models since session 14): the count is the estimated fraction times
+    the recording's blade count. ``blade_share``: the blades regressor estimates blades_in_contact /
+    n_blades (models from before it, without the attribute, estimate the count). ``onset_band_hz``: the casing band (Hz)
     of the rows' extra inputs (``profiles_of``), read after the features: with ``profile`` by both
     regressors, the ``severity_profiles``; without it (models saved before them) by the blades
     regressor only, the ``onset_profiles``; None, or absent in older models: the features only. The
@@ -108,10 +120,12 @@ class SeverityRegressors(BaseEstimator):
     ``rub_split``: (slope, intercept) of ``models.rub_split``, with which the model parts light from
     severe by the estimated fraction (``split_proba``); None, or absent in models saved before it:
     the classifier's own split. ``feature_columns``: the columns of the feature matrix the
-    regressors read (``regressor_columns``); None, or absent in models saved before it: all."""
+    regressors read (``regressor_columns``); None, or absent in models saved before it: all.
+    ``readings``: with ``profile``, the profiles are ``severity_profiles(..., readings=True)``
+    (False, or absent in models saved before them: without)."""
 
     def __init__(self, fraction_regressor=None, blades_regressor=None, blade_share=True, onset_band_hz=None,
-                 profile=False, rub_split=None, feature_columns=None):
+                 profile=False, rub_split=None, feature_columns=None, readings=False):
         self.fraction_regressor = fraction_regressor
         self.blades_regressor = blades_regressor
         self.blade_share = blade_share
@@ -119,9 +133,10 @@ class SeverityRegressors(BaseEstimator):
         self.profile = profile
         self.rub_split = rub_split
         self.feature_columns = feature_columns
+        self.readings = readings
 
     def __sklearn_is_fitted__(self) -> bool:
-        return self.fraction_regressor is not None and self.blades_regressor is not None
+        return self.fraction_regressor is not None
 
     def fit(self, X, y):  # the parts are fitted by fit_regressors / fit_severity; refitting is not offered
         raise NotImplementedError(f"{type(self).__name__} is assembled from fitted parts (fit_regressors, fit_severity)")
@@ -135,12 +150,14 @@ class SeverityRegressors(BaseEstimator):
         """The extra inputs ``severity`` reads for the rows of a model input frame (None: none)."""
         if not self.reads_profiles:
             return None
-        of = severity_profiles if getattr(self, "profile", False) else onset_profiles
-        return of(frame, tuple(self.onset_band_hz))
+        if getattr(self, "profile", False):
+            return severity_profiles(frame, tuple(self.onset_band_hz), getattr(self, "readings", False))
+        return onset_profiles(frame, tuple(self.onset_band_hz))
 
     def severity(self, X, n_blades=None, profiles=None) -> tuple[np.ndarray, np.ndarray]:
         """Raw (contact fraction, blades in contact) estimates per row, before the label's bounds;
-        ``n_blades`` per row (or one value) turns the estimated share of blades into a count;
+        ``n_blades`` per row (or one value) turns the estimated fraction (or a share of blades) into a
+        count;
         ``profiles``: the rows' ``profiles_of``, for a model that ``reads_profiles``."""
         name = type(self).__name__
         columns = getattr(self, "feature_columns", None)
@@ -150,13 +167,17 @@ class SeverityRegressors(BaseEstimator):
             if profiles is None:
                 raise ValueError(f"{name}.severity: this model's regressors read the rows' profiles_of(frame)")
             with_profiles = np.column_stack([X, profiles])
-        blades = np.asarray(self.blades_regressor.predict(with_profiles), float)
-        if getattr(self, "blade_share", False):
-            if n_blades is None:
-                raise ValueError(f"{name}.severity: n_blades is needed to count the blades")
-            blades = blades * np.asarray(n_blades, float)
         fraction_in = with_profiles if getattr(self, "profile", False) else X
-        return np.asarray(self.fraction_regressor.predict(fraction_in), float), blades
+        fraction = np.asarray(self.fraction_regressor.predict(fraction_in), float)
+        if self.blades_regressor is None:
+            blades = fraction  # the fraction's worth of blades
+        else:
+            blades = np.asarray(self.blades_regressor.predict(with_profiles), float)
+            if not getattr(self, "blade_share", False):
+                return fraction, blades  # a model of the count itself
+        if n_blades is None:
+            raise ValueError(f"{name}.severity: n_blades is needed to count the blades")
+        return fraction, blades * np.asarray(n_blades, float)
 
     def split_proba(self, proba: np.ndarray, fraction: np.ndarray) -> np.ndarray:
         """``proba`` with its rub probability parted into light and severe by the raw ``fraction``
@@ -170,9 +191,9 @@ class SeverityClassifier(ClassifierMixin, SeverityRegressors):
     of a baseline's pipeline (its ``predict_proba`` is the model's)."""
 
     def __init__(self, classifier=None, fraction_regressor=None, blades_regressor=None, blade_share=True,
-                 onset_band_hz=None, profile=False, rub_split=None, feature_columns=None):
+                 onset_band_hz=None, profile=False, rub_split=None, feature_columns=None, readings=False):
         super().__init__(fraction_regressor, blades_regressor, blade_share, onset_band_hz, profile, rub_split,
-                         feature_columns)
+                         feature_columns, readings)
         self.classifier = classifier
 
     def __sklearn_is_fitted__(self) -> bool:
@@ -191,34 +212,33 @@ class SeverityClassifier(ClassifierMixin, SeverityRegressors):
         return self.classifier.predict(X)
 
 
-def fit_regressors(F: np.ndarray, labels: np.ndarray, fraction: np.ndarray, blades: np.ndarray, seed: int,
-                   n_blades: np.ndarray, profiles: np.ndarray | None = None,
-                   band_hz: tuple[float, float] | None = None, groups: np.ndarray | None = None,
-                   feature_names=None) -> SeverityRegressors:
-    """Regressors for contact fraction and for the share of blades in contact (``blades /
-    n_blades``), on the rub rows of ``F`` followed, when given, by the rows' ``profiles``
-    (``severity_profiles`` of ``band_hz``). With ``groups`` (the record of each row: a record and
+def fit_regressors(F: np.ndarray, labels: np.ndarray, fraction: np.ndarray, seed: int,
+                   profiles: np.ndarray | None = None, band_hz: tuple[float, float] | None = None,
+                   groups: np.ndarray | None = None, feature_names=None) -> SeverityRegressors:
+    """The contact-fraction regressor (the count is the fraction's worth of blades: module
+    docstring), on the rub rows of ``F`` followed, when given, by the rows' ``profiles``
+    (``severity_profiles`` of ``band_hz``, with or without readings: told by their width). With
+    ``groups`` (the record of each row: a record and
     its noisy copies share one) and at least ``rub_split.SPLIT_FOLDS`` records of each rub class,
     also the light/severe split by the estimated fraction, fitted on out-of-fold estimates
     (``rub_split``). ``feature_names`` (of ``F``'s columns): the regressors leave out
     ``UNREAD_FEATURES``; None: they read every column."""
     from sklearn.ensemble import HistGradientBoostingRegressor
 
-    if profiles is not None and np.shape(profiles)[1:] != (PROFILE_SIZE,):
-        raise ValueError(f"fit_regressors: profiles must be severity_profiles, (rows, {PROFILE_SIZE}); "
-                         f"got {np.shape(profiles)}")
+    if profiles is not None and np.shape(profiles)[1:] not in ((PROFILE_SIZE,), (READINGS_PROFILE_SIZE,)):
+        raise ValueError(f"fit_regressors: profiles must be severity_profiles, (rows, {PROFILE_SIZE}) or with "
+                         f"readings (rows, {READINGS_PROFILE_SIZE}); got {np.shape(profiles)}")
     rub = np.isin(labels, RUB_IDS)
     columns = regressor_columns(feature_names)
     if columns is not None and len(feature_names) != np.shape(F)[1]:
         raise ValueError(f"fit_regressors: {len(feature_names)} feature names for {np.shape(F)[1]} columns")
     F = np.asarray(F) if columns is None else np.asarray(F)[:, columns]
     X = (F if profiles is None else np.column_stack([F, profiles]))[rub]
-    share = np.asarray(blades, float) / np.asarray(n_blades, float)
 
     def regressor() -> HistGradientBoostingRegressor:
         return HistGradientBoostingRegressor(max_iter=200, min_samples_leaf=5, random_state=seed)
 
-    regs = [regressor().fit(X, np.asarray(target, float)[rub]) for target in (fraction, share)]
+    fraction_regressor = regressor().fit(X, np.asarray(fraction, float)[rub])
     split = None
     if groups is not None:
         severe = np.asarray(labels)[rub] == CLASS_ID["severe_rub"]
@@ -228,18 +248,18 @@ def fit_regressors(F: np.ndarray, labels: np.ndarray, fraction: np.ndarray, blad
             oof = out_of_fold(regressor, fraction_in, np.asarray(fraction, float)[rub], g, severe, seed)
             split = fit_rub_split(oof, severe)
     band = None if profiles is None else tuple(float(b) for b in band_hz)
-    return SeverityRegressors(regs[0], regs[1], blade_share=True, onset_band_hz=band, profile=profiles is not None,
-                              rub_split=split, feature_columns=columns)
+    readings = profiles is not None and np.shape(profiles)[1] == READINGS_PROFILE_SIZE
+    return SeverityRegressors(fraction_regressor, None, blade_share=True, onset_band_hz=band,
+                              profile=profiles is not None, rub_split=split, feature_columns=columns, readings=readings)
 
 
-def fit_severity(classifier, F: np.ndarray, labels: np.ndarray, fraction: np.ndarray, blades: np.ndarray,
-                 seed: int, n_blades: np.ndarray, profiles: np.ndarray | None = None,
-                 band_hz: tuple[float, float] | None = None, groups: np.ndarray | None = None,
-                 feature_names=None) -> SeverityClassifier:
+def fit_severity(classifier, F: np.ndarray, labels: np.ndarray, fraction: np.ndarray, seed: int,
+                 profiles: np.ndarray | None = None, band_hz: tuple[float, float] | None = None,
+                 groups: np.ndarray | None = None, feature_names=None) -> SeverityClassifier:
     """The fitted ``classifier`` with ``fit_regressors``' regressors (same arguments) beside it."""
-    r = fit_regressors(F, labels, fraction, blades, seed, n_blades, profiles, band_hz, groups, feature_names)
+    r = fit_regressors(F, labels, fraction, seed, profiles, band_hz, groups, feature_names)
     return SeverityClassifier(classifier, r.fraction_regressor, r.blades_regressor, r.blade_share, r.onset_band_hz,
-                              r.profile, r.rub_split, r.feature_columns)
+                              r.profile, r.rub_split, r.feature_columns, r.readings)
 
 
 def consistent_severity(label_id: int, fraction: float, blades: float, n_blades: int) -> tuple[float, float]:

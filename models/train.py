@@ -26,6 +26,8 @@ from rubdx.models.severity import (RUB_IDS, SeverityRegressors, fit_regressors, 
                                    severity_profiles)
 from rubdx.models.splits import split_records
 
+SEVERITY_STREAM = 8  # the random stream of the regressors' own noisy copies (_augmented's default: 7)
+
 
 @dataclass(frozen=True)
 class TrainSettings:
@@ -34,7 +36,8 @@ class TrainSettings:
     ``model`` is the conf/model mapping (name, kind, estimator, params...), ``features`` the
     ``CasingFeatures`` keyword arguments, ``params`` the resolved config logged as the run's
     parameters. ``noise_copies`` noisy copies of each training record at an SNR drawn from
-    ``noise_snr_db`` (dB re. the record's RMS).
+    ``noise_snr_db`` (dB re. the record's RMS); ``severity_copies`` more of each training rub
+    record, at an SNR in ``severity_snr_db``, for the severity regressors only.
     """
 
     data: Path
@@ -52,6 +55,8 @@ class TrainSettings:
     extra_metadata: dict = field(default_factory=dict)  # merged into the model's metadata (rubdx adapt: the machine)
     artifacts: dict = field(default_factory=dict)  # artifact name -> text, logged with the run
     level_log_rms: tuple[float, float] | None = None  # levels the domain must cover too (the machine's recordings)
+    severity_copies: int = 0
+    severity_snr_db: tuple[float, float] = (0.0, 0.0)
 
 
 def baseline_domain(records: pd.DataFrame, features: np.ndarray, names: list[str], fs_hz: float,
@@ -73,7 +78,8 @@ def train_baseline(s: TrainSettings) -> str:
     require_severity_columns(data)
     splits = split_records(data.records, s.val_fraction, s.test_fraction, s.seed)
     clf = classifier_pipeline(model_cfg, s.seed)  # validates the model config before any work
-    tf = training_features(data, splits, s.features, s.noise_copies, s.noise_snr_db, s.seed)
+    tf = training_features(data, splits, s.features, s.noise_copies, s.noise_snr_db, s.seed,
+                           severity_copies=s.severity_copies, severity_snr_db=s.severity_snr_db)
     feats, names, F, y = tf.feats, tf.names, tf.F, tf.y
     clf.fit(tf.F_fit, tf.y_fit)
     model = fit_beside(tf, splits["train"], s.seed, clf)
@@ -113,7 +119,9 @@ class TrainingFeatures:
 
     ``F``/``y``: features and class ids per split; ``profiles``: the rows' ``severity.severity_profiles``
     in the features' casing band ``band`` (Hz), for every part in ``F``; ``F_fit``/``P_fit``/
-    ``y_fit``: the training rows followed by ``copies - 1`` noisy copies of them (``_augmented``)."""
+    ``y_fit``: the training rows followed by ``copies - 1`` noisy copies of them (``_augmented``);
+    ``F_sev``/``P_sev``/``y_sev``: the regressors' further noisy copies of training rows, the
+    position of each one's record in the training split in ``at_sev``."""
 
     feats: CasingFeatures
     names: list[str]
@@ -126,14 +134,21 @@ class TrainingFeatures:
     y_fit: np.ndarray
     copies: int
     healthy_1x: pd.Series | None
+    F_sev: np.ndarray
+    P_sev: np.ndarray
+    y_sev: np.ndarray
+    at_sev: np.ndarray
 
 
 def training_features(data: Dataset, splits: dict[str, pd.DataFrame], feature_settings: dict, noise_copies: int,
                       noise_snr_db: tuple[float, float], seed: int,
-                      parts: tuple[str, ...] = ("train", "val", "test")) -> TrainingFeatures:
+                      parts: tuple[str, ...] = ("train", "val", "test"), severity_copies: int = 0,
+                      severity_snr_db: tuple[float, float] = (0.0, 0.0)) -> TrainingFeatures:
     """``CasingFeatures(**feature_settings)`` of ``parts`` of ``splits`` (each record's healthy 1X
-    beside it for relative levels), their severity profiles, and the training rows with
-    ``noise_copies`` noisy copies at an SNR in ``noise_snr_db`` (dB re. the record's RMS)."""
+    beside it for relative levels), their severity profiles (with the readings), and the training
+    rows with ``noise_copies`` noisy copies at an SNR in ``noise_snr_db`` (dB re. the record's RMS);
+    the regressors' ``severity_copies`` further copies of the training rub rows at an SNR in
+    ``severity_snr_db`` (another noise stream)."""
     feats = CasingFeatures(**feature_settings)
     healthy_1x = healthy_reference(data) if feats.level == "relative" else None
     frame = model_frame_reader(data, healthy_1x)
@@ -142,24 +157,31 @@ def training_features(data: Dataset, splits: dict[str, pd.DataFrame], feature_se
     F = {k: feats.transform(frame(splits[k])) for k in parts if len(splits[k])}
     y = {k: rows["label_id"].to_numpy() for k, rows in splits.items()}
     band = tuple(feats.envelope_band_hz)  # the regressors' profiles: the features' casing band
-    profiles = {k: severity_profiles(frame(splits[k]), band) for k in F}
-    F_fit, y_fit = _augmented(_WithProfiles(feats, band), frame, splits["train"],
+    profiles = {k: severity_profiles(frame(splits[k]), band, readings=True) for k in F}
+    with_profiles = _WithProfiles(feats, band)
+    F_fit, y_fit = _augmented(with_profiles, frame, splits["train"],
                               np.column_stack([F["train"], profiles["train"]]), y["train"], noise_copies,
                               noise_snr_db, seed)
+    at = np.flatnonzero(np.isin(y["train"], RUB_IDS))  # the regressors fit on rub rows only
+    F_sev, y_sev = _augmented(with_profiles, frame, splits["train"].iloc[at], F_fit[at], y["train"][at],
+                              severity_copies, severity_snr_db, seed, stream=SEVERITY_STREAM)
+    F_sev, y_sev = F_sev[at.size:], y_sev[at.size:]  # the copies alone
     return TrainingFeatures(feats, names, F, y, profiles, band, F_fit[:, : len(names)], F_fit[:, len(names):], y_fit,
-                            len(y_fit) // len(y["train"]), healthy_1x)
+                            len(y_fit) // len(y["train"]), healthy_1x, F_sev[:, : len(names)], F_sev[:, len(names):],
+                            y_sev, np.tile(at, max(severity_copies, 0)))
 
 
 def fit_beside(tf: TrainingFeatures, train_rows: pd.DataFrame, seed: int, classifier=None):
     """Severity regressors and the light/severe split on ``tf``'s training rows and their noisy
     copies, grouped by record (``severity.fit_regressors``), beside the fitted ``classifier`` when
     given (``severity.fit_severity``: a baseline's last step); the CNN keeps them on their own."""
-    def tiled(column: str) -> np.ndarray:
-        return np.tile(train_rows[column].to_numpy(), tf.copies)
+    at = np.concatenate([np.tile(np.arange(len(train_rows)), tf.copies), tf.at_sev])  # each row's record
 
-    groups = np.tile(np.arange(len(train_rows)), tf.copies)  # a record and its noisy copies
-    args = (tf.F_fit, tf.y_fit, tiled("contact_fraction"), tiled("blades_in_contact"), seed, tiled("n_blades"),
-            tf.P_fit, tf.band, groups, tf.names)
+    def tiled(column: str) -> np.ndarray:
+        return train_rows[column].to_numpy()[at]
+
+    args = (np.vstack([tf.F_fit, tf.F_sev]), np.concatenate([tf.y_fit, tf.y_sev]), tiled("contact_fraction"), seed,
+            np.vstack([tf.P_fit, tf.P_sev]), tf.band, at, tf.names)
     return fit_regressors(*args) if classifier is None else fit_severity(classifier, *args)
 
 
@@ -169,13 +191,15 @@ def raw_fraction(model: SeverityRegressors, tf: TrainingFeatures, rows: pd.DataF
 
 
 def severity_pipeline(data: Dataset, splits: dict[str, pd.DataFrame], feature_settings: dict, noise_copies: int,
-                      noise_snr_db: tuple[float, float], seed: int):
+                      noise_snr_db: tuple[float, float], seed: int, severity_copies: int = 0,
+                      severity_snr_db: tuple[float, float] = (0.0, 0.0)):
     """The features and ``severity.SeverityRegressors`` a model without features of its own carries
     (the CNN), fitted as a baseline's (``training_features``, ``fit_beside``) and scored on the
     test split's rub records into the active MLflow run (``log_severity``); with the raw fraction
     estimates of the val and test rows (part -> (rows,)), which part light from severe."""
     parts = ("train",) + tuple(k for k in ("val", "test") if len(splits[k]))
-    tf = training_features(data, splits, feature_settings, noise_copies, noise_snr_db, seed, parts)
+    tf = training_features(data, splits, feature_settings, noise_copies, noise_snr_db, seed, parts,
+                           severity_copies, severity_snr_db)
     regressors = fit_beside(tf, splits["train"], seed)
     if "test" in tf.F:
         log_severity(regressors, tf.F["test"], splits["test"], tf.profiles["test"])
@@ -222,20 +246,22 @@ class _WithProfiles:
         self.feats, self.band = feats, band
 
     def transform(self, frame: pd.DataFrame) -> np.ndarray:
-        return np.column_stack([self.feats.transform(frame), severity_profiles(frame, self.band)])
+        return np.column_stack([self.feats.transform(frame), severity_profiles(frame, self.band, readings=True)])
 
 
 def _augmented(feats: CasingFeatures | _WithProfiles, frame, rows: pd.DataFrame, F: np.ndarray, y: np.ndarray,
-               copies: int, snr_db: tuple[float, float], seed: int) -> tuple[np.ndarray, np.ndarray]:
+               copies: int, snr_db: tuple[float, float], seed: int,
+               stream: int = 7) -> tuple[np.ndarray, np.ndarray]:
     """The training features plus ``copies`` noisy copies of every training record, each with
-    white noise at an SNR drawn uniformly from ``snr_db`` (dB re. the record's RMS). Training side
-    only: validation and test records are never augmented."""
+    white noise at an SNR drawn uniformly from ``snr_db`` (dB re. the record's RMS), drawn from the
+    random stream (``seed``, ``stream``). Training side only: validation and test records are never
+    augmented."""
     from rubdx.datagen.sensor import add_noise_at_snr
 
     if copies <= 0:
         return F, y
     lo, hi = snr_db
-    rng = np.random.default_rng([seed, 7])
+    rng = np.random.default_rng([seed, stream])
     out_F, out_y = [F], [y]
     for _ in range(copies):
         noisy = frame(rows)

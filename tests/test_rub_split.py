@@ -74,8 +74,7 @@ def test_a_model_whose_classifier_cannot_part_light_from_severe_is_parted_by_its
     from sklearn.dummy import DummyClassifier
 
     F, P, labels, fraction, groups = _rubs(200, 3, 1)
-    n12 = np.full(labels.size, 12)
-    model = fit_severity(DummyClassifier().fit(F, labels), F, labels, fraction, fraction * 12, 0, n12, P, BAND, groups)
+    model = fit_severity(DummyClassifier().fit(F, labels), F, labels, fraction, 0, P, BAND, groups)
     slope, intercept = model.rub_split
     assert slope > 10.0 and abs(intercept) < 1.0  # a sharp split near the contract's 0.5
     probe = np.zeros((2, PROFILE_SIZE))
@@ -86,7 +85,7 @@ def test_a_model_whose_classifier_cannot_part_light_from_severe_is_parted_by_its
     assert np.argmax(proba, axis=1).tolist() == [LIGHT, SEVERE]
     assert np.all(proba[:, 2:].max(axis=1) > 0.75)
     assert proba.sum(axis=1) == pytest.approx([1.0, 1.0])
-    older = fit_severity(DummyClassifier().fit(F, labels), F, labels, fraction, fraction * 12, 0, n12, P, BAND, groups)
+    older = fit_severity(DummyClassifier().fit(F, labels), F, labels, fraction, 0, P, BAND, groups)
     del older.rub_split  # a model saved before the split: the classifier's probabilities as they were
     assert older.split_proba(undecided, f_est) == pytest.approx(undecided)
 
@@ -98,10 +97,8 @@ def test_without_enough_records_of_each_rub_class_there_is_no_split() -> None:
     keep = (labels == LIGHT) | (groups < 40)
     severe_records = np.unique(groups[labels == SEVERE])
     few = keep & ~((labels == SEVERE) & ~np.isin(groups, severe_records[: SPLIT_FOLDS - 1]))
-    n12 = np.full(labels.size, 12)[few]
-    model = fit_severity(DummyClassifier().fit(F[few], labels[few]), F[few], labels[few], fraction[few],
-                         fraction[few] * 12, 0, n12, P[few], BAND, groups[few])
+    model = fit_severity(DummyClassifier().fit(F[few], labels[few]), F[few], labels[few], fraction[few], 0, P[few],
+                         BAND, groups[few])
     assert model.rub_split is None
-    no_groups = fit_severity(DummyClassifier().fit(F, labels), F, labels, fraction, fraction * 12, 0,
-                             np.full(labels.size, 12), P, BAND)
+    no_groups = fit_severity(DummyClassifier().fit(F, labels), F, labels, fraction, 0, P, BAND)
     assert no_groups.rub_split is None

@@ -9,8 +9,9 @@ import pytest
 from rubdx.datagen.rig import rig_params
 from rubdx.datagen.sensor import add_noise_at_snr
 from rubdx.datagen.simulate import simulate_rig
-from rubdx.features.envelope_slots import (ONSET_QUANTILES, PROFILE_SIZE, band_envelope, mode_band, onset_profile,
-                                          pass_profile, severity_profile)
+from rubdx.features.envelope_slots import (ONSET_QUANTILES, PROFILE_SIZE, READ_LEVELS_SD, READ_WINDOWS_S,
+                                          READING_SIZE, READINGS_PROFILE_SIZE, band_envelope, mode_band,
+                                          onset_profile, onset_readings, pass_profile, severity_profile)
 from rubdx.features.synchronous import UPSAMPLE, revolution_slots, ring_threshold, ringing_slots
 from rubdx.models.severity import SYNC_EVIDENCE, SeverityClassifier, fit_severity
 from rubdx.report.blades import blade_slots
@@ -74,9 +75,10 @@ def test_white_noise_at_the_light_rubs_level_rings_no_slot(light_rub) -> None:
         assert b.slots.slot_mean_square.max() < ring_threshold(b.slots)
 
 
-def test_the_blade_share_is_counted_on_the_recordings_own_blade_count() -> None:
-    """The blades regressor learns the share of blades in contact on 12-blade records; a 24-blade
-    recording with the same share has twice as many blades in contact."""
+def test_the_count_is_the_fractions_worth_of_the_recordings_own_blades() -> None:
+    """A model fitted on 12-blade records counts fraction x N blades on a recording of N: a 24-blade
+    recording with the same fraction has twice as many blades in contact. Models saved before
+    carry a regressor of the share of blades (multiplied by N) or of the count itself."""
     from sklearn.dummy import DummyClassifier
     from sklearn.ensemble import HistGradientBoostingRegressor
 
@@ -84,12 +86,17 @@ def test_the_blade_share_is_counted_on_the_recordings_own_blade_count() -> None:
     share = rng.integers(1, 13, 400) / 12.0
     F = np.column_stack([share, rng.standard_normal(400)])
     labels = np.where(share > 0.5, 3, 2)
-    model = fit_severity(DummyClassifier().fit(F, labels), F, labels, share, share * 12, 0, np.full(400, 12))
+    model = fit_severity(DummyClassifier().fit(F, labels), F, labels, share, 0)
+    assert model.blades_regressor is None
     probe = np.array([[0.25, 0.0], [0.75, 0.0]])
-    assert model.severity(probe, 12)[1] == pytest.approx([3.0, 9.0], abs=0.5)
-    assert model.severity(probe, np.array([24, 24]))[1] == pytest.approx([6.0, 18.0], abs=0.9)
+    fraction, blades = model.severity(probe, 12)
+    assert blades == pytest.approx(12 * fraction) and blades == pytest.approx([3.0, 9.0], abs=0.5)
+    assert model.severity(probe, np.array([24, 24]))[1] == pytest.approx(24 * fraction)
     with pytest.raises(ValueError, match="n_blades"):
         model.severity(probe)
+    shares = HistGradientBoostingRegressor(max_iter=50).fit(F, 1.0 - share)  # a share regressor, told apart
+    session13 = SeverityClassifier(model.classifier, model.fraction_regressor, shares, True)
+    assert session13.severity(probe, 24)[1] == pytest.approx(24 * shares.predict(probe))
     counts = HistGradientBoostingRegressor(max_iter=50).fit(F, share * 12)
     legacy = SeverityClassifier(model.classifier, model.fraction_regressor, counts)
     for saved_later in ("blade_share", "onset_band_hz", "profile"):
@@ -110,19 +117,19 @@ def test_the_regressors_leave_the_speed_to_the_classifier() -> None:
     F = np.column_stack([evidence, speed])
     labels = np.where(fraction > 0.5, 3, 2)
     names = ["tsa_blade_participation", "log_speed_hz"]
-    model = fit_severity(DummyClassifier().fit(F, labels), F, labels, fraction, fraction * 12, 0, np.full(600, 12),
+    model = fit_severity(DummyClassifier().fit(F, labels), F, labels, fraction, 0,
                          feature_names=names)
     assert model.feature_columns == [0]
     probe = np.array([[0.3, np.log10(20.0)], [0.3, np.log10(50.0)]])
     got = model.severity(probe, 12)[0]
     assert got[0] == got[1] == pytest.approx(0.3, abs=0.06)  # the speed column moves nothing
-    reads_all = fit_severity(DummyClassifier().fit(F, labels), F, labels, fraction, fraction * 12, 0, np.full(600, 12))
+    reads_all = fit_severity(DummyClassifier().fit(F, labels), F, labels, fraction, 0)
     assert reads_all.feature_columns is None
     assert abs(np.diff(reads_all.severity(probe, 12)[0])[0]) > 0.3  # read from the speed, it follows it
     delattr(reads_all, "feature_columns")  # a model saved before the attribute
     np.testing.assert_allclose(reads_all.severity(probe, 12)[0], reads_all.fraction_regressor.predict(probe))
     with pytest.raises(ValueError, match="feature names"):
-        fit_severity(DummyClassifier().fit(F, labels), F, labels, fraction, fraction * 12, 0, np.full(600, 12),
+        fit_severity(DummyClassifier().fit(F, labels), F, labels, fraction, 0,
                      feature_names=names[:1] + ["a", "log_speed_hz"])
 
 
@@ -135,13 +142,14 @@ def _profiled_fit(seed: int):
     return F, P, share
 
 
-def test_a_model_with_profiles_reads_them_in_both_regressors_and_asks_for_them() -> None:
-    """Both regressors read the rows' severity profiles after the features."""
+def test_a_model_with_profiles_reads_them_and_asks_for_them() -> None:
+    """The fraction regressor reads the rows' severity profiles after the features; the count is
+    the fraction's worth of blades."""
     from sklearn.dummy import DummyClassifier
 
     F, P, share = _profiled_fit(1)
     labels = np.where(share > 0.5, 3, 2)
-    model = fit_severity(DummyClassifier().fit(F, labels), F, labels, share, share * 12, 0, np.full(400, 12), P, BAND)
+    model = fit_severity(DummyClassifier().fit(F, labels), F, labels, share, 0, P, BAND)
     assert model.reads_profiles and model.profile and model.onset_band_hz == BAND
     probe = np.zeros((2, PROFILE_SIZE))
     probe[:, 0] = [0.25, 0.75]
@@ -151,7 +159,7 @@ def test_a_model_with_profiles_reads_them_in_both_regressors_and_asks_for_them()
     with pytest.raises(ValueError, match="profiles_of"):
         model.severity(np.zeros((2, 2)), 12)
     with pytest.raises(ValueError, match="severity_profiles"):  # onsets are not a profile
-        fit_severity(DummyClassifier().fit(F, labels), F, labels, share, share * 12, 0, np.full(400, 12), P[:, :10], BAND)
+        fit_severity(DummyClassifier().fit(F, labels), F, labels, share, 0, P[:, :10], BAND)
 
 
 def test_a_model_saved_before_the_profiles_reads_onsets_in_its_blades_regressor_only() -> None:
@@ -177,7 +185,7 @@ def test_a_model_saved_before_the_profiles_reads_onsets_in_its_blades_regressor_
     x = [_dephased_rub([2, 5, 9], k, 10.0) for k in (0, 1)]
     frame = pd.DataFrame({"signal": x, "fs_hz": FS, "speed_hz": 35.0, "n_blades": 12})
     assert older.profiles_of(frame).shape == (2, ONSET_QUANTILES)
-    new = fit_severity(DummyClassifier().fit(F, labels), F, labels, share, share * 12, 0, np.full(400, 12), P, BAND)
+    new = fit_severity(DummyClassifier().fit(F, labels), F, labels, share, 0, P, BAND)
     got = new.profiles_of(frame)
     assert got.shape == (2, PROFILE_SIZE)
     assert got[:, :ONSET_QUANTILES] == pytest.approx(older.profiles_of(frame))
@@ -265,6 +273,46 @@ def test_the_severity_profile_is_the_onsets_then_both_profiles_round_the_mode() 
     assert p[ONSET_QUANTILES: 2 * ONSET_QUANTILES] == pytest.approx(onset_profile(x, FS, 35.0, 12, narrow))
     assert p[2 * ONSET_QUANTILES:] == pytest.approx(pass_profile(x, FS, 35.0, 12, narrow))
     assert np.isnan(severity_profile(x, FS, 1.5, 12, BAND)).all()  # fewer than 2 revolutions
+
+
+@pytest.mark.parametrize("seed", [0, 1])
+def test_read_at_their_onsets_a_quarter_of_the_passes_ring_when_three_blades_of_twelve_touch(seed: int) -> None:
+    """Blades 2, 5, 9 of 12 touching every revolution at 0 dB, read round the mode: in every rise
+    window, 3/12 of all passes over 3 noise sd at their slots' onsets (measured on seeds 0-3:
+    0.245-0.25), the three slots over 2 sd in every revolution and the others in under a tenth.
+    White noise alone (seeds 9-14): 1.5-5 % of passes over 3 sd in the 0.5 ms window, at most 1.2 %
+    in the 2 ms one; a pass read at its slot's largest rise, the noise's extreme over the slot's ~40
+    samples, reads 4-13 % (7 and 10 % on the two seeds here)."""
+    x = _dephased_rub([2, 5, 9], seed, 0.0)
+    r = onset_readings(x, FS, 35.0, 12, mode_band(x, FS, BAND)).reshape(len(READ_WINDOWS_S), -1)
+    assert r.shape[1] * len(READ_WINDOWS_S) == READING_SIZE
+    over = r[:, 3 * ONSET_QUANTILES + READ_LEVELS_SD.index(3.0)]
+    assert over == pytest.approx(0.25, abs=0.015)
+    slot_shares = r[:, 2 * ONSET_QUANTILES: 3 * ONSET_QUANTILES]  # sorted: quantile 0.05 is the top slot
+    assert np.all(slot_shares[:, 0] > 0.95)
+    assert np.all(slot_shares[:, 3:] < 0.1)
+    assert r[0, :ONSET_QUANTILES] == pytest.approx(onset_profile(  # the 0.5 ms window's TSA onsets
+        x, FS, 35.0, 12, mode_band(x, FS, BAND)))
+    n = np.random.default_rng(seed + 9).standard_normal(int(FS))
+    noise = onset_readings(n, FS, 35.0, 12, mode_band(n, FS, BAND)).reshape(len(READ_WINDOWS_S), -1)
+    noise_over = noise[:, 3 * ONSET_QUANTILES + READ_LEVELS_SD.index(3.0)]
+    assert noise_over[0] < 0.05 and noise_over[-1] < 0.02
+    assert np.isnan(onset_readings(n, FS, 1.5, 12, BAND)).all()  # fewer than 2 revolutions
+
+
+def test_the_profile_with_readings_is_the_pass_profile_then_both_bands_readings() -> None:
+    x = _dephased_rub([2, 5, 9], 1, -5.0)
+    p = severity_profile(x, FS, 35.0, 12, BAND, readings=True)
+    narrow = mode_band(x, FS, BAND)
+    assert p.shape == (READINGS_PROFILE_SIZE,)
+    q = 2 * ONSET_QUANTILES
+    assert p[:q] == pytest.approx(pass_profile(x, FS, 35.0, 12, narrow))
+    assert p[q: q + READING_SIZE] == pytest.approx(onset_readings(x, FS, 35.0, 12, BAND))
+    assert p[q + READING_SIZE:] == pytest.approx(onset_readings(x, FS, 35.0, 12, narrow))
+    # the profile without readings is inside it: both bands' onsets, the pass profile
+    old = severity_profile(x, FS, 35.0, 12, BAND)
+    assert old[:ONSET_QUANTILES] == pytest.approx(p[q: q + ONSET_QUANTILES])
+    assert old[ONSET_QUANTILES: q] == pytest.approx(p[q + READING_SIZE: q + READING_SIZE + ONSET_QUANTILES])
 
 
 def test_the_true_blade_count_is_the_fractions_worth_of_blades(train_dataset) -> None:

@@ -333,3 +333,30 @@ def test_linear_and_kernel_baselines_hold_a_feature_to_its_training_range(name) 
     inside = np.array([[np.log10(35.0), 0.3]])
     bare = classifier_pipeline(cfg, 0)[1:].fit(F, y)  # standardisation alone, as before the hold
     np.testing.assert_allclose(pipe.predict_proba(inside), bare.predict_proba(inside), atol=1e-6)
+
+
+def test_the_severity_regressors_get_their_own_noisy_copies_of_the_training_rubs(train_dataset) -> None:
+    """augment.severity_copies: further noisy copies of the training rub records only, each at an SNR
+    inside augment.severity_snr_db, apart from the classifier's copies (another noise stream)."""
+    from rubdx.models.severity import RUB_IDS
+    from rubdx.models.splits import split_records
+    from rubdx.models.train import fit_beside, training_features
+
+    data = Dataset(train_dataset)
+    splits = split_records(data.records, 0.15, 0.15, 0)
+    tf = training_features(data, splits, {"workers": 1}, 1, (-10.0, 20.0), 0, ("train",), 2, (-10.0, 0.0))
+    train_rows = splits["train"]
+    rubs = np.flatnonzero(np.isin(train_rows["label_id"].to_numpy(), RUB_IDS))
+    assert tf.at_sev.tolist() == rubs.tolist() * 2
+    assert tf.F_sev.shape == (2 * rubs.size, tf.F_fit.shape[1]) and tf.P_sev.shape[0] == 2 * rubs.size
+    assert np.all(tf.y_sev == train_rows["label_id"].to_numpy()[tf.at_sev])
+    # each copy is its record with white noise 0-10 dB above it (add_noise_at_snr): its RMS rises 3-10.4 dB
+    level = tf.names.index("log_rms")
+    rise_db = 20 * (tf.F_sev[:, level] - tf.F_fit[tf.at_sev, level])
+    assert np.all(rise_db > 20 * np.log10(np.sqrt(1 + 10 ** (0.0 / 10))) - 0.5)
+    assert np.all(rise_db < 20 * np.log10(np.sqrt(1 + 10 ** (10.0 / 10))) + 0.5)
+    classifier_copy = tf.F_fit[len(train_rows):, level][tf.at_sev[: rubs.size]]
+    assert not np.allclose(classifier_copy, tf.F_sev[: rubs.size, level])  # another draw
+    regressors = fit_beside(tf, train_rows, 0)
+    assert regressors.readings and regressors.profile
+    assert regressors.fraction_regressor.n_features_in_ == len(tf.names) - 1 + tf.P_fit.shape[1]  # no speed

@@ -38,14 +38,29 @@ def settings(cfg: dict) -> TrainSettings:
     copies = augment.get("noise_copies", 0)
     if isinstance(copies, bool) or not isinstance(copies, int) or copies < 0:
         raise ConfigError(f"augment.noise_copies: a whole number >= 0, got {copies!r}")
-    snr = augment.get("noise_snr_db", [0.0, 0.0])
-    if not (isinstance(snr, (list, tuple)) and len(snr) == 2 and float(snr[0]) <= float(snr[1])):
-        raise ConfigError(f"augment.noise_snr_db: [low, high] in dB with low <= high, got {snr!r}")
+    snr = _snr_range(augment, "noise_snr_db")
+    sev_copies = augment.get("severity_copies", 0)
+    if isinstance(sev_copies, bool) or not isinstance(sev_copies, int) or sev_copies < 0:
+        raise ConfigError(f"augment.severity_copies: a whole number >= 0, got {sev_copies!r}")
+    sev_snr = _snr_range(augment, "severity_snr_db")
     return TrainSettings(data=Path(str(data)), seed=seed, val_fraction=_number(cfg, "split.val_fraction"),
                          test_fraction=_number(cfg, "split.test_fraction"), model=dict(model),
                          features=dict(cfg.get("features") or {}), noise_copies=copies,
-                         noise_snr_db=(float(snr[0]), float(snr[1])), tracking_uri=cfg.get("tracking_uri"),
-                         experiment=str(cfg["experiment"]), run_name=cfg.get("run_name"), params=cfg)
+                         noise_snr_db=snr, tracking_uri=cfg.get("tracking_uri"),
+                         experiment=str(cfg["experiment"]), run_name=cfg.get("run_name"), params=cfg,
+                         severity_copies=sev_copies, severity_snr_db=sev_snr)
+
+
+def _snr_range(augment: dict, key: str) -> tuple[float, float]:
+    """``augment[key]`` as (low, high) dB, low <= high ([0, 0] where it is missing)."""
+    snr = augment.get(key, [0.0, 0.0])
+    try:
+        low, high = (float(v) for v in snr)
+    except (TypeError, ValueError):
+        low, high = 1.0, 0.0  # not two numbers: refused below
+    if low > high:
+        raise ConfigError(f"augment.{key}: [low, high] in dB with low <= high, got {snr!r}")
+    return low, high
 
 
 def _get(cfg: dict, key: str):
@@ -186,7 +201,8 @@ def cnn_settings(cfg: dict, base: TrainSettings | None = None):
                                 "features": {k: v for k, v in base.features.items() if k not in FEATURE_RUNTIME},
                                 "augment": cfg.get("augment") or {}}),
         params={**flatten(top), **flatten(model, "model.")}, features=base.features,
-        noise_copies=base.noise_copies, noise_snr_db=base.noise_snr_db, record_head_cs=record_head_cs,
+        noise_copies=base.noise_copies, noise_snr_db=base.noise_snr_db, severity_copies=base.severity_copies,
+        severity_snr_db=base.severity_snr_db, record_head_cs=record_head_cs,
         record_head_speed_knots=int(knots))
 
 
