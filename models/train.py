@@ -15,6 +15,7 @@ import pandas as pd
 from rubdx.classes import CLASSES
 from rubdx.dataset import Dataset
 from rubdx.errors import DatasetError
+from rubdx.features.envelope_slots import READINGS_PROFILE_SIZE
 from rubdx.features.transformer import CasingFeatures
 from rubdx.models import tracking
 from rubdx.models.baselines import classifier_pipeline, full_pipeline
@@ -118,7 +119,8 @@ class TrainingFeatures:
     """A dataset's features as the baselines and the severity regressors are fitted on them.
 
     ``F``/``y``: features and class ids per split; ``profiles``: the rows' ``severity.severity_profiles``
-    in the features' casing band ``band`` (Hz), for every part in ``F``; ``F_fit``/``P_fit``/
+    in the features' casing band ``band`` (Hz), for every part in ``F`` (the training split's and its
+    copies' for rub rows only, NaN for the others); ``F_fit``/``P_fit``/
     ``y_fit``: the training rows followed by ``copies - 1`` noisy copies of them (``_augmented``);
     ``F_sev``/``P_sev``/``y_sev``: the regressors' further noisy copies of training rows, the
     position of each one's record in the training split in ``at_sev``."""
@@ -157,14 +159,14 @@ def training_features(data: Dataset, splits: dict[str, pd.DataFrame], feature_se
     F = {k: feats.transform(frame(splits[k])) for k in parts if len(splits[k])}
     y = {k: rows["label_id"].to_numpy() for k, rows in splits.items()}
     band = tuple(feats.envelope_band_hz)  # the regressors' profiles: the features' casing band
-    profiles = {k: severity_profiles(frame(splits[k]), band, readings=True) for k in F}
-    with_profiles = _WithProfiles(feats, band)
-    F_fit, y_fit = _augmented(with_profiles, frame, splits["train"],
+    rub = np.isin(y["train"], RUB_IDS)  # the regressor fits on rub rows alone: only theirs need profiles
+    profiles = {k: _rub_profiles(frame(splits[k]), band, rub if k == "train" else None) for k in F}
+    F_fit, y_fit = _augmented(_WithProfiles(feats, band, rub), frame, splits["train"],
                               np.column_stack([F["train"], profiles["train"]]), y["train"], noise_copies,
                               noise_snr_db, seed)
-    at = np.flatnonzero(np.isin(y["train"], RUB_IDS))  # the regressors fit on rub rows only
-    F_sev, y_sev = _augmented(with_profiles, frame, splits["train"].iloc[at], F_fit[at], y["train"][at],
-                              severity_copies, severity_snr_db, seed, stream=SEVERITY_STREAM)
+    at = np.flatnonzero(rub)
+    F_sev, y_sev = _augmented(_WithProfiles(feats, band, rub[at]), frame, splits["train"].iloc[at], F_fit[at],
+                              y["train"][at], severity_copies, severity_snr_db, seed, stream=SEVERITY_STREAM)
     F_sev, y_sev = F_sev[at.size:], y_sev[at.size:]  # the copies alone
     return TrainingFeatures(feats, names, F, y, profiles, band, F_fit[:, : len(names)], F_fit[:, len(names):], y_fit,
                             len(y_fit) // len(y["train"]), healthy_1x, F_sev[:, : len(names)], F_sev[:, len(names):],
@@ -238,15 +240,27 @@ def model_frame_reader(data: Dataset, healthy_1x: pd.Series | None):
     return frame
 
 
-class _WithProfiles:
-    """``feats``' features followed by the rows' ``severity.severity_profiles`` in ``band`` (Hz): what
-    ``_augmented`` computes for the noisy copies, so that both see the same noise."""
+def _rub_profiles(frame: pd.DataFrame, band: tuple[float, float], rub: np.ndarray | None) -> np.ndarray:
+    """The rows' ``severity.severity_profiles`` in ``band`` (Hz), with the readings; with ``rub`` (a
+    mask of the rows), those of the rub rows only, NaN for the others (never read: the regressor
+    fits on rub rows, and the profile costs 4.6x the features; benchmarks/bench_severity_profile.py)."""
+    if rub is None:
+        return severity_profiles(frame, band, readings=True)
+    out = np.full((len(frame), READINGS_PROFILE_SIZE), np.nan)
+    if rub.any():
+        out[rub] = severity_profiles(frame.iloc[np.flatnonzero(rub)], band, readings=True)
+    return out
 
-    def __init__(self, feats: CasingFeatures, band: tuple[float, float]) -> None:
-        self.feats, self.band = feats, band
+
+class _WithProfiles:
+    """``feats``' features followed by the rows' profiles (``_rub_profiles`` of the rows ``rub``) in
+    ``band`` (Hz): what ``_augmented`` computes for the noisy copies, so that both see the same noise."""
+
+    def __init__(self, feats: CasingFeatures, band: tuple[float, float], rub: np.ndarray) -> None:
+        self.feats, self.band, self.rub = feats, band, rub
 
     def transform(self, frame: pd.DataFrame) -> np.ndarray:
-        return np.column_stack([self.feats.transform(frame), severity_profiles(frame, self.band, readings=True)])
+        return np.column_stack([self.feats.transform(frame), _rub_profiles(frame, self.band, self.rub)])
 
 
 def _augmented(feats: CasingFeatures | _WithProfiles, frame, rows: pd.DataFrame, F: np.ndarray, y: np.ndarray,

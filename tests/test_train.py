@@ -350,6 +350,10 @@ def test_the_severity_regressors_get_their_own_noisy_copies_of_the_training_rubs
     assert tf.at_sev.tolist() == rubs.tolist() * 2
     assert tf.F_sev.shape == (2 * rubs.size, tf.F_fit.shape[1]) and tf.P_sev.shape[0] == 2 * rubs.size
     assert np.all(tf.y_sev == train_rows["label_id"].to_numpy()[tf.at_sev])
+    # profiles only where the regressor reads them: the rub rows of the split and of every copy
+    rub_fit = np.isin(tf.y_fit, RUB_IDS)
+    assert np.isfinite(tf.P_fit[rub_fit]).all() and np.isnan(tf.P_fit[~rub_fit]).all()
+    assert np.isfinite(tf.P_sev).all() and np.isfinite(tf.profiles["train"][rubs]).all()
     # each copy is its record with white noise 0-10 dB above it (add_noise_at_snr): its RMS rises 3-10.4 dB
     level = tf.names.index("log_rms")
     rise_db = 20 * (tf.F_sev[:, level] - tf.F_fit[tf.at_sev, level])
