@@ -48,7 +48,8 @@ def rows_metrics(table: pd.DataFrame, truth: pd.DataFrame) -> dict:
     n = rub["n_blades"].to_numpy(float)
     bound = count_follows_fraction(truth_f, est_f, truth_b, n)
     from_fraction = np.where(est_f > 0, np.maximum(1.0, np.rint(est_f * n)), 0.0)  # 0: read as no rub
-    out["fraction_count_within_one"] = float(np.mean(np.abs(from_fraction - truth_b) <= 1)) if len(rub) else np.nan
+    within = np.abs(from_fraction - truth_b) <= 1
+    out["fraction_count_within_one"] = float(np.mean(within)) if len(rub) else np.nan
     return {"n_rub": len(rub), **{k: round(v, 3) for k, v in out.items()},
             **severity_intervals(truth_f, est_f, out["blades_within_one"]), **{k: round(v, 2) for k, v in bound.items()}}
 

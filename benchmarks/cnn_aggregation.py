@@ -70,7 +70,7 @@ def main() -> None:
     rows = split_records(data.records, s.val_fraction, s.test_fraction, s.seed)["train"]
     base = model.estimator.predictor
     t0 = time.perf_counter()
-    head, head_c = fit_record_head(base, data, rows, s.augment, s.noise_copies, s.noise_snr_db,
+    head, head_c = fit_record_head(base, data, rows, s.augment, s.baseline.noise_copies, s.baseline.noise_snr_db,
                                    s.record_head_cs or (1.0,), s.seed, s.record_head_speed_knots)
     fit_s = time.perf_counter() - t0
     print(f"record head: C = {head_c:g}, fitted in {fit_s:.0f} s", flush=True)
@@ -84,7 +84,7 @@ def main() -> None:
                      f"{f['pooled']:.3f} | {f['record head']:.3f} | {f['record head'] - f['pooled']:+.3f} |")
         print(lines[-1], flush=True)
     text = "\n".join(lines) + f"\n\nRecord head fitted in {fit_s:.0f} s on {len(rows)} training records " \
-                              f"x {s.noise_copies + 1} copies; C = {head_c:g}.\n"
+                              f"x {s.baseline.noise_copies + 1} copies; C = {head_c:g}.\n"
     if args.out:
         save_text_atomic(args.out, text)
 

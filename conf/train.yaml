@@ -13,9 +13,9 @@ augment:                    # training side only (models/train.py _augmented)
   noise_copies: 4           # noisy copies of each training record (0: none); 4 at -10..20 dB against 2 at
   noise_snr_db: [-10.0, 20.0]  # -5..20: hgb -5 dB 0.863 -> 0.905 (benchmarks/results/evaluation_noise_c4.md)
                             # SNR range of the added white noise, dB re. the record's RMS
-  severity_copies: 2        # further noisy copies of each training rub record, for the severity regressors
-  severity_snr_db: [-10.0, 0.0]  # only: with onset_readings, -5 dB fraction MAE 0.092 -> 0.082 offline
-                            # (700 training rubs; benchmarks/results/severity.md, session 14)
+  severity_copies: 2        # further noisy copies of each training rub record, for the severity regressor
+  severity_snr_db: [-10.0, 0.0]  # only: with the onset readings, -5 dB fraction MAE 0.087 -> 0.076 offline
+                            # (0.083 with the copies alone; benchmarks/results/severity.md, session 14)
 tracking_uri: null          # null: sqlite mlflow.db in the directory rubdx starts in
 experiment: rubdx           # MLflow experiment
 run_name: null              # default: MODEL on DATASET-NAME

@@ -7,17 +7,16 @@ The command layer (``rubdx.commands.train.cnn_settings``) parses conf/model/cnn1
 
 - Split by record with ``models.splits.split_records`` exactly as the baselines (same seed and
   fractions, so the same held-out test records).
-- Training windows are read straight from the dataset's memory-mapped parts (a
-  ``WindowDataset`` over (record, offset) pairs, ``train_hop`` apart, jittered); with order
-  tracking the training records are first resampled, chunk by chunk, into one memory-mapped .npy
-  in the run folder, and windows are read from there. Augmentation (gain, white noise, offset, time stretch)
-  on the training side only; validation and test use the inference path (``CNNPredictor``).
+- Training windows are read straight from the dataset's memory-mapped parts (a ``WindowDataset``
+  over (record, offset) pairs, ``train_hop`` apart, jittered); with order tracking the training
+  records are first resampled, chunk by chunk, into one memory-mapped .npy in the run folder, and
+  windows are read from there. Augmentation (gain, white noise, offset, time stretch) on the
+  training side only; validation and test use the inference path (``CNNPredictor``).
 - AdamW, OneCycle (or cosine) learning rate per batch, early stopping on the validation records'
   macro-F1, clean and with noise at ``val_noise_snr_db`` (their mean; ties: lower mean log-loss;
   ``models.cnn_validation``), the best epoch's weights kept.
-- Then the record head (``model.record_head``, ``models.cnn_record_head``) is fitted on the
-  training records' mean embeddings, before the val and test metrics, which score the model
-  as logged.
+- Then the record head (``model.record_head``, ``models.cnn_record_head``) is fitted on the training records'
+  mean embeddings, before the val and test metrics, which score the model as logged.
 - A checkpoint after every epoch in the run folder (model, optimizer, scheduler, RNG states,
   epoch, best score and weights, history); ``model.resume=true`` continues from it and ends
   where an unbroken run ends (bitwise: tests/test_cnn.py), re-opening the same MLflow run.
@@ -26,9 +25,9 @@ The command layer (``rubdx.commands.train.cnn_settings``) parses conf/model/cnn1
   ``model.device=auto`` trains on a CUDA GPU when torch sees one (batches moved to it; windows
   are still read and augmented on the CPU), else on the CPU; the logged weights are always CPU.
 
-The model is logged as an MLflow pyfunc (``models/cnn_pyfunc.py``, from code): a state_dict saved
-with ``torch.save`` (read back with ``weights_only=True``), a JSON spec and the severity pipeline
-(skops, ``train.severity_pipeline``); no pickle.
+The model is logged as an MLflow pyfunc (``models/cnn_pyfunc.py``, from code): a state_dict saved with
+``torch.save`` (read back with ``weights_only=True``), a JSON spec and the severity pipeline (skops,
+``train.severity_pipeline``); no pickle.
 
 Order tracking (``model.order_tracking.enabled``) is off by default: it measured as good or
 worse with both training recipes tried (``benchmarks/results/cnn_order_tracking.md``).
@@ -64,7 +63,7 @@ from rubdx.models.loading import MODEL_FORMAT, SEVERITY
 from rubdx.models.metrics import classification_metrics
 from rubdx.models.cnn_validation import ValidationSets, predict_rows
 from rubdx.models.splits import split_records
-from rubdx.models.train import require_severity_columns, severity_pipeline
+from rubdx.models.train import TrainSettings, require_severity_columns, severity_pipeline
 from rubdx.classes import CLASSES
 from rubdx.dataset import Dataset, config_hash
 from rubdx.errors import ConfigError
@@ -129,13 +128,9 @@ class CNNTrainSettings:
     run_name: str | None
     identity: dict
     params: dict
-    # the severity regressors beside the network: the baselines' features (conf/features) of the
-    # training records and their noisy copies (train.yaml's augment), as a baseline fits them
-    features: dict
-    noise_copies: int
-    noise_snr_db: tuple[float, float]
-    severity_copies: int  # the regressors' own noisy copies of the training rub records (train.yaml's augment)
-    severity_snr_db: tuple[float, float]
+    # the run's baseline settings: the severity regressor beside the network is fitted on their
+    # features (conf/features), noisy copies and the rub records' own (train.yaml's augment), as a baseline's
+    baseline: TrainSettings
     # the record head (models.cnn_record_head): its C (several: chosen by grouped cross-validation),
     # fitted on the training records with the noisy copies above and the network's augmentation;
     # None: records pool their windows' log-probabilities
@@ -322,8 +317,9 @@ def train_cnn(s: CNNTrainSettings) -> str:
         net.load_state_dict(best["state"])
         predictor = CNNPredictor(net.cpu(), spec)  # inference, AdaBN and the logged weights on the CPU
         if s.record_head_cs is not None:
-            predictor, head_c = fit_record_head(predictor, data, train_rows, s.augment, s.noise_copies,
-                                                s.noise_snr_db, s.record_head_cs, seed, s.record_head_speed_knots)
+            base = s.baseline
+            predictor, head_c = fit_record_head(predictor, data, train_rows, s.augment, base.noise_copies,
+                                                base.noise_snr_db, s.record_head_cs, seed, s.record_head_speed_knots)
             spec = predictor.spec
             mlflow.log_metric("record_head_C", head_c)
             print(f"record head: C = {head_c:g} (cross-validated)", flush=True)
@@ -340,8 +336,7 @@ def train_cnn(s: CNNTrainSettings) -> str:
         if s.healthy is not None:  # rubdx adapt: AdaBN anchored on the healthy class
             moved = anchor_predictor(predictor, data.frame(train_rows[train_rows["label"] == "normal"]), s.healthy)
             mlflow.log_metrics({f"adabn_{k}_{i}": v for i, layer in enumerate(moved) for k, v in layer.items()})
-        severity, fractions = severity_pipeline(data, splits, s.features, s.noise_copies, s.noise_snr_db, seed,
-                                                s.severity_copies, s.severity_snr_db)
+        severity, fractions = severity_pipeline(data, splits, s.baseline, seed)
         for part, proba in net_proba.items():
             proba = severity.steps[-1][1].split_proba(proba, fractions[part])
             m = classification_metrics(splits[part]["label_id"].to_numpy(), proba)

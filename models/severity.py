@@ -112,10 +112,11 @@ class SeverityRegressors(BaseEstimator):
 
     ``blades_regressor`` None (models since session 14): the count is the estimated fraction times
     the recording's blade count. ``blade_share``: the blades regressor estimates blades_in_contact /
-    n_blades (models from before it, without the attribute, estimate the count). ``onset_band_hz``: the casing band (Hz)
-    of the rows' extra inputs (``profiles_of``), read after the features: with ``profile`` by both
-    regressors, the ``severity_profiles``; without it (models saved before them) by the blades
-    regressor only, the ``onset_profiles``; None, or absent in older models: the features only. The
+    n_blades (models from before it, without the attribute, estimate the count). ``onset_band_hz``:
+    the casing band (Hz) of the rows' extra inputs (``profiles_of``), read after the features: with
+    ``profile`` by the regressors, the ``severity_profiles``; without it (models saved before them)
+    by the blades regressor only, the ``onset_profiles``; None, or absent in older models: the
+    features only. The
     CNN's model carries one beside its network, over the baselines' features (``models.cnn_train``).
     ``rub_split``: (slope, intercept) of ``models.rub_split``, with which the model parts light from
     severe by the estimated fraction (``split_proba``); None, or absent in models saved before it:

@@ -192,16 +192,16 @@ def raw_fraction(model: SeverityRegressors, tf: TrainingFeatures, rows: pd.DataF
     return model.severity(tf.F[part], rows["n_blades"].to_numpy(), tf.profiles[part])[0]
 
 
-def severity_pipeline(data: Dataset, splits: dict[str, pd.DataFrame], feature_settings: dict, noise_copies: int,
-                      noise_snr_db: tuple[float, float], seed: int, severity_copies: int = 0,
-                      severity_snr_db: tuple[float, float] = (0.0, 0.0)):
+def severity_pipeline(data: Dataset, splits: dict[str, pd.DataFrame], s: TrainSettings, seed: int):
     """The features and ``severity.SeverityRegressors`` a model without features of its own carries
     (the CNN), fitted as a baseline's (``training_features``, ``fit_beside``) and scored on the
     test split's rub records into the active MLflow run (``log_severity``); with the raw fraction
-    estimates of the val and test rows (part -> (rows,)), which part light from severe."""
+    estimates of the val and test rows (part -> (rows,)), which part light from severe. ``s``: the
+    run's settings, read for ``features``, ``noise_copies``, ``noise_snr_db``, ``severity_copies``
+    and ``severity_snr_db`` (a ``TrainSettings``)."""
     parts = ("train",) + tuple(k for k in ("val", "test") if len(splits[k]))
-    tf = training_features(data, splits, feature_settings, noise_copies, noise_snr_db, seed, parts,
-                           severity_copies, severity_snr_db)
+    tf = training_features(data, splits, s.features, s.noise_copies, s.noise_snr_db, seed, parts,
+                           s.severity_copies, s.severity_snr_db)
     regressors = fit_beside(tf, splits["train"], seed)
     if "test" in tf.F:
         log_severity(regressors, tf.F["test"], splits["test"], tf.profiles["test"])

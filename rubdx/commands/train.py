@@ -200,9 +200,7 @@ def cnn_settings(cfg: dict, base: TrainSettings | None = None):
         identity=copy.deepcopy({"seed": cfg["seed"], "split": cfg["split"], "model": model,
                                 "features": {k: v for k, v in base.features.items() if k not in FEATURE_RUNTIME},
                                 "augment": cfg.get("augment") or {}}),
-        params={**flatten(top), **flatten(model, "model.")}, features=base.features,
-        noise_copies=base.noise_copies, noise_snr_db=base.noise_snr_db, severity_copies=base.severity_copies,
-        severity_snr_db=base.severity_snr_db, record_head_cs=record_head_cs,
+        params={**flatten(top), **flatten(model, "model.")}, baseline=base, record_head_cs=record_head_cs,
         record_head_speed_knots=int(knots))
 
 
