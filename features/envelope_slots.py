@@ -92,12 +92,7 @@ def envelope_rise(v: np.ndarray, w: int, axis: int = -1) -> np.ndarray:
     over ``w`` samples either side along ``axis``, circular (a revolution wraps round), so a burst's
     rise sits at its onset."""
     v = np.moveaxis(np.asarray(v, dtype=np.float64), axis, -1)
-    m = v.shape[-1]
-    padded = np.concatenate([v[..., -w:], v, v[..., :w]], axis=-1)
-    c = np.concatenate([np.zeros(v.shape[:-1] + (1,)), np.cumsum(padded, axis=-1)], axis=-1)
-    after = (c[..., 2 * w: 2 * w + m] - c[..., w: w + m]) / w
-    before = (c[..., w: w + m] - c[..., :m]) / w
-    return np.moveaxis(after - before, -1, axis)
+    return np.moveaxis(_rise_at(_cumsum_padded(v, w), np.arange(v.shape[-1]) + w, w, w), -1, axis)
 
 
 def slot_offset(r: np.ndarray, n_blades: int, per_blade: int) -> int:

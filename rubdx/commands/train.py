@@ -55,7 +55,7 @@ def _snr_range(augment: dict, key: str) -> tuple[float, float]:
     """``augment[key]`` as (low, high) dB, low <= high ([0, 0] where it is missing)."""
     snr = augment.get(key, [0.0, 0.0])
     try:
-        low, high = (float(v) for v in snr)
+        low, high = (float(v) for v in snr) if isinstance(snr, (list, tuple)) else (1.0, 0.0)
     except (TypeError, ValueError):
         low, high = 1.0, 0.0  # not two numbers: refused below
     if low > high:
