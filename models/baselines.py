@@ -54,11 +54,3 @@ def full_pipeline(features: CasingFeatures, model) -> Pipeline:
     (signals in, probabilities and severity out: a baseline), or ``severity.SeverityRegressors``
     (severity only: the CNN's)."""
     return Pipeline([("features", features), ("model", model)])
-
-
-def trusted_types(pipeline: Pipeline) -> list[str]:
-    """The types skops will not load unless told: our own transformer and the estimators' inner
-    types (tree node storage, boosting predictors), all of which this process just created."""
-    import skops.io as sio
-
-    return sorted(sio.get_untrusted_types(data=sio.dumps(pipeline)))

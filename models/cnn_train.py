@@ -63,7 +63,8 @@ from rubdx.models.loading import MODEL_FORMAT, SEVERITY
 from rubdx.models.metrics import classification_metrics
 from rubdx.models.cnn_validation import ValidationSets, predict_rows
 from rubdx.models.splits import split_records
-from rubdx.models.train import TrainSettings, require_severity_columns, severity_pipeline
+from rubdx.models.train import require_severity_columns, severity_pipeline
+from rubdx.models.train_settings import TrainSettings
 from rubdx.classes import CLASSES
 from rubdx.dataset import Dataset, config_hash
 from rubdx.errors import ConfigError

@@ -40,6 +40,18 @@ def other_seed_dataset(tmp_path_factory) -> Path:
                                          "records_per_part=16", "workers=2"]), log=lambda _: None)
 
 
+@pytest.fixture(scope="session")
+def logreg_model(train_dataset, tmp_path_factory) -> tuple[str, str]:
+    """(model URI, tracking store): logistic regression trained once on ``train_dataset``, for the
+    tests that need a trained baseline but do not test training (predict, report, serve, the
+    ensemble's member). A test that adds runs to this store must not count its runs."""
+    from rubdx.commands.cli import compose
+    from rubdx.commands.train import train
+
+    store = f"sqlite:///{tmp_path_factory.mktemp('mlflow') / 'mlflow.db'}"
+    return train(compose("train", [f"data={train_dataset}", "model=logreg", f"tracking_uri={store}"])), store
+
+
 @pytest.fixture(autouse=True)
 def _own_rubdx():
     """Every test ends on this checkout's rubdx: a model loaded in-process with

@@ -29,6 +29,9 @@ _spec.loader.exec_module(machines)
 RUBDX = [sys.executable, "-m", "rubdx"]
 N_TEST_PER_CLASS = 10
 MATCHED_PER_CLASS = 60  # adapt's default is 250 (conf/adapt.yaml); 60 keeps these tests about 4x faster
+# what these tests judge is the label: the severity regressors train on the matched rubs without their
+# two low-SNR copies (conf/adapt.yaml's augment.severity_copies), a third of the rows (~6 s an adapt)
+FAST = [f"n_per_class={MATCHED_PER_CLASS}", "augment.severity_copies=0"]
 
 
 def macro_f1(pred: pd.DataFrame, truth: pd.DataFrame) -> float:
@@ -56,7 +59,7 @@ def adapted(request, work, store):
     healthy, test = machines.make_machine(m, work, n_healthy=5, n_test_per_class=N_TEST_PER_CLASS)
     out = work / f"{m.name}_adapted"
     uri = adapt(compose("adapt", [f"healthy={healthy}", f"meta={healthy / 'meta.csv'}", f"out={out}",
-                                  f"tracking_uri={store}", f"n_per_class={MATCHED_PER_CLASS}"]))
+                                  f"tracking_uri={store}", *FAST]))
     return m, healthy, test, out, uri
 
 
@@ -115,7 +118,7 @@ def test_the_cnn_adapts_with_its_batch_norm_anchored_to_the_healthy_recordings(a
     if m.name != "comp8":
         pytest.skip("one machine is enough")
     uri = adapt(compose("adapt", [f"healthy={healthy}", f"meta={healthy / 'meta.csv'}", f"out={out}",
-                                  f"tracking_uri={store}", f"n_per_class={MATCHED_PER_CLASS}", "model=cnn1d"]))
+                                  f"tracking_uri={store}", *FAST, "model=cnn1d"]))
     model = load_model(uri, store)
     assert model.metadata["kind"] == "torch" and model.metadata["machine"]["n_healthy"] == 5
     import mlflow

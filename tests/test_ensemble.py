@@ -22,15 +22,15 @@ P = [f"p_{c}" for c in CLASSES]
 
 
 @pytest.fixture(scope="module")
-def store(tmp_path_factory) -> str:
-    return f"sqlite:///{tmp_path_factory.mktemp('mlflow') / 'mlflow.db'}"
+def store(logreg_model) -> str:
+    return logreg_model[1]
 
 
 @pytest.fixture(scope="module")
-def members(train_dataset: Path, store: str, tmp_path_factory) -> tuple[str, str]:
+def members(train_dataset: Path, logreg_model, store: str, tmp_path_factory) -> tuple[str, str]:
     """A baseline and the CNN (two epochs) trained on the same data."""
     runs = tmp_path_factory.mktemp("cnn_runs")
-    logreg = train(compose("train", [f"data={train_dataset}", "model=logreg", f"tracking_uri={store}"]))
+    logreg = logreg_model[0]
     cnn = train(compose("train", [f"data={train_dataset}", "model=cnn1d", f"tracking_uri={store}",
                                   "model.training.epochs=2", f"model.checkpoint_dir={runs}"]))
     return logreg, cnn

@@ -14,7 +14,6 @@ from nptdms import ChannelObject, TdmsWriter
 
 from rubdx.commands.evaluate import evaluate
 from rubdx.commands.predict import predict
-from rubdx.commands.train import train
 from rubdx.models.predict import COLUMNS
 from rubdx.classes import CLASSES
 from rubdx.commands.cli import compose
@@ -26,13 +25,13 @@ FS = 20480.0
 
 
 @pytest.fixture(scope="module")
-def store(tmp_path_factory) -> str:
-    return f"sqlite:///{tmp_path_factory.mktemp('mlflow') / 'mlflow.db'}"
+def store(logreg_model) -> str:
+    return logreg_model[1]
 
 
 @pytest.fixture(scope="module")
-def model_uri(train_dataset: Path, store: str) -> str:
-    return train(compose("train", [f"data={train_dataset}", "model=logreg", f"tracking_uri={store}"]))
+def model_uri(logreg_model) -> str:
+    return logreg_model[0]
 
 
 @pytest.fixture(scope="module")

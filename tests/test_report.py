@@ -248,13 +248,10 @@ def test_cli_refuses_bad_input_with_exit_code_2(tmp_path: Path) -> None:
     assert not (tmp_path / "o" / "index.html").exists()
 
 
-def test_report_with_a_model_shows_its_prediction(train_dataset: Path, tmp_path: Path) -> None:
-    from rubdx.commands.train import train
-    from rubdx.commands.cli import compose
+def test_report_with_a_model_shows_its_prediction(train_dataset: Path, logreg_model, tmp_path: Path) -> None:
     from rubdx.dataset import Dataset
 
-    store = f"sqlite:///{tmp_path / 'mlflow.db'}"
-    uri = train(compose("train", [f"data={train_dataset}", "model=logreg", f"tracking_uri={store}"]))
+    uri, store = logreg_model
     rec = Dataset(train_dataset).records.iloc[0]
     out = tmp_path / "with_model"
     proc = _run_cli(f"input={train_dataset}", f"record={rec['record_id']}", f"model={uri}", f"tracking_uri={store}",

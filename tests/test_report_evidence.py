@@ -97,12 +97,8 @@ def test_signatures_judge_each_against_its_threshold_and_keep_the_short_text() -
 # --- through the report, with a trained model --------------------------------------------------
 
 @pytest.fixture(scope="module")
-def model(train_dataset, tmp_path_factory) -> tuple[str, str]:
-    from rubdx.commands.train import train
-
-    store = f"sqlite:///{tmp_path_factory.mktemp('mlflow') / 'mlflow.db'}"
-    uri = train(rubdx.commands.cli.compose("train", [f"data={train_dataset}", "model=logreg", f"tracking_uri={store}"]))
-    return uri, store
+def model(logreg_model) -> tuple[str, str]:
+    return logreg_model
 
 
 def _report(tmp_path: Path, x: np.ndarray, model: tuple[str, str], name: str) -> str:

@@ -19,8 +19,6 @@ import pandas as pd
 import pytest
 
 from rubdx.classes import CLASSES
-from rubdx.commands.cli import compose
-from rubdx.commands.train import train
 from rubdx.dataset import Dataset
 from rubdx.models.loading import load_model, resolve_model_dir
 from rubdx.models.pyfunc import predict_recordings
@@ -32,12 +30,10 @@ OPTIONAL = {"psutil",  # opentelemetry.sdk.resources (through mlflow's tracing)
 
 
 @pytest.fixture(scope="module")
-def model_dir(train_dataset: Path, tmp_path_factory) -> Path:
+def model_dir(logreg_model, tmp_path_factory) -> Path:
     """A logistic-regression model, copied out of its store (what travels to a server)."""
-    work = tmp_path_factory.mktemp("serve")
-    uri = train(compose("train", [f"data={train_dataset}", "model=logreg", f"tracking_uri=sqlite:///{work}/mlflow.db"]))
-    copy = work / "copied" / "model"
-    shutil.copytree(resolve_model_dir(uri, f"sqlite:///{work}/mlflow.db"), copy)
+    copy = tmp_path_factory.mktemp("serve") / "copied" / "model"
+    shutil.copytree(resolve_model_dir(*logreg_model), copy)
     return copy
 
 

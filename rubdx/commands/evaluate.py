@@ -5,8 +5,6 @@ from __future__ import annotations
 from rubdx.classes import CLASSES
 from rubdx.dataset import Dataset
 from rubdx.errors import ConfigError
-from rubdx.models.loading import load_model
-from rubdx.models.train import evaluate_model
 
 
 def evaluate(cfg: dict) -> dict:
@@ -14,7 +12,10 @@ def evaluate(cfg: dict) -> dict:
     for key in ("model", "data"):
         if cfg.get(key) in (None, "", "???"):
             raise ConfigError(f"{key}: required, e.g. model=runs:/<run_id>/model data=data/rig_seed1")
-    data = Dataset(cfg["data"])  # a missing dataset fails before the model is loaded
+    data = Dataset(cfg["data"])  # a missing dataset fails before the model is loaded (and imported: ~2.5 s)
+    from rubdx.models.loading import load_model
+    from rubdx.models.train import evaluate_model
+
     model = load_model(str(cfg["model"]), cfg.get("tracking_uri"))
     m = evaluate_model(model, data, cfg.get("tracking_uri"), str(cfg["experiment"]), cfg.get("run_name"),
                        str(cfg["model"]))

@@ -7,8 +7,9 @@ import copy
 import math
 from pathlib import Path
 
+from rubdx.dataset import Dataset
 from rubdx.errors import ConfigError
-from rubdx.models.train import TrainSettings, train_baseline
+from rubdx.models.train_settings import TrainSettings
 
 KINDS = ("sklearn", "torch")
 FEATURE_RUNTIME = ("workers", "chunk_size")  # how the features run, not what they compute: not in a run's hash
@@ -207,11 +208,14 @@ def cnn_settings(cfg: dict, base: TrainSettings | None = None):
 def train(cfg: dict) -> str:
     """Run ``rubdx train``; return (and print last) the model URI."""
     s = settings(cfg)
+    Dataset(s.data)  # a missing or incomplete DATASET is refused before the trainers are imported (~3 s)
     if s.model["kind"] == "torch":
         from rubdx.models.cnn_train import train_cnn  # torch only when asked for
 
         uri = train_cnn(cnn_settings(cfg, s))
     else:
+        from rubdx.models.train import train_baseline
+
         uri = train_baseline(s)
     print(uri)
     return uri
