@@ -276,8 +276,14 @@ def write_readme_block(path: Path, text: str) -> None:
     save_text_atomic(path, f"{head}{README_BEGIN}\n{text}\n{README_END}{tail}")
 
 
-def _overrides_for(model: str, overrides: list[str]) -> list[str]:
-    """The ``--train-override`` items for ``model``: plain ones, and ``MODEL:KEY=VALUE`` ones of its name."""
+TORCH_PINNED = "model.threads=1"  # a torch model's sums differ in their last bits between thread counts,
+#                                  which moved the CNN's figures by up to 0.005 (session 14): one thread
+#                                  unless --train-override says otherwise, so the table reproduces anywhere
+
+
+def _overrides_for(model: str, overrides: list[str], kind: str = "sklearn") -> list[str]:
+    """The ``--train-override`` items for ``model`` of conf/model ``kind``: plain ones, and
+    ``MODEL:KEY=VALUE`` ones of its name; for a torch model, TORCH_PINNED unless they set its key."""
     out = []
     for o in overrides:
         name, sep, rest = o.partition(":")
@@ -286,6 +292,9 @@ def _overrides_for(model: str, overrides: list[str]) -> list[str]:
                 out.append(rest)
         else:
             out.append(o)
+    key = TORCH_PINNED.split("=")[0] + "="
+    if kind == "torch" and not any(o.startswith(key) for o in out):
+        out.append(TORCH_PINNED)
     return out
 
 
@@ -340,9 +349,10 @@ def main() -> None:
     def trained_uris(name: str) -> tuple[str, str]:
         """(model URI, narrow-speed model URI) of a conf/model name, trained once per run."""
         if name not in trained:
+            kind = compose("train", [f"model={name}"])["model"]["kind"]
             trained[name] = tuple(train(compose("train", [f"data={d}", f"model={name}", f"tracking_uri={store}",
                                                           "experiment=rubdx-evaluation-train",
-                                                          *_overrides_for(name, args.train_override)]))
+                                                          *_overrides_for(name, args.train_override, kind)]))
                                   for d in (train_dir, narrow_dir))
         return trained[name]
 

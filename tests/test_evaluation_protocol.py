@@ -256,3 +256,14 @@ def test_a_refused_record_is_a_miss_of_its_class_in_the_interval_too() -> None:
     assert f1_score(y, as_normal, labels=range(4), average="macro") > want + 0.02
     with pytest.raises(ValueError, match="no label"):
         macro_f1_interval(y, refused - 1)
+
+
+def test_the_cnn_trains_on_one_thread_unless_the_command_says_otherwise() -> None:
+    """The table reproduces across machines: a torch model's sums depend on the thread count."""
+    from rubdx.commands.cli import compose
+
+    assert compose("train", ["model=cnn1d"])["model"]["kind"] == "torch"
+    assert protocol._overrides_for("cnn1d", ["seed=1", "hgb:model.params.max_iter=9"], "torch") == [
+        "seed=1", "model.threads=1"]
+    assert protocol._overrides_for("cnn1d", ["cnn1d:model.threads=2"], "torch") == ["model.threads=2"]
+    assert protocol._overrides_for("hgb", ["hgb:model.params.max_iter=9"], "sklearn") == ["model.params.max_iter=9"]
