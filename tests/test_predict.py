@@ -275,13 +275,18 @@ def test_more_than_20_failures_end_the_console_list_with_the_count(model_uri, st
 
 
 def test_a_dask_cluster_writes_the_same_table_byte_for_byte(model_uri, store, recordings, tmp_path) -> None:
-    """issue 16: executor=dask (a LocalCluster here) prepares the files on the cluster; the table
-    is the local run's, byte for byte."""
+    """issue 16: executor=dask (a LocalCluster here) classifies the files on the cluster; the
+    table is the one process's, byte for byte, and so is a local pool's whose workers classify
+    chunks of 5 files (the model scattered or handed to each worker once), timeline included."""
     root, _ = recordings
-    cfg = [f"model={model_uri}", f"input={root}", f"meta={root / 'meta.csv'}", f"tracking_uri={store}"]
+    cfg = [f"model={model_uri}", f"input={root}", f"meta={root / 'meta.csv'}", f"tracking_uri={store}",
+           "chunk_files=5", "windows=true"]
     assert predict(compose("predict", [*cfg, f"out={tmp_path / 'local.csv'}", "workers=1"])) == 0
     assert predict(compose("predict", [*cfg, f"out={tmp_path / 'dask.csv'}", "executor=dask", "workers=2"])) == 0
-    assert (tmp_path / "dask.csv").read_bytes() == (tmp_path / "local.csv").read_bytes()
+    assert predict(compose("predict", [*cfg, f"out={tmp_path / 'pool.csv'}", "workers=2"])) == 0
+    for name in ("dask.csv", "pool.csv", "dask.windows.csv", "pool.windows.csv"):
+        assert (tmp_path / name).read_bytes() == (tmp_path / name.replace(name.split(".")[0], "local")).read_bytes()
+    assert len(pd.read_csv(tmp_path / "local.csv")) > 5  # more than one chunk
     with pytest.raises(ConfigError, match="dask_address"):
         predict(compose("predict", [*cfg, f"out={tmp_path / 'x.csv'}", "dask_address=tcp://127.0.0.1:1"]))
 

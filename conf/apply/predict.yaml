@@ -10,7 +10,7 @@ speed_hz: null              # shaft speed (Hz) for files without one in the meta
 n_blades: 12                # default blade count (docs/contract.md)
 channel: null               # default channel / column / variable for files without metadata
 scale: 1.0                  # default raw -> m/s^2 factor
-workers: 2                  # processes reading and preparing files (executor=local) or dask workers of a LocalCluster
+workers: 2                  # processes reading, preparing and classifying chunks of files (executor=local) or dask workers of a LocalCluster
 executor: local             # local (process pool) | dask (distributed: dask_address, or a LocalCluster of `workers`)
 dask_address: null          # tcp://host:8786 of a running dask scheduler
 windows: false              # true: also one row per window (start time, label, probabilities, severity) in OUT.windows.EXT

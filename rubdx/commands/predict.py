@@ -1,8 +1,9 @@
 """``rubdx predict model=URI input=PATH [meta=CSV] out=FILE`` (conf/apply/predict.yaml).
 
-Inputs are streamed in chunks of ``chunk_files``: worker processes read and prepare each file
-(``rubdx.models.predict.prepare_file``), the main process classifies the chunk while the workers
-read the next, and the table is written atomically onto ``out`` at the end. A file that cannot be
+Inputs are streamed in chunks of ``chunk_files``: worker processes, each holding the model (sent
+once, when the pool starts), read, prepare (``rubdx.models.predict.prepare_file``) and classify one
+chunk each, whole (so a file's row does not depend on the number of workers), the main process
+collecting them in order, and the table is written atomically onto ``out`` at the end. A file that cannot be
 classified becomes an ``error`` row naming the reason; every other file is still classified.
 Exit code 0 when every file was classified, 3 when some failed.
 """
@@ -21,7 +22,7 @@ from rubdx.atomic import save_parquet_atomic, save_text_atomic
 from rubdx.classes import CLASSES
 from rubdx.errors import ConfigError, RecordingError
 from rubdx.models.loading import LoadedModel, load_model
-from rubdx.models.predict import (COLUMNS, WINDOW_COLUMNS, Defaults, DomainMargins, Prepared, classify,
+from rubdx.models.predict import (COLUMNS, WINDOW_COLUMNS, Defaults, DomainMargins, classify,
                                   prepare_dataset_rows, prepare_file)
 from rubdx.recordings import meta_for, read_metadata
 
@@ -98,9 +99,28 @@ def resolve_inputs(cfg: dict) -> tuple[Path | None, list[Path], dict, Path | Non
     return None, expand_inputs(str(cfg["input"]), exclude=meta_path), metadata, meta_path
 
 
-def _executor(cfg: dict, workers: int):
-    """(pool with ``submit``, closer) for preparing files: a process pool on this machine, a dask
-    cluster (``executor=dask``: ``dask_address`` or a LocalCluster), or None for one process."""
+_WORKER_MODEL: LoadedModel | None = None  # a local pool worker's model (``_hold_model``)
+
+
+def _hold_model(model: LoadedModel) -> None:
+    """A local pool worker's initializer: keep ``model`` for every task, on one thread (the workers
+    are the parallelism: numba's, OpenMP's and torch's threads in each would oversubscribe)."""
+    global _WORKER_MODEL
+    _WORKER_MODEL = model
+    import numba
+    from threadpoolctl import threadpool_limits
+
+    numba.set_num_threads(1)
+    threadpool_limits(1)
+    if "torch" in sys.modules:
+        sys.modules["torch"].set_num_threads(1)
+
+
+def _executor(cfg: dict, workers: int, model: LoadedModel):
+    """(pool with ``submit``, closer, the model as a task's argument) for classifying files: a
+    process pool on this machine whose workers get ``model`` once, when they start (the argument
+    is then None), a dask cluster (``executor=dask``: ``dask_address`` or a LocalCluster) to which
+    it is scattered once (the argument is its future), or None for one process."""
     if cfg.get("executor", "local") == "dask":
         from distributed import Client, LocalCluster
 
@@ -113,11 +133,12 @@ def _executor(cfg: dict, workers: int):
             if cluster is not None:
                 cluster.close()
 
-        return client.get_executor(), close
+        return client.get_executor(), close, client.scatter(model, broadcast=True)
     if workers == 1:
-        return None, lambda: None
-    pool = cf.ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("spawn"))
-    return pool, lambda: pool.shutdown(cancel_futures=True)
+        return None, lambda: None, None
+    pool = cf.ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("spawn"),
+                                  initializer=_hold_model, initargs=(model,))
+    return pool, lambda: pool.shutdown(cancel_futures=True), None
 
 
 def margins(cfg: dict) -> DomainMargins:
@@ -152,7 +173,8 @@ def predict_with(model: LoadedModel, cfg: dict, inputs: tuple | None = None) -> 
         return [(f, meta_for(metadata, f), defaults, domain, meta_path is not None) for f in chunk]
 
     # one file: no process pool (spawning a worker re-imports rubdx, seconds for milliseconds of work)
-    pool, close = _executor(cfg, workers if len(files) > 1 or cfg.get("executor") == "dask" else 1)
+    pool, close, model_arg = _executor(cfg, workers if len(files) > 1 or cfg.get("executor") == "dask" else 1,
+                                       model)
     try:
         with tqdm(total=len(files), unit="file", desc="predict", file=sys.stderr, disable=None, delay=1.0) as bar:
             if pool is None:
@@ -160,14 +182,15 @@ def predict_with(model: LoadedModel, cfg: dict, inputs: tuple | None = None) -> 
                     frames.append(classify(model, [prepare_file(*a) for a in job(chunk)], limits, timeline))
                     bar.update(len(chunk))
             else:
-                # the workers read chunk k + 1 while this process classifies chunk k
-                pending = _submit(pool, job(chunks[0]), workers)
-                for k, chunk in enumerate(chunks):
-                    preps = [p for fut in pending for p in fut.result()]
-                    if k + 1 < len(chunks):
-                        pending = _submit(pool, job(chunks[k + 1]), workers)
-                    frames.append(classify(model, preps, limits, timeline))
-                    bar.update(len(chunk))
+                # a chunk per task, whole; at most workers + 1 in flight (memory: a few chunks)
+                task = (model_arg, limits, timeline is not None)
+                pending: list[tuple[cf.Future, int]] = []
+                for chunk in chunks:
+                    pending.append((pool.submit(_classify_many, job(chunk), *task), len(chunk)))
+                    while len(pending) > workers:
+                        _collect(pending.pop(0), frames, timeline, bar)
+                while pending:
+                    _collect(pending.pop(0), frames, timeline, bar)
     finally:
         close()
     for m in missing:
@@ -177,14 +200,23 @@ def predict_with(model: LoadedModel, cfg: dict, inputs: tuple | None = None) -> 
     return _finish(pd.concat(frames, ignore_index=True), out, timeline)
 
 
-def _prepare_many(args: list[tuple]) -> list[Prepared]:
-    return [prepare_file(*a) for a in args]
+def _classify_many(args: list[tuple], model: LoadedModel | None, limits: DomainMargins,
+                   windows: bool) -> tuple[pd.DataFrame, list | None]:
+    """In a worker: the files of ``args`` prepared and classified by ``model`` (None: the one the
+    pool's initializer gave this worker); (their table rows, their timeline rows with ``windows``)."""
+    timeline: list | None = [] if windows else None
+    frame = classify(_WORKER_MODEL if model is None else model, [prepare_file(*a) for a in args], limits, timeline)
+    return frame, timeline
 
 
-def _submit(pool: cf.ProcessPoolExecutor, args: list[tuple], workers: int) -> list[cf.Future]:
-    """One task per slice of ``args``, a few slices per worker (in order)."""
-    step = max(1, -(-len(args) // (4 * workers)))
-    return [pool.submit(_prepare_many, args[i: i + step]) for i in range(0, len(args), step)]
+def _collect(item: tuple[cf.Future, int], frames: list, timeline: list | None, bar) -> None:
+    """A chunk's task's result (``_classify_many``) onto ``frames`` and ``timeline``."""
+    future, n = item
+    frame, rows = future.result()
+    frames.append(frame)
+    if timeline is not None:
+        timeline.extend(rows)
+    bar.update(n)
 
 
 def windows_path(out: Path) -> Path:
