@@ -2,9 +2,10 @@
 
 Inputs are streamed in chunks of ``chunk_files``: worker processes, each holding the model (sent
 once, when the pool starts), read, prepare (``rubdx.models.predict.prepare_file``) and classify one
-chunk each, whole (so a file's row does not depend on the number of workers), the main process
-collecting them in order, and the table is written atomically onto ``out`` at the end. A file that cannot be
-classified becomes an ``error`` row naming the reason; every other file is still classified.
+chunk each, whole (so a file's row does not depend on the number of workers); the main process
+collects them in order and writes the table atomically onto ``out`` at the end. A file that
+cannot be classified becomes an ``error`` row naming the reason; every other file is still
+classified.
 Exit code 0 when every file was classified, 3 when some failed.
 """
 from __future__ import annotations
