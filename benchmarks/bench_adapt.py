@@ -34,9 +34,9 @@ def _benchmark_module(name: str):
 
 
 machines = _benchmark_module("adapt_machines")
-markdown_table = _benchmark_module("evaluation_protocol").markdown_table
+_protocol = _benchmark_module("evaluation_protocol")
+markdown_table, publish = _protocol.markdown_table, _protocol.publish
 
-from rubdx.atomic import save_text_atomic  # noqa: E402
 from rubdx.classes import CLASSES  # noqa: E402
 from rubdx.commands.adapt import adapt  # noqa: E402
 from rubdx.commands.cli import compose  # noqa: E402
@@ -91,9 +91,7 @@ def main() -> None:
     text = (f"`{' '.join(sys.argv)}`\n\n{markdown_table(table, index=False)}\n\n"
             f"{a.n_test} test records per class per machine (another seed than its healthy recordings); "
             f"adapt's matched dataset {n_per_class} records per class; 2 cores.\n")
-    print(text)
-    if a.out:
-        save_text_atomic(a.out, text)
+    publish(text, a.out)
 
 
 if __name__ == "__main__":

@@ -144,7 +144,7 @@ def main() -> None:
                          **rows_metrics(classify(model, noisy, limits), truth)})
             print(rows[-1], flush=True)
     sys.path.insert(0, str(ROOT / "benchmarks"))
-    from evaluation_protocol import markdown_table
+    from evaluation_protocol import markdown_table, publish
 
     text = (f"`{' '.join(sys.argv)}`\n\n{markdown_table(pd.DataFrame(rows), index=False)}\n\n"
             "Over the rub records of each set; targets (issue 15): rank correlation >= 0.9, MAE <= 0.08, "
@@ -152,11 +152,7 @@ def main() -> None:
             "blades)); `fraction_err_p85_x_n`: the 85th percentile of |fraction error| x blades (85 % within one "
             "needs about 1.5 or less: `count_follows_fraction`); `fraction_count_within_one`: the count read as the "
             "estimated fraction's worth of blades, max(1, rint(f x blades)), within one.\n")
-    print(text)
-    if a.out:
-        from rubdx.atomic import save_text_atomic
-
-        save_text_atomic(a.out, text)
+    publish(text, a.out)
 
 
 if __name__ == "__main__":

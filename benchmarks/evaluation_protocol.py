@@ -97,6 +97,15 @@ def markdown_table(frame: pd.DataFrame, index: bool = True) -> str:
     return "\n".join([head, rule, *body])
 
 
+
+def publish(text: str, out: Path | None) -> None:
+    """Print a benchmark's ``text`` and, with ``out``, write it there atomically."""
+    print(text)
+    if out:
+        from rubdx.atomic import save_text_atomic
+
+        save_text_atomic(out, text)
+
 def _dataset(work: Path, name: str, n: int, seed: int, *overrides: str) -> Path:
     out = work / name
     return generate(compose("generate", [f"out={out}", f"n_per_class={n}", f"seed={seed}", "workers=2",

@@ -428,7 +428,7 @@ def integrate_batch(W, tips, rows, h, n_acc, n_steps, s_rec0, s_rec1, s_out0, pa
                 if f > 0.0:
                     idx = int(W[(R_TA + T_NPASS) * L + r]) - pass0[r]
                     if idx >= 0 and idx < n_pass[r]:
-                        contact_out[rows[r], idx] = 1
+                        contact_out[rows[r], idx] += f * h  # the pass's normal-force impulse, N s
                         work[r] += W[S_PW * L + r] * h
                     if f > peak[r]:
                         peak[r] = f

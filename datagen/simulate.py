@@ -68,6 +68,9 @@ class RigBatchResult:
     bearing_unloaded: np.ndarray | None = None  # (n,) bool, every ball unloaded at some instant
     min_loaded_balls: np.ndarray | None = None  # (n,) fewest loaded balls per row during the record
     transient_s: np.ndarray | None = None  # (n,) simulated time discarded before each record
+    contact_impulse_n_s: list[np.ndarray] | None = None  # per record, per blade pass: the normal
+    #   force's impulse, sum of f_n h over the pass's steps (N s; 0 without contact, contact_passes > 0)
+    pass_blade: list[np.ndarray] | None = None  # per record, per blade pass: the passing blade's index
 
     @property
     def n_passes(self) -> np.ndarray:
@@ -106,7 +109,7 @@ def _integrate_batch(P, tips, Y0, h, n_acc, s_rec0, s_rec1, s_out0, pass0, n_pas
                 if fn > 0.0:
                     idx = int(npass) - pass0[r]
                     if idx >= 0 and idx < n_pass[r]:
-                        contact_out[r, idx] = 1
+                        contact_out[r, idx] += fn * h  # the pass's normal-force impulse, N s
                         work += power * h
                     if fn > peak:
                         peak = fn
@@ -255,7 +258,7 @@ def simulate_rig(
     acc = np.zeros((n, n_acc))
     keep_every = oversample if return_displacement else 0
     disp = np.zeros((n, 2, n_out if return_displacement else 0))
-    contact = np.zeros((n, max(1, int(n_pass.max()))), dtype=np.uint8)
+    contact = np.zeros((n, max(1, int(n_pass.max()))))  # per pass, the sum of f_n h over its steps
     peak = np.zeros(n)
     pen = np.zeros(n)
     work = np.zeros(n)
@@ -280,13 +283,16 @@ def simulate_rig(
     for i, p in enumerate(params):
         signals[i] = sensor_chain(true_acc[i], p, fs_hz, rngs[i], oversample)
     signals[bad] = np.nan
-    passes = [contact[i, : n_pass[i]].astype(bool) for i in range(n)]
+    impulses = [contact[i, : n_pass[i]].copy() for i in range(n)]
+    passes = [c > 0.0 for c in impulses]
     fraction = np.array([c.mean() if c.size else 0.0 for c in passes])
-    blades = np.array([len({int((-(pass0[i] + j)) % params[i].n_blades) for j in np.flatnonzero(passes[i])})
-                       for i in range(n)], dtype=np.int64)
+    pass_blade = [(-(pass0[i] + np.arange(n_pass[i]))) % params[i].n_blades for i in range(n)]
+    blades = np.array([np.unique(b[c]).size for b, c in zip(pass_blade, passes)], dtype=np.int64)
     return RigBatchResult(
         acceleration_m_s2=signals,
         contact_passes=passes,
+        contact_impulse_n_s=impulses,
+        pass_blade=pass_blade,
         contact_fraction=fraction,
         peak_contact_force_n=peak,
         fs_hz=fs_hz,

@@ -115,6 +115,28 @@ def test_contact_is_counted_per_blade_pass(rig_cfg) -> None:
     assert (per_rev == per_rev[5]).mean() > 0.9
 
 
+def test_each_pass_carries_its_blade_and_its_contact_impulse(rig_cfg) -> None:
+    """Blade 3 reaches 5 um into the block, blade 8 2 um, the others stay 60 um clear: the impulse
+    is positive on exactly the contact passes, they are those two blades' passes, the deeper blade's
+    impulses are the larger (by 18 % here: an impact's impulse follows the tip's speed into the
+    block more than its depth), no pass's impulse exceeds the peak force held over a whole pass, and
+    it is a time integral: halving the step moves it by under 2 %."""
+    tips = tuple(25e-6 if k == 3 else 22e-6 if k == 8 else -40e-6 for k in range(12))
+    r, p = _run(rig_cfg, unbalance_grade_mm_s=0.4, tip_errors_m=tips, blade_clearance_m=20e-6)
+    fine = simulate_rig([p], fs_hz=FS, duration_s=1.0, oversample=8, rngs=[np.random.default_rng(0)])
+    impulse, blade = r.contact_impulse_n_s[0], r.pass_blade[0]
+    assert impulse.shape == blade.shape == r.contact_passes[0].shape
+    assert np.array_equal(impulse > 0, r.contact_passes[0])
+    assert np.array_equal(np.bincount(blade, minlength=12), np.full(12, blade.size // 12))  # whole revolutions
+    assert set(np.unique(blade[impulse > 0])) == {3, 8} and r.blades_in_contact[0] == 2
+    deep, shallow = impulse[blade == 3], impulse[blade == 8]
+    assert (deep > 0).all() and np.median(deep) > 1.1 * np.median(shallow[shallow > 0])
+    assert impulse.max() <= r.peak_contact_force_n[0] / (p.n_blades * p.speed_hz)
+    per_blade = [np.median(c[(b == k) & (c > 0)]) for c, b in ((impulse, blade), (fine.contact_impulse_n_s[0],
+                                                                                  fine.pass_blade[0])) for k in (3, 8)]
+    assert per_blade[2:] == pytest.approx(per_blade[:2], rel=0.02)
+
+
 def test_displacement_on_request_is_the_disk_orbit(rig_cfg) -> None:
     p = rig_params(rig_cfg, blade_clearance_m=NO_CONTACT_M)
     r = simulate_rig([p], fs_hz=FS, return_displacement=True)
