@@ -1,5 +1,6 @@
-"""Severity estimates against the truth (issue 15): contact-fraction MAE and rank correlation, and
-the share of blade counts within one blade, over the rub records of labelled DATASETs, through
+"""Severity estimates against the truth (issue 15): contact-fraction MAE and rank correlation, the
+share of blade counts within one blade, and the rub work per revolution's rank correlation and
+median error factor, over the rub records of labelled DATASETs, through
 ``rubdx predict``'s own path (``models.predict.classify``), clean and with white noise.
 
     .venv/bin/python benchmarks/bench_severity.py --model URI [--tracking-uri URI] \\
@@ -37,9 +38,10 @@ def noisy_preps(preps: list, snr_db: float, seed: int) -> list:
 
 
 def rows_metrics(table: pd.DataFrame, truth: pd.DataFrame) -> dict:
-    from rubdx.models.severity import severity_metrics
+    from rubdx.models.severity import severity_metrics, work_metrics
 
-    m = table.merge(truth[["record_id", "label", "contact_fraction", "blades_in_contact", "n_blades"]],
+    m = table.merge(truth[["record_id", "label", "contact_fraction", "blades_in_contact", "n_blades",
+                           *[c for c in ("rub_work_j_per_rev",) if c in truth.columns]]],
                     on="record_id", suffixes=("", "_true"))
     rub = m[m["label_true"].isin(["light_rub", "severe_rub"]) & (m["status"] == "ok")]
     truth_f, est_f = rub["contact_fraction"].to_numpy(float), rub["est_contact_fraction"].to_numpy(float)
@@ -50,6 +52,9 @@ def rows_metrics(table: pd.DataFrame, truth: pd.DataFrame) -> dict:
     from_fraction = np.where(est_f > 0, np.maximum(1.0, np.rint(est_f * n)), 0.0)  # 0: read as no rub
     within = np.abs(from_fraction - truth_b) <= 1
     out["fraction_count_within_one"] = float(np.mean(within)) if len(rub) else np.nan
+    read = rub[rub["est_rub_work_j_per_rev"] > 0] if "rub_work_j_per_rev" in rub.columns else rub.iloc[:0]
+    if len(read) > 2:  # over the rub records read as a rub (the others' estimate is 0 by the label rule)
+        out.update(work_metrics(read["rub_work_j_per_rev"].to_numpy(float), read["est_rub_work_j_per_rev"].to_numpy(float)))
     return {"n_rub": len(rub), **{k: round(v, 3) for k, v in out.items()},
             **severity_intervals(truth_f, est_f, out["blades_within_one"]), **{k: round(v, 2) for k, v in bound.items()}}
 
@@ -151,7 +156,9 @@ def main() -> None:
             "blades within one >= 85 %. `count_is_fraction`: the share whose true count is max(1, rint(fraction x "
             "blades)); `fraction_err_p85_x_n`: the 85th percentile of |fraction error| x blades (85 % within one "
             "needs about 1.5 or less: `count_follows_fraction`); `fraction_count_within_one`: the count read as the "
-            "estimated fraction's worth of blades, max(1, rint(f x blades)), within one.\n")
+            "estimated fraction's worth of blades, max(1, rint(f x blades)), within one; `work_spearman`, "
+            "`work_median_factor`: the rub work per revolution's rank correlation and median error factor over the rub "
+            "records read as a rub (models since session 16).\n")
     publish(text, a.out)
 
 

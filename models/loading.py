@@ -16,7 +16,8 @@ import pandas as pd
 from rubdx.classes import CLASSES
 from rubdx.errors import ModelError
 from rubdx.models.domain import TrainingDomain
-from rubdx.models.severity import SLOTS_RINGING, slots_ringing
+from rubdx.models.severity import slots_ringing
+from rubdx.models.signatures import SLOTS_RINGING
 
 # bump when what predict needs from a model changes (2: the TSA features; 3: one import namespace,
 # rubdx.features / rubdx.models, so a format-2 model's pickled type names no longer resolve;
@@ -76,22 +77,25 @@ class LoadedModel:
 
     def _read(self, frame: pd.DataFrame, parts: tuple[object, object],
               shared: dict | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """(probabilities after the light/severe split, features, raw severity (n, 2)) of a model with
-        severity steps ``parts``."""
+        """(probabilities after the light/severe split, features, raw severity (n, 3): contact
+        fraction, blades in contact, rub work per revolution in J, NaN for a model without its
+        regressor) of a model with severity steps ``parts``."""
         features, model = parts
         F, profiles = _inputs(frame, features, model, {} if shared is None else shared)
         proba = None if hasattr(model, "predict_proba") else self._classifier_proba(frame)  # the CNN's network
         with small_batch_threads(len(frame)):
             if proba is None:
                 proba = np.asarray(model.predict_proba(F), dtype=float)
-            severity = np.column_stack(model.severity(F, frame["n_blades"].to_numpy(float), profiles))
-        return model.split_proba(proba, severity[:, 0]), F, severity
+            fraction, blades = model.severity(F, frame["n_blades"].to_numpy(float), profiles)
+            work = model.rub_work(F, profiles) if hasattr(model, "rub_work") else None
+        severity = np.column_stack([fraction, blades, np.full(len(fraction), np.nan) if work is None else work])
+        return model.split_proba(proba, fraction), F, severity
 
     def predict_explained(self, frame: pd.DataFrame, shared: dict | None = None,
                           ) -> tuple[np.ndarray, pd.DataFrame | None, np.ndarray | None]:
         """(probabilities, the features the model read as a named frame plus the share of blade
-        slots that ring, ``severity.SLOTS_RINGING``, raw severity estimates (n, 2): contact
-        fraction and blades in contact). The CNN reads its features beside its network (its
+        slots that ring, ``signatures.SLOTS_RINGING``, raw severity estimates (n, 3): contact
+        fraction, blades in contact and rub work per revolution, J). The CNN reads its features beside its network (its
         probabilities are the network's, parted as ``predict_proba`` does). Features and severity
         are None for a model without them (``severity_steps``). ``shared`` as ``predict_proba``'s."""
         parts = self.severity_steps()

@@ -25,15 +25,16 @@ from rubdx.models.domain import TrainingDomain
 from rubdx.models.ensemble import combine
 from rubdx.models.loading import LoadedModel
 from rubdx.models.pooling import pool_proba
-from rubdx.models.severity import consistent_severity, evidence
+from rubdx.models.severity import consistent_rub_work, consistent_severity
+from rubdx.models.signatures import evidence
 from rubdx.recordings import RecordingMeta, read_meta_recording
 
 WINDOW_COLUMNS = ["file", "record_id", "window", "start_s", "label", *[f"p_{c}" for c in CLASSES],
-                  "est_contact_fraction", "est_blades_in_contact"]
+                  "est_contact_fraction", "est_blades_in_contact", "est_rub_work_j_per_rev"]
 MIN_REVOLUTIONS = 8  # docs/contract.md: a recording shorter than the training records needs 8 revolutions
 COLUMNS = ["file", "status", "error", "label", *[f"p_{c}" for c in CLASSES], "speed_hz", "speed_source",
            "speed_confidence", "n_windows", "out_of_domain", "ood_reasons", "est_contact_fraction",
-           "est_blades_in_contact", "evidence", "fs_hz", "scaling", "record_id"]
+           "est_blades_in_contact", "est_rub_work_j_per_rev", "evidence", "fs_hz", "scaling", "record_id"]
 ENSEMBLE_COLUMNS = ["member_labels", "models_disagree"]  # an ensemble's rows also say what each model read
 MAX_RESAMPLE_DENOMINATOR = 1000  # rational approximation of the rate ratio for resample_poly
 
@@ -211,17 +212,23 @@ def prepare_dataset_rows(root: Path, domain: TrainingDomain, speed: str = "given
     return out
 
 
+def _bounded(label_id: int, raw: np.ndarray, n_blades: int) -> tuple[float, float, float]:
+    """(contact fraction, blades in contact, rub work in J per revolution) from the raw severity
+    ``raw`` (3,), bounded by the label (``severity.consistent_severity``, ``consistent_rub_work``)."""
+    fraction, blades = consistent_severity(label_id, raw[0], raw[1], n_blades)
+    return fraction, blades, consistent_rub_work(label_id, raw[2])
+
+
 def _window_rows(p: Prepared, proba: np.ndarray, severity: np.ndarray | None, domain: TrainingDomain) -> list[dict]:
     """One timeline row per window of ``p`` (start time in s of the recording at the model's rate)."""
     rows = []
     for w, pr in enumerate(proba):
         label_id = int(np.argmax(pr))
-        fraction, blades = (np.nan, np.nan) if severity is None else consistent_severity(
-            label_id, severity[w, 0], severity[w, 1], p.n_blades)
+        fraction, blades, work = (np.nan,) * 3 if severity is None else _bounded(label_id, severity[w], p.n_blades)
         rows.append({"file": p.file, "record_id": p.record_id, "window": w,
                      "start_s": w * p.windows.shape[1] / domain.fs_hz, "label": CLASSES[label_id],
                      **{f"p_{c}": float(v) for c, v in zip(CLASSES, pr)},
-                     "est_contact_fraction": fraction, "est_blades_in_contact": blades})
+                     "est_contact_fraction": fraction, "est_blades_in_contact": blades, "est_rub_work_j_per_rev": work})
     return rows
 
 
@@ -230,7 +237,7 @@ def classify(model: LoadedModel, preps: list[Prepared], margins: DomainMargins,
     """Rows of the predictions table for ``preps`` (in their order): label and probabilities (the
     normalised mean of the windows' log-probabilities), the domain flags, the severity estimates
     (mean over the windows, bounded by the label: ``severity.consistent_severity``) and the
-    evidence (median features over the windows: ``severity.evidence``). With a ``timeline`` list,
+    evidence (median features over the windows: ``signatures.evidence``). With a ``timeline`` list,
     one row per window is appended to it as well (``WINDOW_COLUMNS``: start time, label,
     probabilities, severity), so a long recording shows a rub's onset and growth."""
     domain = model.domain
@@ -271,17 +278,18 @@ def classify(model: LoadedModel, preps: list[Prepared], margins: DomainMargins,
                "n_windows": 0 if p.windows is None else len(p.windows)}
         if p.windows is None:
             row.update(status="error", error=p.error, label=None, out_of_domain=False, ood_reasons="",
-                       est_contact_fraction=np.nan, est_blades_in_contact=np.nan, evidence="")
+                       est_contact_fraction=np.nan, est_blades_in_contact=np.nan, est_rub_work_j_per_rev=np.nan,
+                       evidence="")
             row.update({f"p_{c}": np.nan for c in CLASSES})
         else:
             pr, feats, sev = per_file[id(p)]
             label_id = int(np.argmax(pr))
             flags = domain.flags(p.windows, p.fs_hz, p.speed_hz, p.n_blades, margins.speed, margins.level_decades)
             flags += speed_flags(p)
-            fraction, blades = (np.nan, np.nan) if sev is None else consistent_severity(
-                label_id, sev[0], sev[1], p.n_blades)
+            fraction, blades, work = (np.nan,) * 3 if sev is None else _bounded(label_id, sev, p.n_blades)
             row.update(status="ok", error="", label=CLASSES[label_id], out_of_domain=bool(flags),
                        ood_reasons="; ".join(flags), est_contact_fraction=fraction, est_blades_in_contact=blades,
+                       est_rub_work_j_per_rev=work,
                        evidence="" if feats is None else evidence(feats, p.n_blades))
             row.update({f"p_{c}": float(v) for c, v in zip(CLASSES, pr)})
         if members is not None:

@@ -1,5 +1,5 @@
-"""How many blades touch and how hard: severity regressors beside a baseline classifier, and the
-evidence behind a label (issue 15).
+"""How many blades touch and how hard: severity regressors beside a baseline classifier (issue 15;
+the evidence behind a label is ``models.signatures``).
 
 ``SeverityClassifier`` is the last step of a baseline's pipeline: the fitted classifier (its
 ``predict_proba`` is the model's) and a regressor fitted on the same features of the training
@@ -28,32 +28,35 @@ protocol set (hgb in distribution 10 -> 12, 9 blades 3 -> 5, the 6-8 kHz casing 
 benchmarks/results/speed_feature.md). Models saved before it read every feature
 (``feature_columns`` absent).
 
+Models fitted since session 16 carry a third regressor, of the friction work per revolution
+(``rub_work_j_per_rev``, J, in log10) over the fraction's inputs (``work_regressor``; ``rub_work``):
+on held-out seeds and machines it ranks the rub records' work at 0.92-0.96 over four decades, the
+median estimate within a factor 1.3-1.5 (benchmarks/results/severity.md). Older models give NaN.
+
 The blade slots that ring are counted by one rule, ``features.synchronous.ringing_slots``, here
-(``slots_ringing``: the ``evidence`` column) as in the report (``rubdx.report.blades``).
+(``slots_ringing``: the ``evidence`` column, ``models.signatures``) as in the report
+(``rubdx.report.blades``).
 """
 from __future__ import annotations
 
 import os
 from concurrent.futures import ThreadPoolExecutor
-from dataclasses import dataclass
 
 import numpy as np
 import pandas as pd
 from sklearn.base import BaseEstimator, ClassifierMixin
 
-from rubdx.classes import CLASS_ID, NORMAL_MAX_GRADE_MM_S
-from rubdx.datagen.reference import REFERENCE_GRADE_MM_S
+from rubdx.classes import CLASS_ID
 from rubdx.features.envelope_slots import (ONSET_QUANTILES, PROFILE_SIZE, READINGS_PROFILE_SIZE, onset_profile,
                                           severity_profile)
-from rubdx.features.synchronous import RING_FALSE_ALARM, ringing_share
+from rubdx.features.synchronous import ringing_share
 from rubdx.models.rub_split import SPLIT_FOLDS, fit_rub_split, out_of_fold, split_rubs
 
 RUB_IDS = (CLASS_ID["light_rub"], CLASS_ID["severe_rub"])
-SYNC_EVIDENCE = 0.1  # the synchronous-share signature is "present" when a tenth of the band repeats every
-#                      revolution (no longer a gate on the slots: they are judged against the noise)
 SEVERE_FLOOR = 0.5  # the contract's light/severe boundary: severe has more than half the passes
-SLOTS_RINGING = "tsa_slots_ringing"  # share of the blade slots that ring (``ringing_slots``), beside the features
 UNREAD_FEATURES = ("log_speed_hz",)  # features the regressors leave to the classifier (module docstring)
+WORK_FLOOR_J = 1e-9  # rub work per revolution read as at least this (J) before its log10: the simulated rubs' 1st
+#                      percentile is 8e-5 J (paper_rig draw), so the floor only keeps a zero finite
 
 
 def regressor_columns(names) -> list[int] | None:
@@ -84,7 +87,8 @@ def _per_row(frame: pd.DataFrame, band_hz: tuple[float, float], fn) -> list:
 
 
 def slots_ringing(frame: pd.DataFrame, band_hz: tuple[float, float]) -> np.ndarray:
-    """Per row of a model input frame, the share of its blade slots that ring in the TSA of ``band_hz``."""
+    """Per row of a model input frame, the share of its blade slots that ring in the TSA of ``band_hz``
+    (the evidence's ``signatures.SLOTS_RINGING`` column beside the features)."""
     return np.asarray(_per_row(frame, band_hz, ringing_share), float).reshape(len(frame))
 
 
@@ -123,10 +127,12 @@ class SeverityRegressors(BaseEstimator):
     the classifier's own split. ``feature_columns``: the columns of the feature matrix the
     regressors read (``regressor_columns``); None, or absent in models saved before it: all.
     ``readings``: with ``profile``, the profiles are ``severity_profiles(..., readings=True)``
-    (False, or absent in models saved before them: without)."""
+    (False, or absent in models saved before them: without). ``work_regressor``: log10 of the rub
+    work per revolution (J) from the fraction regressor's inputs (``rub_work``); None, or absent in
+    models saved before it: no estimate."""
 
     def __init__(self, fraction_regressor=None, blades_regressor=None, blade_share=True, onset_band_hz=None,
-                 profile=False, rub_split=None, feature_columns=None, readings=False):
+                 profile=False, rub_split=None, feature_columns=None, readings=False, work_regressor=None):
         self.fraction_regressor = fraction_regressor
         self.blades_regressor = blades_regressor
         self.blade_share = blade_share
@@ -135,6 +141,7 @@ class SeverityRegressors(BaseEstimator):
         self.rub_split = rub_split
         self.feature_columns = feature_columns
         self.readings = readings
+        self.work_regressor = work_regressor
 
     def __sklearn_is_fitted__(self) -> bool:
         return self.fraction_regressor is not None
@@ -161,13 +168,7 @@ class SeverityRegressors(BaseEstimator):
         count;
         ``profiles``: the rows' ``profiles_of``, for a model that ``reads_profiles``."""
         name = type(self).__name__
-        columns = getattr(self, "feature_columns", None)
-        X = np.asarray(X) if columns is None else np.asarray(X)[:, columns]
-        with_profiles = X
-        if self.reads_profiles:
-            if profiles is None:
-                raise ValueError(f"{name}.severity: this model's regressors read the rows' profiles_of(frame)")
-            with_profiles = np.column_stack([X, profiles])
+        X, with_profiles = self._inputs(X, profiles, "severity")
         fraction_in = with_profiles if getattr(self, "profile", False) else X
         fraction = np.asarray(self.fraction_regressor.predict(fraction_in), float)
         if self.blades_regressor is None:
@@ -179,6 +180,27 @@ class SeverityRegressors(BaseEstimator):
         if n_blades is None:
             raise ValueError(f"{name}.severity: n_blades is needed to count the blades")
         return fraction, blades * np.asarray(n_blades, float)
+
+    def _inputs(self, X, profiles, caller: str) -> tuple[np.ndarray, np.ndarray]:
+        """(the feature columns the regressors read, the same followed by the rows' profiles when
+        the model ``reads_profiles``)."""
+        columns = getattr(self, "feature_columns", None)
+        X = np.asarray(X) if columns is None else np.asarray(X)[:, columns]
+        if not self.reads_profiles:
+            return X, X
+        if profiles is None:
+            raise ValueError(f"{type(self).__name__}.{caller}: this model's regressors read the rows' profiles_of(frame)")
+        return X, np.column_stack([X, profiles])
+
+    def rub_work(self, X, profiles=None) -> np.ndarray | None:
+        """Raw estimates of the rub's friction work per revolution (J) per row, before the label's
+        bounds (``consistent_rub_work``), from the fraction regressor's inputs; None for a model
+        without ``work_regressor``."""
+        regressor = getattr(self, "work_regressor", None)
+        if regressor is None:
+            return None
+        X, with_profiles = self._inputs(X, profiles, "rub_work")
+        return 10.0 ** np.asarray(regressor.predict(with_profiles if getattr(self, "profile", False) else X), float)
 
     def split_proba(self, proba: np.ndarray, fraction: np.ndarray) -> np.ndarray:
         """``proba`` with its rub probability parted into light and severe by the raw ``fraction``
@@ -192,9 +214,10 @@ class SeverityClassifier(ClassifierMixin, SeverityRegressors):
     of a baseline's pipeline (its ``predict_proba`` is the model's)."""
 
     def __init__(self, classifier=None, fraction_regressor=None, blades_regressor=None, blade_share=True,
-                 onset_band_hz=None, profile=False, rub_split=None, feature_columns=None, readings=False):
+                 onset_band_hz=None, profile=False, rub_split=None, feature_columns=None, readings=False,
+                 work_regressor=None):
         super().__init__(fraction_regressor, blades_regressor, blade_share, onset_band_hz, profile, rub_split,
-                         feature_columns, readings)
+                         feature_columns, readings, work_regressor)
         self.classifier = classifier
 
     def __sklearn_is_fitted__(self) -> bool:
@@ -215,7 +238,8 @@ class SeverityClassifier(ClassifierMixin, SeverityRegressors):
 
 def fit_regressors(F: np.ndarray, labels: np.ndarray, fraction: np.ndarray, seed: int,
                    profiles: np.ndarray | None = None, band_hz: tuple[float, float] | None = None,
-                   groups: np.ndarray | None = None, feature_names=None) -> SeverityRegressors:
+                   groups: np.ndarray | None = None, feature_names=None,
+                   work: np.ndarray | None = None) -> SeverityRegressors:
     """The contact-fraction regressor (the count is the fraction's worth of blades: module
     docstring), on the rub rows of ``F`` followed, when given, by the rows' ``profiles``
     (``severity_profiles`` of ``band_hz``, with or without readings: told by their width). With
@@ -223,7 +247,8 @@ def fit_regressors(F: np.ndarray, labels: np.ndarray, fraction: np.ndarray, seed
     its noisy copies share one) and at least ``rub_split.SPLIT_FOLDS`` records of each rub class,
     also the light/severe split by the estimated fraction, fitted on out-of-fold estimates
     (``rub_split``). ``feature_names`` (of ``F``'s columns): the regressors leave out
-    ``UNREAD_FEATURES``; None: they read every column."""
+    ``UNREAD_FEATURES``; None: they read every column. ``work`` (J per revolution, per row): also the
+    regressor of its log10 on the rub rows, over the fraction's inputs."""
     from sklearn.ensemble import HistGradientBoostingRegressor
 
     if profiles is not None and np.shape(profiles)[1:] not in ((PROFILE_SIZE,), (READINGS_PROFILE_SIZE,)):
@@ -240,6 +265,10 @@ def fit_regressors(F: np.ndarray, labels: np.ndarray, fraction: np.ndarray, seed
         return HistGradientBoostingRegressor(max_iter=200, min_samples_leaf=5, random_state=seed)
 
     fraction_regressor = regressor().fit(X, np.asarray(fraction, float)[rub])
+    work_regressor = None
+    if work is not None:
+        work_in = X if profiles is not None else np.asarray(F)[rub]
+        work_regressor = regressor().fit(work_in, np.log10(np.maximum(np.asarray(work, float)[rub], WORK_FLOOR_J)))
     split = None
     if groups is not None:
         severe = np.asarray(labels)[rub] == CLASS_ID["severe_rub"]
@@ -251,16 +280,18 @@ def fit_regressors(F: np.ndarray, labels: np.ndarray, fraction: np.ndarray, seed
     band = None if profiles is None else tuple(float(b) for b in band_hz)
     readings = profiles is not None and np.shape(profiles)[1] == READINGS_PROFILE_SIZE
     return SeverityRegressors(fraction_regressor, None, blade_share=True, onset_band_hz=band,
-                              profile=profiles is not None, rub_split=split, feature_columns=columns, readings=readings)
+                              profile=profiles is not None, rub_split=split, feature_columns=columns, readings=readings,
+                              work_regressor=work_regressor)
 
 
 def fit_severity(classifier, F: np.ndarray, labels: np.ndarray, fraction: np.ndarray, seed: int,
                  profiles: np.ndarray | None = None, band_hz: tuple[float, float] | None = None,
-                 groups: np.ndarray | None = None, feature_names=None) -> SeverityClassifier:
+                 groups: np.ndarray | None = None, feature_names=None,
+                 work: np.ndarray | None = None) -> SeverityClassifier:
     """The fitted ``classifier`` with ``fit_regressors``' regressors (same arguments) beside it."""
-    r = fit_regressors(F, labels, fraction, seed, profiles, band_hz, groups, feature_names)
+    r = fit_regressors(F, labels, fraction, seed, profiles, band_hz, groups, feature_names, work)
     return SeverityClassifier(classifier, r.fraction_regressor, r.blades_regressor, r.blade_share, r.onset_band_hz,
-                              r.profile, r.rub_split, r.feature_columns, r.readings)
+                              r.profile, r.rub_split, r.feature_columns, r.readings, r.work_regressor)
 
 
 def consistent_severity(label_id: int, fraction: float, blades: float, n_blades: int) -> tuple[float, float]:
@@ -279,6 +310,25 @@ def consistent_severity(label_id: int, fraction: float, blades: float, n_blades:
     return f, b
 
 
+def consistent_rub_work(label_id: int, work_j: float) -> float:
+    """The rub work estimate (J per revolution) bounded by the label: 0 off the rub classes; NaN
+    stays NaN (a model without the work regressor)."""
+    if np.isnan(work_j):
+        return float("nan")
+    return float(work_j) if label_id in RUB_IDS else 0.0
+
+
+def work_metrics(work_true: np.ndarray, work_est: np.ndarray) -> dict[str, float]:
+    """Spearman rank correlation of the rub work estimates and their median error factor,
+    10 ** median |log10(est / true)| (both floored at WORK_FLOOR_J)."""
+    from scipy.stats import spearmanr
+
+    t = np.log10(np.maximum(np.asarray(work_true, float), WORK_FLOOR_J))
+    e = np.log10(np.maximum(np.asarray(work_est, float), WORK_FLOOR_J))
+    rho = spearmanr(t, e).statistic if len(t) > 2 else float("nan")
+    return {"work_spearman": float(rho), "work_median_factor": float(10 ** np.median(np.abs(e - t)))}
+
+
 def severity_metrics(fraction_true: np.ndarray, fraction_est: np.ndarray, blades_true: np.ndarray,
                      blades_est: np.ndarray) -> dict[str, float]:
     """MAE and Spearman rank correlation of the fraction; share of blade counts within one blade."""
@@ -288,98 +338,3 @@ def severity_metrics(fraction_true: np.ndarray, fraction_est: np.ndarray, blades
     return {"fraction_mae": float(np.mean(np.abs(fraction_true - fraction_est))),
             "fraction_spearman": float(rho),
             "blades_within_one": float(np.mean(np.abs(np.rint(blades_est) - blades_true) <= 1))}
-
-
-# thresholds of the full evidence (``signatures``); the short string names the same measurements
-BPF_OVER_FLOOR = 5.0  # the BPF line's ratio to the median of its +-(n+1) f_r neighbourhood: the largest
-#                       of the ~20 noise bins searched exceeds 5x their median with chance ~1e-6
-#                       (Rayleigh: P(A > c median) = exp(-c^2 ln 2)); healthy simulated records reach 3.5x
-SIDEBANDS_PRESENT = 4  # of the 2 x 3 lines BPF +- k f_r, each over 3x the floor (features.extract):
-#                        a floor's own peaks pass the 3x test now and then (0-3 in healthy records)
-RAHMONIC_SD = 5.0  # cepstral peak at the shaft period over the cepstrum's floor, in its sd (healthy: < 4)
-HARMONIC_RATIO = 0.1  # 2X/1X, 3X/1X: the linear unbalanced rotor keeps them under 0.01; a rub's
-#                       piecewise contact force grows them (paper Sec. 4.2, Fig. 15)
-HEALTHY_1X_RATIO = NORMAL_MAX_GRADE_MM_S / REFERENCE_GRADE_MM_S  # 1X over the healthy baseline (grade
-#                       G1) beyond the normal class's largest grade G2.5 (ISO 1940-1; the unbalance class
-#                       starts at G6.3, 6.3x)
-
-
-@dataclass(frozen=True)
-class Signature:
-    """One of the paper's signatures measured on a recording, against its threshold.
-
-    ``value`` in the unit ``measured`` states; ``present`` is None when there is no threshold to
-    judge it by; ``short`` is its part of the short ``evidence`` text ('' when the short text
-    leaves it out)."""
-
-    name: str
-    value: float
-    measured: str
-    threshold: str
-    present: bool | None
-    meaning: str
-    short: str = ""
-
-
-def _ratio_to(features: dict[str, float], num: str, den: str) -> float | None:
-    for suffix in ("", "_re_healthy_1x"):
-        if num + suffix in features and den + suffix in features:
-            return float(10 ** (features[num + suffix] - features[den + suffix]))
-    return None
-
-
-def signatures(features: dict[str, float], n_blades: int) -> list[Signature]:
-    """The paper's signatures (Sec. 4: BPF and its +-k f_r sidebands, the shaft-period rahmonic,
-    2X/3X, the synchronous share, blade slots ringing, 1X level) read off a recording's features
-    (``features.extract`` names, e.g. the median over its windows), each against its threshold."""
-    out = []
-    if "log_bpf_to_floor" in features:
-        v = float(10 ** features["log_bpf_to_floor"])
-        out.append(Signature("BPF line over the local floor", v, f"{v:.3g}x the floor", f">= {BPF_OVER_FLOOR:g}x",
-                             v >= BPF_OVER_FLOOR, "impacts once per blade pass (Fig. 14)", f"BPF {v:.0f}x floor"))
-    if "sideband_count" in features:
-        v = float(features["sideband_count"])
-        out.append(Signature("sidebands BPF +- k f_r over 3x the floor", v, f"{int(round(v))} lines",
-                             f">= {SIDEBANDS_PRESENT}", v >= SIDEBANDS_PRESENT,
-                             "impacts modulated once per revolution: few blades or an orbit touching on one side",
-                             f"{int(round(v))} sidebands over floor"))
-    if "ceps_shaft_r1" in features:
-        v = float(features["ceps_shaft_r1"])
-        out.append(Signature("cepstral rahmonic at the shaft period 1/f_r", v, f"{v:.3g} sd over the floor",
-                             f">= {RAHMONIC_SD:g} sd", v >= RAHMONIC_SD,
-                             "a pattern repeating every revolution (Fig. 16)", f"rahmonic {v:.1f} sd"))
-    for order in (2, 3):
-        v = _ratio_to(features, f"log_amp_{order}x", "log_amp_1x")
-        if v is not None:
-            out.append(Signature(f"{order}X/1X", v, f"{v:.3g}", f">= {HARMONIC_RATIO:g}", v >= HARMONIC_RATIO,
-                                 "shaft harmonics of a piecewise (contact) stiffness (Fig. 15)",
-                                 f"2X/1X {v:.2g}" if order == 2 else ""))
-    sync = features.get("tsa_sync_fraction")
-    if sync is not None:
-        sync = float(sync)
-        out.append(Signature("synchronous share of the casing-mode band", float(sync), f"{sync:.1%}",
-                             f">= {SYNC_EVIDENCE:.0%}", sync >= SYNC_EVIDENCE,
-                             "casing ringing locked to the shaft angle (time-synchronous average)", f"sync {sync:.0%}"))
-    if SLOTS_RINGING in features:
-        k = int(round(features[SLOTS_RINGING] * n_blades))
-        out.append(Signature("blade slots ringing (TSA of each window, median)", float(k), f"{k}/{n_blades} slots",
-                             f"over the noise (false alarm {RING_FALSE_ALARM:.0%}), not a neighbour's spill", k >= 1,
-                             "which blades touch: one slot per touching blade" if k else
-                             "no slot stands out of the noise left in the average", f"{k}/{n_blades} slots ring"))
-    if "log_amp_1x_re_healthy_1x" in features:
-        v = float(10 ** features["log_amp_1x_re_healthy_1x"])
-        out.append(Signature("1X over the healthy baseline", v, f"{v:.3g}x healthy", f">= {HEALTHY_1X_RATIO:g}x",
-                             v >= HEALTHY_1X_RATIO, "unbalance beyond the normal grades (unbalance from 6.3x)",
-                             f"1X {v:.2g}x healthy"))
-    elif "log_amp_1x" in features:
-        v = float(10 ** features["log_amp_1x"])
-        out.append(Signature("1X level", v, f"{v:.3g} m/s^2", "none: the model reads absolute levels", None,
-                             "unbalance; without a healthy baseline (rubdx adapt) no threshold",
-                             f"1X {v:.2g} m/s^2"))
-    return out
-
-
-def evidence(features: dict[str, float], n_blades: int) -> str:
-    """The paper's signatures on one recording, short (``signatures``' short texts, e.g.
-    ``BPF 12x floor; 6 sidebands over floor; rahmonic 9.0 sd; ...``)."""
-    return "; ".join(s.short for s in signatures(features, n_blades) if s.short)

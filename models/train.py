@@ -24,11 +24,12 @@ from rubdx.models.explain import FEATURE_REFERENCE, feature_reference
 from rubdx.models.loading import MODEL_FORMAT, LoadedModel
 from rubdx.models.metrics import classification_metrics
 from rubdx.models.severity import (RUB_IDS, SeverityRegressors, fit_regressors, fit_severity, severity_metrics,
-                                   severity_profiles)
+                                   severity_profiles, work_metrics)
 from rubdx.models.splits import split_records
 from rubdx.models.train_settings import TrainSettings
 
 SEVERITY_STREAM = 8  # the random stream of the regressors' own noisy copies (_augmented's default: 7)
+WORK_COLUMN = "rub_work_j_per_rev"  # the dataset's friction work per revolution (J), the work regressor's target
 
 
 def baseline_domain(records: pd.DataFrame, features: np.ndarray, names: list[str], fs_hz: float,
@@ -153,8 +154,9 @@ def fit_beside(tf: TrainingFeatures, train_rows: pd.DataFrame, seed: int, classi
     def tiled(column: str) -> np.ndarray:
         return train_rows[column].to_numpy()[at]
 
+    work = tiled(WORK_COLUMN) if WORK_COLUMN in train_rows.columns else None  # datasets since issue 13 have it
     args = (np.vstack([tf.F_fit, tf.F_sev]), np.concatenate([tf.y_fit, tf.y_sev]), tiled("contact_fraction"), seed,
-            np.vstack([tf.P_fit, tf.P_sev]), tf.band, at, tf.names)
+            np.vstack([tf.P_fit, tf.P_sev]), tf.band, at, tf.names, work)
     return fit_regressors(*args) if classifier is None else fit_severity(classifier, *args)
 
 
@@ -278,9 +280,14 @@ def log_severity(model: SeverityRegressors, F: np.ndarray, rows: pd.DataFrame, p
     fraction, blades = model.severity(F[rub], rows["n_blades"].to_numpy()[rub], profiles[rub])
     m = severity_metrics(rows["contact_fraction"].to_numpy()[rub], fraction,
                          rows["blades_in_contact"].to_numpy()[rub], blades)
+    work = model.rub_work(F[rub], profiles[rub])
+    if work is not None and WORK_COLUMN in rows.columns:
+        m.update(work_metrics(rows[WORK_COLUMN].to_numpy()[rub], work))
     mlflow.log_metrics({f"test_severity_{k}": v for k, v in m.items()})
     print(f"test severity: contact fraction MAE {m['fraction_mae']:.3f}, rank correlation "
-          f"{m['fraction_spearman']:.3f}; blades within one {m['blades_within_one']:.0%} (n={int(rub.sum())})")
+          f"{m['fraction_spearman']:.3f}; blades within one {m['blades_within_one']:.0%}"
+          + ("" if work is None else f"; rub work rank correlation {m['work_spearman']:.3f}, median error "
+             f"x{m['work_median_factor']:.2f}") + f" (n={int(rub.sum())})")
 
 
 def _log_importances(clf, F: np.ndarray, y: np.ndarray, names: list[str], seed: int) -> None:

@@ -476,7 +476,8 @@ def test_cnn_model_carries_the_baselines_severity_and_evidence(tiny, work, unbro
     p_cnn, f_cnn, s_cnn = cnn.predict_explained(frame)
     p_lr, f_lr, s_lr = logreg.predict_explained(frame)
     np.testing.assert_allclose(p_cnn, cnn.predict_proba(frame))  # the probabilities are the network's
-    assert s_cnn.shape == (len(frame), 2) and np.all(np.isfinite(s_cnn))
+    assert s_cnn.shape == (len(frame), 3) and np.all(np.isfinite(s_cnn))  # fraction, blades, rub work
+    assert (s_cnn[:, 2] > 0).all()
     np.testing.assert_allclose(s_cnn, s_lr)
     np.testing.assert_allclose(f_cnn.to_numpy(), f_lr.to_numpy())
     # light and severe parted by the estimated fraction (models.rub_split): 4 training records per rub
@@ -496,7 +497,7 @@ def test_cnn_model_carries_the_baselines_severity_and_evidence(tiny, work, unbro
              for r, x, v, n in zip(data.records["record_id"], frame["signal"], frame["speed_hz"], frame["n_blades"])]
     t = classify(cnn, preps, DomainMargins(0.1, 0.5))
     off = t["label"].isin(["normal", "unbalance"])
-    assert (t.loc[off, ["est_contact_fraction", "est_blades_in_contact"]] == 0).all().all()
+    assert (t.loc[off, ["est_contact_fraction", "est_blades_in_contact", "est_rub_work_j_per_rev"]] == 0).all().all()
     rub = ~off
     assert t.loc[rub, "est_blades_in_contact"].between(1, 12).all()
     assert (t.loc[t["label"] == "severe_rub", "est_contact_fraction"] > 0.5).all()
@@ -514,6 +515,7 @@ def test_cnn_model_carries_the_baselines_severity_and_evidence(tiny, work, unbro
     t_old = classify(legacy, preps, DomainMargins(0.1, 0.5))
     assert list(t_old["label"]) == list(t["label"])
     assert t_old["est_contact_fraction"].isna().all() and (t_old["evidence"] == "").all()
+    assert t_old["est_rub_work_j_per_rev"].isna().all()
 
 
 def test_cnn_attributions_place_its_windows_and_the_revolution(tiny, work, unbroken, tmp_path):

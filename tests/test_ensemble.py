@@ -118,7 +118,7 @@ def test_members_with_the_same_feature_step_compute_it_once(members, store, othe
 
     from rubdx.dataset import Dataset
     from rubdx.models.loading import _inputs, load_model
-    from rubdx.models.severity import SLOTS_RINGING
+    from rubdx.models.signatures import SLOTS_RINGING
 
     model = load_model(members[0], store)
     features, regressors = model.severity_steps()

@@ -344,8 +344,8 @@ def test_a_level_outside_the_domain_names_the_unit_it_looks_like() -> None:
 
 def test_severity_and_evidence_follow_the_label(model_uri, store, other_seed_dataset, tmp_path) -> None:
     """issue 15: every classified row has a severity consistent with its label (0 off the rub
-    classes, <= 0.5 for light, > 0.5 for severe) that ranks the rub records' true contact fraction,
-    and a short evidence text naming the paper's signatures."""
+    classes, <= 0.5 for light, > 0.5 for severe) that ranks the rub records' true contact fraction
+    and rub work, and a short evidence text naming the paper's signatures."""
     from scipy.stats import spearmanr
 
     from rubdx.models.severity import consistent_severity
@@ -354,14 +354,17 @@ def test_severity_and_evidence_follow_the_label(model_uri, store, other_seed_dat
     assert predict(compose("predict", [f"model={model_uri}", f"input={other_seed_dataset}", f"out={out}",
                                        f"tracking_uri={store}"])) == 0
     t = pd.read_csv(out, keep_default_na=False).merge(
-        pd.read_parquet(other_seed_dataset / "records.parquet")[["record_id", "label", "contact_fraction"]],
+        pd.read_parquet(other_seed_dataset / "records.parquet")[["record_id", "label", "contact_fraction",
+                                                                 "rub_work_j_per_rev"]],
         on="record_id", suffixes=("", "_true"))
     off = t["label"].isin(["normal", "unbalance"])
     assert (t.loc[off, "est_contact_fraction"] == 0).all() and (t.loc[off, "est_blades_in_contact"] == 0).all()
+    assert (t.loc[off, "est_rub_work_j_per_rev"] == 0).all() and (t.loc[~off, "est_rub_work_j_per_rev"] > 0).all()
     assert (t.loc[t["label"] == "light_rub", "est_contact_fraction"].between(0, 0.5)).all()
     assert (t.loc[t["label"] == "severe_rub", "est_contact_fraction"] > 0.5).all()
     rub = t["label_true"].isin(["light_rub", "severe_rub"]) & ~off
     assert spearmanr(t.loc[rub, "contact_fraction"], t.loc[rub, "est_contact_fraction"]).statistic > 0.6
+    assert spearmanr(t.loc[rub, "rub_work_j_per_rev"], t.loc[rub, "est_rub_work_j_per_rev"]).statistic > 0.6
     assert t["evidence"].str.contains("BPF").all() and t["evidence"].str.contains("rahmonic").all()
     assert consistent_severity(3, 0.2, 2.0, 12) == (0.5 + 1 / 24, 7.0)  # severe: above half, > N/2 blades
     assert consistent_severity(2, 0.9, 11.0, 12) == (0.5, 11.0)

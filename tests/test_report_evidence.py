@@ -11,7 +11,7 @@ import pytest
 import rubdx.commands.cli
 from rubdx.datagen.rig import rig_params
 from rubdx.datagen.simulate import simulate_rig
-from rubdx.models.severity import SYNC_EVIDENCE, evidence, signatures
+from rubdx.models.signatures import SYNC_EVIDENCE, evidence, signatures
 from rubdx.report.blades import RING_SHARE, blade_slots, plot_blade_slots
 from rubdx.report.figures import FigureSettings
 from rubdx.report.page import TIMELINE_FILE

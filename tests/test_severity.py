@@ -13,7 +13,8 @@ from rubdx.features.envelope_slots import (ONSET_QUANTILES, PROFILE_SIZE, READ_L
                                           READING_SIZE, READINGS_PROFILE_SIZE, band_envelope, mode_band,
                                           onset_profile, onset_readings, pass_profile, severity_profile)
 from rubdx.features.synchronous import UPSAMPLE, revolution_slots, ring_threshold, ringing_slots
-from rubdx.models.severity import SYNC_EVIDENCE, SeverityClassifier, fit_severity
+from rubdx.models.severity import SeverityClassifier, fit_severity
+from rubdx.models.signatures import SYNC_EVIDENCE
 from rubdx.report.blades import blade_slots
 
 FS = 20480.0
@@ -102,6 +103,32 @@ def test_the_count_is_the_fractions_worth_of_the_recordings_own_blades() -> None
     for saved_later in ("blade_share", "onset_band_hz", "profile"):
         delattr(legacy, saved_later)  # a model saved before these: its regressor estimates the count
     assert counts.predict(probe) == pytest.approx(legacy.severity(probe, 24)[1])
+
+
+def test_the_rub_work_is_estimated_in_decades_and_bounded_by_the_label() -> None:
+    """The work regressor learns log10 of the rub work per revolution (J) over the fraction's
+    inputs: across four decades its estimates come back within 30 % where the features carry
+    the work; off the rub classes the estimate is 0, and a model saved without it gives NaN."""
+    from sklearn.dummy import DummyClassifier
+
+    from rubdx.models.severity import consistent_rub_work, work_metrics
+
+    rng = np.random.default_rng(1)
+    log_work = rng.uniform(-4.0, 0.0, 400)  # 1e-4 to 1 J per revolution, the simulated rubs' range
+    share = rng.integers(1, 13, 400) / 12.0
+    F = np.column_stack([share, log_work + 0.02 * rng.standard_normal(400), rng.standard_normal(400)])
+    labels = np.where(share > 0.5, 3, 2)
+    model = fit_severity(DummyClassifier().fit(F, labels), F, labels, share, 0, work=10.0 ** log_work)
+    probe = np.array([[0.25, -3.5, 0.0], [0.75, -0.5, 0.0]])
+    assert model.rub_work(probe) == pytest.approx([10 ** -3.5, 10 ** -0.5], rel=0.3)
+    m = work_metrics(10.0 ** log_work, model.rub_work(F))
+    assert m["work_spearman"] > 0.99 and m["work_median_factor"] < 1.1
+    assert consistent_rub_work(0, 0.3) == 0.0 and consistent_rub_work(1, 0.3) == 0.0
+    assert consistent_rub_work(2, 0.3) == 0.3 and np.isnan(consistent_rub_work(3, float("nan")))
+    assert fit_severity(model.classifier, F, labels, share, 0).rub_work(probe) is None
+    older = SeverityClassifier(model.classifier, model.fraction_regressor)
+    delattr(older, "work_regressor")  # a model saved before the work regressor
+    assert older.rub_work(probe) is None
 
 
 def test_the_regressors_leave_the_speed_to_the_classifier() -> None:

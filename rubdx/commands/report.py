@@ -40,7 +40,7 @@ from rubdx.features.speed import estimate_record_speed
 from rubdx.models.loading import LoadedModel
 from rubdx.models.predict import Defaults, Prepared, classify, fit_to_model, resolve_meta
 from rubdx.recordings import DEFAULT_N_BLADES, meta_for, read_meta_recording, read_metadata
-from rubdx.models.severity import signatures
+from rubdx.models.signatures import signatures
 from rubdx.report.blades import BladeSlots, blade_slots, plot_blade_slots
 from rubdx.report.evidence import evidence_html, recording_features
 from rubdx.report.figures import (FigureSettings, figure_png, plot_autocorrelation, plot_cepstrum,
@@ -259,7 +259,8 @@ def prediction_rows(model: LoadedModel, prep: Prepared, cfg: dict, notes: list[s
     rows.append(("predicted class", f"{row['label']} ({int(row['n_windows'])} window(s), speed {prep.speed_source})"))
     rows += [(f"p({c})", f"{row[f'p_{c}']:.4f}") for c in CLASSES]
     rows += [("estimated contact fraction", fmt_value(row["est_contact_fraction"])),
-             ("estimated blades in contact", fmt_value(row["est_blades_in_contact"]))]
+             ("estimated blades in contact", fmt_value(row["est_blades_in_contact"])),
+             ("estimated rub work per revolution (J)", fmt_value(row["est_rub_work_j_per_rev"]))]
     if row["out_of_domain"]:
         notes.append(f"Outside the model's training domain: {row['ood_reasons']}. Do not trust the label.")
     rows.append(("outside the training domain", row["ood_reasons"] if row["out_of_domain"] else "no"))

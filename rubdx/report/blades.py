@@ -25,7 +25,7 @@ from matplotlib.figure import Figure
 from rubdx.features.extract import FeatureSettings
 from rubdx.features.synchronous import (RING_FALSE_ALARM, SPILL_SHARE, RevolutionSlots, ring_threshold,
                                        revolution_slots, ringing_slots)
-from rubdx.models.severity import Signature
+from rubdx.models.signatures import Signature
 from rubdx.report.figures import FigureSettings, figure_grid
 
 RING_SHARE = SPILL_SHARE  # kept for callers: a ringing slot's excess over its neighbours' spill

@@ -1,7 +1,7 @@
 """The evidence behind a label, in full: the paper's signatures on this recording, each against
 its threshold (issue 15).
 
-The items are ``rubdx.models.severity.signatures`` of the features the model read (the median over
+The items are ``rubdx.models.signatures.signatures`` of the features the model read (the median over
 the recording's windows, as ``rubdx predict``'s ``evidence`` column, whose short text is the
 same items' ``short`` parts), plus the blade slots ringing in the TSA of the whole recording
 (``rubdx.report.blades``). ``evidence_html`` renders them as the report's Evidence section.
@@ -13,7 +13,7 @@ import html
 from rubdx.models.explain import window_frame
 from rubdx.models.loading import LoadedModel
 from rubdx.models.predict import Prepared
-from rubdx.models.severity import Signature
+from rubdx.models.signatures import Signature
 
 VERDICT = {True: "yes", False: "no", None: "(no threshold)"}
 

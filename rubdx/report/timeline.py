@@ -85,10 +85,11 @@ def disagreement(frame: pd.DataFrame, label: str) -> str:
 def timeline_html(frame: pd.DataFrame) -> str:
     """The window rows as a folded HTML table: start (s), label, rub probability, severity."""
     head = "<tr><th>start (s)</th><th>label</th><th>p(light)+p(severe)</th><th>est. contact fraction</th>" \
-           "<th>est. blades in contact</th></tr>"
+           "<th>est. blades in contact</th><th>est. rub work per revolution (J)</th></tr>"
     body = "\n".join(
         f"<tr><td>{r.start_s:.6g}</td><td>{html.escape(str(r.label))}</td><td>{r.p_light_rub + r.p_severe_rub:.3f}</td>"
-        f"<td>{r.est_contact_fraction:.3g}</td><td>{r.est_blades_in_contact:.3g}</td></tr>"
+        f"<td>{r.est_contact_fraction:.3g}</td><td>{r.est_blades_in_contact:.3g}</td>"
+        f"<td>{r.est_rub_work_j_per_rev:.3g}</td></tr>"
         for r in frame.itertuples())
     return (f"<details><summary>The {len(frame)} windows (rubdx predict windows=true rows)</summary>"
             f'<table class="timeline">\n{head}\n{body}\n</table></details>')
