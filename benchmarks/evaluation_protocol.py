@@ -97,7 +97,6 @@ def markdown_table(frame: pd.DataFrame, index: bool = True) -> str:
     return "\n".join([head, rule, *body])
 
 
-
 def publish(text: str, out: Path | None) -> None:
     """Print a benchmark's ``text`` and, with ``out``, write it there atomically."""
     print(text)
@@ -105,6 +104,7 @@ def publish(text: str, out: Path | None) -> None:
         from rubdx.atomic import save_text_atomic
 
         save_text_atomic(out, text)
+
 
 def _dataset(work: Path, name: str, n: int, seed: int, *overrides: str) -> Path:
     out = work / name

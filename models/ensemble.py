@@ -36,7 +36,8 @@ class EnsembleModel:
     The members must have been trained at one sampling rate and record length (the recordings
     are prepared once, for all of them); the first member's training domain flags the rows, and
     the severity estimates and evidence come from the first member that has them (a baseline, or a CNN
-    logged since its severity regressors)."""
+    logged since its severity regressors), the rub work too: NaN when that member predates its
+    regressor, whatever the later members carry."""
 
     members: list
 

@@ -30,8 +30,11 @@ benchmarks/results/speed_feature.md). Models saved before it read every feature
 
 Models fitted since session 16 carry a third regressor, of the friction work per revolution
 (``rub_work_j_per_rev``, J, in log10) over the fraction's inputs (``work_regressor``; ``rub_work``):
-on held-out seeds and machines it ranks the rub records' work at 0.92-0.96 over four decades, the
-median estimate within a factor 1.3-1.5 (benchmarks/results/severity.md). Older models give NaN.
+on held-out seeds, under noise down to -5 dB, on 16 blades and a 6-8 kHz casing it ranks the rub
+records' work at 0.93-0.96 over four decades, the median estimate within a factor 1.3-1.5; on a
+machine it was not trained for the ranking holds (0.87-0.97) but the level does not (comp8: a
+factor 5.0, 1.5 after ``rubdx adapt``; benchmarks/results/severity.md). A recording's estimate is
+the mean over its windows (work adds over time). Older models give NaN.
 
 The blade slots that ring are counted by one rule, ``features.synchronous.ringing_slots``, here
 (``slots_ringing``: the ``evidence`` column, ``models.signatures``) as in the report

@@ -286,7 +286,7 @@ def log_severity(model: SeverityRegressors, F: np.ndarray, rows: pd.DataFrame, p
     mlflow.log_metrics({f"test_severity_{k}": v for k, v in m.items()})
     print(f"test severity: contact fraction MAE {m['fraction_mae']:.3f}, rank correlation "
           f"{m['fraction_spearman']:.3f}; blades within one {m['blades_within_one']:.0%}"
-          + ("" if work is None else f"; rub work rank correlation {m['work_spearman']:.3f}, median error "
+          + ("" if "work_spearman" not in m else f"; rub work rank correlation {m['work_spearman']:.3f}, median error "
              f"x{m['work_median_factor']:.2f}") + f" (n={int(rub.sum())})")
 
 

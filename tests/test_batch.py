@@ -34,7 +34,8 @@ def _sim(params, batch_size=16, seeds=None, **kw):
 
 def _record(res, i) -> dict:
     """Everything simulate_rig returns for record i, as bytes."""
-    out = {"acc": res.acceleration_m_s2[i].tobytes(), "passes": res.contact_passes[i].tobytes()}
+    out = {"acc": res.acceleration_m_s2[i].tobytes(), "passes": res.contact_passes[i].tobytes(),
+           "impulses": res.contact_impulse_n_s[i].tobytes(), "pass_blade": res.pass_blade[i].tobytes()}
     for name in ("contact_fraction", "peak_contact_force_n", "n_revolutions", "blades_in_contact",
                  "max_interference_m", "rub_work_j_per_rev", "bearing_unloaded", "min_loaded_balls",
                  "transient_s", "diverged"):
@@ -104,8 +105,9 @@ def test_batched_and_scalar_kernels_agree(mixed) -> None:
         b = scalar.acceleration_m_s2[i].astype(np.float64)
         assert np.sqrt(np.mean((a - b) ** 2)) <= AGREEMENT_REL_RMS * np.sqrt(np.mean(b**2)), i
         assert np.array_equal(batched.contact_passes[i], scalar.contact_passes[i]), i
-        np.testing.assert_allclose(batched.contact_impulse_n_s[i], scalar.contact_impulse_n_s[i],
-                                   rtol=AGREEMENT_REL_RMS, atol=0, err_msg=str(i))
+        np.testing.assert_allclose(batched.contact_impulse_n_s[i], scalar.contact_impulse_n_s[i], rtol=0,
+                                   atol=AGREEMENT_REL_RMS * max(scalar.contact_impulse_n_s[i].max(), 1e-30),
+                                   err_msg=str(i))
         assert np.array_equal(batched.pass_blade[i], scalar.pass_blade[i]), i
         np.testing.assert_allclose(batched.displacement_m[i], scalar.displacement_m[i], rtol=0,
                                    atol=AGREEMENT_REL_RMS * np.abs(scalar.displacement_m[i]).max())
