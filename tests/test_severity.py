@@ -363,3 +363,25 @@ def test_the_true_blade_count_is_the_fractions_worth_of_blades(train_dataset) ->
     assert bench.count_follows_fraction(f, f + 0.1, k, n)["fraction_err_p85_x_n"] == pytest.approx(1.2)
     half_worse = f - np.where(np.arange(len(f)) % 2, 0.1, 0.2)  # the 85th percentile is among the worse half
     assert bench.count_follows_fraction(f, half_worse, k, n)["fraction_err_p85_x_n"] == pytest.approx(2.4)
+
+
+def test_the_observability_oracle_sees_the_truth_at_no_threshold_and_loses_the_grazes_above_it() -> None:
+    """benchmarks/severity_observability.py: an oracle that sees every contact reads the truth's
+    fraction and count; one that sees only contacts over 10 % of the record's largest impulse drops
+    the grazes (here blade 7 at 2 % in every revolution: 1/12 of the passes, one blade)."""
+    import importlib.util
+    from pathlib import Path
+
+    spec = importlib.util.spec_from_file_location(
+        "severity_observability", Path(__file__).resolve().parents[1] / "benchmarks" / "severity_observability.py")
+    bench = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(bench)
+    per_rev = np.zeros(12)
+    per_rev[[2, 5]], per_rev[7] = 1e-3, 2e-5  # N s: two blades hit, blade 7 grazes
+    rec = {"label": "light_rub", "n_blades": 12, "impulse": np.tile(per_rev, 30), "blade": np.tile(np.arange(12), 30),
+           "fraction": 3 / 12, "blades": 3}
+    every = bench.seen_by_oracle(rec, 0.0)
+    assert every["f_seen"] == pytest.approx(3 / 12) and every["b_seen"] == 3 and every["weak_share"] == 0.0
+    strong = bench.seen_by_oracle(rec, 0.1)
+    assert strong["f_seen"] == pytest.approx(2 / 12) and strong["b_seen"] == 2
+    assert strong["weak_share"] == pytest.approx(1 / 3)  # of the contact passes
