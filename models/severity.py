@@ -269,9 +269,8 @@ def fit_regressors(F: np.ndarray, labels: np.ndarray, fraction: np.ndarray, seed
 
     fraction_regressor = regressor().fit(X, np.asarray(fraction, float)[rub])
     work_regressor = None
-    if work is not None:
-        work_in = X if profiles is not None else np.asarray(F)[rub]
-        work_regressor = regressor().fit(work_in, np.log10(np.maximum(np.asarray(work, float)[rub], WORK_FLOOR_J)))
+    if work is not None:  # over the fraction's inputs X
+        work_regressor = regressor().fit(X, np.log10(np.maximum(np.asarray(work, float)[rub], WORK_FLOOR_J)))
     split = None
     if groups is not None:
         severe = np.asarray(labels)[rub] == CLASS_ID["severe_rub"]
