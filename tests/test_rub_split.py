@@ -2,6 +2,8 @@
 boundary at 0.5, a logistic fitted on out-of-fold estimates, and older models unchanged."""
 from __future__ import annotations
 
+import copy
+
 import numpy as np
 import pytest
 from scipy.special import expit
@@ -85,7 +87,7 @@ def test_a_model_whose_classifier_cannot_part_light_from_severe_is_parted_by_its
     assert np.argmax(proba, axis=1).tolist() == [LIGHT, SEVERE]
     assert np.all(proba[:, 2:].max(axis=1) > 0.75)
     assert proba.sum(axis=1) == pytest.approx([1.0, 1.0])
-    older = fit_severity(DummyClassifier().fit(F, labels), F, labels, fraction, 0, P, BAND, groups)
+    older = copy.deepcopy(model)
     del older.rub_split  # a model saved before the split: the classifier's probabilities as they were
     assert older.split_proba(undecided, f_est) == pytest.approx(undecided)
 

@@ -16,11 +16,12 @@ from mlflow.tracking import MlflowClient
 
 from rubdx.models.loading import ModelError, load_model
 from rubdx.commands.evaluate import evaluate
-from rubdx.commands.train import train
+from rubdx.commands.train import settings, train
 from rubdx.models.train import predict_dataset
 from rubdx.classes import CLASSES
 from rubdx.commands.cli import compose
 from rubdx.dataset import Dataset
+from rubdx.models.splits import split_records
 
 RUBDX = [sys.executable, "-m", "rubdx"]
 
@@ -30,13 +31,16 @@ def _cfg(data: Path, store: str, model: str = "logreg", *extra: str) -> dict:
 
 
 @pytest.fixture(scope="module")
-def store(tmp_path_factory) -> str:
-    return f"sqlite:///{tmp_path_factory.mktemp('mlflow') / 'mlflow.db'}"
+def store(logreg_model) -> str:
+    """The store of the session's logistic regression (conftest ``logreg_model``), which these tests
+    read as a training run: the runs they add are found by their model URI, never counted."""
+    return logreg_model[1]
 
 
 @pytest.fixture(scope="module")
-def logreg_uri(train_dataset: Path, store: str) -> str:
-    return train(_cfg(train_dataset, store))
+def logreg_uri(logreg_model) -> str:
+    """``rubdx train data=<train_dataset> model=logreg``: the session's one logistic regression."""
+    return logreg_model[0]
 
 
 @pytest.mark.parametrize("model", ["svm", "rf", "hgb"])
@@ -79,11 +83,17 @@ def test_held_out_test_records_never_touch_training(logreg_uri: str, store: str,
     text = Path(mlflow.artifacts.download_artifacts(f"runs:/{run_id}/test_record_ids.txt", tracking_uri=store)).read_text()
     test_ids = set(text.split())
     assert len(test_ids) == 8
-    # the split is deterministic: a second run holds out the same records
-    again = train(_cfg(train_dataset, store))
-    text2 = Path(mlflow.artifacts.download_artifacts(f"runs:/{again.split('/')[1]}/test_record_ids.txt",
-                                                     tracking_uri=store)).read_text()
-    assert set(text2.split()) == test_ids
+    run = MlflowClient(store).get_run(run_id)
+    assert (int(run.data.params["n_train"]), int(run.data.params["n_val"])) == (32, 8)  # 48 = 32 + 8 + 8
+    # the run held out its settings' seeded split, which every call draws again: a second run holds
+    # out the same records, and neither its training nor its validation records are among them
+    s = settings(_cfg(train_dataset, store))
+    records = Dataset(train_dataset).records
+    for _ in range(2):
+        parts = split_records(records, s.val_fraction, s.test_fraction, s.seed)
+        assert set(parts["test"]["record_id"]) == test_ids
+        assert not test_ids & (set(parts["train"]["record_id"]) | set(parts["val"]["record_id"]))
+        assert len(parts["train"]) == 32 and len(parts["val"]) == 8
 
 
 def test_probabilities_sum_to_one_in_class_order(logreg_uri, store, other_seed_dataset) -> None:
