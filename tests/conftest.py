@@ -42,9 +42,10 @@ def other_seed_dataset(tmp_path_factory) -> Path:
 
 @pytest.fixture(scope="session")
 def logreg_model(train_dataset, tmp_path_factory) -> tuple[str, str]:
-    """(model URI, tracking store): logistic regression trained once on ``train_dataset``, for the
-    tests that need a trained baseline but do not test training (predict, report, serve, the
-    ensemble's member). A test that adds runs to this store must not count its runs."""
+    """(model URI, tracking store): logistic regression trained once on ``train_dataset``
+    (``rubdx train data=... model=logreg``), for the tests of that run (test_train) and those that
+    need a trained baseline (predict, report, serve, the ensemble's member). A test that adds runs
+    to this store must not count its runs."""
     from rubdx.commands.cli import compose
     from rubdx.commands.train import train
 
