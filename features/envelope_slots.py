@@ -26,6 +26,8 @@ and a 0.1 ms jitter is small against a slot of 1.7-4.2 ms (12 blades, 20-50 Hz).
 """
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 import scipy.fft as sfft
 
@@ -146,14 +148,20 @@ def _onsets(got, n_blades: int) -> np.ndarray:
     return _slot_quantiles(np.log10(np.maximum(onsets, ONSET_FLOOR)), n_blades)
 
 
+def _pass_matrix(got, n_blades: int) -> np.ndarray:
+    """(R, n_blades) log10 of every blade pass's largest rise in its slot over one revolution's
+    noise sd, from ``_revolutions``' output (``pass_profile``)."""
+    revs, per_blade, w, noise_sd, _, off = got
+    one_rev_sd = noise_sd * np.sqrt(2 * (revs.shape[0] // 2))
+    rises = np.roll(envelope_rise(revs, w, axis=1), -off, axis=1).reshape(revs.shape[0], n_blades, per_blade)
+    return np.log10(np.maximum(rises.max(axis=2) / one_rev_sd, ONSET_FLOOR))
+
+
 def _passes(got, n_blades: int) -> np.ndarray:
     """``pass_profile`` from ``_revolutions``' output."""
     if got is None:
         return np.full(2 * ONSET_QUANTILES, np.nan)
-    revs, per_blade, w, noise_sd, _, off = got
-    one_rev_sd = noise_sd * np.sqrt(2 * (revs.shape[0] // 2))
-    rises = np.roll(envelope_rise(revs, w, axis=1), -off, axis=1).reshape(revs.shape[0], n_blades, per_blade)
-    z = np.log10(np.maximum(rises.max(axis=2) / one_rev_sd, ONSET_FLOOR))  # (R, n_blades)
+    z = _pass_matrix(got, n_blades)
     pooled = np.quantile(z.ravel(), 1.0 - (np.arange(ONSET_QUANTILES) + 0.5) / ONSET_QUANTILES)
     return np.concatenate([pooled, _slot_quantiles(np.median(z, axis=0), n_blades)])
 
@@ -172,10 +180,11 @@ def _cumsum_padded(v: np.ndarray, pad: int) -> np.ndarray:
     return np.concatenate([np.zeros(v.shape[:-1] + (1,)), np.cumsum(padded, axis=-1)], axis=-1)
 
 
-def _readings(got, fs2: float, n_blades: int) -> np.ndarray:
-    """``onset_readings`` from ``_revolutions``' output for an envelope at ``fs2`` Hz."""
-    if got is None:
-        return np.full(READING_SIZE, np.nan)
+def _slot_readings(got, fs2: float, n_blades: int) -> list[tuple[np.ndarray, np.ndarray]]:
+    """Per rise window of READ_WINDOWS_S, from ``_revolutions``' output for an envelope at ``fs2``
+    Hz: (each slot's TSA onset over the +- average's sd (n_blades,), every pass's rise at its slot's
+    onset in one revolution's noise sd (R, n_blades)), the slots in that window's ``slot_offset``
+    order (``onset_readings``)."""
     revs, per_blade, w, _, _, _ = got
     r, m = revs.shape
     one_rev = np.sqrt(2 * (r // 2))  # a revolution's noise sd over the +- average's
@@ -194,7 +203,17 @@ def _readings(got, fs2: float, n_blades: int) -> np.ndarray:
         within = np.clip(slots.argmax(axis=1)[:, None] + np.arange(-j, j + 1), 0, per_blade - 1)  # of each slot
         near = (off + np.arange(n_blades)[:, None] * per_blade + within) % m + pad  # (n_blades, 2j + 1)
         z = _rise_at(c_revs, near, w, after).max(axis=-1) / (noise_sd * one_rev)  # (R, n_blades)
-        out += [_slot_quantiles(np.log10(np.maximum(slots.max(axis=1) / noise_sd, ONSET_FLOOR)), n_blades),
+        out.append((slots.max(axis=1) / noise_sd, z))
+    return out
+
+
+def _readings(got, fs2: float, n_blades: int) -> np.ndarray:
+    """``onset_readings`` from ``_revolutions``' output for an envelope at ``fs2`` Hz."""
+    if got is None:
+        return np.full(READING_SIZE, np.nan)
+    out = []
+    for onsets, z in _slot_readings(got, fs2, n_blades):
+        out += [_slot_quantiles(np.log10(np.maximum(onsets, ONSET_FLOOR)), n_blades),
                 _slot_quantiles(z.mean(axis=0), n_blades), _slot_quantiles((z > 2.0).mean(axis=0), n_blades),
                 [float((z > level).mean()) for level in READ_LEVELS_SD]]
     return np.concatenate(out)
@@ -278,3 +297,40 @@ def severity_profile(x: np.ndarray, fs_hz: float, speed_hz: float, n_blades: int
     if readings:
         return np.concatenate([_passes(narrow, n), _readings(wide, wide_fs, n), _readings(narrow, narrow_fs, n)])
     return np.concatenate([_onsets(wide, n), _onsets(narrow, n), _passes(narrow, n)])
+
+
+@dataclass(frozen=True)
+class SlotReadings:
+    """A record's blade passes slot by slot, unsorted (``slot_readings``): what the severity
+    profile squeezes into slot quantiles. ``wide`` / ``mode``: per rise window of READ_WINDOWS_S,
+    (slot onsets in the +- average's sd (n_blades,), pass readings in one revolution's noise sd
+    (R, n_blades)) in the casing band and round its mode (``onset_readings`` before sorting);
+    ``mode_passes``: ``pass_profile``'s matrix round the mode, log10 (R, n_blades); ``noise_ratio``:
+    (wide, mode) the rise's noise sd on the +- average over the mean envelope; ``mode_band_hz``."""
+
+    wide: list[tuple[np.ndarray, np.ndarray]]
+    mode: list[tuple[np.ndarray, np.ndarray]]
+    mode_passes: np.ndarray
+    noise_ratio: tuple[float, float]
+    mode_band_hz: tuple[float, float]
+
+
+def slot_readings(x: np.ndarray, fs_hz: float, speed_hz: float, n_blades: int,
+                  band_hz: tuple[float, float]) -> SlotReadings | None:
+    """``SlotReadings`` of ``x`` (m/s^2 at ``fs_hz``) in ``band_hz`` (Hz) and its ``mode_band``; None
+    with fewer than 2 revolutions. Each slotting keeps its own ``slot_offset``: slot k of one and
+    of another may be a slot apart."""
+    x = np.asarray(x, dtype=np.float64)
+    n = int(n_blades)
+    x_fft = sfft.rfft(x)
+    narrow_band = _mode_band_of(x_fft, x.size, fs_hz, band_hz)
+    got = []
+    for band in (band_hz, narrow_band):
+        env, fs2 = _envelope_of(x_fft, x.size, fs_hz, band)
+        rev = _revolutions(env, fs2, speed_hz, n)
+        if rev is None:
+            return None
+        got.append((rev, fs2))
+    ratio = tuple(float(g[3] / max(float(g[0].mean()), np.finfo(float).tiny)) for g, _ in got)
+    return SlotReadings(_slot_readings(*got[0], n), _slot_readings(*got[1], n), _pass_matrix(got[1][0], n),
+                        ratio, tuple(float(b) for b in narrow_band))

@@ -9,9 +9,10 @@ import pytest
 from rubdx.datagen.rig import rig_params
 from rubdx.datagen.sensor import add_noise_at_snr
 from rubdx.datagen.simulate import simulate_rig
-from rubdx.features.envelope_slots import (ONSET_QUANTILES, PROFILE_SIZE, READ_LEVELS_SD, READ_WINDOWS_S,
-                                          READING_SIZE, READINGS_PROFILE_SIZE, band_envelope, mode_band,
-                                          onset_profile, onset_readings, pass_profile, severity_profile)
+from rubdx.features.envelope_slots import (ONSET_FLOOR, ONSET_QUANTILES, PROFILE_SIZE, READ_LEVELS_SD,
+                                          READ_WINDOWS_S, READING_SIZE, READINGS_PROFILE_SIZE, band_envelope, mode_band,
+                                          onset_profile, onset_readings, pass_profile, severity_profile,
+                                          slot_readings)
 from rubdx.features.synchronous import UPSAMPLE, revolution_slots, ring_threshold, ringing_slots
 from rubdx.models.severity import SeverityClassifier, fit_severity
 from rubdx.models.signatures import SYNC_EVIDENCE
@@ -325,6 +326,32 @@ def test_read_at_their_onsets_a_quarter_of_the_passes_ring_when_three_blades_of_
     noise_over = noise[:, 3 * ONSET_QUANTILES + READ_LEVELS_SD.index(3.0)]
     assert noise_over[0] < 0.05 and noise_over[-1] < 0.02
     assert np.isnan(onset_readings(n, FS, 1.5, 12, BAND)).all()  # fewer than 2 revolutions
+
+
+@pytest.mark.parametrize("seed", [0, 1])
+def test_slot_readings_keep_which_slots_ring_and_sort_into_the_onset_readings(seed: int) -> None:
+    """Blades 2, 5, 9 of 12 every revolution at 0 dB, slot by slot and unsorted: in both bands and
+    every window the three strongest onsets are 3, 4 and 5 slots apart (the blades' spacing), each of
+    their 34 passes over 2 sd, no other slot in more than 0.15 of them (seeds 0-3: at most 0.12); the
+    mode band's median pass rise parts them too; sorted, the onsets are onset_readings' own."""
+    x = _dephased_rub([2, 5, 9], seed, 0.0)
+    sr = slot_readings(x, FS, 35.0, 12, BAND)
+    for windows in (sr.wide, sr.mode):
+        assert len(windows) == len(READ_WINDOWS_S)
+        for onsets, z in windows:
+            assert onsets.shape == (12,) and z.shape == (34, 12)  # 35 Hz over 1 s: 34 whole revolutions
+            top = np.sort(np.argsort(-onsets)[:3])
+            assert sorted(np.diff(np.r_[top, top[0] + 12])) == [3, 4, 5]
+            share = (z > 2.0).mean(axis=0)
+            assert np.all(share[top] == 1.0) and np.delete(share, top).max() <= 0.15
+    med = np.median(sr.mode_passes, axis=0)
+    assert np.sort(med)[-3] > np.sort(med)[-4] + 0.4
+    assert sr.mode_band_hz == pytest.approx(mode_band(x, FS, BAND))
+    sorted_onsets = onset_readings(x, FS, 35.0, 12, BAND)[:ONSET_QUANTILES]
+    q = (np.arange(ONSET_QUANTILES) + 0.5) / ONSET_QUANTILES * 12 - 0.5
+    by_slot = np.sort(np.log10(np.maximum(sr.wide[0][0], ONSET_FLOOR)))[::-1]
+    assert sorted_onsets == pytest.approx(np.interp(q, np.arange(12), by_slot))
+    assert slot_readings(x, FS, 1.5, 12, BAND) is None  # fewer than 2 revolutions
 
 
 def test_the_profile_with_readings_is_the_pass_profile_then_both_bands_readings() -> None:
