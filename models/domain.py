@@ -76,6 +76,28 @@ class TrainingDomain:
         """Where a missing shaft speed is searched (Hz): the trained range widened by SPEED_SEARCH_WIDEN."""
         return SPEED_SEARCH_WIDEN[0] * self.speed_hz[0], SPEED_SEARCH_WIDEN[1] * self.speed_hz[1]
 
+    def dataset_gaps(self, fs_hz: float, n_samples: int, speed_hz: np.ndarray, n_blades: np.ndarray) -> list[str]:
+        """Why a DATASET's records (``fs_hz``, ``n_samples`` each, per-record ``speed_hz`` and
+        ``n_blades``) lie outside this domain as ``rubdx evaluate`` feeds them: as stored, neither
+        resampled nor cut into windows (``rubdx predict`` does both and flags per record). Empty when
+        every record lies inside."""
+        out = []
+        if abs(fs_hz - self.fs_hz) > 1e-9 * self.fs_hz:
+            out.append(f"fs {fs_hz:g} Hz, the model's {self.fs_hz:g} Hz (not resampled)")
+        if int(n_samples) != self.n_samples:
+            out.append(f"{int(n_samples)} samples a record, the model's {self.n_samples}")
+        blades = np.asarray(n_blades)
+        off = ~np.isin(blades, self.n_blades)
+        if off.any():
+            out.append(f"{int(off.sum())} records with n_blades {sorted(int(b) for b in np.unique(blades[off]))} "
+                       f"not in {list(self.n_blades)}")
+        lo, hi = self.speed_hz
+        speed = np.asarray(speed_hz, float)
+        outside = (speed < lo * (1 - 1e-9)) | (speed > hi * (1 + 1e-9))
+        if outside.any():
+            out.append(f"{int(outside.sum())} records at speeds outside {lo:.3g}-{hi:.3g} Hz")
+        return out
+
     def flags(self, windows: np.ndarray | None, fs_hz: float | None, speed_hz: float | None, n_blades: int,
               speed_margin: float, level_margin_decades: float) -> list[str]:
         """Why a recording lies outside this domain; empty when it lies inside. ``windows``: its

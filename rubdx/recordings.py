@@ -137,6 +137,9 @@ def _pick_column(path: Path, names: list[str], numeric: list[bool], channel: str
         if re.fullmatch(r"\d+", str(channel)) and int(channel) < len(names):
             return int(channel)
         raise RecordingError(path, f"no column {channel!r}; columns are {names}")
+    if "file" in names:  # a metadata CSV's key column (docs/contract.md), not a signal
+        raise RecordingError(path, f"columns {names}: a metadata CSV (its 'file' column names recordings), not a "
+                                   f"recording; give it as meta={path}")
     if len(names) == 1:
         return 0
     candidates = [i for i, ok in enumerate(numeric) if ok]

@@ -171,6 +171,20 @@ def test_a_misspelt_config_group_option_names_the_options(tmp_path: Path) -> Non
     assert not (tmp_path / "x").exists()
 
 
+@pytest.mark.parametrize("override, message", [
+    ("out=data/<name>", "out=data/<name>: holds a placeholder (<...>): put the real value there"),
+    ("out=data/a(b)", "goes in quotes inside the shell's: \"out='data/a(b)'\""),
+])
+def test_an_override_hydra_cannot_read_is_named_with_what_to_do(tmp_path: Path, override: str, message: str) -> None:
+    """A README placeholder left in, or a character hydra's grammar reserves: the override named and
+    the fix said, not the grammar's LexerNoViableAltException."""
+    res = subprocess.run([*RUBDX, "generate", override, "n_per_class=1", f"hydra.run.dir={tmp_path / 'h'}"],
+                         capture_output=True, text=True, timeout=120, cwd=tmp_path)
+    assert res.returncode == 2
+    assert message in res.stderr, res.stderr
+    assert "Exception" not in res.stderr and not (tmp_path / "data").exists()
+
+
 def test_a_different_config_on_an_existing_dataset_is_refused(reference: Path, tmp_path: Path) -> None:
     res = subprocess.run([*RUBDX, "generate", f"out={reference}", *TINY, "fs_hz=25600",
                           f"hydra.run.dir={tmp_path / 'h'}"], capture_output=True, text=True, timeout=120)

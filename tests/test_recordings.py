@@ -150,6 +150,14 @@ def test_non_numeric_text(tmp_path: Path) -> None:
     _refused(tmp_path / "bin.txt", "not a text file")
 
 
+@pytest.mark.parametrize("body", ["file,fs_hz,speed_hz,n_blades\nh1.npy,25600,45.2,20\nh2.npy,25600,47.0,20\n",
+                                  "file,fs_hz\nh1.npy,25600\n"])  # one numeric column: not read as a signal
+def test_a_metadata_csv_read_as_a_recording_says_to_give_it_as_meta(tmp_path: Path, body: str) -> None:
+    """A folder's meta.csv passed on as a recording (meta= left out): named as what it is."""
+    (tmp_path / "meta.csv").write_text(body)
+    _refused(tmp_path / "meta.csv", f"a metadata CSV .* give it as meta={tmp_path / 'meta.csv'}")
+
+
 def test_nan_and_inf_samples(tmp_path: Path, signal: np.ndarray) -> None:
     bad = signal.copy()
     bad[7] = np.nan

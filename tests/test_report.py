@@ -236,6 +236,15 @@ def test_report_on_a_wav_recording_via_the_cli(tiny_dataset: Path, tmp_path: Pat
     assert "the file&#x27;s header" in page  # fs came from the WAV header
     speed = float(re.search(r"<th>speed \(Hz\)</th><td>([0-9.]+) \(estimated\)", page).group(1))
     assert speed == pytest.approx(row["speed_hz"], rel=0.02)
+    # a given speed the signal disagrees with is noted; the right one is not
+    for given, noted in ((row["speed_hz"] * 0.7, True), (row["speed_hz"], False)):
+        proc = _run_cli(f"input={wav}", f"out={out}", f"scale={peak * 32768 / 32000}", f"speed_hz={given}",
+                        f"hydra.run.dir={tmp_path / 'hydra'}", cwd=tmp_path)
+        assert proc.returncode == 0, proc.stderr
+        said = re.search(r"differ by (\d+)%", index.read_text())
+        assert (said is not None) == noted
+        if noted:  # 1 / 0.7 - 1 = 43 %, the estimate within 2 % of the truth (above)
+            assert 40 <= int(said.group(1)) <= 46
 
 
 def test_cli_refuses_bad_input_with_exit_code_2(tmp_path: Path) -> None:

@@ -105,12 +105,26 @@ def test_probabilities_sum_to_one_in_class_order(logreg_uri, store, other_seed_d
 
 def test_evaluate_scores_another_seed_and_logs_a_run(logreg_uri, store, other_seed_dataset, capsys) -> None:
     m = evaluate(compose("evaluate", [f"model={logreg_uri}", f"data={other_seed_dataset}", f"tracking_uri={store}"]))
-    out = capsys.readouterr().out
-    assert f"macro-F1 {m['macro_f1']:.4f}" in out
+    captured = capsys.readouterr()
+    assert f"macro-F1 {m['macro_f1']:.4f}" in captured.out
+    assert "outside the model's training domain" not in captured.err  # the same rig, another seed
     assert np.asarray(m["confusion_matrix"]).sum() == 24
     runs = MlflowClient(store).search_runs([MlflowClient(store).get_experiment_by_name("rubdx").experiment_id],
                                            filter_string="params.model_uri = '%s'" % logreg_uri)
     assert runs and runs[0].data.metrics["eval_macro_f1"] == pytest.approx(m["macro_f1"])
+
+
+def test_evaluate_warns_of_a_dataset_outside_the_models_domain(logreg_uri, store, tmp_path, capsys) -> None:
+    """Another machine's records, fed as stored: every gap named with its count, the scores still given."""
+    from rubdx.commands.generate import generate
+
+    other = generate(compose("generate", [f"out={tmp_path / 'nine'}", "n_per_class=1", "n_blades=9",
+                                          "duration_s=0.5", "seed=3", "workers=1"]), log=lambda _m: None)
+    m = evaluate(compose("evaluate", [f"model={logreg_uri}", f"data={other}", f"tracking_uri={store}"]))
+    err = capsys.readouterr().err
+    assert "lies outside the model's training domain" in err
+    assert "4 records with n_blades [9] not in [12]" in err and "10240 samples a record, the model's 20480" in err
+    assert np.asarray(m["confusion_matrix"]).sum() == 4
 
 
 def test_cli_train_prints_the_model_uri_last(train_dataset, tmp_path) -> None:

@@ -134,8 +134,32 @@ def _check_overrides(sub: str, rest: list[str]) -> None:
                 known = dotted_keys(compose(sub, [o for o in overrides if o.split("=", 1)[0] in groups]))
                 print(f"rubdx {sub}: error: {unknown_key_message(key, known)}", file=sys.stderr)
                 raise SystemExit(2) from None
+        unreadable = _unreadable_override(overrides)
+        if unreadable:
+            print(f"rubdx {sub}: error: {unreadable}", file=sys.stderr)
+            raise SystemExit(2) from None
         print(f"rubdx {sub}: error: {text.splitlines()[0] if text else type(exc).__name__}", file=sys.stderr)
         raise SystemExit(2) from None
+
+
+def _unreadable_override(overrides: list[str]) -> str:
+    """What is wrong with the first of ``overrides`` that hydra's override grammar cannot read (a
+    placeholder such as ``<run_id>`` left in, or a character the grammar reserves), '' if none."""
+    from hydra.core.override_parser.overrides_parser import OverridesParser
+    from hydra.errors import HydraException
+
+    parser = OverridesParser.create()
+    for a in overrides:
+        try:
+            parser.parse_override(a)
+        except HydraException:
+            if "<" in a and ">" in a:
+                return (f"{a}: holds a placeholder (<...>): put the real value there (rubdx train and rubdx "
+                        "adapt print the model URI last: runs:/RUN_ID/model)")
+            key, value = a.split("=", 1)
+            return (f"{a}: hydra cannot read this value: one with ( ) [ ] {{ }} < > , or spaces goes in quotes "
+                    f"inside the shell's: \"{key}='{value}'\"")
+    return ""
 
 
 def main(argv: list[str] | None = None) -> None:

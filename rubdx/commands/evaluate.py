@@ -2,6 +2,8 @@
 and the confusion matrix, printed and logged to MLflow."""
 from __future__ import annotations
 
+import sys
+
 from rubdx.classes import CLASSES
 from rubdx.dataset import Dataset
 from rubdx.errors import ConfigError
@@ -11,12 +13,18 @@ def evaluate(cfg: dict) -> dict:
     """Run ``rubdx evaluate``; return the metrics."""
     for key in ("model", "data"):
         if cfg.get(key) in (None, "", "???"):
-            raise ConfigError(f"{key}: required, e.g. model=runs:/<run_id>/model data=data/rig_seed1")
+            raise ConfigError(f"{key}: required, e.g. model=runs:/RUN_ID/model data=data/rig_seed1")
     data = Dataset(cfg["data"])  # a missing dataset fails before the model is loaded (and imported: ~2.5 s)
     from rubdx.models.loading import load_model
     from rubdx.models.train import evaluate_model
 
     model = load_model(str(cfg["model"]), cfg.get("tracking_uri"))
+    gaps = model.domain.dataset_gaps(data.fs_hz, data.n_samples, data.records["speed_hz"].to_numpy(),
+                                     data.records["n_blades"].to_numpy())
+    if gaps:
+        print(f"rubdx evaluate: warning: {data.root} lies outside the model's training domain: {'; '.join(gaps)}. "
+              "The scores below are not the model's on what it was trained for (rubdx predict resamples, cuts "
+              "windows and flags each record).", file=sys.stderr)
     m = evaluate_model(model, data, cfg.get("tracking_uri"), str(cfg["experiment"]), cfg.get("run_name"),
                        str(cfg["model"]))
     print(f"{'class':<12} {'precision':>9} {'recall':>7} {'f1':>7} {'n':>6}")

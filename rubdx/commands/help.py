@@ -13,8 +13,8 @@ from pathlib import Path
 EXAMPLES = {
     "out": {"generate": "out=data/smoke", "predict": "out=predictions.csv", "report": "out=reports/rec1"},
     "data": {"train": "data=data/smoke", "evaluate": "data=data/rig_seed1"},
-    "model": {"evaluate": "model=runs:/<run_id>/model", "predict": "model=runs:/<run_id>/model",
-              "report": "model=runs:/<run_id>/model"},
+    "model": {"evaluate": "model=runs:/RUN_ID/model", "predict": "model=runs:/RUN_ID/model",
+              "report": "model=runs:/RUN_ID/model"},
     "input": {"predict": "input=recordings/", "report": "input=recording.wav"},
 }
 

@@ -233,7 +233,8 @@ def _finish(frame: pd.DataFrame, out: Path, timeline: list | None = None) -> int
     counts = frame.loc[ok, "label"].value_counts()
     per_class = ", ".join(f"{c} {int(counts.get(c, 0))}" for c in CLASSES)
     flagged = int(frame.loc[ok, "out_of_domain"].astype(bool).sum())
-    print(f"{out}: {int(ok.sum())} files ok, {int((~ok).sum())} failed, {flagged} out of the training domain; "
+    what = "records" if len(frame) and frame["record_id"].notna().all() else "files"  # a DATASET's rows: records
+    print(f"{out}: {int(ok.sum())} {what} ok, {int((~ok).sum())} failed, {flagged} out of the training domain; "
           f"{per_class}")
     failed = frame.loc[~ok]
     for _, r in failed.head(MAX_LISTED_ERRORS).iterrows():

@@ -55,6 +55,9 @@ if TYPE_CHECKING:
 __all__ = ["DYNAMICS_FILE", "FIGURE_FILES", "TIMELINE_FILE", "ReportInput", "load_input", "resimulate", "report"]
 
 MIN_REPORT_SAMPLES = 64
+SPEED_DISAGREEMENT = 0.02  # a given speed this far (relative) from the signal's estimate is noted: the features'
+#                            order search half-band (conf/features/default.yaml order_tolerance), beyond which
+#                            every order line is looked for outside its band
 DATASET_KEY_COLUMNS = ("record_id", "label", "label_id", "contact_fraction", "n_contact_passes", "n_passes",
                        "peak_contact_force_n", "unbalance_grade_mm_s", "eccentricity_m", "blade_clearance_m",
                        "clearance_scale", "friction_coefficient", "contact_stiffness_n_m", "seed", "noise_seed")
@@ -227,6 +230,11 @@ def _speed(inp: ReportInput, settings: FigureSettings, prep: Prepared | None, mo
     if inp.speed_hz is not None:
         rows = [("speed (Hz)", f"{inp.speed_hz:.6g} ({inp.speed_source})"),
                 ("speed estimated from the signal, for comparison", est_text)]
+        if est is not None and abs(est / inp.speed_hz - 1.0) > SPEED_DISAGREEMENT:
+            notes.append(f"The given speed ({inp.speed_hz:.6g} Hz, {inp.speed_source}) and the one estimated from "
+                         f"the signal ({est:.5g} Hz) differ by {abs(est / inp.speed_hz - 1.0):.0%}, more than the "
+                         f"features' order search half-band ({SPEED_DISAGREEMENT:.0%}): check the speed. Markers, "
+                         "zoom windows and the model's features rest on the given one.")
         return inp.speed_hz, rows
     if est is None:
         raise UsageError(f"{inp.title}: no speed given and none could be estimated ({how}: no spectral "
