@@ -1,0 +1,297 @@
+"""A per-slot (DeepSets) contact-fraction model against the product's regressor, on the same rows
+(issue 15; design and first figures: benchmarks/results/severity.md, "Tried, not yet built").
+
+The product's regressor reads each band's slot statistics sorted and squeezed into 10 slot
+quantiles (``features.envelope_slots``), a fixed length for any blade count. This model reads
+every blade slot with one shared network (``features.envelope_slots.slot_readings``, unsorted) and
+pools over the slots (Zaheer et al. 2017, "Deep Sets"), so it needs no squeeze. Both train on the
+same rows: the rub records of ``--train`` (every one, not a 70 % split), each clean plus the
+noisy copies of conf/train.yaml (4 at U(-10, 20) dB, 2 more at U(-10, 0) dB), with the same noise.
+Reported per test set: fraction MAE, Spearman, blades within one, for the regressor, the per-slot
+model (mean of ``--seeds`` networks) and the mean of their fractions; paired bootstrap intervals of
+the differences against the regressor.
+
+    .venv/bin/python benchmarks/per_slot_severity.py --work /tmp/ps --train data/rig \\
+        --test "seed 7=data/rig_seed7" --test "16 blades=data/b16" --snr 0 -5
+
+Not a test: minutes of feature extraction and training (inputs cached in ``--work``).
+"""
+from __future__ import annotations
+
+import argparse
+import os
+import time
+from concurrent.futures import ThreadPoolExecutor
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from rubdx.dataset import Dataset
+from rubdx.datagen.sensor import add_noise_at_snr
+from rubdx.features.envelope_slots import (READ_LEVELS_SD, READ_WINDOWS_S, ONSET_FLOOR, ONSET_QUANTILES,
+                                          severity_profile, slot_readings)
+from rubdx.features.transformer import CasingFeatures
+from rubdx.models.severity import RUB_IDS, UNREAD_FEATURES, severity_metrics
+
+BAND_HZ = (1000.0, 8000.0)  # conf/features/default.yaml envelope_band_hz: the regressors' casing band
+REFERENCE = 1  # the slotting every other is rotated onto: the casing band at READ_WINDOWS_S[1] (1 ms)
+COPIES = ((4, (-10.0, 20.0), 7), (2, (-10.0, 0.0), 8))  # conf/train.yaml augment: (copies, SNR dB, stream)
+SLOT_SIZE = 2 * len(READ_WINDOWS_S) * (6 + len(READ_LEVELS_SD)) + 3
+RECORD_SIZE = 1 + 2 * ONSET_QUANTILES + 2 * len(READ_WINDOWS_S) * len(READ_LEVELS_SD) + 3
+
+
+def _shift_onto(ref: np.ndarray, v: np.ndarray) -> int:
+    """The circular shift s with np.roll(v, s) best matching ``ref`` (centred dot product)."""
+    a, b = ref - ref.mean(), v - v.mean()
+    return int(np.argmax([np.dot(a, np.roll(b, s)) for s in range(v.size)]))
+
+
+def slot_inputs(x: np.ndarray, fs_hz: float, speed_hz: float, n_blades: int) -> tuple[np.ndarray, np.ndarray]:
+    """((n_blades, SLOT_SIZE), (RECORD_SIZE,)) the per-slot network's inputs of one record: per slot
+    and per (band, window) its log10 onset, asinh of the mean, median and 90 % quantile of its pass
+    readings, the shares of its passes over READ_LEVELS_SD, its onset and asinh mean against the
+    record's strongest slot; then the mode band's median pass rise and each band's rank by mean
+    reading over N. Per record: log10 of the revolutions, 10 quantiles of the pooled asinh readings
+    per band, the shares of all passes over READ_LEVELS_SD per window and band, log10 of the noise
+    ratios, the mode band's width over 2 kHz. NaN (fewer than 2 revolutions)."""
+    n = int(n_blades)
+    sr = slot_readings(x, fs_hz, speed_hz, n, (BAND_HZ[0], min(BAND_HZ[1], 0.5 * fs_hz)))
+    if sr is None:
+        return np.full((n, SLOT_SIZE), np.nan), np.full(RECORD_SIZE, np.nan)
+    ref = np.log10(np.maximum(sr.wide[REFERENCE][0], ONSET_FLOOR))
+    cols, record, ranks, pooled = [], [np.log10(sr.wide[0][1].shape[0])], [], []
+    for windows in (sr.wide, sr.mode):
+        for w, (onsets, z) in enumerate(windows):
+            lo = np.log10(np.maximum(onsets, ONSET_FLOOR))
+            s = _shift_onto(ref, lo)
+            lo, z = np.roll(lo, s), np.roll(z, s, axis=1)
+            mean = np.arcsinh(z.mean(axis=0))
+            cols += [lo, mean, np.arcsinh(np.median(z, axis=0)), np.arcsinh(np.quantile(z, 0.9, axis=0))]
+            cols += [(z > level).mean(axis=0) for level in READ_LEVELS_SD]
+            cols += [lo - lo.max(), mean - mean.max()]
+            record += [float((z > level).mean()) for level in READ_LEVELS_SD]
+            if w == REFERENCE:
+                ranks.append(np.argsort(np.argsort(-mean)) / n)
+                pooled.append(np.quantile(np.arcsinh(z), 1.0 - (np.arange(ONSET_QUANTILES) + 0.5) / ONSET_QUANTILES))
+    med = np.median(sr.mode_passes, axis=0)
+    cols += [np.roll(med, _shift_onto(ref, med))] + ranks
+    record += list(np.concatenate(pooled)) + list(np.log10(sr.noise_ratio))
+    record.append((sr.mode_band_hz[1] - sr.mode_band_hz[0]) / 2000.0)
+    return np.column_stack(cols), np.asarray(record, float)
+
+
+def record_inputs(signals, fs_hz, speed_hz, n_blades, feats: CasingFeatures, keep: np.ndarray):
+    """Per record: the regressor's inputs (features without UNREAD_FEATURES, then the severity profile
+    with readings) and the per-slot inputs; threads over the cores (FFTs and numba release the GIL)."""
+    frame = pd.DataFrame({"signal": list(signals), "fs_hz": fs_hz, "speed_hz": speed_hz, "n_blades": n_blades})
+    F = feats.transform(frame)[:, keep]
+
+    def one(i: int):
+        x, fs, sp, n = np.asarray(signals[i], float), float(fs_hz[i]), float(speed_hz[i]), int(n_blades[i])
+        band = (BAND_HZ[0], min(BAND_HZ[1], 0.5 * fs))
+        return severity_profile(x, fs, sp, n, band, readings=True), slot_inputs(x, fs, sp, n)
+
+    with ThreadPoolExecutor(len(os.sched_getaffinity(0))) as pool:
+        got = list(pool.map(one, range(len(frame))))
+    return (np.column_stack([F, np.stack([g[0] for g in got])]), [g[1][0] for g in got],
+            np.stack([g[1][1] for g in got]))
+
+
+def rub_rows(path: Path) -> tuple[Dataset, pd.DataFrame]:
+    data = Dataset(path)
+    rows = data.records[data.records["label_id"].isin(RUB_IDS)]
+    return data, rows
+
+
+def inputs_of(path: Path, snr_db: list[float | None], feats, keep, cache: Path, fs_hz: float,
+              seed: int = 0) -> dict:
+    """{snr or None: (X, slots, record, truth frame)} of the rub records of ``path``, resampled to
+    ``fs_hz`` (the training records' rate, as ``rubdx predict`` does) and noisy at each SNR (one
+    draw per SNR, seeded), cached in ``cache``."""
+    from rubdx.models.predict import _resample
+
+    if cache.exists():
+        return pd.read_pickle(cache)
+    data, rows = rub_rows(path)
+    frame = data.frame(rows)
+    clean = np.stack([_resample(np.asarray(x, float), float(fs), fs_hz)
+                      for x, fs in zip(frame["signal"], frame["fs_hz"])])
+    frame["fs_hz"] = fs_hz
+    out = {}
+    for snr in snr_db:
+        rng = np.random.default_rng([seed, 2000 + int(snr or 0)])
+        sig = clean if snr is None else add_noise_at_snr(clean, float(snr), rng)
+        out[snr] = (*record_inputs(sig, frame["fs_hz"].to_numpy(), frame["speed_hz"].to_numpy(),
+                                   frame["n_blades"].to_numpy(), feats, keep), rows.reset_index(drop=True))
+    pd.to_pickle(out, cache)
+    return out
+
+
+def training_inputs(path: Path, feats, keep, cache: Path, seed: int = 0):
+    """The rub records of ``path`` clean and with COPIES' noisy copies: (X, slots, record, truth)."""
+    if cache.exists():
+        return pd.read_pickle(cache)
+    data, rows = rub_rows(path)
+    frame = data.frame(rows)
+    clean = np.stack(frame["signal"].to_numpy())
+    meta = [frame[c].to_numpy() for c in ("fs_hz", "speed_hz", "n_blades")]
+    parts = [record_inputs(clean, *meta, feats, keep)]
+    for copies, (lo, hi), stream in COPIES:
+        rng = np.random.default_rng([seed, stream])
+        for _ in range(copies):
+            noisy = add_noise_at_snr(clean, rng.uniform(lo, hi, len(clean)), rng)
+            parts.append(record_inputs(noisy, *meta, feats, keep))
+    truth = pd.concat([rows.reset_index(drop=True)] * len(parts), ignore_index=True)
+    out = (np.vstack([p[0] for p in parts]), [s for p in parts for s in p[1]], np.vstack([p[2] for p in parts]), truth)
+    pd.to_pickle(out, cache)
+    return out
+
+
+def _padded(slots: list[np.ndarray], record: np.ndarray, mu, sd, rmu, rsd):
+    """(B, Nmax, SLOT_SIZE) standardised slots, (B, Nmax) mask, (B, RECORD_SIZE) record inputs:
+    clipped at +-8 sd, NaN as 0."""
+    nmax = max(s.shape[0] for s in slots)
+    x = np.zeros((len(slots), nmax, SLOT_SIZE), np.float32)
+    mask = np.zeros((len(slots), nmax), np.float32)
+    for i, s in enumerate(slots):
+        x[i, : s.shape[0]] = np.clip(np.nan_to_num((s - mu) / sd), -8, 8)
+        mask[i, : s.shape[0]] = 1.0
+    r = np.clip(np.nan_to_num((record - rmu) / rsd), -8, 8).astype(np.float32)
+    return x, mask, r
+
+
+class _Net:
+    """Shared per-slot encoder, masked mean and max pooling, a per-slot head of two sigmoids (the
+    slot's share of passes in contact s_i, the slot touches p_i): fraction = mean s_i, count = sum p_i."""
+
+    def __init__(self, torch, hidden: int = 64) -> None:
+        nn = torch.nn
+        self.torch = torch
+        self.phi = nn.Sequential(nn.Linear(SLOT_SIZE, hidden), nn.ReLU(), nn.Dropout(0.1),
+                                 nn.Linear(hidden, hidden), nn.ReLU())
+        self.head = nn.Sequential(nn.Linear(3 * hidden + RECORD_SIZE, hidden), nn.ReLU(), nn.Dropout(0.1),
+                                  nn.Linear(hidden, 2))
+        self.modules = nn.ModuleList([self.phi, self.head])
+
+    def __call__(self, x, mask, r):
+        t = self.torch
+        h = self.phi(x)
+        m = mask.unsqueeze(-1)
+        mean = (h * m).sum(1) / m.sum(1)
+        mx = (h + (m - 1) * 1e4).max(1).values
+        ctx = t.cat([mean, mx, r], -1).unsqueeze(1).expand(-1, x.shape[1], -1)
+        out = t.sigmoid(self.head(t.cat([h, ctx], -1))) * m
+        n = mask.sum(1)
+        return out[..., 0].sum(1) / n, out[..., 1].sum(1), n
+
+
+def train_net(slots, record, truth: pd.DataFrame, seed: int, epochs: int = 50):
+    """One network on the training rows; returns a predict(slots, record) -> (fraction, count)."""
+    import torch
+
+    torch.manual_seed(seed)
+    torch.set_num_threads(1)
+    allslots = np.vstack(slots)
+    mu, sd = np.nanmean(allslots, 0), np.nanstd(allslots, 0) + 1e-9
+    rmu, rsd = np.nanmean(record, 0), np.nanstd(record, 0) + 1e-9
+    x, mask, r = (torch.from_numpy(a) for a in _padded(slots, record, mu, sd, rmu, rsd))
+    f = torch.tensor(truth["contact_fraction"].to_numpy(), dtype=torch.float32)
+    b = torch.tensor(truth["blades_in_contact"].to_numpy(), dtype=torch.float32)
+    net = _Net(torch)
+    opt = torch.optim.AdamW(net.modules.parameters(), lr=2e-3, weight_decay=1e-4)
+    steps = epochs * int(np.ceil(len(f) / 128))
+    sched = torch.optim.lr_scheduler.OneCycleLR(opt, max_lr=2e-3, total_steps=steps)
+    gen = torch.Generator().manual_seed(seed)
+    net.modules.train()
+    for _ in range(epochs):
+        for idx in torch.randperm(len(f), generator=gen).split(128):
+            frac, count, n = net(x[idx], mask[idx], r[idx])
+            loss = (frac - f[idx]).abs().mean() + 0.5 * ((count - b[idx]).abs() / n).mean()
+            opt.zero_grad()
+            loss.backward()
+            opt.step()
+            sched.step()
+    net.modules.eval()
+
+    def predict(s, rec):
+        xs, ms, rs = (torch.from_numpy(a) for a in _padded(s, rec, mu, sd, rmu, rsd))
+        with torch.no_grad():
+            frac, count, _ = net(xs, ms, rs)
+        return frac.numpy().astype(float), count.numpy().astype(float)
+
+    return predict
+
+
+def _metrics(truth: pd.DataFrame, fraction: np.ndarray, count: np.ndarray) -> dict:
+    return severity_metrics(truth["contact_fraction"].to_numpy(), fraction, truth["blades_in_contact"].to_numpy(),
+                            np.maximum(np.rint(count), 1))
+
+
+def _bootstrap(truth, a, b, n_boot: int = 2000, seed: int = 0) -> dict:
+    """Paired bootstrap over the records of (b - a): fraction MAE and share within one, 95 % interval.
+    ``a`` and ``b``: (fraction, count) estimates."""
+    rng = np.random.default_rng(seed)
+    f, k = truth["contact_fraction"].to_numpy(), truth["blades_in_contact"].to_numpy()
+    err = [np.abs(e[0] - f) for e in (a, b)]
+    hit = [np.abs(np.maximum(np.rint(e[1]), 1) - k) <= 1 for e in (a, b)]
+    idx = rng.integers(0, len(f), (n_boot, len(f)))
+    d_mae = err[1][idx].mean(1) - err[0][idx].mean(1)
+    d_hit = hit[1][idx].mean(1) - hit[0][idx].mean(1)
+    q = lambda v: (float(v.mean()), *np.quantile(v, [0.025, 0.975]))  # noqa: E731
+    return {"d_mae": q(d_mae), "d_within_one": q(100 * d_hit)}
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--work", type=Path, required=True)
+    ap.add_argument("--train", type=Path, required=True, help="DATASET whose rub records train both models")
+    ap.add_argument("--test", action="append", default=[], help="NAME=DATASET, repeatable")
+    ap.add_argument("--snr", type=float, nargs="*", default=[], help="also each test set at these SNRs (dB)")
+    ap.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2])
+    ap.add_argument("--epochs", type=int, default=50)
+    a = ap.parse_args()
+    from sklearn.ensemble import HistGradientBoostingRegressor
+
+    a.work.mkdir(parents=True, exist_ok=True)
+    feats = CasingFeatures(envelope_band_hz=BAND_HZ, speed=True)
+    data, rows = rub_rows(a.train)
+    feats.fit(data.frame(rows.iloc[:1]))
+    names = list(feats.get_feature_names_out())
+    keep = np.array([i for i, nm in enumerate(names) if nm not in UNREAD_FEATURES])
+    X, slots, record, truth = training_inputs(a.train, feats, keep, a.work / "train.pkl")
+    print(f"training rows {len(truth)} ({len(truth) // 7} rub records x 7)", flush=True)
+    hgb = HistGradientBoostingRegressor(max_iter=200, min_samples_leaf=5, random_state=0)
+    hgb.fit(X, truth["contact_fraction"].to_numpy())
+    t0 = time.perf_counter()
+    nets = [train_net(slots, record, truth, s, a.epochs) for s in a.seeds]
+    print(f"{len(nets)} networks trained in {time.perf_counter() - t0:.0f} s (one thread each, one after another)")
+    print("| test set | n | regressor | per-slot | mean of both | per-slot - regressor: MAE, within one "
+          "| mean - regressor: MAE, within one |")
+    print("|---|---:|---|---|---|---|---|")
+    for spec in a.test:
+        name, path = spec.split("=", 1)
+        sets = inputs_of(Path(path), [None, *a.snr], feats, keep, a.work / f"test_{name.replace(' ', '_')}.pkl",
+                         float(rows["fs_hz"].iloc[0]))
+        for snr, (Xt, st, rt, tt) in sets.items():
+            n = tt["n_blades"].to_numpy()
+            f_h = hgb.predict(Xt)
+            est = [net(st, rt) for net in nets]
+            f_s, c_s = np.mean([e[0] for e in est], 0), np.mean([e[1] for e in est], 0)
+            f_m = 0.5 * (f_h + f_s)
+            h, s, m = (f_h, f_h * n), (f_s, c_s), (f_m, f_m * n)
+            cells = []
+            for e in (h, s, m):
+                r = _metrics(tt, *e)
+                cells.append(f"{r['fraction_mae']:.4f} / {r['fraction_spearman']:.3f} / "
+                             f"{100 * r['blades_within_one']:.1f} %")
+            for e in (s, m):
+                bs = _bootstrap(tt, h, e)
+                cells.append("{:+.4f} [{:+.4f}, {:+.4f}], {:+.1f} [{:+.1f}, {:+.1f}]".format(
+                    *bs["d_mae"], *bs["d_within_one"]))
+            label = name if snr is None else f"{name}, {snr:g} dB"
+            print(f"| {label} | {len(tt)} | " + " | ".join(cells) + " |", flush=True)
+
+
+if __name__ == "__main__":
+    main()
