@@ -302,14 +302,18 @@ def _log_importances(clf, F: np.ndarray, y: np.ndarray, names: list[str], seed: 
 
 
 def evaluate_model(model: LoadedModel, data: Dataset, tracking_uri: str | None, experiment: str,
-                   run_name: str | None, model_uri: str) -> dict:
-    """Score ``model`` on every record of ``data``; log an MLflow run; return the metrics."""
+                   run_name: str | None, model_uri: str, out_of_domain: list[str] = ()) -> dict:
+    """Score ``model`` on every record of ``data``; log an MLflow run (with ``out_of_domain``, the
+    dataset's ``TrainingDomain.dataset_gaps``, as its tag of that name when there are any); return
+    the metrics."""
     proba = predict_dataset(model, data)
     m = classification_metrics(data.records["label_id"].to_numpy(), proba)
     tracking.start(tracking_uri, experiment)
     name = f"{model.metadata.get('model')} on {Path(data.root).name}"
     with mlflow.start_run(run_name=run_name or f"evaluate {name}"):
         mlflow.log_params({"model_uri": model_uri, "data": str(data.root)})
+        if out_of_domain:
+            mlflow.set_tag("out_of_domain", "; ".join(out_of_domain))
         tracking.log_dataset(data, "evaluation")
         tracking.log_evaluation(m, "eval_", name)
     return m

@@ -112,6 +112,7 @@ def test_evaluate_scores_another_seed_and_logs_a_run(logreg_uri, store, other_se
     runs = MlflowClient(store).search_runs([MlflowClient(store).get_experiment_by_name("rubdx").experiment_id],
                                            filter_string="params.model_uri = '%s'" % logreg_uri)
     assert runs and runs[0].data.metrics["eval_macro_f1"] == pytest.approx(m["macro_f1"])
+    assert "out_of_domain" not in runs[0].data.tags
 
 
 def test_evaluate_warns_of_a_dataset_outside_the_models_domain(logreg_uri, store, tmp_path, capsys) -> None:
@@ -125,6 +126,9 @@ def test_evaluate_warns_of_a_dataset_outside_the_models_domain(logreg_uri, store
     assert "lies outside the model's training domain" in err
     assert "4 records with n_blades [9] not in [12]" in err and "10240 samples a record, the model's 20480" in err
     assert np.asarray(m["confusion_matrix"]).sum() == 4
+    runs = MlflowClient(store).search_runs([MlflowClient(store).get_experiment_by_name("rubdx").experiment_id],
+                                           filter_string=f"params.data = '{other}'")
+    assert "4 records with n_blades [9] not in [12]" in runs[0].data.tags["out_of_domain"]
 
 
 def test_cli_train_prints_the_model_uri_last(train_dataset, tmp_path) -> None:

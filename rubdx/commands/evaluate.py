@@ -24,9 +24,9 @@ def evaluate(cfg: dict) -> dict:
     if gaps:
         print(f"rubdx evaluate: warning: {data.root} lies outside the model's training domain: {'; '.join(gaps)}. "
               "The scores below are not the model's on what it was trained for (rubdx predict resamples, cuts "
-              "windows and flags each record).", file=sys.stderr)
+              "windows and flags each record). The run carries them as its tag out_of_domain.", file=sys.stderr)
     m = evaluate_model(model, data, cfg.get("tracking_uri"), str(cfg["experiment"]), cfg.get("run_name"),
-                       str(cfg["model"]))
+                       str(cfg["model"]), gaps)
     print(f"{'class':<12} {'precision':>9} {'recall':>7} {'f1':>7} {'n':>6}")
     for c in CLASSES:
         print(f"{c:<12} {m['precision_' + c]:9.4f} {m['recall_' + c]:7.4f} {m['f1_' + c]:7.4f} {m['support_' + c]:6d}")
