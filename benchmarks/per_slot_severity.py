@@ -242,6 +242,27 @@ def _bootstrap(truth, a, b, n_boot: int = 2000, seed: int = 0) -> dict:
     return {"d_mae": q(d_mae), "d_within_one": q(100 * d_hit)}
 
 
+def _hgb():
+    from sklearn.ensemble import HistGradientBoostingRegressor
+
+    return HistGradientBoostingRegressor(max_iter=200, min_samples_leaf=5, random_state=0)  # severity.fit_regressors'
+
+
+def oof_disagreement(X, slots, record, truth: pd.DataFrame, seeds, epochs: int, folds: int = 5) -> np.ndarray:
+    """|per-slot - regressor| fraction of every training row from models fitted without its record
+    (``folds`` folds grouped by ``record_id``: a record and its noisy copies held out together)."""
+    from sklearn.model_selection import GroupKFold
+
+    out = np.empty(len(truth))
+    for fit, held in GroupKFold(folds).split(X, groups=truth["record_id"].to_numpy()):
+        f_h = _hgb().fit(X[fit], truth["contact_fraction"].to_numpy()[fit]).predict(X[held])
+        sub = truth.iloc[fit].reset_index(drop=True)
+        nets = [train_net([slots[i] for i in fit], record[fit], sub, s, epochs) for s in seeds]
+        f_s = np.mean([net([slots[i] for i in held], record[held])[0] for net in nets], 0)
+        out[held] = np.abs(f_s - f_h)
+    return out
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--work", type=Path, required=True)
@@ -250,8 +271,10 @@ def main() -> None:
     ap.add_argument("--snr", type=float, nargs="*", default=[], help="also each test set at these SNRs (dB)")
     ap.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2])
     ap.add_argument("--epochs", type=int, default=50)
+    ap.add_argument("--guard-quantile", type=float, default=None,
+                    help="also a guarded mean: the regressor alone where the two disagree by more than this "
+                         "quantile of their out-of-fold disagreement on the training rows (e.g. 0.99)")
     a = ap.parse_args()
-    from sklearn.ensemble import HistGradientBoostingRegressor
 
     a.work.mkdir(parents=True, exist_ok=True)
     feats = CasingFeatures(envelope_band_hz=BAND_HZ, speed=True)
@@ -261,14 +284,21 @@ def main() -> None:
     keep = np.array([i for i, nm in enumerate(names) if nm not in UNREAD_FEATURES])
     X, slots, record, truth = training_inputs(a.train, feats, keep, a.work / "train.pkl")
     print(f"training rows {len(truth)} ({len(truth) // 7} rub records x 7)", flush=True)
-    hgb = HistGradientBoostingRegressor(max_iter=200, min_samples_leaf=5, random_state=0)
-    hgb.fit(X, truth["contact_fraction"].to_numpy())
+    hgb = _hgb().fit(X, truth["contact_fraction"].to_numpy())
     t0 = time.perf_counter()
     nets = [train_net(slots, record, truth, s, a.epochs) for s in a.seeds]
     print(f"{len(nets)} networks trained in {time.perf_counter() - t0:.0f} s (one thread each, one after another)")
-    print("| test set | n | regressor | per-slot | mean of both | per-slot - regressor: MAE, within one "
-          "| mean - regressor: MAE, within one |")
-    print("|---|---:|---|---|---|---|---|")
+    methods = ["per-slot", "mean of both"]
+    limit = None
+    if a.guard_quantile is not None:
+        d = oof_disagreement(X, slots, record, truth, a.seeds, a.epochs)
+        limit = float(np.quantile(d, a.guard_quantile))
+        print(f"guard: out-of-fold disagreement median {np.median(d):.4f}, quantile {a.guard_quantile:g} "
+              f"{limit:.4f}", flush=True)
+        methods.append("guarded mean")
+    print("| test set | n | regressor | " + " | ".join(methods) + " | "
+          + " | ".join(f"{m} - regressor: MAE, within one" for m in methods) + " |")
+    print("|---|---:|" + "---|" * (1 + 2 * len(methods)))
     for spec in a.test:
         name, path = spec.split("=", 1)
         sets = inputs_of(Path(path), [None, *a.snr], feats, keep, a.work / f"test_{name.replace(' ', '_')}.pkl",
@@ -279,13 +309,17 @@ def main() -> None:
             est = [net(st, rt) for net in nets]
             f_s, c_s = np.mean([e[0] for e in est], 0), np.mean([e[1] for e in est], 0)
             f_m = 0.5 * (f_h + f_s)
-            h, s, m = (f_h, f_h * n), (f_s, c_s), (f_m, f_m * n)
+            estimates = [(f_s, c_s), (f_m, f_m * n)]
+            if limit is not None:
+                f_g = np.where(np.abs(f_s - f_h) <= limit, f_m, f_h)
+                estimates.append((f_g, f_g * n))
+            h = (f_h, f_h * n)
             cells = []
-            for e in (h, s, m):
+            for e in (h, *estimates):
                 r = _metrics(tt, *e)
                 cells.append(f"{r['fraction_mae']:.4f} / {r['fraction_spearman']:.3f} / "
                              f"{100 * r['blades_within_one']:.1f} %")
-            for e in (s, m):
+            for e in estimates:
                 bs = _bootstrap(tt, h, e)
                 cells.append("{:+.4f} [{:+.4f}, {:+.4f}], {:+.1f} [{:+.1f}, {:+.1f}]".format(
                     *bs["d_mae"], *bs["d_within_one"]))
