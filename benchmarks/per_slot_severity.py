@@ -3,7 +3,7 @@
 
 The product's regressor reads each band's slot statistics sorted and squeezed into 10 slot
 quantiles (``features.envelope_slots``), a fixed length for any blade count. This model reads
-every blade slot with one shared network (``features.envelope_slots.slot_readings``, unsorted) and
+every blade slot with one shared network (``features.slot_inputs``, unsorted) and
 pools over the slots (Zaheer et al. 2017, "Deep Sets"), so it needs no squeeze. Both train on the
 same rows: the rub records of ``--train`` (every one, not a 70 % split), each clean plus the
 noisy copies of conf/train.yaml (4 at U(-10, 20) dB, 2 more at U(-10, 0) dB), with the same noise.
@@ -29,56 +29,14 @@ import pandas as pd
 
 from rubdx.dataset import Dataset
 from rubdx.datagen.sensor import add_noise_at_snr
-from rubdx.features.envelope_slots import (READ_LEVELS_SD, READ_WINDOWS_S, ONSET_FLOOR, ONSET_QUANTILES,
-                                          severity_profile, slot_readings)
+from rubdx.features.envelope_slots import severity_profile
+from rubdx.features.slot_inputs import slot_inputs
 from rubdx.features.transformer import CasingFeatures
 from rubdx.models.severity import RUB_IDS, UNREAD_FEATURES, severity_metrics
+from rubdx.models.slot_net import EPOCHS, SlotNet, fit_slot_net, mean_estimate
 
 BAND_HZ = (1000.0, 8000.0)  # conf/features/default.yaml envelope_band_hz: the regressors' casing band
-REFERENCE = 1  # the slotting every other is rotated onto: the casing band at READ_WINDOWS_S[1] (1 ms)
 COPIES = ((4, (-10.0, 20.0), 7), (2, (-10.0, 0.0), 8))  # conf/train.yaml augment: (copies, SNR dB, stream)
-SLOT_SIZE = 2 * len(READ_WINDOWS_S) * (6 + len(READ_LEVELS_SD)) + 3
-RECORD_SIZE = 1 + 2 * ONSET_QUANTILES + 2 * len(READ_WINDOWS_S) * len(READ_LEVELS_SD) + 3
-
-
-def _shift_onto(ref: np.ndarray, v: np.ndarray) -> int:
-    """The circular shift s with np.roll(v, s) best matching ``ref`` (centred dot product)."""
-    a, b = ref - ref.mean(), v - v.mean()
-    return int(np.argmax([np.dot(a, np.roll(b, s)) for s in range(v.size)]))
-
-
-def slot_inputs(x: np.ndarray, fs_hz: float, speed_hz: float, n_blades: int) -> tuple[np.ndarray, np.ndarray]:
-    """((n_blades, SLOT_SIZE), (RECORD_SIZE,)) the per-slot network's inputs of one record: per slot
-    and per (band, window) its log10 onset, asinh of the mean, median and 90 % quantile of its pass
-    readings, the shares of its passes over READ_LEVELS_SD, its onset and asinh mean against the
-    record's strongest slot; then the mode band's median pass rise and each band's rank by mean
-    reading over N. Per record: log10 of the revolutions, 10 quantiles of the pooled asinh readings
-    per band, the shares of all passes over READ_LEVELS_SD per window and band, log10 of the noise
-    ratios, the mode band's width over 2 kHz. NaN (fewer than 2 revolutions)."""
-    n = int(n_blades)
-    sr = slot_readings(x, fs_hz, speed_hz, n, (BAND_HZ[0], min(BAND_HZ[1], 0.5 * fs_hz)))
-    if sr is None:
-        return np.full((n, SLOT_SIZE), np.nan), np.full(RECORD_SIZE, np.nan)
-    ref = np.log10(np.maximum(sr.wide[REFERENCE][0], ONSET_FLOOR))
-    cols, record, ranks, pooled = [], [np.log10(sr.wide[0][1].shape[0])], [], []
-    for windows in (sr.wide, sr.mode):
-        for w, (onsets, z) in enumerate(windows):
-            lo = np.log10(np.maximum(onsets, ONSET_FLOOR))
-            s = _shift_onto(ref, lo)
-            lo, z = np.roll(lo, s), np.roll(z, s, axis=1)
-            mean = np.arcsinh(z.mean(axis=0))
-            cols += [lo, mean, np.arcsinh(np.median(z, axis=0)), np.arcsinh(np.quantile(z, 0.9, axis=0))]
-            cols += [(z > level).mean(axis=0) for level in READ_LEVELS_SD]
-            cols += [lo - lo.max(), mean - mean.max()]
-            record += [float((z > level).mean()) for level in READ_LEVELS_SD]
-            if w == REFERENCE:
-                ranks.append(np.argsort(np.argsort(-mean)) / n)
-                pooled.append(np.quantile(np.arcsinh(z), 1.0 - (np.arange(ONSET_QUANTILES) + 0.5) / ONSET_QUANTILES))
-    med = np.median(sr.mode_passes, axis=0)
-    cols += [np.roll(med, _shift_onto(ref, med))] + ranks
-    record += list(np.concatenate(pooled)) + list(np.log10(sr.noise_ratio))
-    record.append((sr.mode_band_hz[1] - sr.mode_band_hz[0]) / 2000.0)
-    return np.column_stack(cols), np.asarray(record, float)
 
 
 def record_inputs(signals, fs_hz, speed_hz, n_blades, feats: CasingFeatures, keep: np.ndarray):
@@ -90,7 +48,7 @@ def record_inputs(signals, fs_hz, speed_hz, n_blades, feats: CasingFeatures, kee
     def one(i: int):
         x, fs, sp, n = np.asarray(signals[i], float), float(fs_hz[i]), float(speed_hz[i]), int(n_blades[i])
         band = (BAND_HZ[0], min(BAND_HZ[1], 0.5 * fs))
-        return severity_profile(x, fs, sp, n, band, readings=True), slot_inputs(x, fs, sp, n)
+        return severity_profile(x, fs, sp, n, band, readings=True), slot_inputs(x, fs, sp, n, band)
 
     with ThreadPoolExecutor(len(os.sched_getaffinity(0))) as pool:
         got = list(pool.map(one, range(len(frame))))
@@ -148,79 +106,10 @@ def training_inputs(path: Path, feats, keep, cache: Path, seed: int = 0):
     return out
 
 
-def _padded(slots: list[np.ndarray], record: np.ndarray, mu, sd, rmu, rsd):
-    """(B, Nmax, SLOT_SIZE) standardised slots, (B, Nmax) mask, (B, RECORD_SIZE) record inputs:
-    clipped at +-8 sd, NaN as 0."""
-    nmax = max(s.shape[0] for s in slots)
-    x = np.zeros((len(slots), nmax, SLOT_SIZE), np.float32)
-    mask = np.zeros((len(slots), nmax), np.float32)
-    for i, s in enumerate(slots):
-        x[i, : s.shape[0]] = np.clip(np.nan_to_num((s - mu) / sd), -8, 8)
-        mask[i, : s.shape[0]] = 1.0
-    r = np.clip(np.nan_to_num((record - rmu) / rsd), -8, 8).astype(np.float32)
-    return x, mask, r
-
-
-class _Net:
-    """Shared per-slot encoder, masked mean and max pooling, a per-slot head of two sigmoids (the
-    slot's share of passes in contact s_i, the slot touches p_i): fraction = mean s_i, count = sum p_i."""
-
-    def __init__(self, torch, hidden: int = 64) -> None:
-        nn = torch.nn
-        self.torch = torch
-        self.phi = nn.Sequential(nn.Linear(SLOT_SIZE, hidden), nn.ReLU(), nn.Dropout(0.1),
-                                 nn.Linear(hidden, hidden), nn.ReLU())
-        self.head = nn.Sequential(nn.Linear(3 * hidden + RECORD_SIZE, hidden), nn.ReLU(), nn.Dropout(0.1),
-                                  nn.Linear(hidden, 2))
-        self.modules = nn.ModuleList([self.phi, self.head])
-
-    def __call__(self, x, mask, r):
-        t = self.torch
-        h = self.phi(x)
-        m = mask.unsqueeze(-1)
-        mean = (h * m).sum(1) / m.sum(1)
-        mx = (h + (m - 1) * 1e4).max(1).values
-        ctx = t.cat([mean, mx, r], -1).unsqueeze(1).expand(-1, x.shape[1], -1)
-        out = t.sigmoid(self.head(t.cat([h, ctx], -1))) * m
-        n = mask.sum(1)
-        return out[..., 0].sum(1) / n, out[..., 1].sum(1), n
-
-
-def train_net(slots, record, truth: pd.DataFrame, seed: int, epochs: int = 50):
-    """One network on the training rows; returns a predict(slots, record) -> (fraction, count)."""
-    import torch
-
-    torch.manual_seed(seed)
-    torch.set_num_threads(1)
-    allslots = np.vstack(slots)
-    mu, sd = np.nanmean(allslots, 0), np.nanstd(allslots, 0) + 1e-9
-    rmu, rsd = np.nanmean(record, 0), np.nanstd(record, 0) + 1e-9
-    x, mask, r = (torch.from_numpy(a) for a in _padded(slots, record, mu, sd, rmu, rsd))
-    f = torch.tensor(truth["contact_fraction"].to_numpy(), dtype=torch.float32)
-    b = torch.tensor(truth["blades_in_contact"].to_numpy(), dtype=torch.float32)
-    net = _Net(torch)
-    opt = torch.optim.AdamW(net.modules.parameters(), lr=2e-3, weight_decay=1e-4)
-    steps = epochs * int(np.ceil(len(f) / 128))
-    sched = torch.optim.lr_scheduler.OneCycleLR(opt, max_lr=2e-3, total_steps=steps)
-    gen = torch.Generator().manual_seed(seed)
-    net.modules.train()
-    for _ in range(epochs):
-        for idx in torch.randperm(len(f), generator=gen).split(128):
-            frac, count, n = net(x[idx], mask[idx], r[idx])
-            loss = (frac - f[idx]).abs().mean() + 0.5 * ((count - b[idx]).abs() / n).mean()
-            opt.zero_grad()
-            loss.backward()
-            opt.step()
-            sched.step()
-    net.modules.eval()
-
-    def predict(s, rec):
-        xs, ms, rs = (torch.from_numpy(a) for a in _padded(s, rec, mu, sd, rmu, rsd))
-        with torch.no_grad():
-            frac, count, _ = net(xs, ms, rs)
-        return frac.numpy().astype(float), count.numpy().astype(float)
-
-    return predict
+def train_net(slots, record, truth: pd.DataFrame, seed: int, epochs: int = EPOCHS) -> SlotNet:
+    """One network on the training rows (``models.slot_net.fit_slot_net``)."""
+    return fit_slot_net(slots, record, truth["contact_fraction"].to_numpy(), truth["blades_in_contact"].to_numpy(),
+                        seed, epochs)
 
 
 def _metrics(truth: pd.DataFrame, fraction: np.ndarray, count: np.ndarray) -> dict:
@@ -258,7 +147,7 @@ def oof_disagreement(X, slots, record, truth: pd.DataFrame, seeds, epochs: int, 
         f_h = _hgb().fit(X[fit], truth["contact_fraction"].to_numpy()[fit]).predict(X[held])
         sub = truth.iloc[fit].reset_index(drop=True)
         nets = [train_net([slots[i] for i in fit], record[fit], sub, s, epochs) for s in seeds]
-        f_s = np.mean([net([slots[i] for i in held], record[held])[0] for net in nets], 0)
+        f_s = mean_estimate(nets, [slots[i] for i in held], record[held])[0]
         out[held] = np.abs(f_s - f_h)
     return out
 
@@ -270,7 +159,7 @@ def main() -> None:
     ap.add_argument("--test", action="append", default=[], help="NAME=DATASET, repeatable")
     ap.add_argument("--snr", type=float, nargs="*", default=[], help="also each test set at these SNRs (dB)")
     ap.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2])
-    ap.add_argument("--epochs", type=int, default=50)
+    ap.add_argument("--epochs", type=int, default=EPOCHS)
     ap.add_argument("--guard-quantile", type=float, default=None,
                     help="also a guarded mean: the regressor alone where the two disagree by more than this "
                          "quantile of their out-of-fold disagreement on the training rows (e.g. 0.99)")
@@ -306,8 +195,7 @@ def main() -> None:
         for snr, (Xt, st, rt, tt) in sets.items():
             n = tt["n_blades"].to_numpy()
             f_h = hgb.predict(Xt)
-            est = [net(st, rt) for net in nets]
-            f_s, c_s = np.mean([e[0] for e in est], 0), np.mean([e[1] for e in est], 0)
+            f_s, c_s = mean_estimate(nets, st, rt)
             f_m = 0.5 * (f_h + f_s)
             estimates = [(f_s, c_s), (f_m, f_m * n)]
             if limit is not None:

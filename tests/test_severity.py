@@ -13,6 +13,7 @@ from rubdx.features.envelope_slots import (ONSET_FLOOR, ONSET_QUANTILES, PROFILE
                                           READ_WINDOWS_S, READING_SIZE, READINGS_PROFILE_SIZE, band_envelope, mode_band,
                                           onset_profile, onset_readings, pass_profile, severity_profile,
                                           slot_readings)
+from rubdx.features.slot_inputs import RECORD_SIZE, SLOT_SIZE, slot_inputs
 from rubdx.features.synchronous import UPSAMPLE, revolution_slots, ring_threshold, ringing_slots
 from rubdx.models.severity import SeverityClassifier, fit_severity
 from rubdx.models.signatures import SYNC_EVIDENCE
@@ -352,6 +353,33 @@ def test_slot_readings_keep_which_slots_ring_and_sort_into_the_onset_readings(se
     by_slot = np.sort(np.log10(np.maximum(sr.wide[0][0], ONSET_FLOOR)))[::-1]
     assert sorted_onsets == pytest.approx(np.interp(q, np.arange(12), by_slot))
     assert slot_readings(x, FS, 1.5, 12, BAND) is None  # fewer than 2 revolutions
+
+
+@pytest.mark.parametrize("seed", [0, 1])
+def test_slot_inputs_give_one_row_per_slot_in_every_slotting_at_once(seed: int) -> None:
+    """Blades 2, 5, 9 of 12 every revolution at 0 dB: the six slottings rotated onto one, so in each
+    of them the same three rows (3, 4 and 5 apart) hold every pass over 2 sd and rank first, no
+    other row more than 0.15 of its passes (seeds 0-3: at most 0.12); the record's share of all
+    passes over 3 sd is 3/12 in every band and window (0.238-0.25 on seeds 0-3); white noise
+    (seeds 9-12): no slot over 3 sd in more than 0.1 of its passes, the record in under 0.05."""
+    per = 6 + len(READ_LEVELS_SD)  # a (band, window)'s columns: onset, mean, median, upper, shares, two relatives
+    over = READ_LEVELS_SD.index(2.0) + 4
+    x = _dephased_rub([2, 5, 9], seed, 0.0)
+    slots, record = slot_inputs(x, FS, 35.0, 12, BAND)
+    assert slots.shape == (12, SLOT_SIZE) and record.shape == (RECORD_SIZE,)
+    top = np.sort(np.argsort(-slots[:, per])[:3])  # the casing band's 1 ms onsets
+    assert sorted(np.diff(np.r_[top, top[0] + 12])) == [3, 4, 5]
+    shares = slots[:, [per * k + over for k in range(2 * len(READ_WINDOWS_S))]]
+    assert np.all(shares[top] == 1.0) and np.delete(shares, top, axis=0).max() <= 0.15
+    assert sorted(np.rint(slots[top, -2] * 12)) == [0, 1, 2] and sorted(np.rint(slots[top, -1] * 12)) == [0, 1, 2]
+    at_3sd = record[[1 + len(READ_LEVELS_SD) * k + READ_LEVELS_SD.index(3.0) for k in range(2 * len(READ_WINDOWS_S))]]
+    assert at_3sd == pytest.approx(0.25, abs=0.02)
+    assert record[0] == pytest.approx(np.log10(34))  # 34 whole revolutions
+    noise = np.random.default_rng(seed + 9).standard_normal(int(FS))
+    n_slots, n_record = slot_inputs(noise, FS, 35.0, 12, BAND)
+    assert n_slots[:, [per * k + over + 1 for k in range(2 * len(READ_WINDOWS_S))]].max() <= 0.1
+    assert np.all(n_record[1: 1 + len(READ_LEVELS_SD) * 2 * len(READ_WINDOWS_S)][2::4] < 0.05)
+    assert all(np.isnan(a).all() for a in slot_inputs(x, FS, 1.5, 12, BAND))  # fewer than 2 revolutions
 
 
 def test_the_profile_with_readings_is_the_pass_profile_then_both_bands_readings() -> None:

@@ -1,0 +1,139 @@
+"""A per-slot (Deep Sets) estimate of the contact fraction and the blades in contact: one network
+reads every blade slot's row of ``features.slot_inputs`` and pools over the slots (Zaheer et al.
+2017, "Deep Sets"), so it reads any blade count without squeezing the slots into quantiles
+(issue 15; benchmarks/per_slot_severity.py, benchmarks/results/severity.md).
+
+Per slot: phi, two layers (SLOT_SIZE -> HIDDEN -> HIDDEN, ReLU, dropout before the second); the
+slots' masked mean and max; a head on [slot, mean, max, record inputs] -> HIDDEN -> two sigmoids,
+s_i (the slot's share of passes in contact) and p_i (the slot touches). Fraction = mean s_i, count
+= sum p_i; loss |fraction - truth| + COUNT_WEIGHT |count - blades_in_contact| / N on the records'
+truth alone (the TSA's slots are not aligned with blade indices). Trained in torch
+(``fit_slot_net``); ``SlotNet`` keeps the weights as numpy arrays and applies them in numpy, so a
+model that carries it predicts without importing torch.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from rubdx.features.slot_inputs import RECORD_SIZE, SLOT_SIZE
+
+# the design of session 17, unchanged since (benchmarks/results/severity.md, "Tried, not yet built")
+HIDDEN = 64  # units of every hidden layer
+DROPOUT = 0.1
+COUNT_WEIGHT = 0.5  # the count's share of the loss, in blades over N
+EPOCHS = 50
+BATCH = 128
+LEARNING_RATE = 2e-3  # AdamW, one-cycle schedule to this peak
+WEIGHT_DECAY = 1e-4
+CLIP_SD = 8.0  # standardised inputs are clipped at +-8 sd; NaN (a statistic with no passes) reads as 0
+MASKED = -1e4  # added to padded slots' activations before the max pool
+
+
+@dataclass
+class SlotNet:
+    """One trained network: its inputs' standardisation (per slot column and per record column)
+    and its four layers' (weight (out, in), bias) as numpy arrays."""
+
+    slot_mean: np.ndarray
+    slot_sd: np.ndarray
+    record_mean: np.ndarray
+    record_sd: np.ndarray
+    layers: list[tuple[np.ndarray, np.ndarray]]  # phi 1, phi 2, head 1, head 2
+
+    def inputs(self, slots: list[np.ndarray], records: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """((B, Nmax, SLOT_SIZE) standardised slots, (B, Nmax) mask, (B, RECORD_SIZE) records) of
+        ``slots`` (a (N_b, SLOT_SIZE) array per record) and ``records`` (B, RECORD_SIZE)."""
+        return _standardised(slots, records, self.slot_mean, self.slot_sd, self.record_mean, self.record_sd)
+
+    def predict(self, slots: list[np.ndarray], records: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(fraction, count) per record, in numpy (float64)."""
+        x, mask, r = (a.astype(np.float64) for a in self.inputs(slots, records))
+        (w1, b1), (w2, b2), (w3, b3), (w4, b4) = self.layers
+        h = np.maximum(np.maximum(x @ w1.T + b1, 0.0) @ w2.T + b2, 0.0)  # (B, N, HIDDEN)
+        m = mask[..., None]
+        mean = (h * m).sum(axis=1) / m.sum(axis=1)
+        peak = (h + (1.0 - m) * MASKED).max(axis=1)
+        ctx = np.broadcast_to(np.concatenate([mean, peak, r], axis=-1)[:, None, :],
+                              (x.shape[0], x.shape[1], 2 * HIDDEN + RECORD_SIZE))
+        z = np.maximum(np.concatenate([h, ctx], axis=-1) @ w3.T + b3, 0.0) @ w4.T + b4
+        out = 1.0 / (1.0 + np.exp(-z)) * m
+        n = mask.sum(axis=1)
+        return out[..., 0].sum(axis=1) / n, out[..., 1].sum(axis=1)
+
+
+def _standardised(slots, records, mu, sd, rmu, rsd) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    nmax = max(s.shape[0] for s in slots)
+    x = np.zeros((len(slots), nmax, SLOT_SIZE), np.float32)
+    mask = np.zeros((len(slots), nmax), np.float32)
+    for i, s in enumerate(slots):
+        x[i, : s.shape[0]] = np.clip(np.nan_to_num((s - mu) / sd), -CLIP_SD, CLIP_SD)
+        mask[i, : s.shape[0]] = 1.0
+    r = np.clip(np.nan_to_num((np.asarray(records) - rmu) / rsd), -CLIP_SD, CLIP_SD).astype(np.float32)
+    return x, mask, r
+
+
+def _torch_net(torch):
+    """(phi, head, forward(x, mask, r) -> (fraction, count, n)) in torch, the layers ``SlotNet`` keeps."""
+    nn = torch.nn
+    phi = nn.Sequential(nn.Linear(SLOT_SIZE, HIDDEN), nn.ReLU(), nn.Dropout(DROPOUT), nn.Linear(HIDDEN, HIDDEN),
+                        nn.ReLU())
+    head = nn.Sequential(nn.Linear(3 * HIDDEN + RECORD_SIZE, HIDDEN), nn.ReLU(), nn.Dropout(DROPOUT),
+                         nn.Linear(HIDDEN, 2))
+
+    def forward(x, mask, r):
+        h = phi(x)
+        m = mask.unsqueeze(-1)
+        mean = (h * m).sum(1) / m.sum(1)
+        peak = (h + (1 - m) * MASKED).max(1).values
+        ctx = torch.cat([mean, peak, r], -1).unsqueeze(1).expand(-1, x.shape[1], -1)
+        out = torch.sigmoid(head(torch.cat([h, ctx], -1))) * m
+        n = mask.sum(1)
+        return out[..., 0].sum(1) / n, out[..., 1].sum(1), n
+
+    return phi, head, forward
+
+
+def fit_slot_net(slots: list[np.ndarray], records: np.ndarray, fraction: np.ndarray, blades: np.ndarray,
+                 seed: int, epochs: int = EPOCHS) -> SlotNet:
+    """One network on rub records' ``slot_inputs`` (``slots``, ``records``) and their truth
+    (``contact_fraction``, ``blades_in_contact``), seeded; on one thread."""
+    import torch
+
+    torch.manual_seed(seed)
+    threads = torch.get_num_threads()
+    torch.set_num_threads(1)
+    try:
+        every = np.vstack(slots)
+        mu, sd = np.nanmean(every, 0), np.nanstd(every, 0) + 1e-9
+        rmu, rsd = np.nanmean(records, 0), np.nanstd(records, 0) + 1e-9
+        x, mask, r = (torch.from_numpy(a) for a in _standardised(slots, records, mu, sd, rmu, rsd))
+        f = torch.tensor(np.asarray(fraction, float), dtype=torch.float32)
+        b = torch.tensor(np.asarray(blades, float), dtype=torch.float32)
+        phi, head, forward = _torch_net(torch)
+        params = list(phi.parameters()) + list(head.parameters())
+        opt = torch.optim.AdamW(params, lr=LEARNING_RATE, weight_decay=WEIGHT_DECAY)
+        sched = torch.optim.lr_scheduler.OneCycleLR(opt, max_lr=LEARNING_RATE,
+                                                    total_steps=epochs * int(np.ceil(len(f) / BATCH)))
+        gen = torch.Generator().manual_seed(seed)
+        phi.train(), head.train()
+        for _ in range(epochs):
+            for idx in torch.randperm(len(f), generator=gen).split(BATCH):
+                frac, count, n = forward(x[idx], mask[idx], r[idx])
+                loss = (frac - f[idx]).abs().mean() + COUNT_WEIGHT * ((count - b[idx]).abs() / n).mean()
+                opt.zero_grad()
+                loss.backward()
+                opt.step()
+                sched.step()
+        layers = [(lin.weight.detach().numpy().copy(), lin.bias.detach().numpy().copy())
+                  for lin in (phi[0], phi[3], head[0], head[3])]
+    finally:
+        torch.set_num_threads(threads)
+    return SlotNet(mu, sd, rmu, rsd, layers)
+
+
+def mean_estimate(nets: list[SlotNet], slots: list[np.ndarray], records: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(fraction, count) per record, the mean over ``nets``."""
+    got = [net.predict(slots, records) for net in nets]
+    return np.mean([g[0] for g in got], axis=0), np.mean([g[1] for g in got], axis=0)
