@@ -317,7 +317,8 @@ def main() -> None:
     ap.add_argument("--n-test-in-distribution", type=int, default=250, help="records per class of the "
                     "in-distribution set, which the noise conditions and the estimated speed reuse")
     ap.add_argument("--models", default="logreg,svm,rf,hgb")
-    ap.add_argument("--out", type=Path, default=Path("benchmarks/results/evaluation_current.md"))
+    ap.add_argument("--out", type=Path, default=None, help="the results table (default WORK/evaluation.md; the "
+                    "README's run writes benchmarks/results/evaluation_current.md)")
     ap.add_argument("--train-override", nargs="*", default=[], help="extra `rubdx train` overrides, e.g. "
                     "augment.noise_copies=2; NAME:KEY=VALUE applies to model NAME only (cnn1d:model.threads=1)")
     ap.add_argument("--readme", type=Path, default=None, help="also write the macro-F1 table between the "
@@ -331,6 +332,8 @@ def main() -> None:
     if args.work is None:
         ap.error("--work is needed (or --compare A_CSV B_CSV)")
     work = args.work
+    if args.out is None:
+        args.out = work / "evaluation.md"
     work.mkdir(parents=True, exist_ok=True)
     store = f"sqlite:///{(work / 'mlflow.db').resolve()}"
     t0 = time.perf_counter()

@@ -141,7 +141,8 @@ def prepare_file(path: Path, meta: RecordingMeta | None, defaults: Defaults, dom
         prep.scaling = rec.scaling
         if rec.fs_hz is None and meta is None and meta_given:
             raise RecordingError(path, "no row in the metadata CSV (its file cells resolve against the CSV's own "
-                                        "folder), and its format carries no sampling rate")
+                                        "folder), and its format carries no sampling rate: add its row to the CSV, "
+                                        "or give fs_hz=")
         if rec.fs_hz is None:
             raise RecordingError(path, "no sampling rate: give fs_hz in the metadata CSV or fs_hz=")
         speed = how.speed_hz

@@ -2,8 +2,8 @@
 
     .venv/bin/python scripts/export_recordings.py DATASET OUTDIR [--per-class 2] [--formats wav,csv,npy,mat,tdms,parquet]
 
-Each chosen record becomes one file per format (WAV float32 with its rate; TDMS with wf_increment;
-CSV with a time column and an acceleration column; NPY; MAT; Parquet) plus ``meta.csv`` (file,
+Each chosen record becomes one file, the formats taken in turn (WAV float32 with its rate; TDMS with
+wf_increment; CSV with a time column and an acceleration column; NPY; MAT; Parquet), plus ``meta.csv`` (file,
 fs_hz, speed_rpm, n_blades, channel, scale), and ``OUTDIR_truth.csv`` beside OUTDIR (file, record_id,
 label; outside OUTDIR so that `rubdx predict input=OUTDIR` does not take it for a recording). Used by
 scripts/main.sh to feed `rubdx predict` and by the predict benchmark.

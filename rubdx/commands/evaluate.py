@@ -9,11 +9,21 @@ from rubdx.dataset import Dataset
 from rubdx.errors import ConfigError
 
 
+def one_model(value, command: str) -> str:
+    """``model=``'s one URI or path for ``command``; a list (an ensemble, which ``rubdx predict``
+    alone classifies) refused."""
+    if isinstance(value, (list, tuple)):
+        raise ConfigError(f"model: {command} reads one model; a list (an ensemble) is for rubdx predict "
+                          f"(got {len(value)} models)")
+    return str(value)
+
+
 def evaluate(cfg: dict) -> dict:
     """Run ``rubdx evaluate``; return the metrics."""
     for key in ("model", "data"):
         if cfg.get(key) in (None, "", "???"):
             raise ConfigError(f"{key}: required, e.g. model=runs:/RUN_ID/model data=data/rig_seed1")
+    one_model(cfg["model"], "rubdx evaluate")
     data = Dataset(cfg["data"])  # a missing dataset fails before the model is loaded (and imported: ~2.5 s)
     from rubdx.models.loading import load_model
     from rubdx.models.train import evaluate_model

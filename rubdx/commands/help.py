@@ -68,7 +68,7 @@ def command_help(conf_dir: Path, sub: str, usage_line: str) -> str:
         lines += [f"  {g}" for g in groups]
     lines += ["", body, "",
               f"`rubdx {sub} --cfg job` prints the resolved config; `rubdx {sub} --hydra-help` hydra's own flags;",
-              "hydra writes its run folder (resolved config, log) under outputs/ (hydra.run.dir=DIR moves it)."]
+              "hydra writes its run folder (the resolved config in .hydra/) under outputs/ (hydra.run.dir=DIR moves it)."]
     return "\n".join(lines) + "\n"
 
 

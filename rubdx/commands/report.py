@@ -338,7 +338,9 @@ def report(cfg: dict) -> Path:
     if cfg.get("model") is not None:  # loaded before any figure is drawn: a bad URI fails at once
         from rubdx.models.loading import load_model
 
-        model = load_model(str(cfg["model"]), cfg.get("tracking_uri"))
+        from rubdx.commands.evaluate import one_model
+
+        model = load_model(one_model(cfg["model"], "rubdx report"), cfg.get("tracking_uri"))
         prep = fit_to_model(Prepared(file=inp.title, n_blades=inp.n_blades), x, inp.fs_hz, model.domain)
     speed, speed_rows = _speed(inp, settings, prep, model, notes)
     bpf = inp.n_blades * speed
