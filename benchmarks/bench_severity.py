@@ -131,8 +131,14 @@ def main() -> None:
     ap.add_argument("--snr", type=float, nargs="*", default=[10.0, 0.0, -5.0])
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--out", type=Path)
+    ap.add_argument("--without-slot-nets", action="store_true",
+                    help="read the model with its fraction regressor alone (its per-slot networks dropped)")
     a = ap.parse_args()
     model = load_model(a.model, a.tracking_uri)
+    if a.without_slot_nets:
+        parts = model.severity_steps()
+        if parts is not None:
+            parts[1].slot_nets = None
     limits = margins(compose("predict", ["model=x", "input=x", "out=x.csv"]))
     rows = []
     for k, item in enumerate(a.data):

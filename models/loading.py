@@ -23,14 +23,17 @@ from rubdx.models.signatures import SLOTS_RINGING
 # rubdx.features / rubdx.models, so a format-2 model's pickled type names no longer resolve;
 # 4: CasingFeatures' level and baseline, the domain's min_samples; 5: severity regressors that read
 # the severity profile, which a format-4 rubdx would feed onsets; 6: light and severe parted by the
-# estimated contact fraction, models.rub_split, which a format-5 rubdx would leave to the classifier)
-MODEL_FORMAT = 6
-READABLE_FORMATS = frozenset({4, 5, MODEL_FORMAT})  # format 4 and 5: the classifier's own light/severe split;
-#                                                  format 4's regressors read onsets or features only
+# estimated contact fraction, models.rub_split, which a format-5 rubdx would leave to the classifier;
+# 7: per-slot networks beside the fraction's regressor, models.slot_net, whose type a format-6 rubdx
+# would refuse to load)
+MODEL_FORMAT = 7
+READABLE_FORMATS = frozenset({4, 5, 6, MODEL_FORMAT})  # format 4 and 5: the classifier's own light/severe split;
+#                                                     format 4's regressors read onsets or features only; 4-6: no
+#                                                     per-slot networks
 DEFAULT_STORE = "mlflow.db"  # SQLite store in the directory rubdx starts in (docs/contract.md)
 # rubdx's own types in a skops pipeline (a baseline's, the CNN's severity); with scikit-learn's classes the only ones trusted
 RUBDX_TYPES = frozenset({"rubdx.features.transformer.CasingFeatures", "rubdx.models.severity.SeverityClassifier",
-                         "rubdx.models.severity.SeverityRegressors"})
+                         "rubdx.models.severity.SeverityRegressors", "rubdx.models.slot_net.SlotNet"})
 SMALL_BATCH = 1000  # rows below which the baselines predict on one OpenMP thread
 SEVERITY = "severity"  # the CNN's artifact of features and severity regressors (a skops pipeline)
 
@@ -81,15 +84,19 @@ class LoadedModel:
         fraction, blades in contact, rub work per revolution in J, NaN for a model without its
         regressor) of a model with severity steps ``parts``."""
         features, model = parts
-        F, profiles = _inputs(frame, features, model, {} if shared is None else shared)
+        F, profiles, slots = _inputs(frame, features, model, {} if shared is None else shared)
         proba = None if hasattr(model, "predict_proba") else self._classifier_proba(frame)  # the CNN's network
         with small_batch_threads(len(frame)):
             if proba is None:
                 proba = np.asarray(model.predict_proba(F), dtype=float)
             fraction, blades = model.severity(F, frame["n_blades"].to_numpy(float), profiles)
             work = model.rub_work(F, profiles) if hasattr(model, "rub_work") else None
+        proba = model.split_proba(proba, fraction)  # the regressor's own fraction parts light from severe
+        if getattr(model, "reads_slots", False):
+            fraction = model.slot_fraction(fraction, slots)
+            blades = fraction * frame["n_blades"].to_numpy(float)  # the fraction's worth of blades
         severity = np.column_stack([fraction, blades, np.full(len(fraction), np.nan) if work is None else work])
-        return model.split_proba(proba, fraction), F, severity
+        return proba, F, severity
 
     def predict_explained(self, frame: pd.DataFrame, shared: dict | None = None,
                           ) -> tuple[np.ndarray, pd.DataFrame | None, np.ndarray | None]:
@@ -119,8 +126,9 @@ class CNNModel:
         return self.predictor.predict_proba(frame)
 
 
-def _inputs(frame: pd.DataFrame, features, regressors, shared: dict) -> tuple[np.ndarray, np.ndarray | None]:
-    """(feature matrix, the regressors' ``profiles_of``) of ``frame``, each taken from ``shared`` when
+def _inputs(frame: pd.DataFrame, features, regressors, shared: dict) -> tuple[np.ndarray, np.ndarray | None,
+                                                                              list | None]:
+    """(feature matrix, the regressors' ``profiles_of``, their ``slots_of``) of ``frame``, each taken from ``shared`` when
     a model read the same frame with an identical feature step (the same pickled state: settings
     and anything fitted, e.g. a machine's healthy baseline) or the same profiles, and left there
     for the next: an ensemble's members (``models.ensemble``) compute them once. ``shared`` belongs
@@ -133,11 +141,16 @@ def _inputs(frame: pd.DataFrame, features, regressors, shared: dict) -> tuple[np
     if key not in shared:
         shared[key] = features.transform(frame)
     if not regressors.reads_profiles:
-        return shared[key], None
+        return shared[key], None, None
     pkey = ("profiles", bool(getattr(regressors, "profile", False)), tuple(regressors.onset_band_hz))
     if pkey not in shared:
         shared[pkey] = regressors.profiles_of(frame)
-    return shared[key], shared[pkey]
+    if not getattr(regressors, "reads_slots", False):
+        return shared[key], shared[pkey], None
+    skey = ("slots", tuple(regressors.onset_band_hz))
+    if skey not in shared:
+        shared[skey] = regressors.slots_of(frame)
+    return shared[key], shared[pkey], shared[skey]
 
 
 def small_batch_threads(n_rows: int):

@@ -54,15 +54,20 @@ def split_rubs(proba: np.ndarray, fraction: np.ndarray, split: tuple[float, floa
     return out
 
 
+def split_folds(strata: np.ndarray, groups: np.ndarray, seed: int) -> list[tuple[np.ndarray, np.ndarray]]:
+    """(fitted rows, held-out rows) of ``SPLIT_FOLDS`` folds stratified by ``strata`` that keep each
+    ``groups`` value (a record and its noisy copies) in one fold, seeded."""
+    from sklearn.model_selection import StratifiedGroupKFold
+
+    folds = StratifiedGroupKFold(SPLIT_FOLDS, shuffle=True, random_state=seed)
+    return list(folds.split(np.zeros(len(strata)), strata, groups))
+
+
 def out_of_fold(make_regressor, X: np.ndarray, y: np.ndarray, groups: np.ndarray, strata: np.ndarray,
                 seed: int) -> np.ndarray:
     """Estimates of ``y`` for every row of ``X`` by a regressor (``make_regressor()``) fitted on the
-    other folds: ``SPLIT_FOLDS`` folds stratified by ``strata`` that keep each ``groups`` value
-    (a record and its noisy copies) in one fold."""
-    from sklearn.model_selection import StratifiedGroupKFold
-
+    other folds (``split_folds``)."""
     oof = np.empty(len(y), float)
-    folds = StratifiedGroupKFold(SPLIT_FOLDS, shuffle=True, random_state=seed)
-    for fit_rows, held in folds.split(X, strata, groups):
+    for fit_rows, held in split_folds(strata, groups, seed):
         oof[held] = make_regressor().fit(X[fit_rows], y[fit_rows]).predict(X[held])
     return oof

@@ -52,8 +52,9 @@ from sklearn.base import BaseEstimator, ClassifierMixin
 from rubdx.classes import CLASS_ID
 from rubdx.features.envelope_slots import (ONSET_QUANTILES, PROFILE_SIZE, READINGS_PROFILE_SIZE, onset_profile,
                                           severity_profile)
+from rubdx.features.slot_inputs import slot_inputs
 from rubdx.features.synchronous import ringing_share
-from rubdx.models.rub_split import SPLIT_FOLDS, fit_rub_split, out_of_fold, split_rubs
+from rubdx.models.rub_split import SPLIT_FOLDS, fit_rub_split, out_of_fold, split_folds, split_rubs
 
 RUB_IDS = (CLASS_ID["light_rub"], CLASS_ID["severe_rub"])
 SEVERE_FLOOR = 0.5  # the contract's light/severe boundary: severe has more than half the passes
@@ -114,6 +115,12 @@ def severity_profiles(frame: pd.DataFrame, band_hz: tuple[float, float], reading
     return np.asarray(_per_row(frame, band_hz, one), float).reshape(len(frame), size)
 
 
+def slot_inputs_rows(frame: pd.DataFrame, band_hz: tuple[float, float]) -> list[tuple[np.ndarray, np.ndarray]]:
+    """Per row of a model input frame, ``features.slot_inputs.slot_inputs`` in ``band_hz`` (Hz): the
+    per-slot networks' inputs ((n_blades, SLOT_SIZE) slot rows, (RECORD_SIZE,) record inputs)."""
+    return _per_row(frame, band_hz, slot_inputs)
+
+
 class SeverityRegressors(BaseEstimator):
     """Fitted severity regressors over a feature matrix: contact fraction and blades in contact.
 
@@ -132,10 +139,13 @@ class SeverityRegressors(BaseEstimator):
     ``readings``: with ``profile``, the profiles are ``severity_profiles(..., readings=True)``
     (False, or absent in models saved before them: without). ``work_regressor``: log10 of the rub
     work per revolution (J) from the fraction regressor's inputs (``rub_work``); None, or absent in
-    models saved before it: no estimate."""
+    models saved before it: no estimate. ``slot_nets``: per-slot networks (``models.slot_net``) whose
+    mean fraction is averaged with the regressor's where the two differ by at most ``slot_limit``
+    (``slot_fraction``); None, or absent in models saved before them: the regressor alone."""
 
     def __init__(self, fraction_regressor=None, blades_regressor=None, blade_share=True, onset_band_hz=None,
-                 profile=False, rub_split=None, feature_columns=None, readings=False, work_regressor=None):
+                 profile=False, rub_split=None, feature_columns=None, readings=False, work_regressor=None,
+                 slot_nets=None, slot_limit=None):
         self.fraction_regressor = fraction_regressor
         self.blades_regressor = blades_regressor
         self.blade_share = blade_share
@@ -145,6 +155,8 @@ class SeverityRegressors(BaseEstimator):
         self.feature_columns = feature_columns
         self.readings = readings
         self.work_regressor = work_regressor
+        self.slot_nets = slot_nets
+        self.slot_limit = slot_limit
 
     def __sklearn_is_fitted__(self) -> bool:
         return self.fraction_regressor is not None
@@ -164,6 +176,30 @@ class SeverityRegressors(BaseEstimator):
         if getattr(self, "profile", False):
             return severity_profiles(frame, tuple(self.onset_band_hz), getattr(self, "readings", False))
         return onset_profiles(frame, tuple(self.onset_band_hz))
+
+    @property
+    def reads_slots(self) -> bool:
+        """Whether ``slot_fraction`` needs the rows' ``slots_of``."""
+        return bool(getattr(self, "slot_nets", None))
+
+    def slots_of(self, frame: pd.DataFrame) -> list | None:
+        """The per-slot networks' inputs of the rows of a model input frame (None: no networks)."""
+        return slot_inputs_rows(frame, tuple(self.onset_band_hz)) if self.reads_slots else None
+
+    def slot_fraction(self, fraction: np.ndarray, slots: list | None) -> np.ndarray:
+        """The raw contact fraction read with the per-slot networks: the mean of ``fraction`` (the
+        regressor's, ``severity``) and the networks' mean where the two differ by at most
+        ``slot_limit``, else ``fraction`` (benchmarks/results/severity.md, session 18); ``fraction``
+        itself for a model without networks. ``slots``: the rows' ``slots_of``."""
+        if not self.reads_slots:
+            return np.asarray(fraction, float)
+        if slots is None:
+            raise ValueError(f"{type(self).__name__}.slot_fraction: this model's networks read the rows' slots_of(frame)")
+        from rubdx.models.slot_net import mean_estimate
+
+        f_s = mean_estimate(self.slot_nets, [s for s, _ in slots], np.stack([r for _, r in slots]))[0]
+        fraction = np.asarray(fraction, float)
+        return np.where(np.abs(f_s - fraction) <= self.slot_limit, 0.5 * (fraction + f_s), fraction)
 
     def severity(self, X, n_blades=None, profiles=None) -> tuple[np.ndarray, np.ndarray]:
         """Raw (contact fraction, blades in contact) estimates per row, before the label's bounds;
@@ -218,9 +254,9 @@ class SeverityClassifier(ClassifierMixin, SeverityRegressors):
 
     def __init__(self, classifier=None, fraction_regressor=None, blades_regressor=None, blade_share=True,
                  onset_band_hz=None, profile=False, rub_split=None, feature_columns=None, readings=False,
-                 work_regressor=None):
+                 work_regressor=None, slot_nets=None, slot_limit=None):
         super().__init__(fraction_regressor, blades_regressor, blade_share, onset_band_hz, profile, rub_split,
-                         feature_columns, readings, work_regressor)
+                         feature_columns, readings, work_regressor, slot_nets, slot_limit)
         self.classifier = classifier
 
     def __sklearn_is_fitted__(self) -> bool:
@@ -242,7 +278,8 @@ class SeverityClassifier(ClassifierMixin, SeverityRegressors):
 def fit_regressors(F: np.ndarray, labels: np.ndarray, fraction: np.ndarray, seed: int,
                    profiles: np.ndarray | None = None, band_hz: tuple[float, float] | None = None,
                    groups: np.ndarray | None = None, feature_names=None,
-                   work: np.ndarray | None = None) -> SeverityRegressors:
+                   work: np.ndarray | None = None, slots: list | None = None,
+                   blades: np.ndarray | None = None) -> SeverityRegressors:
     """The contact-fraction regressor (the count is the fraction's worth of blades: module
     docstring), on the rub rows of ``F`` followed, when given, by the rows' ``profiles``
     (``severity_profiles`` of ``band_hz``, with or without readings: told by their width). With
@@ -251,7 +288,9 @@ def fit_regressors(F: np.ndarray, labels: np.ndarray, fraction: np.ndarray, seed
     also the light/severe split by the estimated fraction, fitted on out-of-fold estimates
     (``rub_split``). ``feature_names`` (of ``F``'s columns): the regressors leave out
     ``UNREAD_FEATURES``; None: they read every column. ``work`` (J per revolution, per row): also the
-    regressor of its log10 on the rub rows, over the fraction's inputs."""
+    regressor of its log10 on the rub rows, over the fraction's inputs. ``slots`` (per row its
+    ``slot_inputs_rows`` entry, None off the rub rows) with ``blades`` (``blades_in_contact`` per
+    row) and the split's folds: also per-slot networks and their guard (``slot_net.fit_slot_nets``)."""
     from sklearn.ensemble import HistGradientBoostingRegressor
 
     if profiles is not None and np.shape(profiles)[1:] not in ((PROFILE_SIZE,), (READINGS_PROFILE_SIZE,)):
@@ -271,7 +310,7 @@ def fit_regressors(F: np.ndarray, labels: np.ndarray, fraction: np.ndarray, seed
     work_regressor = None
     if work is not None:  # over the fraction's inputs X
         work_regressor = regressor().fit(X, np.log10(np.maximum(np.asarray(work, float)[rub], WORK_FLOOR_J)))
-    split = None
+    split, nets, limit = None, None, None
     if groups is not None:
         severe = np.asarray(labels)[rub] == CLASS_ID["severe_rub"]
         g = np.asarray(groups)[rub]
@@ -279,21 +318,29 @@ def fit_regressors(F: np.ndarray, labels: np.ndarray, fraction: np.ndarray, seed
             fraction_in = X if profiles is not None else np.asarray(F)[rub]
             oof = out_of_fold(regressor, fraction_in, np.asarray(fraction, float)[rub], g, severe, seed)
             split = fit_rub_split(oof, severe)
+            if slots is not None and profiles is not None:
+                rub_slots = [slots[i] for i in np.flatnonzero(rub)]
+                from rubdx.models.slot_net import fit_slot_nets
+
+                nets, limit = fit_slot_nets(rub_slots, np.asarray(fraction, float)[rub],
+                                            np.asarray(blades, float)[rub], oof, split_folds(severe, g, seed), seed)
     band = None if profiles is None else tuple(float(b) for b in band_hz)
     readings = profiles is not None and np.shape(profiles)[1] == READINGS_PROFILE_SIZE
     return SeverityRegressors(fraction_regressor, None, blade_share=True, onset_band_hz=band,
                               profile=profiles is not None, rub_split=split, feature_columns=columns, readings=readings,
-                              work_regressor=work_regressor)
+                              work_regressor=work_regressor, slot_nets=nets, slot_limit=limit)
 
 
 def fit_severity(classifier, F: np.ndarray, labels: np.ndarray, fraction: np.ndarray, seed: int,
                  profiles: np.ndarray | None = None, band_hz: tuple[float, float] | None = None,
                  groups: np.ndarray | None = None, feature_names=None,
-                 work: np.ndarray | None = None) -> SeverityClassifier:
+                 work: np.ndarray | None = None, slots: list | None = None,
+                 blades: np.ndarray | None = None) -> SeverityClassifier:
     """The fitted ``classifier`` with ``fit_regressors``' regressors (same arguments) beside it."""
-    r = fit_regressors(F, labels, fraction, seed, profiles, band_hz, groups, feature_names, work)
+    r = fit_regressors(F, labels, fraction, seed, profiles, band_hz, groups, feature_names, work, slots, blades)
     return SeverityClassifier(classifier, r.fraction_regressor, r.blades_regressor, r.blade_share, r.onset_band_hz,
-                              r.profile, r.rub_split, r.feature_columns, r.readings, r.work_regressor)
+                              r.profile, r.rub_split, r.feature_columns, r.readings, r.work_regressor,
+                              r.slot_nets, r.slot_limit)
 
 
 def consistent_severity(label_id: int, fraction: float, blades: float, n_blades: int) -> tuple[float, float]:

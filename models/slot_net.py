@@ -9,7 +9,8 @@ s_i (the slot's share of passes in contact) and p_i (the slot touches). Fraction
 = sum p_i; loss |fraction - truth| + COUNT_WEIGHT |count - blades_in_contact| / N on the records'
 truth alone (the TSA's slots are not aligned with blade indices). Trained in torch
 (``fit_slot_net``); ``SlotNet`` keeps the weights as numpy arrays and applies them in numpy, so a
-model that carries it predicts without importing torch.
+model that carries it predicts without importing torch. ``fit_slot_nets`` fits SLOT_SEEDS of them
+and the guard ``severity.SeverityRegressors.slot_fraction`` reads them with.
 """
 from __future__ import annotations
 
@@ -29,6 +30,9 @@ LEARNING_RATE = 2e-3  # AdamW, one-cycle schedule to this peak
 WEIGHT_DECAY = 1e-4
 CLIP_SD = 8.0  # standardised inputs are clipped at +-8 sd; NaN (a statistic with no passes) reads as 0
 MASKED = -1e4  # added to padded slots' activations before the max pool
+SLOT_SEEDS = 3  # networks averaged: one alone read half the gain (benchmarks/results/severity.md)
+SLOT_GUARD_QUANTILE = 0.99  # the regressor alone where it and the networks disagree beyond this quantile of their
+#                             out-of-fold disagreement on the training rows (chosen before its run; severity.md)
 
 
 @dataclass
@@ -137,3 +141,22 @@ def mean_estimate(nets: list[SlotNet], slots: list[np.ndarray], records: np.ndar
     """(fraction, count) per record, the mean over ``nets``."""
     got = [net.predict(slots, records) for net in nets]
     return np.mean([g[0] for g in got], axis=0), np.mean([g[1] for g in got], axis=0)
+
+
+def fit_slot_nets(slots: list, fraction: np.ndarray, blades: np.ndarray, regressor_oof: np.ndarray, folds: list,
+                  seed: int) -> tuple[list, float]:
+    """(SLOT_SEEDS per-slot networks on the rub rows' ``slots`` and truth, the guard's limit): the
+    SLOT_GUARD_QUANTILE quantile of |networks' mean - regressor| over the rows, each row read by
+    models fitted without its fold (``regressor_oof``: the regressor's out-of-fold estimates on
+    the same ``folds``)."""
+    slot_rows, records = [s for s, _ in slots], np.stack([r for _, r in slots])
+
+    def nets_on(rows: np.ndarray) -> list:
+        return [fit_slot_net([slot_rows[i] for i in rows], records[rows], fraction[rows], blades[rows], seed + k)
+                for k in range(SLOT_SEEDS)]
+
+    apart = np.empty(len(fraction))
+    for fit_rows, held in folds:
+        apart[held] = np.abs(mean_estimate(nets_on(fit_rows), [slot_rows[i] for i in held], records[held])[0]
+                             - regressor_oof[held])
+    return nets_on(np.arange(len(fraction))), float(np.quantile(apart, SLOT_GUARD_QUANTILE))

@@ -21,10 +21,10 @@ from rubdx.models import tracking
 from rubdx.models.baselines import classifier_pipeline, full_pipeline
 from rubdx.models.domain import TrainingDomain
 from rubdx.models.explain import FEATURE_REFERENCE, feature_reference
-from rubdx.models.loading import MODEL_FORMAT, LoadedModel
+from rubdx.models.loading import MODEL_FORMAT, LoadedModel, small_batch_threads
 from rubdx.models.metrics import classification_metrics
 from rubdx.models.severity import (RUB_IDS, SeverityRegressors, fit_regressors, fit_severity, severity_metrics,
-                                   severity_profiles, work_metrics)
+                                   severity_profiles, slot_inputs_rows, work_metrics)
 from rubdx.models.splits import split_records
 from rubdx.models.train_settings import TrainSettings
 
@@ -71,7 +71,7 @@ def train_baseline(s: TrainSettings) -> str:
                 tracking.log_evaluation(m, f"{part}_", f"{model_cfg['name']}: {part} split")
                 print(f"{part}: macro-F1 {m['macro_f1']:.4f}  accuracy {m['accuracy']:.4f}  (n={m['n']})")
         _log_importances(clf, F.get("val", F["train"]), y["val"] if "val" in F else y["train"], names, s.seed)
-        log_severity(model, F["test"], splits["test"], tf.profiles["test"])
+        log_severity(model, F["test"], splits["test"], tf.profiles["test"], tf.slots["test"])
         mlflow.log_text("\n".join(splits["test"]["record_id"]), "test_record_ids.txt")
         domain = baseline_domain(splits["train"], F["train"], names, data.fs_hz, data.n_samples, tf.healthy_1x)
         if s.level_log_rms is not None:
@@ -95,7 +95,9 @@ class TrainingFeatures:
     copies' for rub rows only, NaN for the others); ``F_fit``/``P_fit``/
     ``y_fit``: the training rows followed by ``copies - 1`` noisy copies of them (``_augmented``);
     ``F_sev``/``P_sev``/``y_sev``: the regressors' further noisy copies of training rows, the
-    position of each one's record in the training split in ``at_sev``."""
+    position of each one's record in the training split in ``at_sev``. ``slots``/``S_fit``/``S_sev``:
+    the same rows' per-slot networks' inputs (``severity.slot_inputs_rows``; None off the rows that
+    have profiles)."""
 
     feats: CasingFeatures
     names: list[str]
@@ -112,6 +114,9 @@ class TrainingFeatures:
     P_sev: np.ndarray
     y_sev: np.ndarray
     at_sev: np.ndarray
+    slots: dict[str, list]
+    S_fit: list
+    S_sev: list
 
 
 def training_features(data: Dataset, splits: dict[str, pd.DataFrame], feature_settings: dict, noise_copies: int,
@@ -133,16 +138,19 @@ def training_features(data: Dataset, splits: dict[str, pd.DataFrame], feature_se
     band = tuple(feats.envelope_band_hz)  # the regressors' profiles: the features' casing band
     rub = np.isin(y["train"], RUB_IDS)  # the regressor fits on rub rows alone: only theirs need profiles
     profiles = {k: _rub_profiles(frame(splits[k]), band, rub if k == "train" else None) for k in F}
-    F_fit, y_fit = _augmented(_WithProfiles(feats, band, rub), frame, splits["train"],
-                              np.column_stack([F["train"], profiles["train"]]), y["train"], noise_copies,
-                              noise_snr_db, seed)
+    slots = {k: _rub_slots(frame(splits[k]), band, rub if k == "train" else None) for k in F}
+    copies = _WithProfiles(feats, band, rub)
+    F_fit, y_fit = _augmented(copies, frame, splits["train"], np.column_stack([F["train"], profiles["train"]]),
+                              y["train"], noise_copies, noise_snr_db, seed)
     at = np.flatnonzero(rub)
-    F_sev, y_sev = _augmented(_WithProfiles(feats, band, rub[at]), frame, splits["train"].iloc[at], F_fit[at],
+    sev_copies = _WithProfiles(feats, band, rub[at])
+    F_sev, y_sev = _augmented(sev_copies, frame, splits["train"].iloc[at], F_fit[at],
                               y["train"][at], severity_copies, severity_snr_db, seed, stream=SEVERITY_STREAM)
     F_sev, y_sev = F_sev[at.size:], y_sev[at.size:]  # the copies alone
     return TrainingFeatures(feats, names, F, y, profiles, band, F_fit[:, : len(names)], F_fit[:, len(names):], y_fit,
                             len(y_fit) // len(y["train"]), healthy_1x, F_sev[:, : len(names)], F_sev[:, len(names):],
-                            y_sev, np.tile(at, max(severity_copies, 0)))
+                            y_sev, np.tile(at, max(severity_copies, 0)), slots, slots["train"] + copies.slots,
+                            sev_copies.slots)
 
 
 def fit_beside(tf: TrainingFeatures, train_rows: pd.DataFrame, seed: int, classifier=None):
@@ -156,7 +164,8 @@ def fit_beside(tf: TrainingFeatures, train_rows: pd.DataFrame, seed: int, classi
 
     work = tiled(WORK_COLUMN) if WORK_COLUMN in train_rows.columns else None  # datasets since issue 13 have it
     args = (np.vstack([tf.F_fit, tf.F_sev]), np.concatenate([tf.y_fit, tf.y_sev]), tiled("contact_fraction"), seed,
-            np.vstack([tf.P_fit, tf.P_sev]), tf.band, at, tf.names, work)
+            np.vstack([tf.P_fit, tf.P_sev]), tf.band, at, tf.names, work, tf.S_fit + tf.S_sev,
+            tiled("blades_in_contact"))
     return fit_regressors(*args) if classifier is None else fit_severity(classifier, *args)
 
 
@@ -177,7 +186,7 @@ def severity_pipeline(data: Dataset, splits: dict[str, pd.DataFrame], s: TrainSe
                            s.severity_copies, s.severity_snr_db)
     regressors = fit_beside(tf, splits["train"], seed)
     if "test" in tf.F:
-        log_severity(regressors, tf.F["test"], splits["test"], tf.profiles["test"])
+        log_severity(regressors, tf.F["test"], splits["test"], tf.profiles["test"], tf.slots["test"])
     fractions = {k: raw_fraction(regressors, tf, splits[k], k) for k in parts if k != "train"}
     return full_pipeline(tf.feats, regressors), fractions
 
@@ -225,14 +234,30 @@ def _rub_profiles(frame: pd.DataFrame, band: tuple[float, float], rub: np.ndarra
     return out
 
 
+def _rub_slots(frame: pd.DataFrame, band: tuple[float, float], rub: np.ndarray | None) -> list:
+    """The rows' ``severity.slot_inputs_rows`` in ``band`` (Hz); with ``rub``, those of the rub rows
+    only, None for the others (as ``_rub_profiles``)."""
+    if rub is None:
+        return slot_inputs_rows(frame, band)
+    out = [None] * len(frame)
+    if rub.any():
+        at = np.flatnonzero(rub)
+        for i, got in zip(at, slot_inputs_rows(frame.iloc[at], band)):
+            out[i] = got
+    return out
+
+
 class _WithProfiles:
     """``feats``' features followed by the rows' profiles (``_rub_profiles`` of the rows ``rub``) in
-    ``band`` (Hz): what ``_augmented`` computes for the noisy copies, so that both see the same noise."""
+    ``band`` (Hz): what ``_augmented`` computes for the noisy copies, so that both see the same noise;
+    the same rows' per-slot inputs (``_rub_slots``) gathered in ``slots``, one copy after another."""
 
     def __init__(self, feats: CasingFeatures, band: tuple[float, float], rub: np.ndarray) -> None:
         self.feats, self.band, self.rub = feats, band, rub
+        self.slots: list = []
 
     def transform(self, frame: pd.DataFrame) -> np.ndarray:
+        self.slots += _rub_slots(frame, self.band, self.rub)
         return np.column_stack([self.feats.transform(frame), _rub_profiles(frame, self.band, self.rub)])
 
 
@@ -272,12 +297,18 @@ def _log_pipeline(pipe, example: pd.DataFrame, metadata: dict) -> None:
         tracking.log_model({"pipeline": str(file)}, example, metadata, tracking.requirements())
 
 
-def log_severity(model: SeverityRegressors, F: np.ndarray, rows: pd.DataFrame, profiles: np.ndarray) -> None:
-    """Severity metrics on the test split's rub records (true labels: the regressors' own quality)."""
+def log_severity(model: SeverityRegressors, F: np.ndarray, rows: pd.DataFrame, profiles: np.ndarray,
+                 slots: list | None = None) -> None:
+    """Severity metrics on the test split's rub records (true labels: the regressors' own quality),
+    read as ``rubdx predict`` reads them (with the per-slot networks, given the rows' ``slots``)."""
     rub = np.isin(rows["label_id"].to_numpy(), RUB_IDS)
     if rub.sum() < 3:
         return
-    fraction, blades = model.severity(F[rub], rows["n_blades"].to_numpy()[rub], profiles[rub])
+    n_blades = rows["n_blades"].to_numpy()[rub]
+    fraction, blades = model.severity(F[rub], n_blades, profiles[rub])
+    if getattr(model, "reads_slots", False):
+        fraction = model.slot_fraction(fraction, [slots[i] for i in np.flatnonzero(rub)])
+        blades = fraction * n_blades  # the fraction's worth of blades
     m = severity_metrics(rows["contact_fraction"].to_numpy()[rub], fraction,
                          rows["blades_in_contact"].to_numpy()[rub], blades)
     work = model.rub_work(F[rub], profiles[rub])
@@ -297,7 +328,8 @@ def _log_importances(clf, F: np.ndarray, y: np.ndarray, names: list[str], seed: 
         return
     from sklearn.inspection import permutation_importance
 
-    res = permutation_importance(clf, F, y, scoring="f1_macro", n_repeats=5, random_state=seed, n_jobs=1)
+    with small_batch_threads(len(F)):  # a gradient-boosted model on a small split: one OpenMP thread (loading)
+        res = permutation_importance(clf, F, y, scoring="f1_macro", n_repeats=5, random_state=seed, n_jobs=1)
     tracking.log_importances(names, res.importances_mean, "permutation importance (macro-F1 drop, val)")
 
 

@@ -129,13 +129,14 @@ def test_members_with_the_same_feature_step_compute_it_once(members, store, othe
     transform = type(features).transform
     monkeypatch.setattr(type(features), "transform", lambda self, X: calls.append(1) or transform(self, X))
     shared: dict = {}
-    F, profiles = _inputs(frame, features, regressors, shared)
-    F_twin, profiles_twin = _inputs(frame, copy.deepcopy(features), regressors, shared)
-    assert len(calls) == 1 and F_twin is F and profiles_twin is profiles
+    F, profiles, slots = _inputs(frame, features, regressors, shared)
+    F_twin, profiles_twin, slots_twin = _inputs(frame, copy.deepcopy(features), regressors, shared)
+    assert len(calls) == 1 and F_twin is F and profiles_twin is profiles and slots_twin is slots
+    assert len(slots) == len(frame)  # the per-slot networks' inputs, computed once too
     other = copy.deepcopy(features)
     other.floor_snr = 2.0 * features.floor_snr  # the sideband count's threshold
-    F_other, profiles_other = _inputs(frame, other, regressors, shared)
-    assert len(calls) == 2 and F_other is not F and profiles_other is profiles
+    F_other, profiles_other, slots_other = _inputs(frame, other, regressors, shared)
+    assert len(calls) == 2 and F_other is not F and profiles_other is profiles and slots_other is slots
     np.testing.assert_array_equal(F, transform(features, frame))
     np.testing.assert_allclose(model.predict_proba(frame, shared), alone, rtol=0, atol=0)
     with pytest.raises(ValueError, match="one frame"):

@@ -382,6 +382,30 @@ def test_slot_inputs_give_one_row_per_slot_in_every_slotting_at_once(seed: int) 
     assert all(np.isnan(a).all() for a in slot_inputs(x, FS, 1.5, 12, BAND))  # fewer than 2 revolutions
 
 
+def _constant_net(fraction: float):
+    """A per-slot network that reads ``fraction`` in every slot of every record (its last layer's
+    bias alone: logit(fraction))."""
+    from rubdx.models.slot_net import HIDDEN, SlotNet
+
+    z = np.log(fraction / (1 - fraction))
+    layers = [(np.zeros((HIDDEN, SLOT_SIZE)), np.zeros(HIDDEN)), (np.zeros((HIDDEN, HIDDEN)), np.zeros(HIDDEN)),
+              (np.zeros((HIDDEN, 3 * HIDDEN + RECORD_SIZE)), np.zeros(HIDDEN)), (np.zeros((2, HIDDEN)), np.array([z, 0.0]))]
+    return SlotNet(np.zeros(SLOT_SIZE), np.ones(SLOT_SIZE), np.zeros(RECORD_SIZE), np.ones(RECORD_SIZE), layers)
+
+
+def test_the_networks_fraction_is_averaged_in_only_within_the_guard() -> None:
+    """Networks reading 0.3: a regressor's 0.2 becomes 0.25 (inside a 0.15 guard), its 0.6 stays
+    0.6 (outside); without networks the regressor's fraction is the estimate."""
+    from rubdx.models.severity import SeverityRegressors
+
+    slots = [(np.zeros((12, SLOT_SIZE)), np.zeros(RECORD_SIZE)), (np.zeros((9, SLOT_SIZE)), np.zeros(RECORD_SIZE))]
+    model = SeverityRegressors(slot_nets=[_constant_net(0.3), _constant_net(0.3)], slot_limit=0.15)
+    assert model.slot_fraction(np.array([0.2, 0.6]), slots) == pytest.approx([0.25, 0.6])
+    with pytest.raises(ValueError, match="slots_of"):
+        model.slot_fraction(np.array([0.2, 0.6]), None)
+    assert SeverityRegressors().slot_fraction(np.array([0.2, 0.6]), None) == pytest.approx([0.2, 0.6])
+
+
 def test_the_profile_with_readings_is_the_pass_profile_then_both_bands_readings() -> None:
     x = _dephased_rub([2, 5, 9], 1, -5.0)
     p = severity_profile(x, FS, 35.0, 12, BAND, readings=True)

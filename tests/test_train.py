@@ -131,6 +131,46 @@ def test_evaluate_warns_of_a_dataset_outside_the_models_domain(logreg_uri, store
     assert "4 records with n_blades [9] not in [12]" in runs[0].data.tags["out_of_domain"]
 
 
+def test_the_per_slot_networks_move_the_severity_never_the_label(logreg_uri, store, other_seed_dataset) -> None:
+    """A trained baseline carries three per-slot networks and their guard (models.slot_net); read
+    with and without them, its probabilities and labels are the same (the regressor's own fraction
+    parts light from severe) and its fraction is the regressor's, or its mean with the networks'
+    where the two agree within the guard."""
+    import copy
+
+    from rubdx.models.slot_net import mean_estimate
+
+    model = load_model(logreg_uri, store)
+    sev = model.severity_steps()[1]
+    assert len(sev.slot_nets) == 3 and 0.0 < sev.slot_limit < 1.0
+    frame = Dataset(other_seed_dataset).frame(Dataset(other_seed_dataset).records)
+    alone = copy.deepcopy(model)
+    alone.severity_steps()[1].slot_nets = None
+    p_with, _, s_with = model.predict_explained(frame)
+    p_alone, _, s_alone = alone.predict_explained(frame)
+    np.testing.assert_array_equal(p_with, p_alone)
+    slots = sev.slots_of(frame)
+    nets = mean_estimate(sev.slot_nets, [a for a, _ in slots], np.stack([r for _, r in slots]))[0]
+    near = np.abs(nets - s_alone[:, 0]) <= sev.slot_limit
+    np.testing.assert_allclose(s_with[near, 0], 0.5 * (s_alone[near, 0] + nets[near]), atol=1e-12)
+    np.testing.assert_array_equal(s_with[~near, 0], s_alone[~near, 0])
+    assert near.sum() > len(near) // 2  # the guard lets most records through
+    n = frame["n_blades"].to_numpy(float)
+    np.testing.assert_allclose(s_with[:, 1], s_with[:, 0] * n)  # the count is the fraction's worth of blades
+
+
+def test_evaluate_and_report_refuse_a_list_of_models_naming_predict(train_dataset, tmp_path) -> None:
+    from rubdx.commands.report import report
+    from rubdx.errors import ConfigError
+
+    with pytest.raises(ConfigError, match="a list \\(an ensemble\\) is for rubdx predict"):
+        evaluate(compose("evaluate", ["model=[runs:/a/model,runs:/b/model]", f"data={train_dataset}"]))
+    with pytest.raises(ConfigError, match="rubdx report reads one model"):
+        report(compose("report", [f"input={train_dataset}", "model=[runs:/a/model,runs:/b/model]",
+                                  f"out={tmp_path / 'r'}"]))
+    assert not (tmp_path / "r").exists()
+
+
 def test_cli_train_prints_the_model_uri_last(train_dataset, tmp_path) -> None:
     res = subprocess.run([*RUBDX, "train", f"data={train_dataset}", "model=logreg", f"hydra.run.dir={tmp_path / 'h'}"],
                          cwd=tmp_path, capture_output=True, text=True, timeout=300)
