@@ -217,6 +217,10 @@ def train_cnn(s: CNNTrainSettings) -> str:
     else:
         if s.resume:
             print(f"{run_dir}: no checkpoint to resume; starting afresh")
+        elif ckpt_path.is_file() and not (run_file.is_file() and json.loads(run_file.read_text()).get("model_uri")):
+            epoch = torch.load(ckpt_path, map_location="cpu", weights_only=True).get("epoch")
+            print(f"{run_dir}: starting afresh, discarding its unfinished run's checkpoint after epoch {epoch} "
+                  "(model.resume=true continues it)")
         for f in (ckpt_path, run_file):
             f.unlink(missing_ok=True)
     run_dir.mkdir(parents=True, exist_ok=True)

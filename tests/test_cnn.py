@@ -369,6 +369,17 @@ def test_resume_equals_unbroken(tiny, work, unbroken):
     assert torch.equal(heads[0].weight, heads[1].weight) and torch.equal(heads[0].bias, heads[1].bias)
 
 
+def test_a_halted_run_started_again_without_resume_says_what_it_discards(tiny, work, capsys):
+    cfg = _cfg(tiny, work, "dropped", "model.training.epochs=2", "model.halt_after_epoch=1")
+    with pytest.raises(TrainingHalted):
+        _train(cfg)
+    cfg["model"]["halt_after_epoch"] = None
+    capsys.readouterr()
+    _train(cfg)
+    assert "discarding its unfinished run's checkpoint after epoch 1 (model.resume=true continues it)" in \
+        capsys.readouterr().out
+
+
 def test_mlflow_model_loads_and_evaluates(tiny, work, unbroken):
     from rubdx.models.loading import MODEL_FORMAT, load_model
     from rubdx.commands.evaluate import evaluate
