@@ -32,3 +32,18 @@ def set_rng_state(state: dict, g: torch.Generator) -> None:
 def save_atomic(obj, path: Path) -> None:
     """``torch.save`` under a temporary name, renamed into place (``rubdx.atomic``)."""
     write_atomic(path, lambda tmp: torch.save(obj, tmp))
+
+
+def fresh_start_note(resume: bool, checkpoint: Path, run_file: Path, run_dir: Path) -> str:
+    """What a run that starts afresh says: with ``resume``, that there was nothing to resume;
+    without, which unfinished run's checkpoint it discards (its ``run_file`` without a model URI)
+    and after which epoch; '' when it discards nothing."""
+    import json
+
+    if resume:
+        return f"{run_dir}: no checkpoint to resume; starting afresh"
+    if not checkpoint.is_file() or (run_file.is_file() and json.loads(run_file.read_text()).get("model_uri")):
+        return ""
+    epoch = torch.load(checkpoint, map_location="cpu", weights_only=True).get("epoch")
+    return (f"{run_dir}: starting afresh, discarding its unfinished run's checkpoint after epoch {epoch} "
+            "(model.resume=true continues it)")

@@ -52,7 +52,7 @@ from rubdx.atomic import save_json_atomic
 from rubdx.features.spectral import log_rms
 from rubdx.models import tracking
 from rubdx.models.adabn import anchor_predictor
-from rubdx.models.cnn_checkpoint import rng_state, save_atomic, set_rng_state
+from rubdx.models.cnn_checkpoint import fresh_start_note, rng_state, save_atomic, set_rng_state
 from rubdx.models.cnn_data import Augment, DatasetStore, WindowDataset, build_flat_store
 from rubdx.models.cnn_inference import CNNPredictor, model_spec
 from rubdx.models.cnn_input import OrderTracking, Preprocessing
@@ -215,12 +215,9 @@ def train_cnn(s: CNNTrainSettings) -> str:
             return info["model_uri"]
         print(f"{run_dir}: resuming after epoch {state['epoch']}")
     else:
-        if s.resume:
-            print(f"{run_dir}: no checkpoint to resume; starting afresh")
-        elif ckpt_path.is_file() and not (run_file.is_file() and json.loads(run_file.read_text()).get("model_uri")):
-            epoch = torch.load(ckpt_path, map_location="cpu", weights_only=True).get("epoch")
-            print(f"{run_dir}: starting afresh, discarding its unfinished run's checkpoint after epoch {epoch} "
-                  "(model.resume=true continues it)")
+        note = fresh_start_note(s.resume, ckpt_path, run_file, run_dir)
+        if note:
+            print(note)
         for f in (ckpt_path, run_file):
             f.unlink(missing_ok=True)
     run_dir.mkdir(parents=True, exist_ok=True)
