@@ -157,11 +157,11 @@ def _pass_matrix(got, n_blades: int) -> np.ndarray:
     return np.log10(np.maximum(rises.max(axis=2) / one_rev_sd, ONSET_FLOOR))
 
 
-def _passes(got, n_blades: int) -> np.ndarray:
-    """``pass_profile`` from ``_revolutions``' output."""
+def _passes(got, n_blades: int, z: np.ndarray | None = None) -> np.ndarray:
+    """``pass_profile`` from ``_revolutions``' output (its ``_pass_matrix`` ``z`` when at hand)."""
     if got is None:
         return np.full(2 * ONSET_QUANTILES, np.nan)
-    z = _pass_matrix(got, n_blades)
+    z = _pass_matrix(got, n_blades) if z is None else z
     pooled = np.quantile(z.ravel(), 1.0 - (np.arange(ONSET_QUANTILES) + 0.5) / ONSET_QUANTILES)
     return np.concatenate([pooled, _slot_quantiles(np.median(z, axis=0), n_blades)])
 
@@ -207,12 +207,13 @@ def _slot_readings(got, fs2: float, n_blades: int) -> list[tuple[np.ndarray, np.
     return out
 
 
-def _readings(got, fs2: float, n_blades: int) -> np.ndarray:
-    """``onset_readings`` from ``_revolutions``' output for an envelope at ``fs2`` Hz."""
+def _readings(got, fs2: float, n_blades: int, by_slot: list | None = None) -> np.ndarray:
+    """``onset_readings`` from ``_revolutions``' output for an envelope at ``fs2`` Hz (its
+    ``_slot_readings`` ``by_slot`` when at hand)."""
     if got is None:
         return np.full(READING_SIZE, np.nan)
     out = []
-    for onsets, z in _slot_readings(got, fs2, n_blades):
+    for onsets, z in (_slot_readings(got, fs2, n_blades) if by_slot is None else by_slot):
         out += [_slot_quantiles(np.log10(np.maximum(onsets, ONSET_FLOOR)), n_blades),
                 _slot_quantiles(z.mean(axis=0), n_blades), _slot_quantiles((z > 2.0).mean(axis=0), n_blades),
                 [float((z > level).mean()) for level in READ_LEVELS_SD]]
@@ -287,16 +288,40 @@ def severity_profile(x: np.ndarray, fs_hz: float, speed_hz: float, n_blades: int
     ``readings``, (READINGS_PROFILE_SIZE,): ``pass_profile`` in the ``mode_band``, then the
     ``onset_readings`` of ``band_hz`` and of the ``mode_band`` (whose first ONSET_QUANTILES are
     the two ``onset_profile``)."""
-    x = np.asarray(x, dtype=np.float64)
-    n = int(n_blades)
-    x_fft = sfft.rfft(x)
-    wide_env, wide_fs = _envelope_of(x_fft, x.size, fs_hz, band_hz)
-    wide = _revolutions(wide_env, wide_fs, speed_hz, n)
-    narrow_env, narrow_fs = _envelope_of(x_fft, x.size, fs_hz, _mode_band_of(x_fft, x.size, fs_hz, band_hz))
-    narrow = _revolutions(narrow_env, narrow_fs, speed_hz, n)
     if readings:
-        return np.concatenate([_passes(narrow, n), _readings(wide, wide_fs, n), _readings(narrow, narrow_fs, n)])
+        return profile_and_slots(x, fs_hz, speed_hz, n_blades, band_hz)[0]
+    (wide, _), (narrow, _), _ = _bands(x, fs_hz, speed_hz, int(n_blades), band_hz)
+    n = int(n_blades)
     return np.concatenate([_onsets(wide, n), _onsets(narrow, n), _passes(narrow, n)])
+
+
+def _bands(x: np.ndarray, fs_hz: float, speed_hz: float, n: int, band_hz: tuple[float, float]):
+    """((``_revolutions`` of the envelope of ``band_hz``, its rate), (the same round its mode),
+    the mode band (Hz)) of ``x``, from one FFT."""
+    x = np.asarray(x, dtype=np.float64)
+    x_fft = sfft.rfft(x)
+    narrow_band = _mode_band_of(x_fft, x.size, fs_hz, band_hz)
+    out = []
+    for band in (band_hz, narrow_band):
+        env, fs2 = _envelope_of(x_fft, x.size, fs_hz, band)
+        out.append((_revolutions(env, fs2, speed_hz, n), fs2))
+    return out[0], out[1], narrow_band
+
+
+def profile_and_slots(x: np.ndarray, fs_hz: float, speed_hz: float, n_blades: int,
+                      band_hz: tuple[float, float]) -> tuple[np.ndarray, "SlotReadings | None"]:
+    """(``severity_profile(..., readings=True)``, ``slot_readings``) of ``x`` in one pass: the profile
+    is the slot readings sorted into slot quantiles, so each is computed once."""
+    n = int(n_blades)
+    (wide, wide_fs), (narrow, narrow_fs), narrow_band = _bands(x, fs_hz, speed_hz, n, band_hz)
+    if wide is None or narrow is None:
+        return np.concatenate([_passes(narrow, n), _readings(wide, wide_fs, n), _readings(narrow, narrow_fs, n)]), None
+    by_wide, by_narrow = _slot_readings(wide, wide_fs, n), _slot_readings(narrow, narrow_fs, n)
+    z = _pass_matrix(narrow, n)
+    profile = np.concatenate([_passes(narrow, n, z), _readings(wide, wide_fs, n, by_wide),
+                              _readings(narrow, narrow_fs, n, by_narrow)])
+    ratio = tuple(float(g[3] / max(float(g[0].mean()), np.finfo(float).tiny)) for g in (wide, narrow))
+    return profile, SlotReadings(by_wide, by_narrow, z, ratio, tuple(float(b) for b in narrow_band))
 
 
 @dataclass(frozen=True)
@@ -318,19 +343,6 @@ class SlotReadings:
 def slot_readings(x: np.ndarray, fs_hz: float, speed_hz: float, n_blades: int,
                   band_hz: tuple[float, float]) -> SlotReadings | None:
     """``SlotReadings`` of ``x`` (m/s^2 at ``fs_hz``) in ``band_hz`` (Hz) and its ``mode_band``; None
-    with fewer than 2 revolutions. Each slotting keeps its own ``slot_offset``: slot k of one and
-    of another may be a slot apart."""
-    x = np.asarray(x, dtype=np.float64)
-    n = int(n_blades)
-    x_fft = sfft.rfft(x)
-    narrow_band = _mode_band_of(x_fft, x.size, fs_hz, band_hz)
-    got = []
-    for band in (band_hz, narrow_band):
-        env, fs2 = _envelope_of(x_fft, x.size, fs_hz, band)
-        rev = _revolutions(env, fs2, speed_hz, n)
-        if rev is None:
-            return None
-        got.append((rev, fs2))
-    ratio = tuple(float(g[3] / max(float(g[0].mean()), np.finfo(float).tiny)) for g, _ in got)
-    return SlotReadings(_slot_readings(*got[0], n), _slot_readings(*got[1], n), _pass_matrix(got[1][0], n),
-                        ratio, tuple(float(b) for b in narrow_band))
+    with fewer than 2 revolutions (``profile_and_slots``). Each slotting keeps its own
+    ``slot_offset``: slot k of one and of another may be a slot apart."""
+    return profile_and_slots(x, fs_hz, speed_hz, n_blades, band_hz)[1]

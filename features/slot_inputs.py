@@ -12,7 +12,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from rubdx.features.envelope_slots import ONSET_FLOOR, ONSET_QUANTILES, READ_LEVELS_SD, READ_WINDOWS_S, slot_readings
+from rubdx.features.envelope_slots import (ONSET_FLOOR, ONSET_QUANTILES, READ_LEVELS_SD, READ_WINDOWS_S, SlotReadings,
+                                          slot_readings)
 
 REFERENCE_WINDOW = 1  # the slotting every other is rotated onto: the casing band at READ_WINDOWS_S[1] (1 ms)
 PASS_QUANTILE = 0.9  # each slot's upper pass reading besides its mean and median
@@ -39,8 +40,12 @@ def slot_inputs(x: np.ndarray, fs_hz: float, speed_hz: float, n_blades: int,
     band and window; ONSET_QUANTILES quantiles of the pooled asinh readings per band (1 ms); log10
     of the two bands' noise ratios; the mode band's width over MODE_WIDTH_HZ. NaN with fewer than 2
     revolutions."""
+    return slot_inputs_of(slot_readings(x, fs_hz, speed_hz, n_blades, band_hz), n_blades)
+
+
+def slot_inputs_of(sr: SlotReadings | None, n_blades: int) -> tuple[np.ndarray, np.ndarray]:
+    """``slot_inputs`` from a record's ``SlotReadings`` (None: fewer than 2 revolutions, NaN)."""
     n = int(n_blades)
-    sr = slot_readings(x, fs_hz, speed_hz, n, band_hz)
     if sr is None:
         return np.full((n, SLOT_SIZE), np.nan), np.full(RECORD_SIZE, np.nan)
     ref = np.log10(np.maximum(sr.wide[REFERENCE_WINDOW][0], ONSET_FLOOR))

@@ -128,7 +128,7 @@ class CNNModel:
 
 def _inputs(frame: pd.DataFrame, features, regressors, shared: dict) -> tuple[np.ndarray, np.ndarray | None,
                                                                               list | None]:
-    """(feature matrix, the regressors' ``profiles_of``, their ``slots_of``) of ``frame``, each taken from ``shared`` when
+    """(feature matrix, the regressors' profiles and slots, ``inputs_of``) of ``frame``, each taken from ``shared`` when
     a model read the same frame with an identical feature step (the same pickled state: settings
     and anything fitted, e.g. a machine's healthy baseline) or the same profiles, and left there
     for the next: an ensemble's members (``models.ensemble``) compute them once. ``shared`` belongs
@@ -143,14 +143,13 @@ def _inputs(frame: pd.DataFrame, features, regressors, shared: dict) -> tuple[np
     if not regressors.reads_profiles:
         return shared[key], None, None
     pkey = ("profiles", bool(getattr(regressors, "profile", False)), tuple(regressors.onset_band_hz))
-    if pkey not in shared:
-        shared[pkey] = regressors.profiles_of(frame)
-    if not getattr(regressors, "reads_slots", False):
-        return shared[key], shared[pkey], None
-    skey = ("slots", tuple(regressors.onset_band_hz))
-    if skey not in shared:
-        shared[skey] = regressors.slots_of(frame)
-    return shared[key], shared[pkey], shared[skey]
+    skey = ("slots", tuple(regressors.onset_band_hz)) if getattr(regressors, "reads_slots", False) else None
+    if pkey not in shared or (skey is not None and skey not in shared):
+        profiles, slots = regressors.inputs_of(frame)  # one pass for both
+        shared.setdefault(pkey, profiles)
+        if skey is not None:
+            shared[skey] = slots
+    return shared[key], shared[pkey], None if skey is None else shared[skey]
 
 
 def small_batch_threads(n_rows: int):

@@ -51,8 +51,8 @@ from sklearn.base import BaseEstimator, ClassifierMixin
 
 from rubdx.classes import CLASS_ID
 from rubdx.features.envelope_slots import (ONSET_QUANTILES, PROFILE_SIZE, READINGS_PROFILE_SIZE, onset_profile,
-                                          severity_profile)
-from rubdx.features.slot_inputs import slot_inputs
+                                          profile_and_slots, severity_profile)
+from rubdx.features.slot_inputs import slot_inputs_of
 from rubdx.features.synchronous import ringing_share
 from rubdx.models.rub_split import SPLIT_FOLDS, fit_rub_split, out_of_fold, split_folds, split_rubs
 
@@ -115,10 +115,17 @@ def severity_profiles(frame: pd.DataFrame, band_hz: tuple[float, float], reading
     return np.asarray(_per_row(frame, band_hz, one), float).reshape(len(frame), size)
 
 
-def slot_inputs_rows(frame: pd.DataFrame, band_hz: tuple[float, float]) -> list[tuple[np.ndarray, np.ndarray]]:
-    """Per row of a model input frame, ``features.slot_inputs.slot_inputs`` in ``band_hz`` (Hz): the
-    per-slot networks' inputs ((n_blades, SLOT_SIZE) slot rows, (RECORD_SIZE,) record inputs)."""
-    return _per_row(frame, band_hz, slot_inputs)
+def profiles_and_slots(frame: pd.DataFrame, band_hz: tuple[float, float]) -> tuple[np.ndarray, list]:
+    """((rows, READINGS_PROFILE_SIZE) ``severity_profiles(..., readings=True)``, per row the per-slot
+    networks' inputs ``features.slot_inputs.slot_inputs``: (n_blades, SLOT_SIZE) slot rows and
+    (RECORD_SIZE,) record inputs) of a model input frame in ``band_hz`` (Hz), from one pass over each
+    record (``envelope_slots.profile_and_slots``)."""
+    def one(x, fs, speed, n, band):
+        profile, sr = profile_and_slots(x, fs, speed, n, band)
+        return profile, slot_inputs_of(sr, n)
+
+    got = _per_row(frame, band_hz, one)
+    return np.asarray([g[0] for g in got], float).reshape(len(frame), READINGS_PROFILE_SIZE), [g[1] for g in got]
 
 
 class SeverityRegressors(BaseEstimator):
@@ -179,22 +186,26 @@ class SeverityRegressors(BaseEstimator):
 
     @property
     def reads_slots(self) -> bool:
-        """Whether ``slot_fraction`` needs the rows' ``slots_of``."""
+        """Whether ``slot_fraction`` needs the rows' slots (``inputs_of``)."""
         return bool(getattr(self, "slot_nets", None))
 
-    def slots_of(self, frame: pd.DataFrame) -> list | None:
-        """The per-slot networks' inputs of the rows of a model input frame (None: no networks)."""
-        return slot_inputs_rows(frame, tuple(self.onset_band_hz)) if self.reads_slots else None
+    def inputs_of(self, frame: pd.DataFrame) -> tuple[np.ndarray | None, list | None]:
+        """(``profiles_of``, the per-slot networks' inputs or None) of the rows of a model input
+        frame, both from one pass over each record for a model with networks."""
+        if not self.reads_slots:
+            return self.profiles_of(frame), None
+        return profiles_and_slots(frame, tuple(self.onset_band_hz))
 
     def slot_fraction(self, fraction: np.ndarray, slots: list | None) -> np.ndarray:
         """The raw contact fraction read with the per-slot networks: the mean of ``fraction`` (the
         regressor's, ``severity``) and the networks' mean where the two differ by at most
         ``slot_limit``, else ``fraction`` (benchmarks/results/severity.md, session 18); ``fraction``
-        itself for a model without networks. ``slots``: the rows' ``slots_of``."""
+        itself for a model without networks. ``slots``: the rows' slots (``inputs_of``)."""
         if not self.reads_slots:
             return np.asarray(fraction, float)
         if slots is None:
-            raise ValueError(f"{type(self).__name__}.slot_fraction: this model's networks read the rows' slots_of(frame)")
+            raise ValueError(f"{type(self).__name__}.slot_fraction: this model's networks read the rows' slots "
+                             "(inputs_of(frame))")
         from rubdx.models.slot_net import mean_estimate
 
         f_s = mean_estimate(self.slot_nets, [s for s, _ in slots], np.stack([r for _, r in slots]))[0]
@@ -289,7 +300,7 @@ def fit_regressors(F: np.ndarray, labels: np.ndarray, fraction: np.ndarray, seed
     (``rub_split``). ``feature_names`` (of ``F``'s columns): the regressors leave out
     ``UNREAD_FEATURES``; None: they read every column. ``work`` (J per revolution, per row): also the
     regressor of its log10 on the rub rows, over the fraction's inputs. ``slots`` (per row its
-    ``slot_inputs_rows`` entry, None off the rub rows) with ``blades`` (``blades_in_contact`` per
+    ``profiles_and_slots`` slots entry, None off the rub rows) with ``blades`` (``blades_in_contact`` per
     row) and the split's folds: also per-slot networks and their guard (``slot_net.fit_slot_nets``)."""
     from sklearn.ensemble import HistGradientBoostingRegressor
 

@@ -24,7 +24,7 @@ from rubdx.models.explain import FEATURE_REFERENCE, feature_reference
 from rubdx.models.loading import MODEL_FORMAT, LoadedModel, small_batch_threads
 from rubdx.models.metrics import classification_metrics
 from rubdx.models.severity import (RUB_IDS, SeverityRegressors, fit_regressors, fit_severity, severity_metrics,
-                                   severity_profiles, slot_inputs_rows, work_metrics)
+                                   profiles_and_slots, work_metrics)
 from rubdx.models.splits import split_records
 from rubdx.models.train_settings import TrainSettings
 
@@ -96,7 +96,7 @@ class TrainingFeatures:
     ``y_fit``: the training rows followed by ``copies - 1`` noisy copies of them (``_augmented``);
     ``F_sev``/``P_sev``/``y_sev``: the regressors' further noisy copies of training rows, the
     position of each one's record in the training split in ``at_sev``. ``slots``/``S_fit``/``S_sev``:
-    the same rows' per-slot networks' inputs (``severity.slot_inputs_rows``; None off the rows that
+    the same rows' per-slot networks' inputs (``severity.profiles_and_slots``; None off the rows that
     have profiles)."""
 
     feats: CasingFeatures
@@ -137,8 +137,8 @@ def training_features(data: Dataset, splits: dict[str, pd.DataFrame], feature_se
     y = {k: rows["label_id"].to_numpy() for k, rows in splits.items()}
     band = tuple(feats.envelope_band_hz)  # the regressors' profiles: the features' casing band
     rub = np.isin(y["train"], RUB_IDS)  # the regressor fits on rub rows alone: only theirs need profiles
-    profiles = {k: _rub_profiles(frame(splits[k]), band, rub if k == "train" else None) for k in F}
-    slots = {k: _rub_slots(frame(splits[k]), band, rub if k == "train" else None) for k in F}
+    inputs = {k: _rub_inputs(frame(splits[k]), band, rub if k == "train" else None) for k in F}
+    profiles, slots = {k: v[0] for k, v in inputs.items()}, {k: v[1] for k, v in inputs.items()}
     copies = _WithProfiles(feats, band, rub)
     F_fit, y_fit = _augmented(copies, frame, splits["train"], np.column_stack([F["train"], profiles["train"]]),
                               y["train"], noise_copies, noise_snr_db, seed)
@@ -222,43 +222,36 @@ def model_frame_reader(data: Dataset, healthy_1x: pd.Series | None):
     return frame
 
 
-def _rub_profiles(frame: pd.DataFrame, band: tuple[float, float], rub: np.ndarray | None) -> np.ndarray:
-    """The rows' ``severity.severity_profiles`` in ``band`` (Hz), with the readings; with ``rub`` (a
-    mask of the rows), those of the rub rows only, NaN for the others (never read: the regressor
-    fits on rub rows, and the profile costs 4.6x the features; benchmarks/bench_severity_profile.py)."""
+def _rub_inputs(frame: pd.DataFrame, band: tuple[float, float], rub: np.ndarray | None) -> tuple[np.ndarray, list]:
+    """The rows' ``severity.profiles_and_slots`` in ``band`` (Hz): the severity profiles with the
+    readings and the per-slot networks' inputs, from one pass over each record; with ``rub`` (a mask
+    of the rows), those of the rub rows only, NaN profiles and None slots for the others (never read:
+    the regressors fit on rub rows, and the profile costs 4.6x the features;
+    benchmarks/bench_severity_profile.py)."""
     if rub is None:
-        return severity_profiles(frame, band, readings=True)
-    out = np.full((len(frame), READINGS_PROFILE_SIZE), np.nan)
-    if rub.any():
-        out[rub] = severity_profiles(frame.iloc[np.flatnonzero(rub)], band, readings=True)
-    return out
-
-
-def _rub_slots(frame: pd.DataFrame, band: tuple[float, float], rub: np.ndarray | None) -> list:
-    """The rows' ``severity.slot_inputs_rows`` in ``band`` (Hz); with ``rub``, those of the rub rows
-    only, None for the others (as ``_rub_profiles``)."""
-    if rub is None:
-        return slot_inputs_rows(frame, band)
-    out = [None] * len(frame)
+        return profiles_and_slots(frame, band)
+    profiles, slots = np.full((len(frame), READINGS_PROFILE_SIZE), np.nan), [None] * len(frame)
     if rub.any():
         at = np.flatnonzero(rub)
-        for i, got in zip(at, slot_inputs_rows(frame.iloc[at], band)):
-            out[i] = got
-    return out
+        profiles[at], got = profiles_and_slots(frame.iloc[at], band)
+        for i, one in zip(at, got):
+            slots[i] = one
+    return profiles, slots
 
 
 class _WithProfiles:
-    """``feats``' features followed by the rows' profiles (``_rub_profiles`` of the rows ``rub``) in
+    """``feats``' features followed by the rows' profiles (``_rub_inputs`` of the rows ``rub``) in
     ``band`` (Hz): what ``_augmented`` computes for the noisy copies, so that both see the same noise;
-    the same rows' per-slot inputs (``_rub_slots``) gathered in ``slots``, one copy after another."""
+    the same rows' per-slot inputs gathered in ``slots``, one copy after another."""
 
     def __init__(self, feats: CasingFeatures, band: tuple[float, float], rub: np.ndarray) -> None:
         self.feats, self.band, self.rub = feats, band, rub
         self.slots: list = []
 
     def transform(self, frame: pd.DataFrame) -> np.ndarray:
-        self.slots += _rub_slots(frame, self.band, self.rub)
-        return np.column_stack([self.feats.transform(frame), _rub_profiles(frame, self.band, self.rub)])
+        profiles, slots = _rub_inputs(frame, self.band, self.rub)
+        self.slots += slots
+        return np.column_stack([self.feats.transform(frame), profiles])
 
 
 def _augmented(feats: CasingFeatures | _WithProfiles, frame, rows: pd.DataFrame, F: np.ndarray, y: np.ndarray,

@@ -401,7 +401,7 @@ def test_the_networks_fraction_is_averaged_in_only_within_the_guard() -> None:
     slots = [(np.zeros((12, SLOT_SIZE)), np.zeros(RECORD_SIZE)), (np.zeros((9, SLOT_SIZE)), np.zeros(RECORD_SIZE))]
     model = SeverityRegressors(slot_nets=[_constant_net(0.3), _constant_net(0.3)], slot_limit=0.15)
     assert model.slot_fraction(np.array([0.2, 0.6]), slots) == pytest.approx([0.25, 0.6])
-    with pytest.raises(ValueError, match="slots_of"):
+    with pytest.raises(ValueError, match="inputs_of"):
         model.slot_fraction(np.array([0.2, 0.6]), None)
     assert SeverityRegressors().slot_fraction(np.array([0.2, 0.6]), None) == pytest.approx([0.2, 0.6])
 

@@ -149,7 +149,8 @@ def test_the_per_slot_networks_move_the_severity_never_the_label(logreg_uri, sto
     p_with, _, s_with = model.predict_explained(frame)
     p_alone, _, s_alone = alone.predict_explained(frame)
     np.testing.assert_array_equal(p_with, p_alone)
-    slots = sev.slots_of(frame)
+    profiles, slots = sev.inputs_of(frame)  # one pass: the same profiles as profiles_of's own
+    np.testing.assert_array_equal(profiles, sev.profiles_of(frame))
     nets = mean_estimate(sev.slot_nets, [a for a, _ in slots], np.stack([r for _, r in slots]))[0]
     near = np.abs(nets - s_alone[:, 0]) <= sev.slot_limit
     np.testing.assert_allclose(s_with[near, 0], 0.5 * (s_alone[near, 0] + nets[near]), atol=1e-12)
