@@ -29,8 +29,8 @@ import pandas as pd
 
 from rubdx.dataset import Dataset
 from rubdx.datagen.sensor import add_noise_at_snr
-from rubdx.features.envelope_slots import severity_profile
-from rubdx.features.slot_inputs import slot_inputs
+from rubdx.features.envelope_slots import profile_and_slots
+from rubdx.features.slot_inputs import slot_inputs_of
 from rubdx.features.transformer import CasingFeatures
 from rubdx.models.severity import RUB_IDS, UNREAD_FEATURES, severity_metrics
 from rubdx.models.slot_net import EPOCHS, SlotNet, fit_slot_net, mean_estimate
@@ -48,7 +48,8 @@ def record_inputs(signals, fs_hz, speed_hz, n_blades, feats: CasingFeatures, kee
     def one(i: int):
         x, fs, sp, n = np.asarray(signals[i], float), float(fs_hz[i]), float(speed_hz[i]), int(n_blades[i])
         band = (BAND_HZ[0], min(BAND_HZ[1], 0.5 * fs))
-        return severity_profile(x, fs, sp, n, band, readings=True), slot_inputs(x, fs, sp, n, band)
+        profile, sr = profile_and_slots(x, fs, sp, n, band)
+        return profile, slot_inputs_of(sr, n)
 
     with ThreadPoolExecutor(len(os.sched_getaffinity(0))) as pool:
         got = list(pool.map(one, range(len(frame))))
