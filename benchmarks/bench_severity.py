@@ -4,7 +4,7 @@ median error factor, over the rub records of labelled DATASETs, through
 ``rubdx predict``'s own path (``models.predict.classify``), clean and with white noise.
 
     .venv/bin/python benchmarks/bench_severity.py --model URI [--tracking-uri URI] \\
-        --data NAME=DIR [NAME=DIR ...] [--snr 10 0 -5] [--out benchmarks/results/severity.md]
+        --data NAME=DIR [NAME=DIR ...] [--snr 10 0 -5] [--against URI] [--out benchmarks/results/severity.md]
 
 Noise is added to each prepared window at the SNR relative to the window's own RMS
 (``datagen.sensor.add_noise_at_snr``), seeded, for the first DATASET only (the in-distribution one).
@@ -74,6 +74,26 @@ def count_follows_fraction(fraction_true: np.ndarray, fraction_est: np.ndarray, 
     return {"count_is_fraction": float(steady.mean()), "fraction_err_p85_x_n": float(np.quantile(err, 0.85))}
 
 
+def paired_difference(table: pd.DataFrame, other: pd.DataFrame, truth: pd.DataFrame, n_boot: int = 2000,
+                      seed: int = 0) -> dict[str, str]:
+    """``table`` minus ``other`` (two models' predictions of the same records), paired over the rub
+    records both read: the fraction's MAE and the share of blade counts within one (points), each
+    the difference and its 95 % bootstrap interval (``n_boot`` resamples of the records, seeded)."""
+    rub = truth[truth["label"].isin(["light_rub", "severe_rub"])].set_index("record_id")
+    a, b = (t[t["status"] == "ok"].set_index("record_id") for t in (table, other))
+    ids = rub.index.intersection(a.index).intersection(b.index)
+    f, k = rub.loc[ids, "contact_fraction"].to_numpy(float), rub.loc[ids, "blades_in_contact"].to_numpy(float)
+    err = [np.abs(t.loc[ids, "est_contact_fraction"].to_numpy(float) - f) for t in (a, b)]
+    hit = [100.0 * (np.abs(t.loc[ids, "est_blades_in_contact"].to_numpy(float) - k) <= 1) for t in (a, b)]
+    idx = np.random.default_rng(seed).integers(0, len(ids), (n_boot, len(ids)))
+    out = {}
+    for name, (x, y), fmt in (("d_mae", err, "{:+.4f}"), ("d_within_one", hit, "{:+.1f}")):
+        d = x[idx].mean(1) - y[idx].mean(1)
+        lo, hi = np.quantile(d, [0.025, 0.975])
+        out[name] = f"{fmt.format(x.mean() - y.mean())} [{fmt.format(lo)}, {fmt.format(hi)}]"
+    return out
+
+
 def severity_intervals(fraction_true: np.ndarray, fraction_est: np.ndarray, within_one: float) -> dict[str, str]:
     """95 % intervals from the number of rub records: the fraction's MAE (a mean of independent
     absolute errors: +- 1.96 sd / sqrt(n)) and ``within_one``, the share of blade counts within one
@@ -133,8 +153,12 @@ def main() -> None:
     ap.add_argument("--out", type=Path)
     ap.add_argument("--without-slot-nets", action="store_true",
                     help="read the model with its fraction regressor alone (its per-slot networks dropped)")
+    ap.add_argument("--against", metavar="URI", help="another model (a URI in the same store, or its directory) "
+                    "read on the same records and noise: the paired differences of MAE and within one, this "
+                    "model minus that one")
     a = ap.parse_args()
     model = load_model(a.model, a.tracking_uri)
+    other = None if a.against is None else load_model(a.against, a.tracking_uri)
     if a.without_slot_nets:
         parts = model.severity_steps()
         if parts is not None:
@@ -145,14 +169,13 @@ def main() -> None:
         name, folder = item.split("=", 1)
         truth = pd.read_parquet(Path(folder) / "records.parquet")
         preps = prepare_dataset_rows(Path(folder), model.domain)
-        rows.append({"condition": name, **rows_metrics(classify(model, preps, limits), truth)})
-        print(rows[-1], flush=True)
-        if k:
-            continue
-        for snr in a.snr:
-            noisy = noisy_preps(preps, snr, a.seed)
-            rows.append({"condition": f"{name}, SNR {snr:g} dB",
-                         **rows_metrics(classify(model, noisy, limits), truth)})
+        for snr in [None] + ([] if k else a.snr):
+            read = preps if snr is None else noisy_preps(preps, snr, a.seed)
+            table = classify(model, read, limits)
+            rows.append({"condition": name if snr is None else f"{name}, SNR {snr:g} dB",
+                         **rows_metrics(table, truth)})
+            if other is not None:
+                rows[-1].update(paired_difference(table, classify(other, read, limits), truth))
             print(rows[-1], flush=True)
     sys.path.insert(0, str(ROOT / "benchmarks"))
     from evaluation_protocol import markdown_table, publish

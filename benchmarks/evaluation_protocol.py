@@ -37,6 +37,7 @@ interval from the test set's size, ``rubdx.models.metrics.macro_f1_interval``):
 from __future__ import annotations
 
 import argparse
+import sys
 import time
 from pathlib import Path
 
@@ -308,6 +309,7 @@ def _overrides_for(model: str, overrides: list[str], kind: str = "sklearn") -> l
 
 
 def main() -> None:
+    sys.stdout.reconfigure(line_buffering=True)  # progress lines reach a redirected log as they happen
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--work", type=Path, help="where the datasets, the MLflow store and predictions/ live")
     ap.add_argument("--compare", nargs=2, type=Path, metavar=("A_CSV", "B_CSV"), help="set two models' "

@@ -107,6 +107,16 @@ def training_inputs(path: Path, feats, keep, cache: Path, seed: int = 0):
     return out
 
 
+def regressor_features(path: Path) -> tuple[CasingFeatures, np.ndarray, float]:
+    """(the casing features, fitted on a rub record of the DATASET ``path``; the columns the
+    regressor reads, without UNREAD_FEATURES; the records' rate in Hz)."""
+    feats = CasingFeatures(envelope_band_hz=BAND_HZ, speed=True)
+    data, rows = rub_rows(path)
+    feats.fit(data.frame(rows.iloc[:1]))
+    names = list(feats.get_feature_names_out())
+    return feats, np.array([i for i, nm in enumerate(names) if nm not in UNREAD_FEATURES]), float(rows["fs_hz"].iloc[0])
+
+
 def train_net(slots, record, truth: pd.DataFrame, seed: int, epochs: int = EPOCHS) -> SlotNet:
     """One network on the training rows (``models.slot_net.fit_slot_net``)."""
     return fit_slot_net(slots, record, truth["contact_fraction"].to_numpy(), truth["blades_in_contact"].to_numpy(),
@@ -167,11 +177,7 @@ def main() -> None:
     a = ap.parse_args()
 
     a.work.mkdir(parents=True, exist_ok=True)
-    feats = CasingFeatures(envelope_band_hz=BAND_HZ, speed=True)
-    data, rows = rub_rows(a.train)
-    feats.fit(data.frame(rows.iloc[:1]))
-    names = list(feats.get_feature_names_out())
-    keep = np.array([i for i, nm in enumerate(names) if nm not in UNREAD_FEATURES])
+    feats, keep, fs_hz = regressor_features(a.train)
     X, slots, record, truth = training_inputs(a.train, feats, keep, a.work / "train.pkl")
     print(f"training rows {len(truth)} ({len(truth) // 7} rub records x 7)", flush=True)
     hgb = _hgb().fit(X, truth["contact_fraction"].to_numpy())
@@ -192,7 +198,7 @@ def main() -> None:
     for spec in a.test:
         name, path = spec.split("=", 1)
         sets = inputs_of(Path(path), [None, *a.snr], feats, keep, a.work / f"test_{name.replace(' ', '_')}.pkl",
-                         float(rows["fs_hz"].iloc[0]))
+                         fs_hz)
         for snr, (Xt, st, rt, tt) in sets.items():
             n = tt["n_blades"].to_numpy()
             f_h = hgb.predict(Xt)

@@ -9,8 +9,9 @@ s_i (the slot's share of passes in contact) and p_i (the slot touches). Fraction
 = sum p_i; loss |fraction - truth| + COUNT_WEIGHT |count - blades_in_contact| / N on the records'
 truth alone (the TSA's slots are not aligned with blade indices). Trained in torch
 (``fit_slot_net``); ``SlotNet`` keeps the weights as numpy arrays and applies them in numpy, so a
-model that carries it predicts without importing torch. ``fit_slot_nets`` fits SLOT_SEEDS of them
-and the guard ``severity.SeverityRegressors.slot_fraction`` reads them with.
+model that carries it predicts without importing torch. ``fit_slot_nets`` fits one per fold of the
+training rows (their mean is read: one network alone read half the gain, severity.md) and the guard
+``severity.SeverityRegressors.slot_fraction`` reads them with.
 """
 from __future__ import annotations
 
@@ -30,7 +31,6 @@ LEARNING_RATE = 2e-3  # AdamW, one-cycle schedule to this peak
 WEIGHT_DECAY = 1e-4
 CLIP_SD = 8.0  # standardised inputs are clipped at +-8 sd; NaN (a statistic with no passes) reads as 0
 MASKED = -1e4  # added to padded slots' activations before the max pool
-SLOT_SEEDS = 3  # networks averaged: one alone read half the gain (benchmarks/results/severity.md)
 SLOT_GUARD_QUANTILE = 0.99  # the regressor alone where it and the networks disagree beyond this quantile of their
 #                             out-of-fold disagreement on the training rows (chosen before its run; severity.md)
 
@@ -145,18 +145,18 @@ def mean_estimate(nets: list[SlotNet], slots: list[np.ndarray], records: np.ndar
 
 def fit_slot_nets(slots: list, fraction: np.ndarray, blades: np.ndarray, regressor_oof: np.ndarray, folds: list,
                   seed: int) -> tuple[list, float]:
-    """(SLOT_SEEDS per-slot networks on the rub rows' ``slots`` and truth, the guard's limit): the
-    SLOT_GUARD_QUANTILE quantile of |networks' mean - regressor| over the rows, each row read by
-    models fitted without its fold (``regressor_oof``: the regressor's out-of-fold estimates on
-    the same ``folds``)."""
+    """(one per-slot network per fold, fitted without that fold's rows, on the rub rows' ``slots``
+    and truth; the guard's limit): the SLOT_GUARD_QUANTILE quantile over the rows of |network -
+    regressor|, each row read by its own fold's network and ``regressor_oof`` (the regressor's
+    out-of-fold estimates on the same ``folds``). The networks' mean is what predict reads; with
+    five folds, 5 networks on 4/5 of the rows each replace 3 on all of them plus 3 per fold for the
+    guard (18): the same guarded fractions within 0.003 MAE on 16 sets, the limit 0.226 against
+    0.218, a quarter of the training (benchmarks/results/severity.md, session 19)."""
     slot_rows, records = [s for s, _ in slots], np.stack([r for _, r in slots])
-
-    def nets_on(rows: np.ndarray) -> list:
-        return [fit_slot_net([slot_rows[i] for i in rows], records[rows], fraction[rows], blades[rows], seed + k)
-                for k in range(SLOT_SEEDS)]
-
-    apart = np.empty(len(fraction))
-    for fit_rows, held in folds:
-        apart[held] = np.abs(mean_estimate(nets_on(fit_rows), [slot_rows[i] for i in held], records[held])[0]
-                             - regressor_oof[held])
-    return nets_on(np.arange(len(fraction))), float(np.quantile(apart, SLOT_GUARD_QUANTILE))
+    nets, apart = [], np.empty(len(fraction))
+    for k, (fit_rows, held) in enumerate(folds):
+        net = fit_slot_net([slot_rows[i] for i in fit_rows], records[fit_rows], fraction[fit_rows], blades[fit_rows],
+                           seed + k)
+        apart[held] = np.abs(net.predict([slot_rows[i] for i in held], records[held])[0] - regressor_oof[held])
+        nets.append(net)
+    return nets, float(np.quantile(apart, SLOT_GUARD_QUANTILE))

@@ -444,6 +444,32 @@ def test_the_true_blade_count_is_the_fractions_worth_of_blades(train_dataset) ->
     assert bench.count_follows_fraction(f, half_worse, k, n)["fraction_err_p85_x_n"] == pytest.approx(2.4)
 
 
+def test_two_models_are_compared_paired_on_the_rub_records_both_read() -> None:
+    """bench_severity.paired_difference: this table minus the other over the rub records that both
+    read (a record one refused and the non-rub records left out); a model 0.05 worse on every record
+    reads +0.05 of MAE with an interval of zero width; two blades more on 4 of the 7, -57.1 points."""
+    import importlib.util
+    from pathlib import Path
+
+    import pandas as pd
+
+    spec = importlib.util.spec_from_file_location(
+        "bench_severity", Path(__file__).resolve().parents[1] / "benchmarks" / "bench_severity.py")
+    bench = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(bench)
+    ids = [f"r{i}" for i in range(10)]
+    truth = pd.DataFrame({"record_id": ids, "label": ["light_rub"] * 8 + ["normal"] * 2,
+                          "contact_fraction": np.linspace(0.1, 0.8, 10), "blades_in_contact": np.arange(1, 11.0)})
+    exact = pd.DataFrame({"record_id": ids, "status": "ok", "est_contact_fraction": truth["contact_fraction"],
+                          "est_blades_in_contact": truth["blades_in_contact"]})
+    worse = exact.assign(est_contact_fraction=exact["est_contact_fraction"] + 0.05,
+                         est_blades_in_contact=exact["est_blades_in_contact"] + 2.0 * (np.arange(10) % 2))
+    worse.loc[0, ["status", "est_contact_fraction"]] = ["error", 5.0]  # refused: not compared
+    d = bench.paired_difference(worse, exact, truth)
+    assert d["d_mae"] == "+0.0500 [+0.0500, +0.0500]"
+    assert d["d_within_one"].startswith("-57.1 [")  # 4 of the 7 rub records both read: 1, 3, 5, 7
+
+
 def test_the_observability_oracle_sees_the_truth_at_no_threshold_and_loses_the_grazes_above_it() -> None:
     """benchmarks/severity_observability.py: an oracle that sees every contact reads the truth's
     fraction and count; one that sees only contacts over 10 % of the record's largest impulse drops

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from rubdx.features.slot_inputs import RECORD_SIZE, SLOT_SIZE
-from rubdx.models.slot_net import SlotNet, _torch_net, fit_slot_net, mean_estimate
+from rubdx.models.slot_net import SLOT_GUARD_QUANTILE, SlotNet, _torch_net, fit_slot_net, fit_slot_nets, mean_estimate
 
 
 def _records(n: int, rng: np.random.Generator, blades=(8, 12, 16)):
@@ -80,3 +80,24 @@ def test_the_same_seed_trains_the_same_network() -> None:
     a, b = (fit_slot_net(slots, records, fraction, count, seed=4, epochs=2) for _ in range(2))
     assert all(np.array_equal(wa, wb) and np.array_equal(ba, bb) for (wa, ba), (wb, bb) in zip(a.layers, b.layers))
     assert isinstance(a, SlotNet)
+
+
+def test_one_network_per_fold_and_the_guard_from_each_rows_own_fold() -> None:
+    """fit_slot_nets fits one network per fold on the other folds' rows only (fold k's network is
+    fit_slot_net on those rows with seed + k, weight for weight), and its limit is the quantile of
+    |fold k's network - regressor| over fold k's rows: a row read by a network that saw it would
+    give a smaller limit."""
+    rng = np.random.default_rng(12)
+    slots, records, fraction, count = _records(90, rng)
+    oof = fraction + rng.normal(0.0, 0.05, len(fraction))
+    rows = np.arange(len(fraction))
+    folds = [(rows[rows % 3 != k], rows[rows % 3 == k]) for k in range(3)]
+    nets, limit = fit_slot_nets(list(zip(slots, records)), fraction, count, oof, folds, seed=6)
+    assert len(nets) == 3
+    apart = np.empty(len(fraction))
+    for k, (fit_rows, held) in enumerate(folds):
+        alone = fit_slot_net([slots[i] for i in fit_rows], records[fit_rows], fraction[fit_rows], count[fit_rows],
+                             seed=6 + k)
+        assert all(np.array_equal(w, v) for (w, _), (v, _) in zip(nets[k].layers, alone.layers))
+        apart[held] = np.abs(alone.predict([slots[i] for i in held], records[held])[0] - oof[held])
+    assert limit == pytest.approx(np.quantile(apart, SLOT_GUARD_QUANTILE), abs=1e-12)

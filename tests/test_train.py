@@ -132,17 +132,18 @@ def test_evaluate_warns_of_a_dataset_outside_the_models_domain(logreg_uri, store
 
 
 def test_the_per_slot_networks_move_the_severity_never_the_label(logreg_uri, store, other_seed_dataset) -> None:
-    """A trained baseline carries three per-slot networks and their guard (models.slot_net); read
+    """A trained baseline carries a per-slot network per fold and their guard (models.slot_net); read
     with and without them, its probabilities and labels are the same (the regressor's own fraction
     parts light from severe) and its fraction is the regressor's, or its mean with the networks'
     where the two agree within the guard."""
     import copy
 
+    from rubdx.models.rub_split import SPLIT_FOLDS
     from rubdx.models.slot_net import mean_estimate
 
     model = load_model(logreg_uri, store)
     sev = model.severity_steps()[1]
-    assert len(sev.slot_nets) == 3 and 0.0 < sev.slot_limit < 1.0
+    assert len(sev.slot_nets) == SPLIT_FOLDS and 0.0 < sev.slot_limit < 1.0
     frame = Dataset(other_seed_dataset).frame(Dataset(other_seed_dataset).records)
     alone = copy.deepcopy(model)
     alone.severity_steps()[1].slot_nets = None
