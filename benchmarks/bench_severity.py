@@ -8,7 +8,7 @@ median error factor, over the rub records of labelled DATASETs, through
 
 Noise is added to each prepared window at the SNR relative to the window's own RMS
 (``datagen.sensor.add_noise_at_snr``), seeded, for the first DATASET only (the in-distribution one).
-Metrics over the records whose true label is a rub (``severity.severity_metrics``); a rub record
+Metrics over the records whose true label is a rub (``metrics.severity_metrics``); a rub record
 read as normal or unbalance has an estimate of 0 by the label rule, and counts as such.
 """
 from __future__ import annotations
@@ -38,7 +38,7 @@ def noisy_preps(preps: list, snr_db: float, seed: int) -> list:
 
 
 def rows_metrics(table: pd.DataFrame, truth: pd.DataFrame) -> dict:
-    from rubdx.models.severity import severity_metrics, work_metrics
+    from rubdx.models.metrics import severity_metrics, work_metrics
 
     m = table.merge(truth[["record_id", "label", "contact_fraction", "blades_in_contact", "n_blades",
                            *[c for c in ("rub_work_j_per_rev",) if c in truth.columns]]],
@@ -97,7 +97,7 @@ def paired_difference(table: pd.DataFrame, other: pd.DataFrame, truth: pd.DataFr
 def severity_intervals(fraction_true: np.ndarray, fraction_est: np.ndarray, within_one: float) -> dict[str, str]:
     """95 % intervals from the number of rub records: the fraction's MAE (a mean of independent
     absolute errors: +- 1.96 sd / sqrt(n)) and ``within_one``, the share of blade counts within one
-    (``severity.severity_metrics``), by Wilson's (``models.metrics.proportion_interval``)."""
+    (``metrics.severity_metrics``), by Wilson's (``models.metrics.proportion_interval``)."""
     from rubdx.models.metrics import proportion_interval
 
     n = len(fraction_true)

@@ -32,7 +32,8 @@ from rubdx.datagen.sensor import add_noise_at_snr
 from rubdx.features.envelope_slots import profile_and_slots
 from rubdx.features.slot_inputs import slot_inputs_of
 from rubdx.features.transformer import CasingFeatures
-from rubdx.models.severity import RUB_IDS, UNREAD_FEATURES, severity_metrics
+from rubdx.models.metrics import severity_metrics
+from rubdx.models.severity import RUB_IDS, UNREAD_FEATURES
 from rubdx.models.slot_net import EPOCHS, SlotNet, fit_slot_net, mean_estimate
 
 BAND_HZ = (1000.0, 8000.0)  # conf/features/default.yaml envelope_band_hz: the regressors' casing band

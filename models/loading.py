@@ -26,14 +26,15 @@ from rubdx.models.signatures import SLOTS_RINGING
 # estimated contact fraction, models.rub_split, which a format-5 rubdx would leave to the classifier;
 # 7: per-slot networks beside the fraction's regressor, models.slot_net, whose type a format-6 rubdx
 # would refuse to load)
-MODEL_FORMAT = 7
-READABLE_FORMATS = frozenset({4, 5, 6, MODEL_FORMAT})  # format 4 and 5: the classifier's own light/severe split;
-#                                                     format 4's regressors read onsets or features only; 4-6: no
-#                                                     per-slot networks
+MODEL_FORMAT = 8
+READABLE_FORMATS = frozenset({4, 5, 6, 7, MODEL_FORMAT})  # format 4 and 5: the classifier's own light/severe split;
+#                                                        format 4's regressors read onsets or features only; 4-6: no
+#                                                        per-slot networks; 4-7: the count is the fraction's worth
 DEFAULT_STORE = "mlflow.db"  # SQLite store in the directory rubdx starts in (docs/contract.md)
 # rubdx's own types in a skops pipeline (a baseline's, the CNN's severity); with scikit-learn's classes the only ones trusted
 RUBDX_TYPES = frozenset({"rubdx.features.transformer.CasingFeatures", "rubdx.models.severity.SeverityClassifier",
-                         "rubdx.models.severity.SeverityRegressors", "rubdx.models.slot_net.SlotNet"})
+                         "rubdx.models.severity.SeverityRegressors", "rubdx.models.slot_net.SlotNet",
+                         "rubdx.models.blade_count.CountRule"})
 SMALL_BATCH = 1000  # rows below which the baselines predict on one OpenMP thread
 SEVERITY = "severity"  # the CNN's artifact of features and severity regressors (a skops pipeline)
 
@@ -92,9 +93,7 @@ class LoadedModel:
             fraction, blades = model.severity(F, frame["n_blades"].to_numpy(float), profiles)
             work = model.rub_work(F, profiles) if hasattr(model, "rub_work") else None
         proba = model.split_proba(proba, fraction)  # the regressor's own fraction parts light from severe
-        if getattr(model, "reads_slots", False):
-            fraction = model.slot_fraction(fraction, slots)
-            blades = fraction * frame["n_blades"].to_numpy(float)  # the fraction's worth of blades
+        fraction, blades = model.final_estimates(fraction, blades, frame["n_blades"].to_numpy(float), slots)
         severity = np.column_stack([fraction, blades, np.full(len(fraction), np.nan) if work is None else work])
         return proba, F, severity
 

@@ -1,4 +1,5 @@
-"""Classification metrics in the class order of docs/contract.md, their sampling intervals, and the
+"""Classification metrics in the class order of docs/contract.md, their sampling intervals, the severity
+estimates' metrics (contact fraction, blade count, rub work: issue 15), and the
 confusion-matrix figure."""
 from __future__ import annotations
 
@@ -6,6 +7,9 @@ import numpy as np
 from sklearn.metrics import accuracy_score, confusion_matrix, f1_score, log_loss, precision_recall_fscore_support
 
 from rubdx.classes import CLASSES
+
+WORK_FLOOR_J = 1e-9  # rub work per revolution read as at least this (J) before its log10: the simulated rubs' 1st
+#                      percentile is 8e-5 J (paper_rig draw), so the floor only keeps a zero finite
 
 
 def classification_metrics(y_true: np.ndarray, proba: np.ndarray) -> dict:
@@ -140,3 +144,25 @@ def confusion_figure(matrix: list[list[int]], title: str):
                     color="white" if m[i, j] > m.max() / 2 else "black")
     fig.tight_layout()
     return fig
+
+
+def work_metrics(work_true: np.ndarray, work_est: np.ndarray) -> dict[str, float]:
+    """Spearman rank correlation of the rub work estimates and their median error factor,
+    10 ** median |log10(est / true)| (both floored at WORK_FLOOR_J)."""
+    from scipy.stats import spearmanr
+
+    t = np.log10(np.maximum(np.asarray(work_true, float), WORK_FLOOR_J))
+    e = np.log10(np.maximum(np.asarray(work_est, float), WORK_FLOOR_J))
+    rho = spearmanr(t, e).statistic if len(t) > 2 else float("nan")
+    return {"work_spearman": float(rho), "work_median_factor": float(10 ** np.median(np.abs(e - t)))}
+
+
+def severity_metrics(fraction_true: np.ndarray, fraction_est: np.ndarray, blades_true: np.ndarray,
+                     blades_est: np.ndarray) -> dict[str, float]:
+    """MAE and Spearman rank correlation of the fraction; share of blade counts within one blade."""
+    from scipy.stats import spearmanr
+
+    rho = spearmanr(fraction_true, fraction_est).statistic if len(fraction_true) > 2 else float("nan")
+    return {"fraction_mae": float(np.mean(np.abs(fraction_true - fraction_est))),
+            "fraction_spearman": float(rho),
+            "blades_within_one": float(np.mean(np.abs(np.rint(blades_est) - blades_true) <= 1))}

@@ -6,7 +6,8 @@ the evidence behind a label is ``models.signatures``).
 split's rub records for ``contact_fraction`` (docs/contract.md, Dataset layout). The blade count is
 the estimated fraction's worth of the recording's own blades, fraction x ``n_blades`` rounded: a
 steady rub on k of N blades has a fraction of k / N, and the truth's ``blades_in_contact`` is that
-on 89-99 % of the simulated rub records. Models saved before session 14 carry a second regressor,
+on 89-99 % of the simulated rub records; models fitted since session 19 read it as the count most
+likely within one blade of the truth (``models.blade_count``). Models saved before session 14 carry a second regressor,
 of the share of blades in contact ``blades_in_contact / n_blades`` (older ones: of the count), which
 read the count worse than the fraction's worth on 12 of 19 test conditions, unseen machines most
 (benchmarks/results/severity.md); they keep it. ``consistent_severity`` makes an estimate agree with
@@ -54,13 +55,13 @@ from rubdx.features.envelope_slots import (ONSET_QUANTILES, PROFILE_SIZE, READIN
                                           profile_and_slots, severity_profile)
 from rubdx.features.slot_inputs import slot_inputs_of
 from rubdx.features.synchronous import ringing_share
+from rubdx.models.blade_count import fit_count_rule
+from rubdx.models.metrics import WORK_FLOOR_J
 from rubdx.models.rub_split import SPLIT_FOLDS, fit_rub_split, out_of_fold, split_folds, split_rubs
 
 RUB_IDS = (CLASS_ID["light_rub"], CLASS_ID["severe_rub"])
 SEVERE_FLOOR = 0.5  # the contract's light/severe boundary: severe has more than half the passes
 UNREAD_FEATURES = ("log_speed_hz",)  # features the regressors leave to the classifier (module docstring)
-WORK_FLOOR_J = 1e-9  # rub work per revolution read as at least this (J) before its log10: the simulated rubs' 1st
-#                      percentile is 8e-5 J (paper_rig draw), so the floor only keeps a zero finite
 
 
 def regressor_columns(names) -> list[int] | None:
@@ -148,11 +149,14 @@ class SeverityRegressors(BaseEstimator):
     work per revolution (J) from the fraction regressor's inputs (``rub_work``); None, or absent in
     models saved before it: no estimate. ``slot_nets``: per-slot networks (``models.slot_net``) whose
     mean fraction is averaged with the regressor's where the two differ by at most ``slot_limit``
-    (``slot_fraction``); None, or absent in models saved before them: the regressor alone."""
+    (``slot_fraction``); None, or absent in models saved before them: the regressor alone.
+    ``count_rule``: a ``models.blade_count.CountRule`` of the training rows' out-of-fold fractions,
+    which reads the count (``final_estimates``); None, or absent in models saved before session 19:
+    the fraction's worth of blades."""
 
     def __init__(self, fraction_regressor=None, blades_regressor=None, blade_share=True, onset_band_hz=None,
                  profile=False, rub_split=None, feature_columns=None, readings=False, work_regressor=None,
-                 slot_nets=None, slot_limit=None):
+                 slot_nets=None, slot_limit=None, count_rule=None):
         self.fraction_regressor = fraction_regressor
         self.blades_regressor = blades_regressor
         self.blade_share = blade_share
@@ -164,6 +168,7 @@ class SeverityRegressors(BaseEstimator):
         self.work_regressor = work_regressor
         self.slot_nets = slot_nets
         self.slot_limit = slot_limit
+        self.count_rule = count_rule
 
     def __sklearn_is_fitted__(self) -> bool:
         return self.fraction_regressor is not None
@@ -206,11 +211,22 @@ class SeverityRegressors(BaseEstimator):
         if slots is None:
             raise ValueError(f"{type(self).__name__}.slot_fraction: this model's networks read the rows' slots "
                              "(inputs_of(frame))")
-        from rubdx.models.slot_net import mean_estimate
+        from rubdx.models.slot_net import guarded_mean, mean_estimate
 
         f_s = mean_estimate(self.slot_nets, [s for s, _ in slots], np.stack([r for _, r in slots]))[0]
-        fraction = np.asarray(fraction, float)
-        return np.where(np.abs(f_s - fraction) <= self.slot_limit, 0.5 * (fraction + f_s), fraction)
+        return guarded_mean(fraction, f_s, self.slot_limit)
+
+    def final_estimates(self, fraction: np.ndarray, blades: np.ndarray, n_blades: np.ndarray,
+                        slots: list | None) -> tuple[np.ndarray, np.ndarray]:
+        """(contact fraction, blades in contact) as predict reads them, before the label's bounds, from
+        ``severity``'s raw (``fraction``, ``blades``): the fraction with the networks (``slot_fraction``),
+        the count by the ``count_rule``, else the fraction's worth of ``n_blades`` (older models with
+        networks) or ``blades`` (older models without)."""
+        if self.reads_slots:
+            fraction = self.slot_fraction(fraction, slots)
+            blades = fraction * np.asarray(n_blades, float)
+        rule = getattr(self, "count_rule", None)
+        return fraction, (blades if rule is None else rule.count(fraction, n_blades))
 
     def severity(self, X, n_blades=None, profiles=None) -> tuple[np.ndarray, np.ndarray]:
         """Raw (contact fraction, blades in contact) estimates per row, before the label's bounds;
@@ -265,9 +281,9 @@ class SeverityClassifier(ClassifierMixin, SeverityRegressors):
 
     def __init__(self, classifier=None, fraction_regressor=None, blades_regressor=None, blade_share=True,
                  onset_band_hz=None, profile=False, rub_split=None, feature_columns=None, readings=False,
-                 work_regressor=None, slot_nets=None, slot_limit=None):
+                 work_regressor=None, slot_nets=None, slot_limit=None, count_rule=None):
         super().__init__(fraction_regressor, blades_regressor, blade_share, onset_band_hz, profile, rub_split,
-                         feature_columns, readings, work_regressor, slot_nets, slot_limit)
+                         feature_columns, readings, work_regressor, slot_nets, slot_limit, count_rule)
         self.classifier = classifier
 
     def __sklearn_is_fitted__(self) -> bool:
@@ -301,7 +317,8 @@ def fit_regressors(F: np.ndarray, labels: np.ndarray, fraction: np.ndarray, seed
     ``UNREAD_FEATURES``; None: they read every column. ``work`` (J per revolution, per row): also the
     regressor of its log10 on the rub rows, over the fraction's inputs. ``slots`` (per row its
     ``profiles_and_slots`` slots entry, None off the rub rows) with ``blades`` (``blades_in_contact`` per
-    row) and the split's folds: also per-slot networks and their guard (``slot_net.fit_slot_nets``)."""
+    row) and the split's folds: also per-slot networks and their guard (``slot_net.fit_slot_nets``).
+    With the split, the count's rule from the out-of-fold fractions as read (``blade_count``)."""
     from sklearn.ensemble import HistGradientBoostingRegressor
 
     if profiles is not None and np.shape(profiles)[1:] not in ((PROFILE_SIZE,), (READINGS_PROFILE_SIZE,)):
@@ -321,25 +338,28 @@ def fit_regressors(F: np.ndarray, labels: np.ndarray, fraction: np.ndarray, seed
     work_regressor = None
     if work is not None:  # over the fraction's inputs X
         work_regressor = regressor().fit(X, np.log10(np.maximum(np.asarray(work, float)[rub], WORK_FLOOR_J)))
-    split, nets, limit = None, None, None
+    split, nets, limit, rule = None, None, None, None
     if groups is not None:
         severe = np.asarray(labels)[rub] == CLASS_ID["severe_rub"]
         g = np.asarray(groups)[rub]
         if min(len(np.unique(g[severe])), len(np.unique(g[~severe]))) >= SPLIT_FOLDS:
             fraction_in = X if profiles is not None else np.asarray(F)[rub]
             oof = out_of_fold(regressor, fraction_in, np.asarray(fraction, float)[rub], g, severe, seed)
-            split = fit_rub_split(oof, severe)
+            split, read = fit_rub_split(oof, severe), oof
             if slots is not None and profiles is not None:
                 rub_slots = [slots[i] for i in np.flatnonzero(rub)]
-                from rubdx.models.slot_net import fit_slot_nets
+                from rubdx.models.slot_net import fit_slot_nets, guarded_mean
 
-                nets, limit = fit_slot_nets(rub_slots, np.asarray(fraction, float)[rub],
-                                            np.asarray(blades, float)[rub], oof, split_folds(severe, g, seed), seed)
+                nets, limit, nets_oof = fit_slot_nets(rub_slots, np.asarray(fraction, float)[rub],
+                                                      np.asarray(blades, float)[rub], oof, split_folds(severe, g, seed),
+                                                      seed)
+                read = guarded_mean(oof, nets_oof, limit)
+            rule = fit_count_rule(read, np.asarray(fraction, float)[rub])
     band = None if profiles is None else tuple(float(b) for b in band_hz)
     readings = profiles is not None and np.shape(profiles)[1] == READINGS_PROFILE_SIZE
     return SeverityRegressors(fraction_regressor, None, blade_share=True, onset_band_hz=band,
                               profile=profiles is not None, rub_split=split, feature_columns=columns, readings=readings,
-                              work_regressor=work_regressor, slot_nets=nets, slot_limit=limit)
+                              work_regressor=work_regressor, slot_nets=nets, slot_limit=limit, count_rule=rule)
 
 
 def fit_severity(classifier, F: np.ndarray, labels: np.ndarray, fraction: np.ndarray, seed: int,
@@ -349,9 +369,7 @@ def fit_severity(classifier, F: np.ndarray, labels: np.ndarray, fraction: np.nda
                  blades: np.ndarray | None = None) -> SeverityClassifier:
     """The fitted ``classifier`` with ``fit_regressors``' regressors (same arguments) beside it."""
     r = fit_regressors(F, labels, fraction, seed, profiles, band_hz, groups, feature_names, work, slots, blades)
-    return SeverityClassifier(classifier, r.fraction_regressor, r.blades_regressor, r.blade_share, r.onset_band_hz,
-                              r.profile, r.rub_split, r.feature_columns, r.readings, r.work_regressor,
-                              r.slot_nets, r.slot_limit)
+    return SeverityClassifier(classifier, **r.get_params(deep=False))
 
 
 def consistent_severity(label_id: int, fraction: float, blades: float, n_blades: int) -> tuple[float, float]:
@@ -376,25 +394,3 @@ def consistent_rub_work(label_id: int, work_j: float) -> float:
     if np.isnan(work_j):
         return float("nan")
     return float(work_j) if label_id in RUB_IDS else 0.0
-
-
-def work_metrics(work_true: np.ndarray, work_est: np.ndarray) -> dict[str, float]:
-    """Spearman rank correlation of the rub work estimates and their median error factor,
-    10 ** median |log10(est / true)| (both floored at WORK_FLOOR_J)."""
-    from scipy.stats import spearmanr
-
-    t = np.log10(np.maximum(np.asarray(work_true, float), WORK_FLOOR_J))
-    e = np.log10(np.maximum(np.asarray(work_est, float), WORK_FLOOR_J))
-    rho = spearmanr(t, e).statistic if len(t) > 2 else float("nan")
-    return {"work_spearman": float(rho), "work_median_factor": float(10 ** np.median(np.abs(e - t)))}
-
-
-def severity_metrics(fraction_true: np.ndarray, fraction_est: np.ndarray, blades_true: np.ndarray,
-                     blades_est: np.ndarray) -> dict[str, float]:
-    """MAE and Spearman rank correlation of the fraction; share of blade counts within one blade."""
-    from scipy.stats import spearmanr
-
-    rho = spearmanr(fraction_true, fraction_est).statistic if len(fraction_true) > 2 else float("nan")
-    return {"fraction_mae": float(np.mean(np.abs(fraction_true - fraction_est))),
-            "fraction_spearman": float(rho),
-            "blades_within_one": float(np.mean(np.abs(np.rint(blades_est) - blades_true) <= 1))}

@@ -144,19 +144,26 @@ def mean_estimate(nets: list[SlotNet], slots: list[np.ndarray], records: np.ndar
 
 
 def fit_slot_nets(slots: list, fraction: np.ndarray, blades: np.ndarray, regressor_oof: np.ndarray, folds: list,
-                  seed: int) -> tuple[list, float]:
+                  seed: int) -> tuple[list, float, np.ndarray]:
     """(one per-slot network per fold, fitted without that fold's rows, on the rub rows' ``slots``
-    and truth; the guard's limit): the SLOT_GUARD_QUANTILE quantile over the rows of |network -
-    regressor|, each row read by its own fold's network and ``regressor_oof`` (the regressor's
-    out-of-fold estimates on the same ``folds``). The networks' mean is what predict reads; with
+    and truth; the guard's limit; every row's fraction read by its own fold's network): the limit is
+    the SLOT_GUARD_QUANTILE quantile over the rows of |that network - regressor|, with
+    ``regressor_oof`` (the regressor's out-of-fold estimates on the same ``folds``). The networks' mean is what predict reads; with
     five folds, 5 networks on 4/5 of the rows each replace 3 on all of them plus 3 per fold for the
     guard (18): the same guarded fractions within 0.003 MAE on 16 sets, the limit 0.226 against
     0.218, a quarter of the training (benchmarks/results/severity.md, session 19)."""
     slot_rows, records = [s for s, _ in slots], np.stack([r for _, r in slots])
-    nets, apart = [], np.empty(len(fraction))
+    nets, oof = [], np.empty(len(fraction))
     for k, (fit_rows, held) in enumerate(folds):
         net = fit_slot_net([slot_rows[i] for i in fit_rows], records[fit_rows], fraction[fit_rows], blades[fit_rows],
                            seed + k)
-        apart[held] = np.abs(net.predict([slot_rows[i] for i in held], records[held])[0] - regressor_oof[held])
+        oof[held] = net.predict([slot_rows[i] for i in held], records[held])[0]
         nets.append(net)
-    return nets, float(np.quantile(apart, SLOT_GUARD_QUANTILE))
+    return nets, float(np.quantile(np.abs(oof - regressor_oof), SLOT_GUARD_QUANTILE)), oof
+
+
+def guarded_mean(fraction: np.ndarray, nets_fraction: np.ndarray, limit: float) -> np.ndarray:
+    """The mean of the regressor's ``fraction`` and the networks' where the two differ by at most
+    ``limit``, else the regressor's (benchmarks/results/severity.md, session 18)."""
+    fraction, nets_fraction = np.asarray(fraction, float), np.asarray(nets_fraction, float)
+    return np.where(np.abs(nets_fraction - fraction) <= limit, 0.5 * (fraction + nets_fraction), fraction)

@@ -22,9 +22,8 @@ from rubdx.models.baselines import classifier_pipeline, full_pipeline
 from rubdx.models.domain import TrainingDomain
 from rubdx.models.explain import FEATURE_REFERENCE, feature_reference
 from rubdx.models.loading import MODEL_FORMAT, LoadedModel, small_batch_threads
-from rubdx.models.metrics import classification_metrics
-from rubdx.models.severity import (RUB_IDS, SeverityRegressors, fit_regressors, fit_severity, severity_metrics,
-                                   profiles_and_slots, work_metrics)
+from rubdx.models.metrics import classification_metrics, severity_metrics, work_metrics
+from rubdx.models.severity import RUB_IDS, SeverityRegressors, fit_regressors, fit_severity, profiles_and_slots
 from rubdx.models.splits import split_records
 from rubdx.models.train_settings import TrainSettings
 
@@ -299,9 +298,8 @@ def log_severity(model: SeverityRegressors, F: np.ndarray, rows: pd.DataFrame, p
         return
     n_blades = rows["n_blades"].to_numpy()[rub]
     fraction, blades = model.severity(F[rub], n_blades, profiles[rub])
-    if getattr(model, "reads_slots", False):
-        fraction = model.slot_fraction(fraction, [slots[i] for i in np.flatnonzero(rub)])
-        blades = fraction * n_blades  # the fraction's worth of blades
+    fraction, blades = model.final_estimates(fraction, blades, n_blades,
+                                             None if slots is None else [slots[i] for i in np.flatnonzero(rub)])
     m = severity_metrics(rows["contact_fraction"].to_numpy()[rub], fraction,
                          rows["blades_in_contact"].to_numpy()[rub], blades)
     work = model.rub_work(F[rub], profiles[rub])

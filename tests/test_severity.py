@@ -113,7 +113,8 @@ def test_the_rub_work_is_estimated_in_decades_and_bounded_by_the_label() -> None
     the work; off the rub classes the estimate is 0, and a model saved without it gives NaN."""
     from sklearn.dummy import DummyClassifier
 
-    from rubdx.models.severity import consistent_rub_work, work_metrics
+    from rubdx.models.metrics import work_metrics
+    from rubdx.models.severity import consistent_rub_work
 
     rng = np.random.default_rng(1)
     log_work = rng.uniform(-4.0, 0.0, 400)  # 1e-4 to 1 J per revolution, the simulated rubs' range

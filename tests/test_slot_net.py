@@ -92,12 +92,13 @@ def test_one_network_per_fold_and_the_guard_from_each_rows_own_fold() -> None:
     oof = fraction + rng.normal(0.0, 0.05, len(fraction))
     rows = np.arange(len(fraction))
     folds = [(rows[rows % 3 != k], rows[rows % 3 == k]) for k in range(3)]
-    nets, limit = fit_slot_nets(list(zip(slots, records)), fraction, count, oof, folds, seed=6)
+    nets, limit, nets_oof = fit_slot_nets(list(zip(slots, records)), fraction, count, oof, folds, seed=6)
     assert len(nets) == 3
     apart = np.empty(len(fraction))
     for k, (fit_rows, held) in enumerate(folds):
         alone = fit_slot_net([slots[i] for i in fit_rows], records[fit_rows], fraction[fit_rows], count[fit_rows],
                              seed=6 + k)
         assert all(np.array_equal(w, v) for (w, _), (v, _) in zip(nets[k].layers, alone.layers))
-        apart[held] = np.abs(alone.predict([slots[i] for i in held], records[held])[0] - oof[held])
+        np.testing.assert_array_equal(nets_oof[held], alone.predict([slots[i] for i in held], records[held])[0])
+        apart[held] = np.abs(nets_oof[held] - oof[held])
     assert limit == pytest.approx(np.quantile(apart, SLOT_GUARD_QUANTILE), abs=1e-12)

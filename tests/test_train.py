@@ -158,7 +158,26 @@ def test_the_per_slot_networks_move_the_severity_never_the_label(logreg_uri, sto
     np.testing.assert_array_equal(s_with[~near, 0], s_alone[~near, 0])
     assert near.sum() > len(near) // 2  # the guard lets most records through
     n = frame["n_blades"].to_numpy(float)
-    np.testing.assert_allclose(s_with[:, 1], s_with[:, 0] * n)  # the count is the fraction's worth of blades
+    np.testing.assert_array_equal(s_with[:, 1], sev.count_rule.count(s_with[:, 0], n))  # the count's rule
+    older = copy.deepcopy(model)
+    older.severity_steps()[1].count_rule = None  # a model from before session 19
+    np.testing.assert_allclose(older.predict_explained(frame)[2][:, 1], s_with[:, 0] * n)  # the fraction's worth
+
+
+def test_the_count_rule_is_fitted_on_the_training_rows_out_of_fold_fractions(logreg_uri, store,
+                                                                              train_dataset) -> None:
+    """The model's count rule (models.blade_count) holds one out-of-fold estimate and error per
+    training rub row (the split's rub records, each clean and with its noise_copies + severity_copies
+    noisy copies), errors within [-1, 1], its bandwidth Silverman's of those estimates."""
+    from rubdx.models.blade_count import kernel_bandwidth
+
+    rule = load_model(logreg_uri, store).severity_steps()[1].count_rule
+    s = settings(_cfg(train_dataset, store))
+    train = split_records(Dataset(train_dataset).records, s.val_fraction, s.test_fraction, s.seed)["train"]
+    rubs = int(train["label"].isin(["light_rub", "severe_rub"]).sum())
+    assert len(rule.estimates) == rubs * (1 + s.noise_copies + s.severity_copies) == len(rule.errors)
+    assert np.all(np.abs(rule.errors) <= 1.0) and np.ptp(rule.errors) > 0
+    assert rule.bandwidth == pytest.approx(kernel_bandwidth(rule.estimates))
 
 
 def test_evaluate_and_report_refuse_a_list_of_models_naming_predict(train_dataset, tmp_path) -> None:
