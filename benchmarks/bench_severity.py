@@ -154,8 +154,8 @@ def main() -> None:
     ap.add_argument("--without-slot-nets", action="store_true",
                     help="read the model with its fraction regressor alone (its per-slot networks dropped)")
     ap.add_argument("--against", metavar="URI", help="another model (a URI in the same store, or its directory) "
-                    "read on the same records and noise: the paired differences of MAE and within one, this "
-                    "model minus that one")
+                    "read on the same records and noise (prepared for the first model's domain): the paired "
+                    "differences of MAE and within one, this model minus that one")
     a = ap.parse_args()
     model = load_model(a.model, a.tracking_uri)
     other = None if a.against is None else load_model(a.against, a.tracking_uri)

@@ -30,10 +30,12 @@ def _regressor(settings: str | None):
 
     if not settings:
         return _hgb()
+    import ast
+
     params = _hgb().get_params()
     for kv in settings.split(","):
         k, v = kv.split("=")
-        params[k] = type(params[k])(v) if params[k] is not None else int(v)
+        params[k] = ast.literal_eval(v)  # 600, 0.05, True, None
     return HistGradientBoostingRegressor(**params)
 
 
@@ -65,7 +67,8 @@ def main() -> None:
             f, n = model.predict(Xt), tt["n_blades"].to_numpy()
             hit = np.abs(np.maximum(np.rint(f * n), 1) - tt["blades_in_contact"].to_numpy()) <= 1
             column[name] = f"{np.mean(np.abs(f - tt['contact_fraction'].to_numpy())):.4f} / {100 * hit.mean():.1f} %"
-        table[f"{k} DATASET{'s' if k > 1 else ''}, {len(y) // 7} rubs"] = column
+        rubs = sum(p[3]["record_id"].nunique() for p in parts[:k])  # records, each with its noisy copies
+        table[f"{k} DATASET{'s' if k > 1 else ''}, {rubs} rubs"] = column
         print(f"fitted on {len(y)} rows", flush=True)
     print(markdown_table(pd.DataFrame(table)))
 

@@ -11,8 +11,13 @@ max(1, rint(clip(f + error, 0, 1) N)), and returns the count c whose window c - 
 the most weight (of windows that tie, the one whose own count holds the most, then the one nearest
 the fraction's worth). With the errors of a fraction the count transfers to another blade count. Chosen
 with its bandwidth written down before the fresh sets were read (benchmarks/results/severity.md,
-session 19): blades within one +1.1 points on average over 10 fresh sets (5 of them 16-22 blades),
-none more than 1.3 points worse.
+session 19): blades within one +1.1 points on average over the 10 conditions (clean and -5 dB) of
+5 fresh sets, 3 of them 16-22 blades, none more than 1.3 points worse.
+
+The training rows' estimates are out of fold: each row read by the regressor and the per-slot
+network fitted without its fold, where predict reads the regressor and all the networks fitted on
+every row, so the errors the rule weighs are a little wider than predict's (the usual cost of
+out-of-fold estimates; the rule then spreads its window's weight a little more).
 """
 from __future__ import annotations
 
@@ -43,17 +48,21 @@ class CountRule:
     bandwidth: float
 
     def count(self, fraction: np.ndarray, n_blades: np.ndarray) -> np.ndarray:
-        """(B,) blades in contact, 1 .. N, of records read at ``fraction`` on ``n_blades`` each."""
+        """(B,) blades in contact, 1 .. N, of records read at ``fraction`` on ``n_blades`` each (NaN
+        where the fraction is NaN)."""
         f = np.atleast_1d(np.asarray(fraction, float))
-        n = np.broadcast_to(np.asarray(n_blades, float), f.shape).astype(int)
-        out = np.empty(len(f))
-        for lo in range(0, len(f), CHUNK_RECORDS):
-            out[lo: lo + CHUNK_RECORDS] = self._count(f[lo: lo + CHUNK_RECORDS], n[lo: lo + CHUNK_RECORDS])
+        n = np.rint(np.broadcast_to(np.asarray(n_blades, float), f.shape)).astype(int)
+        out = np.full(len(f), np.nan)
+        read = np.flatnonzero(np.isfinite(f))
+        for lo in range(0, len(read), CHUNK_RECORDS):
+            rows = read[lo: lo + CHUNK_RECORDS]
+            out[rows] = self._count(f[rows], n[rows])
         return out
 
     def _count(self, f: np.ndarray, n: np.ndarray) -> np.ndarray:
         width = int(n.max()) + 2  # counts 0 .. N + 1, so every window c - 1 .. c + 1 of c in 1 .. N is inside
-        w = np.exp(-0.5 * ((self.estimates[None, :] - f[:, None]) / self.bandwidth) ** 2)
+        with np.errstate(over="ignore", under="ignore"):  # far rows weigh 0
+            w = np.exp(-0.5 * ((self.estimates[None, :] - f[:, None]) / self.bandwidth) ** 2)
         k = np.maximum(np.rint(np.clip(f[:, None] + self.errors[None, :], 0.0, 1.0) * n[:, None]), 1).astype(int)
         held = np.bincount((np.arange(len(f))[:, None] * width + k).ravel(), weights=w.ravel(),
                            minlength=len(f) * width).reshape(len(f), width)

@@ -73,6 +73,11 @@ class EnsembleModel:
         d = self.members[0].domain
         return replace(d, min_samples=max(m.domain.min_samples for m in self.members))
 
+    @property
+    def count_rule(self):
+        """The count rule of the member whose severity estimates the ensemble gives (``predict_members``)."""
+        return next((m.count_rule for m in self.members if m.severity_steps() is not None), None)
+
     def predict_members(self, frame: pd.DataFrame) -> tuple[list[np.ndarray], pd.DataFrame | None, np.ndarray | None]:
         """(each member's (n, 4) probabilities, the first features and severity any member gives;
         the members after it are only asked for probabilities). Members with the same feature step

@@ -29,7 +29,7 @@ from rubdx.models.signatures import SLOTS_RINGING
 MODEL_FORMAT = 8
 READABLE_FORMATS = frozenset({4, 5, 6, 7, MODEL_FORMAT})  # format 4 and 5: the classifier's own light/severe split;
 #                                                        format 4's regressors read onsets or features only; 4-6: no
-#                                                        per-slot networks; 4-7: the count is the fraction's worth
+#                                                        per-slot networks; 4-7: no count rule
 DEFAULT_STORE = "mlflow.db"  # SQLite store in the directory rubdx starts in (docs/contract.md)
 # rubdx's own types in a skops pipeline (a baseline's, the CNN's severity); with scikit-learn's classes the only ones trusted
 RUBDX_TYPES = frozenset({"rubdx.features.transformer.CasingFeatures", "rubdx.models.severity.SeverityClassifier",
@@ -78,6 +78,13 @@ class LoadedModel:
         if not steps or not hasattr(steps[-1][1], "severity"):
             return None
         return steps[0][1], steps[-1][1]
+
+    @property
+    def count_rule(self):
+        """The severity regressors' ``blade_count.CountRule`` (None for a model without one), which
+        reads a recording's count from its fraction over all its windows (``predict.classify``)."""
+        parts = self.severity_steps()
+        return None if parts is None else getattr(parts[1], "count_rule", None)
 
     def _read(self, frame: pd.DataFrame, parts: tuple[object, object],
               shared: dict | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

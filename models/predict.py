@@ -237,7 +237,8 @@ def classify(model: LoadedModel, preps: list[Prepared], margins: DomainMargins,
              timeline: list | None = None) -> pd.DataFrame:
     """Rows of the predictions table for ``preps`` (in their order): label and probabilities (the
     normalised mean of the windows' log-probabilities), the domain flags, the severity estimates
-    (mean over the windows, bounded by the label: ``severity.consistent_severity``) and the
+    (mean over the windows, the count read from that mean fraction by the model's count rule where
+    it has one; bounded by the label: ``severity.consistent_severity``) and the
     evidence (median features over the windows: ``signatures.evidence``). With a ``timeline`` list,
     one row per window is appended to it as well (``WINDOW_COLUMNS``: start time, label,
     probabilities, severity), so a long recording shows a rub's onset and growth."""
@@ -245,6 +246,7 @@ def classify(model: LoadedModel, preps: list[Prepared], margins: DomainMargins,
     ok = [p for p in preps if p.windows is not None]
     per_file: dict[int, tuple] = {}
     members = getattr(model, "predict_members", None)  # an ensemble (rubdx.models.ensemble)
+    rule = getattr(model, "count_rule", None)
     per_member: dict[int, list[str]] = {}
     if ok:
         frame = pd.DataFrame({
@@ -262,6 +264,8 @@ def classify(model: LoadedModel, preps: list[Prepared], margins: DomainMargins,
             k = len(p.windows)
             feats = None if features is None else features.iloc[start: start + k].median().to_dict()
             sev = None if severity is None else severity[start: start + k].mean(axis=0)
+            if sev is not None and rule is not None:  # the count of the recording's fraction, not a mean of counts
+                sev[1] = rule.count(sev[:1], p.n_blades)[0]
             per_file[id(p)] = (_record_proba(proba[start: start + k]), feats, sev)
             if members is not None:
                 per_member[id(p)] = [CLASSES[int(np.argmax(_record_proba(m[start: start + k])))] for m in member_proba]

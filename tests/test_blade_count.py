@@ -38,16 +38,18 @@ def test_with_no_errors_the_count_is_the_fractions_worth() -> None:
 
 
 def test_a_skewed_error_reads_the_window_with_the_most_truth() -> None:
-    """Estimates of 0.5 on 12 blades whose truth is 6 blades for 40 % of the rows, 8 for 30 % and 9
-    for 30 %: the window 6-8 holds 70 %, so the count is 7, where the fraction's worth reads 6 (40 %
-    within one) and the mean truth, 7.5 blades, rounds to 8 (60 %)."""
-    estimates = np.full(1000, 0.5)
-    truth = np.repeat([6 / 12, 8 / 12, 9 / 12], [400, 300, 300])
-    rule = fit_count_rule(estimates, truth)
+    """Estimates spread over 0.45-0.55 on 12 blades whose truth lies 0, 2 and 3 blades' worth above
+    them for 40, 30 and 30 % of the rows (interleaved): read at 0.5, the window 6-8 holds 70 % of
+    the weight, so the count is 7, where the fraction's worth reads 6 (40 % within one) and the
+    rounded mean truth 8 (60 %). One and two blades: their ties."""
+    estimates = np.random.default_rng(1).uniform(0.45, 0.55, 1000)
+    offset = np.select([np.arange(1000) % 10 < 4, np.arange(1000) % 10 < 7], [0.0, 2 / 12], 3 / 12)
+    rule = fit_count_rule(estimates, estimates + offset)
+    assert 0.001 < rule.bandwidth < 0.05
     assert rule.count(np.array([0.5]), 12)[0] == 7
-    k = np.rint(truth * 12)
-    assert np.mean(np.abs(k - 7) <= 1) == pytest.approx(0.7)
-    assert np.mean(np.abs(k - 6) <= 1) == pytest.approx(0.4) and np.mean(np.abs(k - 8) <= 1) == pytest.approx(0.6)
+    # on 2 blades the truth reads 1, 1 and 2 (rint of 1.0, 1.33, 1.5): every window holds it all, and
+    # the tie goes to the count that holds the most itself, 1 (70 %)
+    assert rule.count(np.array([0.5, 0.5]), np.array([1, 2])).tolist() == [1.0, 1.0]
 
 
 def test_the_batched_count_is_the_brute_force_one_on_any_blade_count() -> None:
@@ -58,9 +60,11 @@ def test_the_batched_count_is_the_brute_force_one_on_any_blade_count() -> None:
     rule = fit_count_rule(estimates, truth)
     f = rng.uniform(0.0, 1.0, CHUNK_RECORDS + 37)
     n = rng.choice([6, 12, 16, 20, 24], len(f))
+    f[[5, CHUNK_RECORDS + 3]] = np.nan  # a record with no estimate keeps none
     got = rule.count(f, n)
-    assert got.shape == f.shape and np.all((got >= 1) & (got <= n))
-    np.testing.assert_array_equal(got, [_brute_force(rule, fi, ni) for fi, ni in zip(f, n)])
+    read = np.isfinite(f)
+    assert got.shape == f.shape and np.all(np.isnan(got[~read])) and np.all((got[read] >= 1) & (got[read] <= n[read]))
+    np.testing.assert_array_equal(got[read], [_brute_force(rule, fi, ni) for fi, ni in zip(f[read], n[read])])
 
 
 def test_a_fraction_far_from_every_training_estimate_reads_the_fractions_worth() -> None:

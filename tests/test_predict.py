@@ -395,6 +395,42 @@ def test_a_long_recording_gives_a_timeline_that_switches_at_the_rub_onset(model_
     assert pd.read_csv(out)["n_windows"].iloc[0] == 20
 
 
+def test_a_recordings_count_is_read_from_its_fraction_over_all_its_windows(model_uri, store, tmp_path) -> None:
+    """A recording of two rub windows: its fraction is the windows' mean, and its count is the
+    model's count rule on that mean fraction (models.blade_count), not the mean of the windows'
+    counts (the rule is not linear in the fraction: the pair is one where the two differ), bounded
+    by the recording's label."""
+    from itertools import combinations
+
+    from rubdx.commands.generate import generate
+    from rubdx.models.loading import load_model
+    from rubdx.models.predict import _record_proba
+    from rubdx.models.severity import RUB_IDS, consistent_severity
+
+    data = Dataset(generate(compose("generate", [f"out={tmp_path / 'd'}", "n_per_class=6", "seed=12",
+                                                 "speed_hz=35.0", "workers=1"]), log=lambda _: None))
+    rows = data.records[data.records["label"].isin(["light_rub", "severe_rub"])]
+    windows = data.signals(rows).astype(np.float64)
+    model = load_model(model_uri, store)
+    rule = model.count_rule
+    frame = pd.DataFrame({"signal": list(windows), "fs_hz": FS, "speed_hz": 35.0, "n_blades": 12})
+    proba, _, raw = model.predict_explained(frame)
+    for pair in map(list, combinations(range(len(rows)), 2)):
+        label_id, fraction = int(np.argmax(_record_proba(proba[pair]))), raw[pair, 0].mean()
+        expected = consistent_severity(label_id, fraction, rule.count(np.array([fraction]), 12)[0], 12)
+        if label_id in RUB_IDS and expected[1] != consistent_severity(label_id, fraction, raw[pair, 1].mean(), 12)[1]:
+            break
+    else:
+        pytest.fail("no pair of rub windows whose count of the mean differs from the mean of the counts")
+    np.save(tmp_path / "rubs.npy", windows[pair].ravel())
+    out = tmp_path / "rubs.csv"
+    assert predict(compose("predict", [f"model={model_uri}", f"input={tmp_path / 'rubs.npy'}", f"out={out}",
+                                       f"fs_hz={FS}", "speed_hz=35.0", f"tracking_uri={store}"])) == 0
+    row = pd.read_csv(out).iloc[0]
+    assert row["n_windows"] == 2 and row["label"] == CLASSES[label_id]
+    assert (row["est_contact_fraction"], row["est_blades_in_contact"]) == pytest.approx(expected, abs=1e-9)
+
+
 def test_an_estimated_speed_reports_its_confidence_and_a_doubtful_one_is_flagged(model_uri, store,
                                                                                  other_seed_dataset, tmp_path) -> None:
     """issue 16, item 9: a rub record's speed estimated right holds in every half of the record

@@ -104,3 +104,20 @@ def test_without_enough_records_of_each_rub_class_there_is_no_split() -> None:
     assert model.rub_split is None
     no_groups = fit_severity(DummyClassifier().fit(F, labels), F, labels, fraction, 0, P, BAND)
     assert no_groups.rub_split is None
+
+
+def test_the_count_rule_holds_the_out_of_fold_fractions_of_the_split() -> None:
+    """fit_severity's count rule (models.blade_count) holds the regressor's out-of-fold estimate of
+    every rub row (rub_split.out_of_fold on the split's folds and seed, the regressor's own settings)
+    and its error; the fitted regressor's own in-sample estimates would be closer to the truth."""
+    from sklearn.base import clone
+    from sklearn.dummy import DummyClassifier
+
+    F, P, labels, fraction, groups = _rubs(200, 3, 1)
+    model = fit_severity(DummyClassifier().fit(F, labels), F, labels, fraction, 0, P, BAND, groups)
+    X = np.column_stack([F, P])
+    oof = out_of_fold(lambda: clone(model.fraction_regressor), X, fraction, groups, labels == SEVERE, 0)
+    np.testing.assert_array_equal(model.count_rule.estimates, oof)
+    np.testing.assert_allclose(model.count_rule.errors, fraction - oof)
+    in_sample = model.fraction_regressor.predict(X)
+    assert np.mean(np.abs(fraction - in_sample)) < 0.8 * np.mean(np.abs(model.count_rule.errors))
