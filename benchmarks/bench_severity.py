@@ -4,7 +4,8 @@ median error factor, over the rub records of labelled DATASETs, through
 ``rubdx predict``'s own path (``models.predict.classify``), clean and with white noise.
 
     .venv/bin/python benchmarks/bench_severity.py --model URI [--tracking-uri URI] \\
-        --data NAME=DIR [NAME=DIR ...] [--snr 10 0 -5] [--against URI] [--out benchmarks/results/severity.md]
+        --data NAME=DIR [NAME=DIR ...] [--snr 10 0 -5] [--against URI] [--without-slot-nets] [--without-count-rule]
+        [--out benchmarks/results/severity.md]
 
 Noise is added to each prepared window at the SNR relative to the window's own RMS
 (``datagen.sensor.add_noise_at_snr``), seeded, for the first DATASET only (the in-distribution one).
@@ -153,16 +154,19 @@ def main() -> None:
     ap.add_argument("--out", type=Path)
     ap.add_argument("--without-slot-nets", action="store_true",
                     help="read the model with its fraction regressor alone (its per-slot networks dropped)")
+    ap.add_argument("--without-count-rule", action="store_true",
+                    help="read the model's count as the fraction's worth of blades (its count rule dropped)")
     ap.add_argument("--against", metavar="URI", help="another model (a URI in the same store, or its directory) "
                     "read on the same records and noise (prepared for the first model's domain): the paired "
                     "differences of MAE and within one, this model minus that one")
     a = ap.parse_args()
     model = load_model(a.model, a.tracking_uri)
     other = None if a.against is None else load_model(a.against, a.tracking_uri)
-    if a.without_slot_nets:
-        parts = model.severity_steps()
-        if parts is not None:
-            parts[1].slot_nets = None
+    parts = model.severity_steps()
+    if parts is not None and a.without_slot_nets:
+        parts[1].slot_nets = None
+    if parts is not None and a.without_count_rule:
+        parts[1].count_rule = None
     limits = margins(compose("predict", ["model=x", "input=x", "out=x.csv"]))
     rows = []
     for k, item in enumerate(a.data):
