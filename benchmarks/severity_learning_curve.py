@@ -15,6 +15,7 @@ caches can be given). Not a test: minutes of feature extraction per DATASET.
 from __future__ import annotations
 
 import argparse
+import ast
 from pathlib import Path
 
 import numpy as np
@@ -30,8 +31,6 @@ def _regressor(settings: str | None):
 
     if not settings:
         return _hgb()
-    import ast
-
     params = _hgb().get_params()
     for kv in settings.split(","):
         k, v = kv.split("=")

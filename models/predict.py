@@ -264,8 +264,8 @@ def classify(model: LoadedModel, preps: list[Prepared], margins: DomainMargins,
             k = len(p.windows)
             feats = None if features is None else features.iloc[start: start + k].median().to_dict()
             sev = None if severity is None else severity[start: start + k].mean(axis=0)
-            if sev is not None and rule is not None:  # the count of the recording's fraction, not a mean of counts
-                sev[1] = rule.count(sev[:1], p.n_blades)[0]
+            if sev is not None and rule is not None and k > 1:  # the count of the recording's fraction, not a
+                sev[1] = rule.count(sev[:1], p.n_blades)[0]               # mean of counts (one window: its own)
             per_file[id(p)] = (_record_proba(proba[start: start + k]), feats, sev)
             if members is not None:
                 per_member[id(p)] = [CLASSES[int(np.argmax(_record_proba(m[start: start + k])))] for m in member_proba]
