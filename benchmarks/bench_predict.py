@@ -5,7 +5,9 @@
 Makes a small dataset, writes ``--files`` recordings of each format from its records, trains a
 logistic-regression baseline unless ``--model`` is given, then times `predict` on each folder.
 Model loading is timed apart (once per run). The baseline in the same process is a bare ``pandas.read_csv`` / ``np.load`` loop over the same
-files on one core: the ratio shows what the reading, resampling, features and model add.
+files on one core: the ratio shows what the reading, resampling, features and model add. Each
+format is read twice with the given speeds checked against the signal's (``speed_check=true``, the
+default) and twice without, interleaved; the best of each and the check's share of the time are printed.
 """
 from __future__ import annotations
 
@@ -77,18 +79,22 @@ def main() -> None:
     model = load_model(uri, store)
     print(f"\nmodel load (once per run, not in the rates below): {time.perf_counter() - t0:.1f} s")
     print(f"{args.files} files of 1 s at 20480 Hz per format, workers={args.workers}, model {uri}")
-    print(f"{'format':<8}{'predict files/s':>17}{'bare read files/s':>20}{'predict / bare':>16}")
+    print(f"{'format':<8}{'predict files/s':>17}{'bare read files/s':>20}{'predict / bare':>16}"
+          f"{'speed_check=false files/s':>27}{'check cost':>12}")
     for fmt, folder in folders.items():
         bare = _bare_read(folder)
-        cfg = compose("predict", [f"model={uri}", f"input={folder}", f"meta={work / 'files' / f'meta_{fmt}.csv'}",
-                                  f"out={work / f'pred_{fmt}.csv'}", f"tracking_uri={store}", f"workers={args.workers}"])
-        t0 = time.perf_counter()
-        try:
-            predict_with(model, cfg)
-        except SystemExit as exc:  # 3: some files failed; the rate still counts them
-            print(f"predict exited {exc.code}")
-        rate = args.files / (time.perf_counter() - t0)
-        print(f"{fmt:<8}{rate:17.1f}{bare:20.1f}{rate / bare:16.2f}")
+        rates = {}
+        for check in ("false", "true", "false", "true"):  # interleaved: the given speeds checked or not
+            cfg = compose("predict", [f"model={uri}", f"input={folder}", f"meta={work / 'files' / f'meta_{fmt}.csv'}",
+                                      f"out={work / f'pred_{fmt}.csv'}", f"tracking_uri={store}",
+                                      f"workers={args.workers}", f"speed_check={check}"])
+            t0 = time.perf_counter()
+            code = predict_with(model, cfg)
+            if code:  # 3: some files failed; the rate still counts them
+                print(f"predict exited {code}")
+            rates.setdefault(check, []).append(args.files / (time.perf_counter() - t0))
+        rate, unchecked = max(rates["true"]), max(rates["false"])
+        print(f"{fmt:<8}{rate:17.1f}{bare:20.1f}{rate / bare:16.2f}{unchecked:27.1f}{1 - rate / unchecked:12.1%}")
 
 
 if __name__ == "__main__":

@@ -49,6 +49,9 @@ CONFIDENT_1X = 8.0  # ... or when its 1X stands 8x (18 dB) over the floor (noise
 CEPS_SCORE_SHARE = 0.7  # ... and its comb score is at least this share of the comb's best
 SPEED_AGREEMENT = 0.01  # a segment confirms a speed within +-1 % (a TSA 2 % off smears a rub: tests/test_features.py)
 SPEED_CONFIDENCE_MIN = 0.6  # fewer than 2 of a window's 3 half-length segments confirming it: flagged
+SPEED_DISAGREEMENT = 0.02  # a given speed this far (relative) from the signal's confident estimate is flagged: the
+#                            features' order search half-band (conf/features/default.yaml order_tolerance), beyond
+#                            which every order line is looked for outside its band
 CHUNK_ROWS = 64  # segments cross-checked at once (the comb's scores: ~60 MB)
 
 

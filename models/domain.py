@@ -11,6 +11,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from rubdx.features.spectral import log_rms
+from rubdx.wording import plural
 
 MIN_FEATURE_SAMPLES = 256  # features.extract.casing_features needs 256 samples at least
 SPEED_SEARCH_WIDEN = (0.75, 1.25)  # a missing speed is searched from 0.75x the lowest to 1.25x the highest trained
@@ -22,9 +23,14 @@ UNIT_FACTORS = (("g", 9.80665),  # standard gravity (CGPM 1901): a signal in g
 
 
 def unit_hint(level: float, span: tuple[float, float]) -> str:
-    """'' or why a level outside ``span`` (log10 m/s^2) looks like another unit, and the scale= that fixes it."""
+    """'' or why a level outside ``span`` (log10 m/s^2) looks like another unit, and the scale= that
+    fixes it: a unit whose factor brings the level inside, from at least a quarter of the factor's
+    decades outside (a signal in mm/s^2 lies 3 decades high, one in g 1 decade low: a level just
+    outside the span is a louder or quieter machine, not another unit)."""
+    out = max(span[0] - level, level - span[1])
     for unit, factor in UNIT_FACTORS:
-        if span[0] <= level + np.log10(factor) <= span[1]:
+        shift = np.log10(factor)
+        if out >= 0.25 * abs(shift) and span[0] <= level + shift <= span[1]:
             return f" (looks like {unit}: scale={factor:g} would bring it into the domain)"
     if level > span[1] + 2:
         return " (100x or more above: raw counts or volts? give the channel's scale= to m/s^2)"
@@ -76,11 +82,12 @@ class TrainingDomain:
         """Where a missing shaft speed is searched (Hz): the trained range widened by SPEED_SEARCH_WIDEN."""
         return SPEED_SEARCH_WIDEN[0] * self.speed_hz[0], SPEED_SEARCH_WIDEN[1] * self.speed_hz[1]
 
-    def dataset_gaps(self, fs_hz: float, n_samples: int, speed_hz: np.ndarray, n_blades: np.ndarray) -> list[str]:
+    def dataset_gaps(self, fs_hz: float, n_samples: int, speed_hz: np.ndarray, n_blades: np.ndarray,
+                     speed_margin: float = 0.0) -> list[str]:
         """Why a DATASET's records (``fs_hz``, ``n_samples`` each, per-record ``speed_hz`` and
         ``n_blades``) lie outside this domain as ``rubdx evaluate`` feeds them: as stored, neither
         resampled nor cut into windows (``rubdx predict`` does both and flags per record). Empty when
-        every record lies inside."""
+        every record lies inside. ``speed_margin`` widens the speed range as in ``flags``."""
         out = []
         if abs(fs_hz - self.fs_hz) > 1e-9 * self.fs_hz:
             out.append(f"fs {fs_hz:g} Hz, the model's {self.fs_hz:g} Hz (not resampled)")
@@ -89,13 +96,15 @@ class TrainingDomain:
         blades = np.asarray(n_blades)
         off = ~np.isin(blades, self.n_blades)
         if off.any():
-            out.append(f"{int(off.sum())} records with n_blades {sorted(int(b) for b in np.unique(blades[off]))} "
+            others = sorted(int(b) for b in np.unique(blades[off]))
+            out.append(f"{plural(int(off.sum()), 'record')} with n_blades {others} "
                        f"not in {list(self.n_blades)}")
         lo, hi = self.speed_hz
         speed = np.asarray(speed_hz, float)
-        outside = (speed < lo * (1 - 1e-9)) | (speed > hi * (1 + 1e-9))
+        outside = (speed < lo * (1 - speed_margin - 1e-9)) | (speed > hi * (1 + speed_margin + 1e-9))
         if outside.any():
-            out.append(f"{int(outside.sum())} records at speeds outside {lo:.3g}-{hi:.3g} Hz")
+            out.append(f"{plural(int(outside.sum()), 'record')} at speeds outside {lo:.3g}-{hi:.3g} Hz"
+                       + (f" (+-{speed_margin:.0%})" if speed_margin else ""))
         return out
 
     def flags(self, windows: np.ndarray | None, fs_hz: float | None, speed_hz: float | None, n_blades: int,

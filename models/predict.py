@@ -5,6 +5,10 @@ model's record length (``prepare_file``); ``classify`` turns prepared recordings
 predictions table (docs/contract.md, "Command line"). A record longer than one window gives one
 probability vector per window; the recording's probabilities are the normalised mean of the
 windows' log-probabilities (a product of experts: every window must agree for a confident label).
+A recording whose windows do not all read its label says so (``window_labels``, ``windows_disagree``):
+a rub in half a long recording can be outvoted by confident healthy windows, and the timeline
+(``windows=true``) shows where. A given speed is checked against the signal's own estimate
+(``check_given_speed``): a wrong speed moves every order line and silently changes the label.
 The command (``rubdx.commands.predict``) streams files through a process pool and writes the table.
 """
 from __future__ import annotations
@@ -20,7 +24,8 @@ from scipy.signal import resample_poly
 from rubdx import dataset as ds
 from rubdx.classes import CLASSES
 from rubdx.errors import RecordingError
-from rubdx.features.speed import SPEED_CONFIDENCE_MIN, estimate_record_speed, record_speed_confidence
+from rubdx.features.speed import (SPEED_CONFIDENCE_MIN, SPEED_DISAGREEMENT, estimate_record_speed,
+                                  record_speed_confidence)
 from rubdx.models.domain import TrainingDomain
 from rubdx.models.ensemble import combine
 from rubdx.models.loading import LoadedModel
@@ -33,8 +38,9 @@ WINDOW_COLUMNS = ["file", "record_id", "window", "start_s", "label", *[f"p_{c}" 
                   "est_contact_fraction", "est_blades_in_contact", "est_rub_work_j_per_rev"]
 MIN_REVOLUTIONS = 8  # docs/contract.md: a recording shorter than the training records needs 8 revolutions
 COLUMNS = ["file", "status", "error", "label", *[f"p_{c}" for c in CLASSES], "speed_hz", "speed_source",
-           "speed_confidence", "n_windows", "out_of_domain", "ood_reasons", "est_contact_fraction",
-           "est_blades_in_contact", "est_rub_work_j_per_rev", "evidence", "fs_hz", "scaling", "record_id"]
+           "speed_confidence", "n_windows", "window_labels", "windows_disagree", "out_of_domain", "ood_reasons",
+           "est_contact_fraction", "est_blades_in_contact", "est_rub_work_j_per_rev", "evidence", "fs_hz", "scaling",
+           "record_id"]
 ENSEMBLE_COLUMNS = ["member_labels", "models_disagree"]  # an ensemble's rows also say what each model read
 MAX_RESAMPLE_DENOMINATOR = 1000  # rational approximation of the rate ratio for resample_poly
 
@@ -48,6 +54,7 @@ class Defaults:
     n_blades: int
     channel: str | None
     scale: float
+    check_speed: bool = True  # a given speed checked against the signal's own (check_given_speed)
 
 
 def resolve_meta(path: Path, meta: RecordingMeta | None, defaults: Defaults) -> RecordingMeta:
@@ -82,8 +89,10 @@ class Prepared:
     n_blades: int = 12
     error: str = ""
     record_id: str | None = None
-    scaling: str = "none"  # what turned the file's raw values into m/s^2 (rubdx.recordings.Recording)
+    scaling: str = ""  # what turned the file's raw values into m/s^2 (rubdx.recordings.Recording); '': not read
     speed_confidence: float = float("nan")  # of an estimated speed, 0-1 (record_speed_confidence); NaN: given
+    signal_speed_hz: float = float("nan")  # beside a given speed, the signal's own where it is confident and
+    #                                        differs by more than SPEED_DISAGREEMENT (check_given_speed); NaN: agrees
 
 
 def _resample(x: np.ndarray, fs_in: float, fs_out: float) -> np.ndarray:
@@ -151,6 +160,8 @@ def prepare_file(path: Path, meta: RecordingMeta | None, defaults: Defaults, dom
             raise RecordingError(path, prep.error)
         if speed is not None:
             prep.speed_hz, prep.speed_source = float(speed), "given"
+            if defaults.check_speed:
+                check_given_speed(prep, domain)
         elif not estimate_speed(prep, domain):
             raise RecordingError(path, "no shaft speed given and none could be estimated from the signal")
         short = check_revolutions(prep, domain)
@@ -178,9 +189,29 @@ def estimate_speed(prep: Prepared, domain: TrainingDomain) -> bool:
     return True
 
 
+def check_given_speed(prep: Prepared, domain: TrainingDomain) -> None:
+    """Set ``prep.signal_speed_hz`` when the signal's own speed (``estimate_record_speed`` in the
+    domain's search range, confirmed by ``record_speed_confidence`` >= SPEED_CONFIDENCE_MIN) differs
+    from the given ``prep.speed_hz`` by more than SPEED_DISAGREEMENT. Only a given speed inside the
+    search range is checked (one outside it is flagged as out of domain already). The estimate costs
+    ~3 ms a 1-s window; the cross-check (~6 ms) runs only where the two differ."""
+    search = domain.speed_search_hz()
+    if prep.windows is None or not search[0] <= prep.speed_hz <= search[1]:
+        return
+    est = estimate_record_speed(prep.windows, domain.fs_hz, search)
+    if est is None or abs(est / prep.speed_hz - 1.0) <= SPEED_DISAGREEMENT:
+        return
+    if record_speed_confidence(prep.windows, domain.fs_hz, search, est) >= SPEED_CONFIDENCE_MIN:
+        prep.signal_speed_hz = est
+
+
 def speed_flags(p: Prepared) -> list[str]:
-    """Why ``p``'s estimated speed cannot be trusted (its confidence is below SPEED_CONFIDENCE_MIN,
-    or could not be checked), or []: a label read at a wrong speed is confidently wrong."""
+    """Why ``p``'s speed cannot be trusted, or []: a given speed that the signal contradicts
+    (``check_given_speed``), an estimated one whose confidence is below SPEED_CONFIDENCE_MIN or could
+    not be checked. A label read at a wrong speed is confidently wrong."""
+    if p.speed_source == "given" and np.isfinite(p.signal_speed_hz):
+        return [f"given speed {p.speed_hz:.4g} Hz, the signal's {p.signal_speed_hz:.4g} Hz "
+                f"({abs(p.signal_speed_hz / p.speed_hz - 1.0):.0%} apart): check speed_hz"]
     if p.speed_source != "estimated":
         return []
     c = p.speed_confidence
@@ -202,7 +233,8 @@ def prepare_dataset_rows(root: Path, domain: TrainingDomain, speed: str = "given
     for _, r in data.records.iterrows():
         sig = data.part(int(r["part"]))[int(r["row"])].astype(np.float64)
         p = Prepared(file=r["record_id"], record_id=r["record_id"], fs_hz=float(r["fs_hz"]),
-                     speed_hz=float(r["speed_hz"]), speed_source="given", n_blades=int(r["n_blades"]))
+                     speed_hz=float(r["speed_hz"]), speed_source="given", n_blades=int(r["n_blades"]),
+                     scaling="none")  # the dataset's own record speed (docs/contract.md): not checked
         fit_to_model(p, sig, p.fs_hz, domain)
         if speed == "estimated" and p.windows is not None and not estimate_speed(p, domain):
             p.error, p.windows = "no shaft speed could be estimated from the signal", None
@@ -266,7 +298,8 @@ def classify(model: LoadedModel, preps: list[Prepared], margins: DomainMargins,
             sev = None if severity is None else severity[start: start + k].mean(axis=0)
             if sev is not None and rule is not None and k > 1:  # the count of the recording's fraction, not a
                 sev[1] = rule.count(sev[:1], p.n_blades)[0]               # mean of counts (one window: its own)
-            per_file[id(p)] = (_record_proba(proba[start: start + k]), feats, sev)
+            per_file[id(p)] = (_record_proba(proba[start: start + k]), feats, sev,
+                               [CLASSES[i] for i in np.argmax(proba[start: start + k], axis=1)])
             if members is not None:
                 per_member[id(p)] = [CLASSES[int(np.argmax(_record_proba(m[start: start + k])))] for m in member_proba]
             if timeline is not None:
@@ -282,17 +315,20 @@ def classify(model: LoadedModel, preps: list[Prepared], margins: DomainMargins,
                "speed_confidence": p.speed_confidence, "fs_hz": p.fs_hz, "scaling": p.scaling,
                "n_windows": 0 if p.windows is None else len(p.windows)}
         if p.windows is None:
-            row.update(status="error", error=p.error, label=None, out_of_domain=False, ood_reasons="",
+            row.update(status="error", error=p.error, label=None, window_labels="", windows_disagree=None,
+                       out_of_domain=None, ood_reasons="",
                        est_contact_fraction=np.nan, est_blades_in_contact=np.nan, est_rub_work_j_per_rev=np.nan,
                        evidence="")
             row.update({f"p_{c}": np.nan for c in CLASSES})
         else:
-            pr, feats, sev = per_file[id(p)]
+            pr, feats, sev, labels = per_file[id(p)]
             label_id = int(np.argmax(pr))
+            split = window_labels(labels, CLASSES[label_id])
             flags = domain.flags(p.windows, p.fs_hz, p.speed_hz, p.n_blades, margins.speed, margins.level_decades)
             flags += speed_flags(p)
             fraction, blades, work = (np.nan,) * 3 if sev is None else _bounded(label_id, sev, p.n_blades)
-            row.update(status="ok", error="", label=CLASSES[label_id], out_of_domain=bool(flags),
+            row.update(status="ok", error="", label=CLASSES[label_id], window_labels=split,
+                       windows_disagree=bool(split), out_of_domain=bool(flags),
                        ood_reasons="; ".join(flags), est_contact_fraction=fraction, est_blades_in_contact=blades,
                        est_rub_work_j_per_rev=work,
                        evidence="" if feats is None else evidence(feats, p.n_blades))
@@ -304,6 +340,14 @@ def classify(model: LoadedModel, preps: list[Prepared], margins: DomainMargins,
             row["models_disagree"] = labels is not None and len(set(labels)) > 1
         rows.append(row)
     return pd.DataFrame(rows, columns=COLUMNS + (ENSEMBLE_COLUMNS if members is not None else []))
+
+
+def window_labels(labels: list[str], label: str) -> str:
+    """'' when every window's label is ``label`` (the recording's), else the windows' labels with
+    their counts in class order (``normal: 10; severe_rub: 10``)."""
+    if all(w == label for w in labels):
+        return ""
+    return "; ".join(f"{c}: {labels.count(c)}" for c in CLASSES if c in labels)
 
 
 def _record_proba(window_proba: np.ndarray) -> np.ndarray:

@@ -11,6 +11,7 @@ from dataclasses import dataclass
 from rubdx.classes import NORMAL_MAX_GRADE_MM_S
 from rubdx.datagen.reference import REFERENCE_GRADE_MM_S
 from rubdx.features.synchronous import RING_FALSE_ALARM
+from rubdx.wording import plural
 
 SYNC_EVIDENCE = 0.1  # the synchronous-share signature is "present" when a tenth of the band repeats every
 #                      revolution (no longer a gate on the slots: they are judged against the noise)
@@ -68,7 +69,7 @@ def signatures(features: dict[str, float], n_blades: int) -> list[Signature]:
         out.append(Signature("sidebands BPF +- k f_r over 3x the floor", v, f"{int(round(v))} lines",
                              f">= {SIDEBANDS_PRESENT}", v >= SIDEBANDS_PRESENT,
                              "impacts modulated once per revolution: few blades or an orbit touching on one side",
-                             f"{int(round(v))} sidebands over floor"))
+                             f"{plural(int(round(v)), 'sideband')} over floor"))
     if "ceps_shaft_r1" in features:
         v = float(features["ceps_shaft_r1"])
         out.append(Signature("cepstral rahmonic at the shaft period 1/f_r", v, f"{v:.3g} sd over the floor",

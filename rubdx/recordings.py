@@ -143,6 +143,8 @@ def _pick_column(path: Path, names: list[str], numeric: list[bool], channel: str
     if len(names) == 1:
         return 0
     candidates = [i for i, ok in enumerate(numeric) if ok]
+    if not candidates:
+        raise RecordingError(path, f"{len(names)} columns {names}, none of them all numbers: no signal to read")
     if len(candidates) == 1:
         return candidates[0]
     raise RecordingError(path, f"{len(names)} columns {names}; name the signal's column with channel=")
@@ -503,9 +505,10 @@ def read_metadata(path: Path | str) -> dict[Path, RecordingMeta]:
         raise RecordingError(path, "metadata CSV has a header but no rows")
     out: dict[Path, RecordingMeta] = {}
     for i, row in enumerate(frame.to_dict("records")):
-        meta = _meta_row(path.resolve(), i + 2, row)
+        meta = _meta_row(path, i + 2, row)
         if meta.file in out:
-            raise RecordingError(path, f"line {i + 2}: {meta.file} is listed twice")
+            raise RecordingError(path, f"line {i + 2}: {meta.file} is listed twice (file cells resolve against "
+                                       "the CSV's own folder)")
         out[meta.file] = meta
     return out
 

@@ -201,7 +201,7 @@ def test_a_loud_recording_in_the_healthy_set_is_refused_by_name(adapted, tmp_pat
 
 def test_too_few_matched_records_for_the_split_are_refused_before_simulation(adapted, tmp_path) -> None:
     _, healthy, _, _, _ = adapted
-    with pytest.raises(ConfigError, match="n_per_class=4"):
+    with pytest.raises(ConfigError, match="n_per_class=4: .* at least 7"):  # 7 x 0.15 >= 1 of each class per split
         adapt(compose("adapt", [f"healthy={healthy}", f"meta={healthy / 'meta.csv'}", f"out={tmp_path / 'o'}",
                                 "n_per_class=4"]))
     assert not (tmp_path / "o").exists()

@@ -1,7 +1,7 @@
 """The house: one import namespace, and imports that only run down the layers (issue 12).
 
 Layers, lowest first: the ground every stage shares (errors, atomic writes, the class table, the
-dataset layout, recordings), then datagen, features, models, the report's library, and on top the
+dataset layout, recordings, the wording of counts), then datagen, features, models, the report's library, and on top the
 command layer. A module may import its own layer or lower ones, never a higher one, and no module
 imports another in a circle (counting imports inside functions too).
 """
@@ -20,7 +20,8 @@ ROOT = Path(__file__).resolve().parents[1]
 # rubdx.<name> -> folder of the checkout (pyproject.toml's package-dir)
 PACKAGE_DIRS = {"rubdx": ROOT / "rubdx", "rubdx.datagen": ROOT / "datagen", "rubdx.features": ROOT / "features",
                 "rubdx.models": ROOT / "models"}
-GROUND = ("rubdx", "rubdx.errors", "rubdx.atomic", "rubdx.classes", "rubdx.dataset", "rubdx.recordings")
+GROUND = ("rubdx", "rubdx.errors", "rubdx.atomic", "rubdx.classes", "rubdx.dataset", "rubdx.recordings",
+          "rubdx.wording")
 LAYERS = [GROUND, ("rubdx.datagen",), ("rubdx.features",), ("rubdx.models",), ("rubdx.report",),
           ("rubdx.commands", "rubdx.__main__")]
 

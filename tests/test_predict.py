@@ -141,6 +141,16 @@ def test_bad_inputs_become_error_rows_and_the_rest_is_classified(model_uri, stor
         assert by_name[name]["status"] == "error", name
         assert word.lower() in by_name[name]["error"].lower(), (name, by_name[name]["error"])
     assert by_name["gone.npy"]["status"] == "error" and "does not exist" in by_name["gone.npy"]["error"]
+    for name in [*expect, "gone.npy"]:  # an error row says nothing of the domain it was never compared with
+        assert by_name[name]["out_of_domain"] == "" and by_name[name]["windows_disagree"] == "", name
+
+
+def test_a_file_is_shown_relative_to_the_working_directory_when_it_lies_under_it(tmp_path, monkeypatch) -> None:
+    from rubdx.commands.predict import shown_path
+
+    monkeypatch.chdir(tmp_path)
+    assert shown_path(tmp_path / "rec" / "gone.npy") == str(Path("rec") / "gone.npy")
+    assert shown_path(Path("/elsewhere/gone.npy")) == "/elsewhere/gone.npy"
 
 
 def test_a_file_without_metadata_where_it_is_needed(model_uri, store, tmp_path) -> None:
@@ -339,6 +349,8 @@ def test_a_level_outside_the_domain_names_the_unit_it_looks_like() -> None:
     assert flags(10 ** -0.5) == ""
     assert "looks like g" in flags(10 ** -0.5 / 9.80665)
     assert "looks like mm/s^2" in flags(10 ** -0.5 * 1000)
+    louder = flags(10 ** 0.5)  # 0.4 decades above: a louder machine, not one in mm/s^2 (x 1e-3 lands inside too)
+    assert "outside" in louder and "looks like" not in louder
     assert "raw counts" in flags(10 ** 4)
 
 
@@ -370,9 +382,11 @@ def test_severity_and_evidence_follow_the_label(model_uri, store, other_seed_dat
     assert consistent_severity(2, 0.9, 11.0, 12) == (0.5, 11.0)
 
 
-def test_a_long_recording_gives_a_timeline_that_switches_at_the_rub_onset(model_uri, store, tmp_path) -> None:
+def test_a_long_recording_gives_a_timeline_that_switches_at_the_rub_onset(model_uri, store, tmp_path,
+                                                                           capsys) -> None:
     """issue 15: 20 s at 35 Hz, healthy for 10 s, then rubbing: windows=true writes one row per
-    window, whose label switches from no contact to a rub within two windows of the onset."""
+    window, whose label switches from no contact to a rub within two windows of the onset; the
+    recording's row and the console say that its windows disagree, with their label counts."""
     from rubdx.commands.generate import generate
     from rubdx.commands.predict import windows_path
 
@@ -392,7 +406,11 @@ def test_a_long_recording_gives_a_timeline_that_switches_at_the_rub_onset(model_
     first = int(np.argmax(rubbing))
     assert rubbing.any() and abs(first - 10) <= 2 and rubbing[first:].mean() >= 0.8 and not rubbing[:8].any()
     assert (t.loc[~rubbing, "est_contact_fraction"] == 0).all()
-    assert pd.read_csv(out)["n_windows"].iloc[0] == 20
+    row = pd.read_csv(out, keep_default_na=False).iloc[0]
+    assert row["n_windows"] == 20 and row["windows_disagree"]
+    counts = dict(part.split(": ") for part in row["window_labels"].split("; "))
+    assert counts == t["label"].value_counts().astype(str).to_dict()  # every window's label, counted
+    assert "1 file whose windows do not all read its label (window_labels): " in capsys.readouterr().out
 
 
 def test_a_recordings_count_is_read_from_its_fraction_over_all_its_windows(model_uri, store, tmp_path) -> None:
@@ -471,6 +489,30 @@ def test_an_estimated_speed_reports_its_confidence_and_a_doubtful_one_is_flagged
     given = pd.read_parquet(out_pq)
     assert given["speed_confidence"].dtype == np.float64 and np.isnan(given["speed_confidence"].iloc[0])
     assert given["speed_source"].iloc[0] == "given"
+    assert not given["out_of_domain"].iloc[0] and given["ood_reasons"].iloc[0] == ""  # the right speed agrees
+
+
+def test_a_given_speed_the_signal_contradicts_is_flagged(model_uri, store, other_seed_dataset, tmp_path) -> None:
+    """A given speed 8 % off a rub record's own moves every order line (the features look within
+    2 %): the row is flagged out of domain, naming the signal's speed; 1 % off is not flagged."""
+    import re
+
+    data = Dataset(other_seed_dataset)
+    r = data.records[data.records["label"] == "light_rub"].iloc[0]
+    np.save(tmp_path / "rub.npy", data.signal(r["record_id"]).astype(np.float64))
+    rows = {}
+    for name, factor in (("near", 1.01), ("off", 1.08)):
+        out = tmp_path / f"{name}.csv"
+        assert predict(compose("predict", [f"model={model_uri}", f"input={tmp_path / 'rub.npy'}", f"out={out}",
+                                           f"fs_hz={FS}", f"speed_hz={r['speed_hz'] * factor}", "workers=1",
+                                           f"tracking_uri={store}"])) == 0
+        rows[name] = pd.read_csv(out, keep_default_na=False).iloc[0]
+    assert not rows["near"]["out_of_domain"] and rows["near"]["ood_reasons"] == ""
+    off = rows["off"]
+    assert off["out_of_domain"] and "check speed_hz" in off["ood_reasons"] and off["speed_source"] == "given"
+    found = re.search(r"the signal's ([0-9.]+) Hz \((\d+)% apart\)", off["ood_reasons"])
+    assert found and float(found.group(1)) == pytest.approx(r["speed_hz"], rel=0.005), off["ood_reasons"]
+    assert int(found.group(2)) in (7, 8)
 
 
 def test_one_file_with_a_baseline_imports_neither_torch_nor_mlflow(model_uri, store, other_seed_dataset,

@@ -146,6 +146,8 @@ def test_header_only_csv(tmp_path: Path) -> None:
 def test_non_numeric_text(tmp_path: Path) -> None:
     (tmp_path / "n.csv").write_text("acc\n0.1\n0.2\nabc\n0.3\n")
     _refused(tmp_path / "n.csv", r"non-numeric value 'abc'.*line 4")
+    (tmp_path / "words.csv").write_text("hello,world\nfoo,bar\nbaz,qux\n")  # no column to name with channel=
+    _refused(tmp_path / "words.csv", r"2 columns \['hello', 'world'\], none of them all numbers")
     (tmp_path / "bin.txt").write_bytes(b"\x00\x01\x02garbage\xff")
     _refused(tmp_path / "bin.txt", "not a text file")
 

@@ -88,7 +88,7 @@ def test_signatures_judge_each_against_its_threshold_and_keep_the_short_text() -
                "tsa_slots_ringing": 0.0}
     items = signatures(healthy, 12)
     assert not any(s.present for s in items)
-    assert evidence(healthy, 12) == ("BPF 2x floor; 1 sidebands over floor; rahmonic 2.5 sd; 2X/1X 0.001; "
+    assert evidence(healthy, 12) == ("BPF 2x floor; 1 sideband over floor; rahmonic 2.5 sd; 2X/1X 0.001; "
                                      "sync 0%; 0/12 slots ring; 1X 1.4x healthy")  # none stands out of the noise
     one_x = [s for s in items if s.name == "1X over the healthy baseline"][0]
     assert one_x.value == pytest.approx(1.4) and one_x.threshold == ">= 2.5x"  # G2.5 / the reference G1

@@ -115,6 +115,21 @@ def test_evaluate_scores_another_seed_and_logs_a_run(logreg_uri, store, other_se
     assert "out_of_domain" not in runs[0].data.tags
 
 
+def test_evaluate_gives_the_speed_range_the_margin_predict_gives() -> None:
+    """A record at 49.95 Hz of a generator drawing 20-50 Hz is inside a model trained up to 49.9 Hz
+    with the 5 % margin ``rubdx predict`` allows (conf/apply/evaluate.yaml speed_margin); 60 Hz is not."""
+    from rubdx.errors import ConfigError
+    from rubdx.models.domain import TrainingDomain
+
+    d = TrainingDomain(20480.0, 20480, (20.0, 49.9), (12,), (-1.0, 0.0))
+    gaps = lambda speeds, margin: d.dataset_gaps(20480.0, 20480, np.array(speeds), np.full(len(speeds), 12), margin)
+    assert gaps([49.946, 30.0], 0.05) == []
+    assert gaps([49.946, 30.0], 0.0) == ["1 record at speeds outside 20-49.9 Hz"]
+    assert gaps([60.0, 61.0, 30.0], 0.05) == ["2 records at speeds outside 20-49.9 Hz (+-5%)"]
+    with pytest.raises(ConfigError, match="speed_margin"):  # refused before the dataset or the model is read
+        evaluate(compose("evaluate", ["model=runs:/none/model", "data=/nonexistent", "speed_margin=-1"]))
+
+
 def test_evaluate_warns_of_a_dataset_outside_the_models_domain(logreg_uri, store, tmp_path, capsys) -> None:
     """Another machine's records, fed as stored: every gap named with its count, the scores still given."""
     from rubdx.commands.generate import generate

@@ -4,6 +4,7 @@ data: ???                   # DATASET directory
 tracking_uri: null          # null: sqlite mlflow.db in the directory rubdx starts in
 experiment: rubdx
 run_name: null              # default: evaluate MODEL on DATASET-NAME
+speed_margin: 0.05          # records this far (relative) outside the training speed range are out of domain (as rubdx predict)
 
 hydra:
   job:

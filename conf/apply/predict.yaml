@@ -7,6 +7,7 @@ meta: null                  # metadata CSV: file, fs_hz, speed_hz | speed_rpm, n
 out: ???                    # the predictions table, .csv or .parquet (above)
 fs_hz: null                 # sampling rate (Hz) for files that carry none and have no metadata row
 speed_hz: null              # shaft speed (Hz) for files without one in the metadata (else estimated: speed_confidence)
+speed_check: true           # a given speed the signal's own confident estimate puts >2 % away is flagged (~3 ms a 1-s window)
 n_blades: 12                # default blade count (docs/contract.md)
 channel: null               # default channel / column / variable for files without metadata
 scale: 1.0                  # default raw -> m/s^2 factor

@@ -124,10 +124,17 @@ def _check(cfg: dict) -> None:
     n, split = cfg.get("n_per_class"), cfg.get("split") or {}
     if not isinstance(n, int) or isinstance(n, bool) or n < 1:
         raise ConfigError(f"n_per_class: a whole number >= 1, got {n!r}")
-    smallest = min(float(split.get("val_fraction", 0)) or 1.0, float(split.get("test_fraction", 0)) or 1.0)
-    if n * smallest < 1 or n * (1 - float(split.get("val_fraction", 0)) - float(split.get("test_fraction", 0))) < 2:
+    val, test = float(split.get("val_fraction", 0)), float(split.get("test_fraction", 0))
+    smallest = min(val or 1.0, test or 1.0)
+
+    def enough(k: int) -> bool:  # one record of every class in each split, two in training
+        return k * smallest >= 1 and k * (1 - val - test) >= 2
+
+    if not enough(n):
+        least = next(k for k in range(n + 1, 10 ** 6) if enough(k))
         raise ConfigError(f"n_per_class={n}: too few matched records per class for the split {split} "
-                          "(each split needs one record of every class); raise n_per_class")
+                          f"(each split needs one record of every class): at least {least}, and the README's "
+                          "figures use 250")
     if not isinstance(cfg.get("adabn", True), bool):
         raise ConfigError(f"adabn: true or false, got {cfg.get('adabn')!r}")
     search = cfg.get("speed_search_hz")

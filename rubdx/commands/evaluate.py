@@ -18,19 +18,31 @@ def one_model(value, command: str) -> str:
     return str(value)
 
 
+def speed_margin(cfg: dict) -> float:
+    """``speed_margin`` of conf/apply/evaluate.yaml, a share >= 0."""
+    try:
+        margin = float(cfg.get("speed_margin", 0.0))
+    except (TypeError, ValueError):
+        margin = -1.0
+    if not margin >= 0.0:
+        raise ConfigError(f"speed_margin: a share >= 0 of the training speed range, got {cfg.get('speed_margin')!r}")
+    return margin
+
+
 def evaluate(cfg: dict) -> dict:
     """Run ``rubdx evaluate``; return the metrics."""
     for key in ("model", "data"):
         if cfg.get(key) in (None, "", "???"):
             raise ConfigError(f"{key}: required, e.g. model=runs:/RUN_ID/model data=data/rig_seed1")
     one_model(cfg["model"], "rubdx evaluate")
+    margin = speed_margin(cfg)
     data = Dataset(cfg["data"])  # a missing dataset fails before the model is loaded (and imported: ~2.5 s)
     from rubdx.models.loading import load_model
     from rubdx.models.train import evaluate_model
 
     model = load_model(str(cfg["model"]), cfg.get("tracking_uri"))
     gaps = model.domain.dataset_gaps(data.fs_hz, data.n_samples, data.records["speed_hz"].to_numpy(),
-                                     data.records["n_blades"].to_numpy())
+                                     data.records["n_blades"].to_numpy(), margin)
     if gaps:
         print(f"rubdx evaluate: warning: {data.root} lies outside the model's training domain: {'; '.join(gaps)}. "
               "The scores below are not the model's on what it was trained for (rubdx predict resamples, cuts "

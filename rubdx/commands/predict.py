@@ -26,6 +26,7 @@ from rubdx.models.loading import LoadedModel, load_model
 from rubdx.models.predict import (COLUMNS, WINDOW_COLUMNS, Defaults, DomainMargins, classify,
                                   prepare_dataset_rows, prepare_file)
 from rubdx.recordings import meta_for, read_metadata
+from rubdx.wording import plural
 
 EXIT_SOME_FAILED = 3
 EXECUTORS = ("local", "dask")
@@ -66,6 +67,9 @@ def predict(cfg: dict) -> int:
     for key in ("workers", "chunk_files"):
         if not isinstance(cfg[key], int) or cfg[key] < 1:
             raise ConfigError(f"{key}: a whole number >= 1, got {cfg[key]!r}")
+    for key in ("windows", "speed_check"):
+        if not isinstance(cfg.get(key, False), bool):
+            raise ConfigError(f"{key}: true or false, got {cfg.get(key)!r}")
     if cfg.get("executor", "local") not in EXECUTORS:
         raise ConfigError(f"executor: one of {EXECUTORS}, got {cfg.get('executor')!r}")
     if cfg.get("dask_address") and cfg.get("executor") != "dask":
@@ -96,7 +100,7 @@ def resolve_inputs(cfg: dict) -> tuple[Path | None, list[Path], dict, Path | Non
     try:
         metadata = read_metadata(meta_path) if meta_path else {}
     except RecordingError as exc:
-        raise ConfigError(f"meta: {exc} (its file cells resolve against the CSV's own folder)") from None
+        raise ConfigError(f"meta: {exc}") from None
     return None, expand_inputs(str(cfg["input"]), exclude=meta_path), metadata, meta_path
 
 
@@ -156,7 +160,7 @@ def predict_with(model: LoadedModel, cfg: dict, inputs: tuple | None = None) -> 
     domain = model.domain
     limits = margins(cfg)
     defaults = Defaults(cfg.get("fs_hz"), cfg.get("speed_hz"), int(cfg["n_blades"]), cfg.get("channel"),
-                        float(cfg["scale"]))
+                        float(cfg["scale"]), cfg.get("speed_check", True))
     dataset, files, metadata, meta_path = resolve_inputs(cfg) if inputs is None else inputs
     timeline: list | None = [] if cfg.get("windows") else None
     if dataset is not None:
@@ -195,9 +199,9 @@ def predict_with(model: LoadedModel, cfg: dict, inputs: tuple | None = None) -> 
     finally:
         close()
     for m in missing:
-        frames.append(pd.DataFrame([{"file": str(m.file), "status": "error",
+        frames.append(pd.DataFrame([{"file": shown_path(m.file), "status": "error",
                                      "error": "listed in the metadata CSV but the file does not exist",
-                                     "n_windows": 0, "out_of_domain": False, "ood_reasons": ""}], columns=COLUMNS))
+                                     "n_windows": 0, "window_labels": "", "ood_reasons": ""}], columns=COLUMNS))
     return _finish(pd.concat(frames, ignore_index=True), out, timeline)
 
 
@@ -220,6 +224,15 @@ def _collect(item: tuple[cf.Future, int], frames: list, timeline: list | None, b
     bar.update(n)
 
 
+def shown_path(path: Path) -> str:
+    """``path`` as the table shows a file: relative to the working directory when it lies under it
+    (as files found from a relative ``input=`` are), else as it is."""
+    try:
+        return str(Path(path).relative_to(Path.cwd()))
+    except ValueError:
+        return str(path)
+
+
 def windows_path(out: Path) -> Path:
     """Where ``windows=true`` writes the per-window timeline: beside ``out``, ``NAME.windows.EXT``."""
     return out.with_name(f"{out.stem}.windows{out.suffix}")
@@ -233,9 +246,14 @@ def _finish(frame: pd.DataFrame, out: Path, timeline: list | None = None) -> int
     counts = frame.loc[ok, "label"].value_counts()
     per_class = ", ".join(f"{c} {int(counts.get(c, 0))}" for c in CLASSES)
     flagged = int(frame.loc[ok, "out_of_domain"].astype(bool).sum())
-    what = "records" if len(frame) and frame["record_id"].notna().all() else "files"  # a DATASET's rows: records
-    print(f"{out}: {int(ok.sum())} {what} ok, {int((~ok).sum())} failed, {flagged} out of the training domain; "
+    what = "record" if len(frame) and frame["record_id"].notna().all() else "file"  # a DATASET's rows: records
+    print(f"{out}: {plural(int(ok.sum()), what)} ok, {int((~ok).sum())} failed, {flagged} out of the training domain; "
           f"{per_class}")
+    split = frame.loc[ok & frame["windows_disagree"].eq(True), "file"]
+    if len(split):
+        print(f"  {plural(len(split), what)} whose windows do not all read its label (window_labels): "
+              f"{', '.join(map(str, split.head(MAX_LISTED_ERRORS)))}{' ...' if len(split) > MAX_LISTED_ERRORS else ''}"
+              + ("" if timeline is not None else "; windows=true writes each window's row"))
     failed = frame.loc[~ok]
     for _, r in failed.head(MAX_LISTED_ERRORS).iterrows():
         print(f"  error: {r['file']}: {r['error']}", file=sys.stderr)

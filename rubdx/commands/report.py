@@ -36,7 +36,7 @@ from rubdx.atomic import save_bytes_atomic, save_text_atomic
 from rubdx.classes import CLASSES
 from rubdx.commands.predict import margins
 from rubdx.errors import ConfigError, DatasetError, RecordingError, UsageError
-from rubdx.features.speed import estimate_record_speed
+from rubdx.features.speed import SPEED_DISAGREEMENT, estimate_record_speed
 from rubdx.models.loading import LoadedModel
 from rubdx.models.predict import Defaults, Prepared, classify, fit_to_model, resolve_meta
 from rubdx.recordings import DEFAULT_N_BLADES, meta_for, read_meta_recording, read_metadata
@@ -55,9 +55,6 @@ if TYPE_CHECKING:
 __all__ = ["DYNAMICS_FILE", "FIGURE_FILES", "TIMELINE_FILE", "ReportInput", "load_input", "resimulate", "report"]
 
 MIN_REPORT_SAMPLES = 64
-SPEED_DISAGREEMENT = 0.02  # a given speed this far (relative) from the signal's estimate is noted: the features'
-#                            order search half-band (conf/features/default.yaml order_tolerance), beyond which
-#                            every order line is looked for outside its band
 DATASET_KEY_COLUMNS = ("record_id", "label", "label_id", "contact_fraction", "n_contact_passes", "n_passes",
                        "peak_contact_force_n", "unbalance_grade_mm_s", "eccentricity_m", "blade_clearance_m",
                        "clearance_scale", "friction_coefficient", "contact_stiffness_n_m", "seed", "noise_seed")
@@ -291,7 +288,7 @@ def timeline_section(reading: ModelReading, window_s: float, settings: FigureSet
     first = onset_s(frame)
     notes.append(f"{len(frame)} windows of {window_s:.3g} s: " + (
         "none is read as a rub." if first is None else f"the first read as a rub starts at {first:.6g} s."))
-    split = disagreement(frame, str(reading.row["label"]))
+    split = disagreement(str(reading.row["window_labels"] or ""), str(reading.row["label"]))
     if split:
         notes.append(split)
     return figure_png(plot_timeline(frame, window_s, settings), settings.dpi), timeline_html(frame)

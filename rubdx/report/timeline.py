@@ -70,16 +70,15 @@ def plot_timeline(frame: pd.DataFrame, window_s: float, settings: FigureSettings
     return fig
 
 
-def disagreement(frame: pd.DataFrame, label: str) -> str:
-    """'' when every window reads ``label`` (the recording's), else a sentence with the windows'
-    label counts: the recording's label is the normalised product of the windows' probabilities
-    (``classify``), so a rub in some windows can be outvoted by confident others."""
-    counts = frame["label"].value_counts()
-    if counts.size == 1 and counts.index[0] == label:
+def disagreement(window_labels: str, label: str) -> str:
+    """'' when every window reads ``label`` (the recording's; ``window_labels`` empty), else a sentence
+    with the windows' label counts (the predictions row's ``window_labels``,
+    ``rubdx.models.predict.window_labels``): the recording's label is the normalised product of the
+    windows' probabilities (``classify``), so a rub in some windows can be outvoted by confident others."""
+    if not window_labels:
         return ""
-    each = ", ".join(f"{c}: {int(counts[c])}" for c in CLASSES if c in counts.index)
-    return (f"The windows disagree ({each}); the recording's label, {label}, is the normalised product of "
-            "their probabilities. Read the timeline.")
+    return (f"The windows disagree ({window_labels}); the recording's label, {label}, is the normalised product "
+            "of their probabilities. Read the timeline.")
 
 
 def timeline_html(frame: pd.DataFrame) -> str:
