@@ -196,15 +196,23 @@ def _slot_readings(got, fs2: float, n_blades: int) -> list[tuple[np.ndarray, np.
     j = max(int(round(READ_JITTER_S * fs2)), 1)
     out = []
     for after in afters:
-        rise = _rise_at(tsa, every, w, after)
-        noise_sd = max(float(np.sqrt(np.mean(_rise_at(pm, every, w, after) ** 2))), np.finfo(float).tiny)
-        off = slot_offset(rise, n_blades, per_blade)
-        slots = np.roll(rise, -off).reshape(n_blades, per_blade)
+        slots, noise_sd, off = _slot_rises(tsa, pm, every, w, after, n_blades, per_blade)
         within = np.clip(slots.argmax(axis=1)[:, None] + np.arange(-j, j + 1), 0, per_blade - 1)  # of each slot
         near = (off + np.arange(n_blades)[:, None] * per_blade + within) % m + pad  # (n_blades, 2j + 1)
         z = _rise_at(c_revs, near, w, after).max(axis=-1) / (noise_sd * one_rev)  # (R, n_blades)
         out.append((slots.max(axis=1) / noise_sd, z))
     return out
+
+
+def _slot_rises(tsa: np.ndarray, pm: np.ndarray, every: np.ndarray, before: int, after: int, n_blades: int,
+                per_blade: int) -> tuple[np.ndarray, float, int]:
+    """((n_blades, per_blade) the averaged revolution's rise over ``before`` / ``after`` samples, slot
+    by slot from its ``slot_offset``; the same rise's noise sd on the +- average; that offset), from
+    the ``_cumsum_padded`` average ``tsa`` and +- average ``pm`` read at ``every`` (padded samples)."""
+    rise = _rise_at(tsa, every, before, after)
+    noise_sd = max(float(np.sqrt(np.mean(_rise_at(pm, every, before, after) ** 2))), np.finfo(float).tiny)
+    off = slot_offset(rise, n_blades, per_blade)
+    return np.roll(rise, -off).reshape(n_blades, per_blade), noise_sd, off
 
 
 def _readings(got, fs2: float, n_blades: int, by_slot: list | None = None) -> np.ndarray:

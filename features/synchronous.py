@@ -29,17 +29,13 @@ the average holds the record's last sample to fill the revolution. Both stay fin
 The slots start at the offset (a quarter slot at a time) that gives the slot energies their
 largest spread, since the blades' phase to the sampling is unknown.
 
-``revolution_slots`` returns, for one record, the arrays behind these features (the averaged
-revolution, the slot energies and where the slots start), from the same compiled pieces as the
-batch kernel, with the noise left in the average (``_tsa_noise``). ``ringing_slots`` is the one
-rule for "a blade slot rings" (issue 15), used by the report's blade-slot figure
-(``rubdx.report.blades``) and the ``evidence`` column (``rubdx.models.severity``): a slot's energy
-above what noise alone would reach at a false-alarm level, not a neighbour's spill. The classifier's
-``tsa_blades_above_*`` shares are features, not that rule, and stay as they were trained.
 Since the drive's speed wander (0.05-0.3 %, docs/contract.md) shifts a revolution by up to
-~0.1 ms, a casing mode of a few kHz loses its phase over a 1 s record and most light rubs repeat
-weakly in this average (median synchronous share 4 % on the paper rig): the rule then names the
-slots that still stand out of the noise, and counts severe rubs short.
+~1 ms, a casing mode of a few kHz loses its phase over a 1 s record and most light rubs repeat
+weakly in this average (median synchronous share 4 % on the paper rig). Which blade slots ring is
+therefore read off the envelope, not this average (``features.ring_slots.ringing_onsets``,
+since session 20: on seed 9 the band's average rang 2.5 of a severe rub's 9.7 blades on average, and
+none in 41 % of them). The classifier's ``tsa_blades_above_*`` shares are features, not that rule,
+and stay as they were trained.
 
 The envelope, which that wander does not dephase, is read per slot and per blade pass by
 ``features.envelope_slots`` with this module's kernels (``revolution_average``, ``revolution_matrix``).
@@ -47,7 +43,6 @@ The envelope, which that wander does not dephase, is read per slot and per blade
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 
 import numba as nb
 import numpy as np
@@ -58,14 +53,6 @@ NAMES = ("tsa_crest_factor", "tsa_kurtosis", "tsa_sync_fraction", "tsa_blade_par
 UPSAMPLE = 2  # the band is interpolated at 2 fs: linear interpolation of an 8 kHz line sampled at
 #               40.96 kHz keeps 90 % of its amplitude (sinc^2(f / 2fs)); at fs it would keep 60 %
 SLOT_OFFSETS = 4  # slot start offsets tried per slot
-RING_FALSE_ALARM = 0.01  # chance that noise alone rings any slot of a recording (``ring_threshold``):
-#                          1 %, measured 0.5 % on white noise (Bonferroni is conservative)
-SPILL_SHARE = 0.25  # a slot's excess below a quarter of a neighbour's is that neighbour's spill: the
-#                     casing mode's ring-down (tau = 1 / (zeta 2 pi f_c) = 2.4 ms at zeta 0.02, 3.3 kHz)
-#                     carries exp(-2 T / tau) ~ 0.14 of a slot's energy into the next, T = 1 / (N f_r)
-#                     = 2.4 ms at 12 blades and 35 Hz; the slot start is found to a quarter slot
-#                     (SLOT_OFFSETS) and the contact lasts the block's arc, so a burst also leaks into
-#                     the slot before (measured: 0.06-0.10 of the burst on the simulated rig)
 
 
 def synchronous_features(x_fft: np.ndarray, n: int, fs_hz: float, speed_hz: np.ndarray,
@@ -200,34 +187,6 @@ def _tsa_kernel(xb, fs2, speed, blades):
     return out
 
 
-@dataclass(frozen=True)
-class RevolutionSlots:
-    """The TSA of one record's casing-mode band and its blade slots (``revolution_slots``).
-
-    Angles are shaft angles (deg) from the record's first sample, in the direction of rotation:
-    without a once-per-revolution mark they place the slots relative to each other, not to a blade."""
-
-    tsa_m_s2: np.ndarray  # (m,) the averaged revolution of the band, m/s^2, angle i * 360 / m deg
-    slot_mean_square: np.ndarray  # (n_blades,) mean square of the TSA (mean removed) per slot, (m/s^2)^2
-    slot_start_deg: np.ndarray  # (n_blades,) where each slot starts, deg
-    sync_fraction: float  # ``tsa_sync_fraction``: share of the band's power repeating every revolution
-    n_revolutions: int  # whole revolutions averaged (0: fewer than one)
-    noise_mean_square: float = math.nan  # noise left in the TSA per angle sample, (m/s^2)^2 (``_tsa_noise``)
-    noise_dof: float = math.nan  # degrees of freedom of one slot's noise energy (``_tsa_noise``)
-
-    @property
-    def slot_pitch_deg(self) -> float:
-        return 360.0 / self.slot_mean_square.size
-
-    @property
-    def slot_centre_deg(self) -> np.ndarray:
-        return (self.slot_start_deg + 0.5 * self.slot_pitch_deg) % 360.0
-
-    def slot_excess(self) -> np.ndarray:
-        """Each slot's mean square above the quietest slot's, (m/s^2)^2: e_k of the module docstring."""
-        return self.slot_mean_square - self.slot_mean_square.min()
-
-
 def band_bins(n: int, fs_hz: float, band_hz: tuple[float, float], n_bins: int) -> tuple[int, int]:
     """First and last rfft bin (of ``n_bins``) of ``band_hz`` (Hz) for records of ``n`` samples at ``fs_hz``."""
     df = fs_hz / n
@@ -241,85 +200,3 @@ def _band(x_fft: np.ndarray, n: int, fs_hz: float, band_hz: tuple[float, float],
     band = np.zeros((x_fft.shape[0], UPSAMPLE * n // 2 + 1), dtype=x_fft.dtype)
     band[:, lo: hi + 1] = x_fft[:, lo: hi + 1]
     return sfft.irfft(band, n=UPSAMPLE * n, axis=1, workers=workers)
-
-
-def _tsa_noise(revs: np.ndarray, tsa: np.ndarray, per_blade: int) -> tuple[float, float]:
-    """(noise mean square left in the TSA per angle sample, at the band's scale; degrees of freedom
-    of one slot's noise energy) from the residuals d_jk = revs[j, k] - tsa[k] of the R revolutions.
-
-    The noise is what does not repeat: E[sum_j d_jk^2] = (R - 1) s^2 for noise of variance s^2 per
-    sample, and the average of R independent revolutions keeps s^2 / R of it, so the TSA's noise is
-    sum d^2 / (R (R - 1) m) per sample over the m samples of a revolution (the correction of
-    ``_sync_share``). A slot's noise energy, a sum of L = per_blade correlated Gaussian samples of
-    covariance C, is a scaled chi-square of nu = tr(C)^2 / tr(C^2) degrees of freedom
-    (Satterthwaite, Biometrics Bull. 1946; Box, Ann. Math. Stat. 1954): nu = (L c_0)^2 /
-    sum_|t|<L (L - |t|) c_t^2, c_t the residuals' autocovariance along the angle (white noise in a
-    band B gives nu = 2 B T for a slot of T s, Bendat & Piersol, Random Data, 2010, Sec. 8.2; the
-    casing's background resonances narrow it). NaN with fewer than 2 revolutions."""
-    r, m = revs.shape
-    if r < 2:
-        return math.nan, math.nan
-    d = revs - tsa[None, :]
-    c = sfft.irfft((np.abs(sfft.rfft(d, axis=1)) ** 2).sum(axis=0), n=m)[:per_blade] / d.size
-    if c[0] <= 0.0:
-        return 0.0, math.nan
-    lags = np.arange(1, per_blade)
-    denom = per_blade * c[0] ** 2 + 2.0 * float(np.sum((per_blade - lags) * c[1:] ** 2))
-    return float(c[0]) / (r - 1), float((per_blade * c[0]) ** 2 / denom)
-
-
-def revolution_slots(x: np.ndarray, fs_hz: float, speed_hz: float, n_blades: int,
-                     band_hz: tuple[float, float]) -> RevolutionSlots:
-    """The TSA of ``x`` (m/s^2 at ``fs_hz`` Hz, shaft at ``speed_hz`` Hz, exact to a small fraction
-    of a blade pass over the record) in ``band_hz`` (Hz) and its ``n_blades`` slot energies, at the
-    offset that spreads them most: the arrays behind ``tsa_blade_participation`` and
-    ``tsa_blades_above_*`` (the same kernel pieces, ``revolution_average`` and ``_slot_energies``)."""
-    x = np.asarray(x, dtype=np.float64)
-    xb = np.ascontiguousarray(_band(sfft.rfft(x)[None, :], x.size, fs_hz, band_hz, 1)[0])
-    fs2 = UPSAMPLE * fs_hz
-    tsa, sumsq, n_rev, per_blade = revolution_average(xb, fs2, float(speed_hz), int(n_blades))
-    mean = tsa.mean()
-    m = tsa.size
-    energy, offset = _slot_energies(tsa, mean, int(n_blades), per_blade)
-    p_sync = float(np.mean((tsa - mean) ** 2))
-    share = _sync_share(p_sync, sumsq / (max(n_rev, 1) * m), n_rev)
-    starts = (offset + per_blade * np.arange(n_blades)) * 360.0 / m
-    noise, dof = _tsa_noise(revolution_matrix(xb, fs2, float(speed_hz), max(n_rev, 1), m), tsa, per_blade)
-    return RevolutionSlots(tsa_m_s2=UPSAMPLE * tsa, slot_mean_square=UPSAMPLE**2 * energy / per_blade,
-                           slot_start_deg=starts % 360.0, sync_fraction=float(share), n_revolutions=int(n_rev),
-                           noise_mean_square=UPSAMPLE**2 * noise, noise_dof=dof)
-
-
-def ring_threshold(s: RevolutionSlots, false_alarm: float = RING_FALSE_ALARM) -> float:
-    """The slot mean square ((m/s^2)^2) that noise alone exceeds in any slot of the recording with
-    chance ``false_alarm``: the TSA's noise (``_tsa_noise``) times the chi-square quantile of its
-    nu degrees of freedom at 1 - false_alarm / (N SLOT_OFFSETS), over nu (Bonferroni over the N
-    slots at each of the offsets tried, which pick the largest spread). NaN without a noise
-    estimate (fewer than 2 revolutions)."""
-    from scipy.stats import chi2
-
-    if not (np.isfinite(s.noise_mean_square) and np.isfinite(s.noise_dof)):
-        return math.nan
-    tests = s.slot_mean_square.size * SLOT_OFFSETS
-    return float(s.noise_mean_square * chi2.ppf(1.0 - false_alarm / tests, s.noise_dof) / s.noise_dof)
-
-
-def ringing_slots(s: RevolutionSlots, false_alarm: float = RING_FALSE_ALARM,
-                  spill_share: float = SPILL_SHARE) -> np.ndarray:
-    """Indices of the blade slots that ring (the one rule of issue 15): a slot rings when its mean
-    square stands above ``ring_threshold`` (noise alone would ring one anywhere in the recording
-    with chance ``false_alarm``) and its excess over the noise is above ``spill_share`` of each
-    neighbour's (else it is a neighbour's spill, see ``SPILL_SHARE``)."""
-    thr = ring_threshold(s, false_alarm)
-    if not np.isfinite(thr):
-        return np.zeros(0, dtype=int)
-    excess = s.slot_mean_square - s.noise_mean_square
-    neighbour = np.maximum(np.roll(excess, 1), np.roll(excess, -1))  # the revolution wraps round
-    return np.flatnonzero((s.slot_mean_square > thr) & (excess > spill_share * neighbour))
-
-
-def ringing_share(x: np.ndarray, fs_hz: float, speed_hz: float, n_blades: int,
-                  band_hz: tuple[float, float]) -> float:
-    """Share of the ``n_blades`` slots that ring (``ringing_slots``) in the TSA of ``x`` (m/s^2 at
-    ``fs_hz`` Hz, shaft ``speed_hz`` Hz) in ``band_hz`` (Hz): the ``tsa_slots_ringing`` value."""
-    return ringing_slots(revolution_slots(x, fs_hz, speed_hz, n_blades, band_hz)).size / int(n_blades)

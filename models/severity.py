@@ -37,9 +37,9 @@ machine it was not trained for the ranking holds (0.87-0.97) but the level does 
 factor 5.0, 1.5 after ``rubdx adapt``; benchmarks/results/severity.md). A recording's estimate is
 the mean over its windows (work adds over time). Older models give NaN.
 
-The blade slots that ring are counted by one rule, ``features.synchronous.ringing_slots``, here
+The blade slots that ring are counted by one rule, ``features.ring_slots.ringing_onsets``, here
 (``slots_ringing``: the ``evidence`` column, ``models.signatures``) as in the report
-(``rubdx.report.blades``).
+(``rubdx.report.blades``). No model reads the count.
 """
 from __future__ import annotations
 
@@ -53,8 +53,8 @@ from sklearn.base import BaseEstimator, ClassifierMixin
 from rubdx.classes import CLASS_ID
 from rubdx.features.envelope_slots import (ONSET_QUANTILES, PROFILE_SIZE, READINGS_PROFILE_SIZE, onset_profile,
                                           profile_and_slots, severity_profile)
+from rubdx.features.ring_slots import ringing_share
 from rubdx.features.slot_inputs import slot_inputs_of
-from rubdx.features.synchronous import ringing_share
 from rubdx.models.blade_count import fit_count_rule
 from rubdx.models.metrics import WORK_FLOOR_J
 from rubdx.models.rub_split import SPLIT_FOLDS, fit_rub_split, out_of_fold, split_folds, split_rubs
@@ -92,8 +92,8 @@ def _per_row(frame: pd.DataFrame, band_hz: tuple[float, float], fn) -> list:
 
 
 def slots_ringing(frame: pd.DataFrame, band_hz: tuple[float, float]) -> np.ndarray:
-    """Per row of a model input frame, the share of its blade slots that ring in the TSA of ``band_hz``
-    (the evidence's ``signatures.SLOTS_RINGING`` column beside the features)."""
+    """Per row of a model input frame, the share of its blade slots that ring in the envelope of
+    ``band_hz`` (``ringing_share``: the evidence's ``signatures.SLOTS_RINGING`` column beside the features)."""
     return np.asarray(_per_row(frame, band_hz, ringing_share), float).reshape(len(frame))
 
 

@@ -10,12 +10,13 @@ from dataclasses import dataclass
 
 from rubdx.classes import NORMAL_MAX_GRADE_MM_S
 from rubdx.datagen.reference import REFERENCE_GRADE_MM_S
-from rubdx.features.synchronous import RING_FALSE_ALARM
+from rubdx.features.ring_slots import RING_ONSET_SD
 from rubdx.wording import plural
 
 SYNC_EVIDENCE = 0.1  # the synchronous-share signature is "present" when a tenth of the band repeats every
 #                      revolution (no longer a gate on the slots: they are judged against the noise)
-SLOTS_RINGING = "tsa_slots_ringing"  # share of the blade slots that ring (``ringing_slots``), beside the features
+SLOTS_RINGING = "tsa_slots_ringing"  # share of the blade slots that ring (``ring_slots.ringing_onsets``), beside
+#                                      the features
 
 # thresholds of the full evidence (``signatures``); the short string names the same measurements
 BPF_OVER_FLOOR = 5.0  # the BPF line's ratio to the median of its +-(n+1) f_r neighbourhood: the largest
@@ -89,10 +90,10 @@ def signatures(features: dict[str, float], n_blades: int) -> list[Signature]:
                              "casing ringing locked to the shaft angle (time-synchronous average)", f"sync {sync:.0%}"))
     if SLOTS_RINGING in features:
         k = int(round(features[SLOTS_RINGING] * n_blades))
-        out.append(Signature("blade slots ringing (TSA of each window, median)", float(k), f"{k}/{n_blades} slots",
-                             f"over the noise (false alarm {RING_FALSE_ALARM:.0%}), not a neighbour's spill", k >= 1,
+        out.append(Signature("blade slots ringing (envelope of each window, median)", float(k),
+                             f"{k}/{n_blades} slots", f"onset over {RING_ONSET_SD:g} noise sd", k >= 1,
                              "which blades touch: one slot per touching blade" if k else
-                             "no slot stands out of the noise left in the average", f"{k}/{n_blades} slots ring"))
+                             "no slot's burst stands out of the noise", f"{k}/{n_blades} slots ring"))
     if "log_amp_1x_re_healthy_1x" in features:
         v = float(10 ** features["log_amp_1x_re_healthy_1x"])
         out.append(Signature("1X over the healthy baseline", v, f"{v:.3g}x healthy", f">= {HEALTHY_1X_RATIO:g}x",

@@ -11,8 +11,9 @@ import pytest
 import rubdx.commands.cli
 from rubdx.datagen.rig import rig_params
 from rubdx.datagen.simulate import simulate_rig
-from rubdx.models.signatures import SYNC_EVIDENCE, evidence, signatures
-from rubdx.report.blades import RING_SHARE, blade_slots, plot_blade_slots
+from rubdx.models.signatures import evidence, signatures
+from rubdx.features.ring_slots import RING_ONSET_SD
+from rubdx.report.blades import blade_slots, plot_blade_slots
 from rubdx.report.figures import FigureSettings
 from rubdx.report.page import TIMELINE_FILE
 
@@ -49,19 +50,18 @@ def _is_rotation(a: list[int], b: list[int]) -> bool:
 
 def test_three_long_blades_ring_in_three_slots_at_their_pitches(three_long_blades, rig_cfg) -> None:
     b = blade_slots(three_long_blades, FS, 35.0, N_BLADES)
-    assert b.judged and b.slots.sync_fraction >= SYNC_EVIDENCE
-    assert b.ringing.size == 3
+    assert b.judged and b.ringing.size == 3
     gaps_deg = np.diff(np.append(b.ringing_deg, b.ringing_deg[0] + 360.0))
     assert sorted(gaps_deg) == pytest.approx([90.0, 120.0, 150.0], abs=15.0)  # within half a slot
     # in the direction of rotation, not mirrored: the rotation of the gaps the rig's geometry gives
     assert _is_rotation(b.separations_pitches(), _expected_gaps()), (b.separations_pitches(), _expected_gaps())
-    quiet = np.delete(b.relative_energy, b.ringing)
-    assert quiet.max() < RING_SHARE and b.relative_energy[b.ringing].min() > 1.5 * RING_SHARE
-    # the figure shows the same: 12 polar bars, the three ringing ones red, heights the relative energies
+    quiet = np.delete(b.slots.onset_sd, b.ringing)
+    assert quiet.max() < RING_ONSET_SD < 2 * RING_ONSET_SD < b.slots.onset_sd[b.ringing].min()
+    # the figure shows the same: 12 polar bars, the three ringing ones red, heights the onsets in noise sd
     polar = plot_blade_slots(b, FigureSettings()).axes[0]
     bars = polar.patches
     assert len(bars) == N_BLADES
-    assert [bar.get_height() for bar in bars] == pytest.approx(list(b.relative_energy))
+    assert [bar.get_height() for bar in bars] == pytest.approx(list(b.slots.onset_sd))
     red = [i for i, bar in enumerate(bars) if bar.get_facecolor()[0] > 0.7 and bar.get_facecolor()[1] < 0.3]
     assert red == sorted(b.ringing.tolist())
     assert "3 of 12 slots ring" in polar.get_title()
@@ -69,8 +69,23 @@ def test_three_long_blades_ring_in_three_slots_at_their_pitches(three_long_blade
     assert sig.present and sig.value == 3 and "3/12 slots" in sig.measured
     healthy = blade_slots(_simulate(rig_cfg, 0.5, 1, blade_clearance_m=NO_CONTACT_M).astype(np.float64),
                           FS, 35.0, N_BLADES)
-    assert healthy.slots.sync_fraction < 0.02  # nothing in the band repeats every revolution
+    assert healthy.slots.onset_sd.max() < RING_ONSET_SD  # no burst: nothing rises out of the noise
     assert healthy.ringing.size == 0 and not healthy.signature().present
+
+
+def test_a_severe_rub_under_the_drives_largest_wander_rings_its_blades(rig_cfg) -> None:
+    """The generator's largest wander, 0.3 % at 0.5 Hz, moves a revolution by up to 0.95 ms: a kHz
+    casing mode loses its phase from one revolution to the next (on seed 9 the band's own average
+    rang 2.5 slots of the severe rubs' 9.7 blades), but each burst stays in its slot of the envelope: a rub on every
+    blade rings at least 11 of the 12 slots, and a healthy rotor under the same wander none."""
+    wander = {"speed_fluctuation_frac": 0.003, "speed_fluctuation_hz": 0.5}
+    p = rig_params(rig_cfg, unbalance_grade_mm_s=0.4, blade_clearance_m=SEVERE_CLEARANCE_M, **wander)
+    res = simulate_rig([p], fs_hz=FS, duration_s=1.0, rngs=[np.random.default_rng(3)])
+    assert res.blades_in_contact[0] == N_BLADES
+    b = blade_slots(res.acceleration_m_s2[0].astype(np.float64), FS, 35.0, N_BLADES)
+    assert b.ringing.size >= N_BLADES - 1 and b.signature().present
+    healthy = _simulate(rig_cfg, 1.0, 3, blade_clearance_m=NO_CONTACT_M, **wander)
+    assert blade_slots(healthy.astype(np.float64), FS, 35.0, N_BLADES).ringing.size == 0
 
 
 def test_signatures_judge_each_against_its_threshold_and_keep_the_short_text() -> None:
@@ -123,7 +138,7 @@ def _evidence_row(page: str, name: str) -> list[str]:
 def test_report_names_the_three_ringing_slots_in_its_evidence(three_long_blades, model, tmp_path) -> None:
     page = _report(tmp_path, three_long_blades, model, "three")
     assert "<h2>Evidence</h2>" in page and TIMELINE_FILE not in page  # one window: no timeline
-    verdict, measured, beyond = _evidence_row(page, "blade slots ringing (TSA of the whole recording)")
+    verdict, measured, beyond = _evidence_row(page, "blade slots ringing (envelope of the whole recording)")
     assert verdict == "present" and beyond == "yes" and measured.startswith("3/12 slots at ")
     gaps = [int(g) for g in re.search(r"gaps \[([0-9, ]+)\] pitches", measured).group(1).split(",")]
     assert _is_rotation(gaps, _expected_gaps())

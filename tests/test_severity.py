@@ -11,43 +11,39 @@ from rubdx.datagen.sensor import add_noise_at_snr
 from rubdx.datagen.simulate import simulate_rig
 from rubdx.features.envelope_slots import (ONSET_FLOOR, ONSET_QUANTILES, PROFILE_SIZE, READ_LEVELS_SD,
                                           READ_WINDOWS_S, READING_SIZE, READINGS_PROFILE_SIZE, band_envelope, mode_band,
-                                          onset_profile, onset_readings, pass_profile, severity_profile,
-                                          slot_readings)
+                                          onset_profile, onset_readings, pass_profile, severity_profile, slot_readings)
+from rubdx.features.ring_slots import RING_ONSET_SD, RING_WINDOW, envelope_slots, ringing_onsets
 from rubdx.features.slot_inputs import RECORD_SIZE, SLOT_SIZE, slot_inputs
-from rubdx.features.synchronous import UPSAMPLE, revolution_slots, ring_threshold, ringing_slots
+from rubdx.features.synchronous import UPSAMPLE
 from rubdx.models.severity import SeverityClassifier, fit_severity
-from rubdx.models.signatures import SYNC_EVIDENCE
 from rubdx.report.blades import blade_slots
 
 FS = 20480.0
 BAND = (1000.0, 8000.0)  # the features' casing-mode band (conf/features/default.yaml)
 
 
-def test_the_noise_left_in_the_average_is_the_residual_variance_over_r() -> None:
-    """White noise of variance s^2: the band keeps s^2 B / (fs / 2), the average of R revolutions
-    1 / R of it, and a slot of T s holds 2 B T degrees of freedom (Bendat & Piersol, Sec. 8.2)."""
-    sigma, speed, n = 0.02, 35.0, 12
-    s = revolution_slots(np.random.default_rng(2).standard_normal(int(FS)) * sigma, FS, speed, n, BAND)
-    band = BAND[1] - BAND[0]
-    expected = sigma**2 * band / (FS / 2) / s.n_revolutions
-    # linear interpolation onto the angle grid at 2 fs loses up to 19 % of the power at 8 kHz
-    # (sinc^2(f / 2 fs), features.synchronous.UPSAMPLE): 0.8 to 1 of the expected
-    assert 0.8 * expected < s.noise_mean_square < 1.0 * expected
-    slot_s = np.ceil(UPSAMPLE * FS / speed / n) / (UPSAMPLE * FS)
-    assert s.noise_dof == pytest.approx(2 * band * slot_s, rel=0.1)
-
-
 def test_white_noise_alone_rings_no_slot() -> None:
-    """The false-alarm level holds: 1 % per recording by design (Bonferroni over the slots and
-    offsets), so at most 3 of 100 noise records ring a slot (binomial: P(>= 4) < 2 %); a rule
-    at 1 % per slot (no Bonferroni) would ring in a third of them."""
+    """The false-alarm level holds: RING_ONSET_SD is the 99th percentile of the largest slot onset of
+    healthy simulated records, above white noise's (3.7-4.4 sd for 9-24 blades), so at most 3 of 100
+    noise records ring a slot (binomial at 1 %: P(>= 4) < 2 %); at 3 sd a quarter of them would."""
     rng = np.random.default_rng(7)
-    rang = 0
+    rang, at_3_sd = 0, 0
     for _ in range(100):
         speed, n = rng.uniform(20.0, 50.0), int(rng.choice([9, 12, 16]))
-        s = revolution_slots(rng.standard_normal(int(FS)) * rng.uniform(0.01, 1.0), FS, speed, n, BAND)
-        rang += ringing_slots(s).size > 0
-    assert rang <= 3
+        s = envelope_slots(rng.standard_normal(int(FS)) * rng.uniform(0.01, 1.0), FS, speed, n, BAND)
+        rang += ringing_onsets(s).size > 0
+        at_3_sd += ringing_onsets(s, 3.0).size > 0
+    assert rang <= 3 and at_3_sd >= 10
+
+
+def test_the_ring_rule_reads_the_onsets_the_severity_inputs_read() -> None:
+    """One statistic: a slot's onset in the ring rule is its onset in the severity inputs' slot
+    readings (the casing band, READ_WINDOWS_S[RING_WINDOW]), and the slots start where they say."""
+    x = _dephased_rub([2, 5, 9], 0, 0.0)
+    s = envelope_slots(x, FS, 35.0, 12, BAND)
+    assert np.sort(s.onset_sd) == pytest.approx(np.sort(slot_readings(x, FS, 35.0, 12, BAND).wide[RING_WINDOW][0]))
+    assert s.n_revolutions == 34 and s.envelope_tsa.size % 12 == 0
+    assert np.diff(s.slot_start_deg) % 360.0 == pytest.approx(np.full(11, 30.0))
 
 
 @pytest.fixture(scope="module")
@@ -63,7 +59,6 @@ def light_rub(rig_cfg) -> np.ndarray:
 
 def test_a_light_rub_shows_its_two_slots_where_the_synchronous_share_is_small(light_rub) -> None:
     b = blade_slots(light_rub, FS, 35.0, 12)
-    assert b.slots.sync_fraction < SYNC_EVIDENCE  # the old 10 % gate would have hidden the slots
     assert b.ringing.size == 2
     assert sorted(b.separations_pitches()) == [5, 7]  # blades 3 and 8: 5 and 7 pitches apart
     assert b.signature().present and b.signature().measured.startswith("2/12 slots at ")
@@ -75,7 +70,7 @@ def test_white_noise_at_the_light_rubs_level_rings_no_slot(light_rub) -> None:
         noise = np.random.default_rng(100 + seed).standard_normal(light_rub.size) * rms
         b = blade_slots(noise, FS, 35.0, 12)
         assert b.judged and b.ringing.size == 0
-        assert b.slots.slot_mean_square.max() < ring_threshold(b.slots)
+        assert b.slots.onset_sd.max() < RING_ONSET_SD
 
 
 def test_the_count_is_the_fractions_worth_of_the_recordings_own_blades() -> None:
@@ -251,7 +246,8 @@ def test_the_envelope_onsets_count_three_dephased_blades_the_tsa_misses(seed: in
     of the band rings at most one slot, the envelope's onsets stand out in exactly three slots
     (sorted profile: quantiles 0.05, 0.15 over 20 noise sd; 0.35 and beyond at the noise's level)."""
     x = _dephased_rub([2, 5, 9], seed, 0.0)
-    assert ringing_slots(revolution_slots(x, FS, 35.0, 12, BAND)).size <= 1
+    b = blade_slots(x, FS, 35.0, 12)  # the ring rule reads the envelope too: the three, 3, 4 and 5 pitches apart
+    assert b.ringing.size == 3 and sorted(b.separations_pitches()) == [3, 4, 5]
     p = onset_profile(x, FS, 35.0, 12, BAND)  # log10 of noise sd, slot quantiles (i + 0.5) / 10
     assert np.all(p[:2] > np.log10(20.0))
     assert 0.5 < p[2] < p[1]  # the quantile 0.25 sits between the third slot and the fourth

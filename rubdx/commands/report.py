@@ -274,7 +274,7 @@ def prediction_rows(model: LoadedModel, prep: Prepared, cfg: dict, notes: list[s
 
 def evidence_section(model: LoadedModel, prep: Prepared, reading: ModelReading, slots: BladeSlots) -> str:
     """The Evidence section's HTML: the signatures of the features the model read (median over the
-    windows) and the blade slots ringing in the whole recording's TSA."""
+    windows) and the blade slots ringing in the whole recording's envelope."""
     features = recording_features(model, prep)
     items = [] if features is None else signatures(features, prep.n_blades)
     return evidence_html(reading.row["evidence"] or "(none: the model reads no named features)",
@@ -354,7 +354,7 @@ def report(cfg: dict) -> Path:
              plot_cepstrum(x, fs, speed, n, settings)[0], plot_spectrogram(x, fs, speed, n, settings),
              plot_autocorrelation(x, fs, speed, settings), plot_blade_slots(slots, settings)]
     figures = [(name, figure_png(fig, settings.dpi)) for name, fig in zip(FIGURE_FILES, drawn)]
-    table.append(("blade slots ringing (TSA)", slots.signature().measured))
+    table.append(("blade slots ringing (envelope)", slots.signature().measured))
     if inp.dataset is not None:
         figures.append((DYNAMICS_FILE, _dynamics_png(inp, speed, settings, table, notes)))
     sections: list[tuple[str, str]] = []

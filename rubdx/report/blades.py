@@ -1,19 +1,19 @@
-"""Which blades touch: the blade slots of the time-synchronous average that ring (issue 15).
+"""Which blades touch: the blade slots of the casing band's averaged envelope that ring (issue 15).
 
-A rub is locked to the shaft angle, so the TSA of the casing-mode band (``features.synchronous``,
-the same kernel as the ``tsa_*`` features) keeps one burst per touching blade, one blade pitch
-360/N deg apart per blade between them. ``blade_slots`` cuts the averaged revolution into N slots
-and names those that ring by the one rule of ``features.synchronous.ringing_slots`` (also behind
-the ``evidence`` column's count and the severity regressors' ``tsa_slots_ringing``): a slot's
-mean square above what the noise left in the average would reach with chance
-``RING_FALSE_ALARM`` in the whole recording, and not a neighbour's spill (``SPILL_SHARE``: the
-casing mode's ring-down, the burst's onset). There is no gate on the band's synchronous share: a light rub that repeats in
-a few slots only is shown as soon as those slots stand out of the noise.
+A rub is locked to the shaft angle: every touching blade puts an energy burst into its slot every
+revolution. The drive's speed wander (0.05-0.3 %) moves a revolution by up to a millisecond, which
+dephases the band's own time-synchronous average at a casing mode of a few kHz
+(``features.synchronous``) but leaves a burst in its slot of the envelope's average
+(``features.ring_slots``). ``blade_slots`` cuts that averaged revolution into N slots and names
+those that ring by the one rule of ``features.ring_slots.ringing_onsets`` (also behind the
+``evidence`` column's count): a slot whose sharpest rise stands over RING_ONSET_SD sd of the same
+rise on the +- average (the noise alone), a false alarm in 1 % of healthy recordings. A rise is a
+burst's onset, so the ring-down spilling into the next slot does not ring it.
 
 Angles are shaft angles from the recording's first sample: without a once-per-revolution mark
 they place the slots relative to each other (their separations in blade pitches), not to a
-numbered blade. ``plot_blade_slots`` draws them: a polar bar per slot and the averaged
-revolution unrolled.
+numbered blade. ``plot_blade_slots`` draws them: a polar bar per slot and the averaged envelope
+unrolled.
 """
 from __future__ import annotations
 
@@ -22,34 +22,32 @@ from dataclasses import dataclass
 import numpy as np
 from matplotlib.figure import Figure
 
+from rubdx.features.ring_slots import RING_ONSET_SD, EnvelopeSlots, envelope_slots, ringing_onsets
 from rubdx.features.extract import FeatureSettings
-from rubdx.features.synchronous import (RING_FALSE_ALARM, SPILL_SHARE, RevolutionSlots, ring_threshold,
-                                       revolution_slots, ringing_slots)
 from rubdx.models.signatures import Signature
 from rubdx.report.figures import FigureSettings, figure_grid
 
-RING_SHARE = SPILL_SHARE  # kept for callers: a ringing slot's excess over its neighbours' spill
 BAND_HZ = FeatureSettings().envelope_band_hz  # the casing-mode band the features average
 
 
 @dataclass(frozen=True)
 class BladeSlots:
-    """The slots of one recording's TSA and which of them ring (``blade_slots``)."""
+    """The slots of one recording's averaged envelope and which of them ring (``blade_slots``);
+    ``slots`` None with fewer than 2 revolutions (nothing judged)."""
 
-    slots: RevolutionSlots
-    relative_energy: np.ndarray  # (n_blades,) slot excess over the quietest / the strongest slot's, 0..1
-    ringing: np.ndarray  # indices of the ringing slots (``ringing_slots``), in angle order
-    judged: bool  # the noise left in the average could be measured (2 or more revolutions)
-    threshold_relative: float  # ``ring_threshold`` on the scale of relative_energy (NaN: not judged)
+    slots: EnvelopeSlots | None
+    n_blades: int
+    ringing: np.ndarray  # indices of the ringing slots (``ringing_onsets``), in angle order
 
     @property
-    def n_blades(self) -> int:
-        return self.relative_energy.size
+    def judged(self) -> bool:
+        """The noise could be measured (2 or more revolutions)."""
+        return self.slots is not None
 
     @property
     def ringing_deg(self) -> np.ndarray:
         """Centres of the ringing slots (deg from the recording's first sample)."""
-        return self.slots.slot_centre_deg[self.ringing]
+        return np.zeros(0) if self.slots is None else self.slots.slot_centre_deg[self.ringing]
 
     def separations_pitches(self) -> list[int]:
         """Gaps between consecutive ringing slots around the revolution, in blade pitches (they
@@ -62,14 +60,15 @@ class BladeSlots:
     def signature(self) -> Signature:
         """The count of ringing slots as one evidence item, with their angles and separations."""
         n, k = self.n_blades, int(self.ringing.size)
-        name = "blade slots ringing (TSA of the whole recording)"
-        rule = f"over the noise (false alarm {RING_FALSE_ALARM:.0%}), not a neighbour's spill"
+        name = "blade slots ringing (envelope of the whole recording)"
+        rule = f"onset over {RING_ONSET_SD:g} noise sd (a false alarm in 1 % of healthy recordings)"
         if not self.judged:
             return Signature(name, 0.0, f"0/{n} slots", rule, False,
                              "not read: fewer than 2 revolutions, the noise cannot be told from a repeat")
         if k == 0:
             return Signature(name, 0.0, f"0/{n} slots", rule, False,
-                             f"no slot stands out of the noise (synchronous share {self.slots.sync_fraction:.1%})")
+                             f"no slot's burst stands out of the noise (largest onset "
+                             f"{float(self.slots.onset_sd.max()):.3g} sd)")
         where = ", ".join(f"{a:.0f}°" for a in self.ringing_deg)
         gaps = self.separations_pitches()
         text = f"{k}/{n} slots at {where}" + (f"; gaps {gaps} pitches of {360 / n:.3g}°" if gaps else "")
@@ -79,16 +78,12 @@ class BladeSlots:
 
 def blade_slots(x: np.ndarray, fs_hz: float, speed_hz: float, n_blades: int,
                 band_hz: tuple[float, float] = BAND_HZ) -> BladeSlots:
-    """The TSA slots of ``x`` (m/s^2 at ``fs_hz`` Hz; shaft ``speed_hz`` Hz, taken as constant over
-    the whole recording) in ``band_hz`` (Hz, capped below Nyquist) and the ringing ones."""
+    """The envelope slots of ``x`` (m/s^2 at ``fs_hz`` Hz; shaft ``speed_hz`` Hz, taken as constant
+    over the whole recording) in ``band_hz`` (Hz, capped below Nyquist) and the ringing ones."""
     hi = min(band_hz[1], 0.5 * fs_hz)
-    slots = revolution_slots(x, fs_hz, speed_hz, n_blades, (min(band_hz[0], hi), hi))
-    low = float(slots.slot_mean_square.min())
-    span = float(slots.slot_mean_square.max()) - low
-    rel = (slots.slot_mean_square - low) / span if span > 0 else np.zeros(n_blades)
-    thr = ring_threshold(slots)
-    thr_rel = (thr - low) / span if span > 0 and np.isfinite(thr) else float("nan")
-    return BladeSlots(slots, rel, ringing_slots(slots), bool(np.isfinite(thr)), thr_rel)
+    slots = envelope_slots(x, fs_hz, speed_hz, n_blades, (min(band_hz[0], hi), hi))
+    ringing = np.zeros(0, dtype=int) if slots is None else ringing_onsets(slots)
+    return BladeSlots(slots, int(n_blades), ringing)
 
 
 def shade_ringing(ax, b: BladeSlots, alpha: float = 0.15) -> None:
@@ -102,33 +97,30 @@ def shade_ringing(ax, b: BladeSlots, alpha: float = 0.15) -> None:
 
 
 def plot_blade_slots(b: BladeSlots, settings: FigureSettings) -> Figure:
-    """Polar bars of the slots' relative energy (ringing slots red; the circle: what noise alone
-    reaches, ``ring_threshold``) and the averaged revolution unrolled (m/s^2 against shaft angle,
+    """Polar bars of the slots' envelope onsets in noise sd (ringing slots red; the circle: the
+    rule's RING_ONSET_SD) and the averaged envelope unrolled ((m/s^2)^2 against shaft angle,
     ringing slots shaded)."""
     fig = figure_grid(settings, 1, 2, height_per_row=4.0)[0]
     for ax in fig.axes:
         ax.remove()
     polar = fig.add_subplot(1, 2, 1, projection="polar")
     flat = fig.add_subplot(1, 2, 2)
+    if b.slots is None:
+        polar.set_title("not read: fewer than 2 revolutions", fontsize=10)
+        return fig
     s = b.slots
     pitch = np.radians(s.slot_pitch_deg)
     colours = ["tab:red" if i in set(b.ringing.tolist()) else "0.6" for i in range(b.n_blades)]
-    polar.bar(np.radians(s.slot_centre_deg), b.relative_energy, width=0.9 * pitch, color=colours, label="slots")
+    polar.bar(np.radians(s.slot_centre_deg), s.onset_sd, width=0.9 * pitch, color=colours, label="slots")
     ring = np.linspace(0, 2 * np.pi, 181)
-    top = 1.05
-    if np.isfinite(b.threshold_relative):
-        level = max(b.threshold_relative, 0.0)
-        polar.plot(ring, np.full(ring.size, level), color="tab:red", ls=":", lw=0.9,
-                   label=f"noise alone (false alarm {RING_FALSE_ALARM:.0%})")
-        top = max(top, 1.05 * level)
-    polar.set_ylim(0, top)
-    verdict = (f"{b.ringing.size} of {b.n_blades} slots ring" if b.judged
-               else "not read: fewer than 2 revolutions")
-    polar.set_title(f"Slot energy / strongest, {verdict}", fontsize=10)
-    angle = np.arange(s.tsa_m_s2.size) * 360.0 / s.tsa_m_s2.size
-    flat.plot(angle, s.tsa_m_s2 - s.tsa_m_s2.mean(), lw=0.6, color="tab:blue")
+    polar.plot(ring, np.full(ring.size, RING_ONSET_SD), color="tab:red", ls=":", lw=0.9,
+               label=f"rings above {RING_ONSET_SD:g} sd")
+    polar.set_ylim(0, 1.05 * max(float(s.onset_sd.max()), RING_ONSET_SD))
+    polar.set_title(f"Slot onset / noise sd, {b.ringing.size} of {b.n_blades} slots ring", fontsize=10)
+    angle = np.arange(s.envelope_tsa.size) * 360.0 / s.envelope_tsa.size
+    flat.plot(angle, s.envelope_tsa, lw=0.6, color="tab:blue")
     shade_ringing(flat, b)
-    flat.set(title=f"TSA of the {BAND_HZ[0]:.0f}-{BAND_HZ[1]:.0f} Hz band over {s.n_revolutions} revolutions",
-             xlabel="shaft angle from the first sample (°)", ylabel="acceleration (m/s²)", xlim=(0, 360),
+    flat.set(title=f"Envelope of the {BAND_HZ[0]:.0f}-{BAND_HZ[1]:.0f} Hz band over {s.n_revolutions} revolutions",
+             xlabel="shaft angle from the first sample (°)", ylabel="envelope ((m/s²)²)", xlim=(0, 360),
              xticks=np.arange(0, 361, 60))
     return fig

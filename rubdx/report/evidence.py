@@ -3,7 +3,7 @@ its threshold (issue 15).
 
 The items are ``rubdx.models.signatures.signatures`` of the features the model read (the median over
 the recording's windows, as ``rubdx predict``'s ``evidence`` column, whose short text is the
-same items' ``short`` parts), plus the blade slots ringing in the TSA of the whole recording
+same items' ``short`` parts), plus the blade slots ringing in the envelope of the whole recording
 (``rubdx.report.blades``). ``evidence_html`` renders them as the report's Evidence section.
 """
 from __future__ import annotations
