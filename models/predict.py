@@ -43,6 +43,7 @@ COLUMNS = ["file", "status", "error", "label", *[f"p_{c}" for c in CLASSES], "sp
            "record_id"]
 ENSEMBLE_COLUMNS = ["member_labels", "models_disagree"]  # an ensemble's rows also say what each model read
 MAX_RESAMPLE_DENOMINATOR = 1000  # rational approximation of the rate ratio for resample_poly
+SPEED_CHECK_WINDOWS = 16  # windows a given speed is checked on (check_given_speed): ~30 MB, not ~2 MB per window
 
 
 @dataclass(frozen=True)
@@ -198,10 +199,13 @@ def check_given_speed(prep: Prepared, domain: TrainingDomain) -> None:
     search = domain.speed_search_hz()
     if prep.windows is None or not search[0] <= prep.speed_hz <= search[1]:
         return
-    est = estimate_record_speed(prep.windows, domain.fs_hz, search)
+    # at most SPEED_CHECK_WINDOWS of a long recording's windows, evenly spread: the comb's scores are
+    # ~2 MB a window, held at once, and the drive holds its speed over the recording (docs/contract.md)
+    windows = prep.windows[np.unique(np.linspace(0, len(prep.windows) - 1, SPEED_CHECK_WINDOWS).round().astype(int))]
+    est = estimate_record_speed(windows, domain.fs_hz, search)
     if est is None or abs(est / prep.speed_hz - 1.0) <= SPEED_DISAGREEMENT:
         return
-    if record_speed_confidence(prep.windows, domain.fs_hz, search, est) >= SPEED_CONFIDENCE_MIN:
+    if record_speed_confidence(windows, domain.fs_hz, search, est) >= SPEED_CONFIDENCE_MIN:
         prep.signal_speed_hz = est
 
 
@@ -209,7 +213,7 @@ def speed_flags(p: Prepared) -> list[str]:
     """Why ``p``'s speed cannot be trusted, or []: a given speed that the signal contradicts
     (``check_given_speed``), an estimated one whose confidence is below SPEED_CONFIDENCE_MIN or could
     not be checked. A label read at a wrong speed is confidently wrong."""
-    if p.speed_source == "given" and np.isfinite(p.signal_speed_hz):
+    if np.isfinite(p.signal_speed_hz):  # only check_given_speed sets it, for a given speed
         return [f"given speed {p.speed_hz:.4g} Hz, the signal's {p.signal_speed_hz:.4g} Hz "
                 f"({abs(p.signal_speed_hz / p.speed_hz - 1.0):.0%} apart): check speed_hz"]
     if p.speed_source != "estimated":
@@ -337,7 +341,7 @@ def classify(model: LoadedModel, preps: list[Prepared], margins: DomainMargins,
             labels = per_member.get(id(p))
             row["member_labels"] = "" if labels is None else "; ".join(
                 f"{name}: {label}" for name, label in zip(model.names, labels))
-            row["models_disagree"] = labels is not None and len(set(labels)) > 1
+            row["models_disagree"] = None if labels is None else len(set(labels)) > 1
         rows.append(row)
     return pd.DataFrame(rows, columns=COLUMNS + (ENSEMBLE_COLUMNS if members is not None else []))
 

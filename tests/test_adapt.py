@@ -204,6 +204,9 @@ def test_too_few_matched_records_for_the_split_are_refused_before_simulation(ada
     with pytest.raises(ConfigError, match="n_per_class=4: .* at least 7"):  # 7 x 0.15 >= 1 of each class per split
         adapt(compose("adapt", [f"healthy={healthy}", f"meta={healthy / 'meta.csv'}", f"out={tmp_path / 'o'}",
                                 "n_per_class=4"]))
+    with pytest.raises(ConfigError, match="split: need"):  # no training records left: refused, not a StopIteration
+        adapt(compose("adapt", [f"healthy={healthy}", f"meta={healthy / 'meta.csv'}", f"out={tmp_path / 'o'}",
+                                "split.val_fraction=0.5", "split.test_fraction=0.5"]))
     assert not (tmp_path / "o").exists()
 
 

@@ -410,7 +410,7 @@ def test_a_long_recording_gives_a_timeline_that_switches_at_the_rub_onset(model_
     assert row["n_windows"] == 20 and row["windows_disagree"]
     counts = dict(part.split(": ") for part in row["window_labels"].split("; "))
     assert counts == t["label"].value_counts().astype(str).to_dict()  # every window's label, counted
-    assert "1 file whose windows do not all read its label (window_labels): " in capsys.readouterr().out
+    assert "1 file whose windows do not all read the recording's label (window_labels): " in capsys.readouterr().out
 
 
 def test_a_recordings_count_is_read_from_its_fraction_over_all_its_windows(model_uri, store, tmp_path) -> None:
@@ -513,6 +513,16 @@ def test_a_given_speed_the_signal_contradicts_is_flagged(model_uri, store, other
     found = re.search(r"the signal's ([0-9.]+) Hz \((\d+)% apart\)", off["ood_reasons"])
     assert found and float(found.group(1)) == pytest.approx(r["speed_hz"], rel=0.005), off["ood_reasons"]
     assert int(found.group(2)) in (7, 8)
+    # a long recording is checked on SPEED_CHECK_WINDOWS of its windows, spread over it: flagged all the same
+    from rubdx.models.domain import TrainingDomain
+    from rubdx.models.predict import SPEED_CHECK_WINDOWS, Prepared, check_given_speed
+
+    x = np.tile(data.signal(r["record_id"]).astype(np.float32), (3 * SPEED_CHECK_WINDOWS, 1))
+    domain = TrainingDomain(FS, x.shape[1], (20.0, 50.0), (12,), (-3.0, 2.0))
+    for factor, flagged in ((1.0, False), (1.08, True)):
+        p = Prepared(file="long", windows=x, speed_hz=float(r["speed_hz"]) * factor, speed_source="given")
+        check_given_speed(p, domain)
+        assert np.isfinite(p.signal_speed_hz) == flagged
 
 
 def test_one_file_with_a_baseline_imports_neither_torch_nor_mlflow(model_uri, store, other_seed_dataset,

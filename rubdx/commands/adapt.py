@@ -15,6 +15,7 @@ machine from a few of its healthy recordings.
 """
 from __future__ import annotations
 
+import math
 import sys
 import time
 from dataclasses import replace
@@ -125,13 +126,11 @@ def _check(cfg: dict) -> None:
     if not isinstance(n, int) or isinstance(n, bool) or n < 1:
         raise ConfigError(f"n_per_class: a whole number >= 1, got {n!r}")
     val, test = float(split.get("val_fraction", 0)), float(split.get("test_fraction", 0))
-    smallest = min(val or 1.0, test or 1.0)
-
-    def enough(k: int) -> bool:  # one record of every class in each split, two in training
-        return k * smallest >= 1 and k * (1 - val - test) >= 2
-
-    if not enough(n):
-        least = next(k for k in range(n + 1, 10 ** 6) if enough(k))
+    if not (0 <= val < 1 and 0 < test < 1 and val + test < 1):
+        raise ConfigError(f"split: need 0 <= val_fraction < 1, 0 < test_fraction < 1 and their sum < 1; got {split}")
+    smallest = min(val or 1.0, test)
+    least = max(math.ceil(1 / smallest - 1e-9), math.ceil(2 / (1 - val - test) - 1e-9))  # one of every class in
+    if n < least:                                                                        # each split, two in training
         raise ConfigError(f"n_per_class={n}: too few matched records per class for the split {split} "
                           f"(each split needs one record of every class): at least {least}, and the README's "
                           "figures use 250")

@@ -251,7 +251,7 @@ def _finish(frame: pd.DataFrame, out: Path, timeline: list | None = None) -> int
           f"{per_class}")
     split = frame.loc[ok & frame["windows_disagree"].eq(True), "file"]
     if len(split):
-        print(f"  {plural(len(split), what)} whose windows do not all read its label (window_labels): "
+        print(f"  {plural(len(split), what)} whose windows do not all read the recording's label (window_labels): "
               f"{', '.join(map(str, split.head(MAX_LISTED_ERRORS)))}{' ...' if len(split) > MAX_LISTED_ERRORS else ''}"
               + ("" if timeline is not None else "; windows=true writes each window's row"))
     failed = frame.loc[~ok]

@@ -3,7 +3,7 @@
 ``rubdx report input=PATH [record=ID] [meta=CSV] [model=URI] out=DIR`` (conf/apply/report.yaml)
 writes into DIR the figures of ``rubdx.report.figures`` (``FIGURE_FILES``: waveform, spectrum,
 cepstrum, spectrogram, autocorrelation, paper Figs 12-17, and ``blades.png``, the blade slots that
-ring in the time-synchronous average, ``rubdx.report.blades``; for a DATASET record also
+ring in the envelope averaged over the revolutions, ``rubdx.report.blades``; for a DATASET record also
 ``dynamics.png``, the record re-simulated, Figs 7-8) and ``index.html``, one self-contained page
 (``rubdx.report.page``, the PNGs embedded) with the record's metadata table and the figures.
 
@@ -38,7 +38,7 @@ from rubdx.commands.predict import margins
 from rubdx.errors import ConfigError, DatasetError, RecordingError, UsageError
 from rubdx.features.speed import SPEED_DISAGREEMENT, estimate_record_speed
 from rubdx.models.loading import LoadedModel
-from rubdx.models.predict import Defaults, Prepared, classify, fit_to_model, resolve_meta
+from rubdx.models.predict import Defaults, Prepared, check_given_speed, classify, fit_to_model, resolve_meta
 from rubdx.recordings import DEFAULT_N_BLADES, meta_for, read_meta_recording, read_metadata
 from rubdx.models.signatures import signatures
 from rubdx.report.blades import BladeSlots, blade_slots, plot_blade_slots
@@ -360,6 +360,8 @@ def report(cfg: dict) -> Path:
     sections: list[tuple[str, str]] = []
     if model is not None:
         prep.speed_hz, prep.speed_source = speed, inp.speed_source or "estimated"
+        if inp.speed_source is not None and inp.dataset is None:  # a given speed, checked as rubdx predict does
+            check_given_speed(prep, model.domain)
         reading = prediction_rows(model, prep, cfg, notes)
         table += reading.rows
         if reading.row is not None:

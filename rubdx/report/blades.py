@@ -64,7 +64,8 @@ class BladeSlots:
         rule = f"onset over {RING_ONSET_SD:g} noise sd (a false alarm in 1 % of healthy recordings)"
         if not self.judged:
             return Signature(name, 0.0, f"0/{n} slots", rule, False,
-                             "not read: fewer than 2 revolutions, the noise cannot be told from a repeat")
+                             "not read: fewer than 2 revolutions (the noise cannot be told from a repeat) or no "
+                             "casing band below Nyquist")
         if k == 0:
             return Signature(name, 0.0, f"0/{n} slots", rule, False,
                              f"no slot's burst stands out of the noise (largest onset "
@@ -106,7 +107,7 @@ def plot_blade_slots(b: BladeSlots, settings: FigureSettings) -> Figure:
     polar = fig.add_subplot(1, 2, 1, projection="polar")
     flat = fig.add_subplot(1, 2, 2)
     if b.slots is None:
-        polar.set_title("not read: fewer than 2 revolutions", fontsize=10)
+        polar.set_title("not read: fewer than 2 revolutions or no band below Nyquist", fontsize=10)
         return fig
     s = b.slots
     pitch = np.radians(s.slot_pitch_deg)

@@ -14,6 +14,8 @@ from typing import Any
 
 import numpy as np
 
+from rubdx.features.ring_slots import RING_ONSET_SD
+
 FIGURE_FILES = ("waveform.png", "spectrum.png", "cepstrum.png", "spectrogram.png", "autocorrelation.png",
                 "blades.png")
 DYNAMICS_FILE = "dynamics.png"
@@ -27,11 +29,12 @@ FIGURE_CAPTIONS = {
     "cepstrum.png": "Real cepstrum: rahmonics of the shaft period 1/f_r (paper Fig. 16).",
     "spectrogram.png": "Spectrogram over the waveform (paper Figs. 12, 17).",
     "autocorrelation.png": "Autocorrelation, shaft periods marked.",
-    "blades.png": "Which blades touch: the time-synchronous average of the casing-mode band over the whole "
-                  "recording cut into one slot per blade; a slot rings (red) when it stands above what the noise left "
-                  "in the average reaches with chance 1 % in the whole recording (dotted circle) and is not a "
-                  "neighbour's ring-down. Angles from the first sample: the slots' "
-                  "separations, in blade pitches, say which blades relative to each other.",
+    "blades.png": "Which blades touch: the casing-mode band's envelope averaged over the whole recording's "
+                  "revolutions, cut into one slot per blade; a slot rings (red) when its burst's onset stands over "
+                  f"{RING_ONSET_SD:g} sd of the noise's (dotted circle: a false alarm in 1 % of healthy recordings). "
+                  "Angles from "
+                  "the first sample: the slots' separations, in blade pitches, say which blades relative to each "
+                  "other.",
     TIMELINE_FILE: "The model's label and estimated contact fraction per window against time: onset and growth "
                    "(the rows of rubdx predict windows=true).",
     WEIGHTS_FILE: "What the CNN's reading leaned on: the label's log-probability per network window against "
