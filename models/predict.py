@@ -195,7 +195,8 @@ def check_given_speed(prep: Prepared, domain: TrainingDomain) -> None:
     domain's search range, confirmed by ``record_speed_confidence`` >= SPEED_CONFIDENCE_MIN) differs
     from the given ``prep.speed_hz`` by more than SPEED_DISAGREEMENT. Only a given speed inside the
     search range is checked (one outside it is flagged as out of domain already). The estimate costs
-    ~3 ms a 1-s window; the cross-check (~6 ms) runs only where the two differ."""
+    ~3 ms a 1-s window, on at most SPEED_CHECK_WINDOWS of them; the cross-check (~6 ms a window) runs
+    only where the two differ."""
     search = domain.speed_search_hz()
     if prep.windows is None or not search[0] <= prep.speed_hz <= search[1]:
         return
@@ -236,9 +237,10 @@ def prepare_dataset_rows(root: Path, domain: TrainingDomain, speed: str = "given
     out = []
     for _, r in data.records.iterrows():
         sig = data.part(int(r["part"]))[int(r["row"])].astype(np.float64)
+        # the record's own drawn speed (docs/contract.md): given, and not checked against the signal
         p = Prepared(file=r["record_id"], record_id=r["record_id"], fs_hz=float(r["fs_hz"]),
                      speed_hz=float(r["speed_hz"]), speed_source="given", n_blades=int(r["n_blades"]),
-                     scaling="none")  # the dataset's own record speed (docs/contract.md): not checked
+                     scaling="none")
         fit_to_model(p, sig, p.fs_hz, domain)
         if speed == "estimated" and p.windows is not None and not estimate_speed(p, domain):
             p.error, p.windows = "no shaft speed could be estimated from the signal", None
