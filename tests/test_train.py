@@ -217,6 +217,10 @@ def test_cli_train_prints_the_model_uri_last(train_dataset, tmp_path) -> None:
     assert "Warning" not in res.stderr, res.stderr  # issue 16: a clean run prints no library warnings
     assert " INFO mlflow" not in res.stderr, res.stderr  # nor MLflow's narration (a new store, the example)
     assert "\x1b[" not in res.stderr  # nor raw terminal codes into a captured stream
+    # the run folder holds the resolved config, and no log file that is empty (rubdx prints; the
+    # log opens only on a library's first log message)
+    assert (tmp_path / "h" / ".hydra" / "config.yaml").is_file()
+    assert [p.name for p in (tmp_path / "h").glob("*.log") if p.stat().st_size == 0] == []
 
 
 def test_missing_model_fails_at_once(store, tmp_path, train_dataset) -> None:

@@ -31,6 +31,8 @@ COMMANDS: dict[str, str] = {
     "adapt": "rubdx.commands.adapt:adapt",
 }
 
+LOG_ON_FIRST_MESSAGE = "+hydra.job_logging.handlers.file.delay=true"  # logging.FileHandler(delay=True)
+
 USAGE = """usage: rubdx SUBCOMMAND [key=value ...] [-m] [--help] [--cfg job]
 
 subcommands:
@@ -200,6 +202,10 @@ def _main(argv: list[str] | None) -> None:
         _run_task(sub, cfg)
 
     sys.argv = [f"rubdx {sub}", *rest]
+    if not any(a.lstrip("+~").startswith(("hydra/job_logging", "hydra.job_logging")) for a in rest):
+        # rubdx prints what it says: the run folder's SUBCOMMAND.log is opened only when a library
+        # logs something, so an empty log file is never left beside the resolved config
+        sys.argv.append(LOG_ON_FIRST_MESSAGE)
     try:
         app()
     except SystemExit as exc:
