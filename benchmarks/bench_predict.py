@@ -1,6 +1,6 @@
 """Files per second of `rubdx predict` on 1 s, 20480 Hz recordings (CSV and NPY), 2 workers.
 
-    .venv/bin/python benchmarks/bench_predict.py [--files 1000] [--model URI] [--workdir DIR]
+    .venv/bin/python benchmarks/bench_predict.py [--files 1000] [--model URI [--tracking-uri URI]] [--workdir DIR]
 
 Makes a small dataset, writes ``--files`` recordings of each format from its records, trains a
 logistic-regression baseline unless ``--model`` is given, then times `predict` on each folder.
@@ -60,6 +60,7 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--files", type=int, default=1000)
     ap.add_argument("--model", default=None)
+    ap.add_argument("--tracking-uri", default=None, help="the store of --model (default: the workdir's mlflow.db)")
     ap.add_argument("--workdir", type=Path, default=None)
     ap.add_argument("--workers", type=int, default=2)
     args = ap.parse_args()
@@ -70,7 +71,7 @@ def main() -> None:
     from rubdx.commands.cli import compose
 
     work = args.workdir or Path(tempfile.mkdtemp(prefix="bench_predict_"))
-    store = f"sqlite:///{work / 'mlflow.db'}"
+    store = args.tracking_uri or f"sqlite:///{work / 'mlflow.db'}"
     data = generate(compose("generate", [f"out={work / 'data'}", "n_per_class=10", "seed=0", "workers=2"]),
                     log=lambda _: None)
     uri = args.model or train(compose("train", [f"data={data}", "model=logreg", f"tracking_uri={store}"]))

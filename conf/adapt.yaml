@@ -37,7 +37,7 @@ augment:
   severity_snr_db: [-10.0, 0.0]
 tracking_uri: null          # null: sqlite mlflow.db in the directory rubdx starts in
 experiment: rubdx-adapt
-run_name: null              # default: MODEL for MACHINE-FOLDER
+run_name: null              # default: MODEL for OUT's last two folders (hgb for fan20/adapted)
 
 hydra:
   job:

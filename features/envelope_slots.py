@@ -174,9 +174,11 @@ def _rise_at(c: np.ndarray, k: np.ndarray, before: int, after: int) -> np.ndarra
 
 
 def _cumsum_padded(v: np.ndarray, pad: int) -> np.ndarray:
-    """``_rise_at``'s ``c``: ``v`` wrapped round by ``pad`` samples each side along its last axis,
-    summed cumulatively after a 0."""
-    padded = np.concatenate([v[..., -pad:], v, v[..., :pad]], axis=-1)
+    """``_rise_at``'s ``c``: ``v`` wrapped round by ``pad`` samples each side along its last axis
+    (more than once where ``pad`` exceeds a revolution: a fast shaft), summed cumulatively after a 0."""
+    m = v.shape[-1]
+    padded = (np.concatenate([v[..., -pad:], v, v[..., :pad]], axis=-1) if pad <= m
+              else np.take(v, np.arange(-pad, m + pad) % m, axis=-1))
     return np.concatenate([np.zeros(v.shape[:-1] + (1,)), np.cumsum(padded, axis=-1)], axis=-1)
 
 

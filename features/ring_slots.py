@@ -16,8 +16,8 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.fft as sfft
 
-from rubdx.features.envelope_slots import (READ_WINDOWS_S, _cumsum_padded, _envelope_of, _plus_minus, _revolutions,
-                                          _slot_rises)
+from rubdx.features.envelope_slots import (READ_WINDOWS_S, SlotReadings, _cumsum_padded, _envelope_of, _plus_minus,
+                                          _revolutions, _slot_rises)
 
 RING_WINDOW = 1  # the ring rule reads the rise over READ_WINDOWS_S[1] = 1 ms after the onset: the 0.5-ms read has a
 #                  heavier noise tail (the largest slot onset of healthy paper-rig records: 99th percentile 7.4 sd
@@ -82,7 +82,11 @@ def ringing_onsets(s: EnvelopeSlots, threshold_sd: float = RING_ONSET_SD) -> np.
     ``threshold_sd`` sd of the noise's (RING_ONSET_SD). The envelope keeps a burst in its slot where
     the drive's speed wander dephases the band's own average (``features.synchronous``), and a rise
     is a burst's onset, not the ring-down spilling from the slot before."""
-    return np.flatnonzero(s.onset_sd > threshold_sd)
+    return _ringing(s.onset_sd, threshold_sd)
+
+
+def _ringing(onset_sd: np.ndarray, threshold_sd: float) -> np.ndarray:
+    return np.flatnonzero(onset_sd > threshold_sd)
 
 
 def ringing_share(x: np.ndarray, fs_hz: float, speed_hz: float, n_blades: int,
@@ -92,3 +96,11 @@ def ringing_share(x: np.ndarray, fs_hz: float, speed_hz: float, n_blades: int,
     with fewer than 2 revolutions."""
     s = envelope_slots(x, fs_hz, speed_hz, n_blades, band_hz)
     return 0.0 if s is None else ringing_onsets(s).size / int(n_blades)
+
+
+def readings_ringing_share(sr: SlotReadings | None, n_blades: int) -> float:
+    """``ringing_share`` from a record's ``SlotReadings`` in the same band, which hold the same onsets
+    (``wide[RING_WINDOW]``, to float rounding): the severity inputs' pass gives the count without a
+    second envelope (1.5 ms a 1-s record; benchmarks/ring_slots.py). 0 with fewer than 2 revolutions
+    (``sr`` None)."""
+    return 0.0 if sr is None else _ringing(sr.wide[RING_WINDOW][0], RING_ONSET_SD).size / int(n_blades)

@@ -114,9 +114,13 @@ class LoadedModel:
         parts = self.severity_steps()
         if parts is None:
             return self.predict_proba(frame), None, None
+        shared = {} if shared is None else shared
         proba, F, severity = self._read(frame, parts, shared)
         named = pd.DataFrame(F, columns=list(parts[0].get_feature_names_out()))
-        named[SLOTS_RINGING] = slots_ringing(frame, tuple(parts[0].envelope_band_hz))
+        rkey = _ringing_key(parts[0].envelope_band_hz)  # left by the severity inputs' pass in the same band
+        if rkey not in shared:
+            shared[rkey] = slots_ringing(frame, rkey[1])
+        named[SLOTS_RINGING] = shared[rkey]
         return proba, named, severity
 
 
@@ -137,8 +141,9 @@ def _inputs(frame: pd.DataFrame, features, regressors, shared: dict) -> tuple[np
     """(feature matrix, the regressors' profiles and slots, ``inputs_of``) of ``frame``, each taken from ``shared`` when
     a model read the same frame with an identical feature step (the same pickled state: settings
     and anything fitted, e.g. a machine's healthy baseline) or the same profiles, and left there
-    for the next: an ensemble's members (``models.ensemble``) compute them once. ``shared`` belongs
-    to one frame."""
+    for the next: an ensemble's members (``models.ensemble``) compute them once. The same pass of a
+    model with per-slot networks leaves the rows' share of ringing slots there too (``_ringing_key``,
+    read by ``predict_explained``). ``shared`` belongs to one frame."""
     import pickle
 
     if shared.setdefault("frame", frame) is not frame:
@@ -151,11 +156,18 @@ def _inputs(frame: pd.DataFrame, features, regressors, shared: dict) -> tuple[np
     pkey = ("profiles", bool(getattr(regressors, "profile", False)), tuple(regressors.onset_band_hz))
     skey = ("slots", tuple(regressors.onset_band_hz)) if getattr(regressors, "reads_slots", False) else None
     if pkey not in shared or (skey is not None and skey not in shared):
-        profiles, slots = regressors.inputs_of(frame)  # one pass for both
+        profiles, slots, ringing = regressors.inputs_of(frame)  # one pass for all three
         shared.setdefault(pkey, profiles)
         if skey is not None:
             shared[skey] = slots
+        if ringing is not None:
+            shared.setdefault(_ringing_key(regressors.onset_band_hz), ringing)
     return shared[key], shared[pkey], None if skey is None else shared[skey]
+
+
+def _ringing_key(band_hz) -> tuple[str, tuple[float, ...]]:
+    """The ``shared`` key of the rows' share of ringing slots in ``band_hz`` (Hz; ``severity.slots_ringing``)."""
+    return "ringing", tuple(float(b) for b in band_hz)
 
 
 def small_batch_threads(n_rows: int):

@@ -4,7 +4,9 @@ One rule for the records a recording is cut into (``predict``), for the windows 
 record head (``cnn_inference``) and for an ensemble's members
 (``ensemble``): the geometric mean of the distributions, renormalised, i.e. the product of the
 likelihoods of independent looks at the same class (a window that is sure it is not a rub vetoes
-more strongly than an arithmetic mean lets it).
+more strongly than an arithmetic mean lets it). The windows are looks at one condition only while
+the machine holds it: a rub that starts part-way through a recording is read from its own windows
+(``read_windows``).
 """
 from __future__ import annotations
 
@@ -26,3 +28,23 @@ def normalise_log_proba(logp: np.ndarray) -> np.ndarray:
 def pool_proba(probas: np.ndarray, axis: int = 0) -> np.ndarray:
     """Probabilities pooled over ``axis`` (windows or models): the normalised mean of their logs."""
     return np.exp(normalise_log_proba(log_proba(np.asarray(probas, float)).mean(axis=axis)))
+
+
+RUB_RUN_WINDOWS = 2  # consecutive rub windows that make a recording read as healthy a rub in part of it: one
+#                      window's misread (the per-record error rate of a 1-s record) does not relabel a recording,
+#                      and issue 15 asks a long recording's timeline to switch within two windows of a rub's onset
+
+
+def read_windows(window_proba: np.ndarray, rub_ids: tuple[int, ...]) -> np.ndarray:
+    """Indices of the windows (rows of ``window_proba``, (W, classes)) a recording is read from: all
+    of them, unless their pooled label is not a rub (``rub_ids``) while at least RUB_RUN_WINDOWS
+    consecutive windows read one; then the windows of every such run (a rub in part of the
+    recording: its healthy windows, confident, would otherwise outvote it in the product)."""
+    p = np.asarray(window_proba, float)
+    every = np.arange(len(p))
+    if int(np.argmax(pool_proba(p, axis=0))) in rub_ids:
+        return every
+    rub = np.isin(np.argmax(p, axis=1), rub_ids)
+    edges = np.flatnonzero(np.diff(np.concatenate([[0], rub.astype(int), [0]])))  # run starts, ends
+    runs = [every[a:b] for a, b in zip(edges[::2], edges[1::2]) if b - a >= RUB_RUN_WINDOWS]
+    return np.concatenate(runs) if runs else every

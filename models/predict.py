@@ -4,15 +4,17 @@ A recording is read, scaled to m/s^2, resampled to the model's rate and cut into
 model's record length (``prepare_file``); ``classify`` turns prepared recordings into rows of the
 predictions table (docs/contract.md, "Command line"). A record longer than one window gives one
 probability vector per window; the recording's probabilities are the normalised mean of the
-windows' log-probabilities (a product of experts: every window must agree for a confident label).
-A recording whose windows do not all read its label says so (``window_labels``, ``windows_disagree``):
-a rub in half a long recording can be outvoted by confident healthy windows, and the timeline
+windows' log-probabilities (a product of experts: every window must agree for a confident label),
+except where a run of rub windows would be outvoted by confident healthy ones: a recording that
+rubs in part is read from its rubbing windows (``pooling.read_windows``). A recording whose windows
+do not all read its label says so (``window_labels``, ``windows_disagree``), and the timeline
 (``windows=true``) shows where. A given speed is checked against the signal's own estimate
 (``check_given_speed``): a wrong speed moves every order line and silently changes the label.
 The command (``rubdx.commands.predict``) streams files through a process pool and writes the table.
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, replace
 from fractions import Fraction
 from pathlib import Path
@@ -23,16 +25,16 @@ from scipy.signal import resample_poly
 
 from rubdx import dataset as ds
 from rubdx.classes import CLASSES
-from rubdx.errors import RecordingError
+from rubdx.errors import ConfigError, RecordingError
 from rubdx.features.speed import (SPEED_CONFIDENCE_MIN, SPEED_DISAGREEMENT, estimate_record_speed,
                                   record_speed_confidence)
 from rubdx.models.domain import TrainingDomain
-from rubdx.models.ensemble import combine
+from rubdx.models.batch_read import read_isolating_failures
 from rubdx.models.loading import LoadedModel
-from rubdx.models.pooling import pool_proba
-from rubdx.models.severity import consistent_rub_work, consistent_severity
+from rubdx.models.pooling import pool_proba, read_windows
+from rubdx.models.severity import RUB_IDS, consistent_rub_work, consistent_severity
 from rubdx.models.signatures import evidence
-from rubdx.recordings import RecordingMeta, read_meta_recording
+from rubdx.recordings import DEFAULT_N_BLADES, RecordingMeta, read_meta_recording
 
 WINDOW_COLUMNS = ["file", "record_id", "window", "start_s", "label", *[f"p_{c}" for c in CLASSES],
                   "est_contact_fraction", "est_blades_in_contact", "est_rub_work_j_per_rev"]
@@ -56,6 +58,28 @@ class Defaults:
     channel: str | None
     scale: float
     check_speed: bool = True  # a given speed checked against the signal's own (check_given_speed)
+
+    @classmethod
+    def from_config(cls, cfg: dict) -> "Defaults":
+        """The command line's ``fs_hz``, ``speed_hz`` (numbers > 0 or null), ``n_blades`` (a whole
+        number >= 1; null: DEFAULT_N_BLADES), ``channel``, ``scale`` (finite, non-zero) and ``speed_check``, checked as a
+        metadata CSV's cells are (``rubdx.recordings``): a bad value is refused before any work."""
+        def positive_or_none(key: str) -> float | None:
+            v = cfg.get(key)
+            if v is not None and (isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v)
+                                  or v <= 0):
+                raise ConfigError(f"{key}: must be a number > 0 or null, got {v!r}")
+            return None if v is None else float(v)
+
+        blades, scale = cfg.get("n_blades"), cfg.get("scale", 1.0)
+        blades = DEFAULT_N_BLADES if blades is None else blades  # as a metadata CSV's empty cell
+        if isinstance(blades, bool) or not isinstance(blades, (int, float)) or blades != int(blades) or blades < 1:
+            raise ConfigError(f"n_blades: must be a whole number >= 1, got {blades!r}")
+        if isinstance(scale, bool) or not isinstance(scale, (int, float)) or not math.isfinite(scale) or scale == 0:
+            raise ConfigError(f"scale: must be a finite, non-zero number, got {scale!r}")
+        channel = cfg.get("channel")
+        return cls(positive_or_none("fs_hz"), positive_or_none("speed_hz"), int(blades),
+                   None if channel is None else str(channel), float(scale), bool(cfg.get("speed_check", True)))
 
 
 def resolve_meta(path: Path, meta: RecordingMeta | None, defaults: Defaults) -> RecordingMeta:
@@ -274,7 +298,8 @@ def _window_rows(p: Prepared, proba: np.ndarray, severity: np.ndarray | None, do
 def classify(model: LoadedModel, preps: list[Prepared], margins: DomainMargins,
              timeline: list | None = None) -> pd.DataFrame:
     """Rows of the predictions table for ``preps`` (in their order): label and probabilities (the
-    normalised mean of the windows' log-probabilities), the domain flags, the severity estimates
+    normalised mean of the windows' log-probabilities, over the windows ``pooling.read_windows``
+    picks: all, or a rub's own), the domain flags, the severity estimates
     (mean over the windows, the count read from that mean fraction by the model's count rule where
     it has one; bounded by the label: ``severity.consistent_severity``) and the
     evidence (median features over the windows: ``signatures.evidence``). With a ``timeline`` list,
@@ -287,27 +312,20 @@ def classify(model: LoadedModel, preps: list[Prepared], margins: DomainMargins,
     rule = getattr(model, "count_rule", None)
     per_member: dict[int, list[str]] = {}
     if ok:
-        frame = pd.DataFrame({
-            "signal": [w for p in ok for w in p.windows],
-            "fs_hz": [domain.fs_hz for p in ok for _ in p.windows],
-            "speed_hz": [p.speed_hz for p in ok for _ in p.windows],
-            "n_blades": [p.n_blades for p in ok for _ in p.windows]})
-        if members is None:
-            proba, features, severity = model.predict_explained(frame)
-        else:
-            member_proba, features, severity = members(frame)
-            proba = combine(member_proba)
+        ok, (proba, features, severity, member_proba) = read_isolating_failures(model, ok)
+    if ok:
         start = 0
         for p in ok:
             k = len(p.windows)
-            feats = None if features is None else features.iloc[start: start + k].median().to_dict()
-            sev = None if severity is None else severity[start: start + k].mean(axis=0)
-            if sev is not None and rule is not None and k > 1:  # the count of the recording's fraction, not a
-                sev[1] = rule.count(sev[:1], p.n_blades)[0]               # mean of counts (one window: its own)
-            per_file[id(p)] = (_record_proba(proba[start: start + k]), feats, sev,
+            at = start + read_windows(proba[start: start + k], RUB_IDS)  # all, or a rub's own windows
+            feats = None if features is None else features.iloc[at].median().to_dict()
+            sev = None if severity is None else severity[at].mean(axis=0)
+            if sev is not None and rule is not None and len(at) > 1:  # the count of the recording's fraction,
+                sev[1] = rule.count(sev[:1], p.n_blades)[0]                 # not a mean of counts (one window: its own)
+            per_file[id(p)] = (_record_proba(proba[at]), feats, sev,
                                [CLASSES[i] for i in np.argmax(proba[start: start + k], axis=1)])
             if members is not None:
-                per_member[id(p)] = [CLASSES[int(np.argmax(_record_proba(m[start: start + k])))] for m in member_proba]
+                per_member[id(p)] = [CLASSES[int(np.argmax(_record_proba(m[at])))] for m in member_proba]
             if timeline is not None:
                 timeline.extend(_window_rows(p, proba[start: start + k], None if severity is None
                                              else severity[start: start + k], domain))

@@ -53,7 +53,7 @@ from sklearn.base import BaseEstimator, ClassifierMixin
 from rubdx.classes import CLASS_ID
 from rubdx.features.envelope_slots import (ONSET_QUANTILES, PROFILE_SIZE, READINGS_PROFILE_SIZE, onset_profile,
                                           profile_and_slots, severity_profile)
-from rubdx.features.ring_slots import ringing_share
+from rubdx.features.ring_slots import readings_ringing_share, ringing_share
 from rubdx.features.slot_inputs import slot_inputs_of
 from rubdx.models.blade_count import fit_count_rule
 from rubdx.models.metrics import WORK_FLOOR_J
@@ -116,17 +116,19 @@ def severity_profiles(frame: pd.DataFrame, band_hz: tuple[float, float], reading
     return np.asarray(_per_row(frame, band_hz, one), float).reshape(len(frame), size)
 
 
-def profiles_and_slots(frame: pd.DataFrame, band_hz: tuple[float, float]) -> tuple[np.ndarray, list]:
+def profiles_and_slots(frame: pd.DataFrame, band_hz: tuple[float, float]) -> tuple[np.ndarray, list, np.ndarray]:
     """((rows, READINGS_PROFILE_SIZE) ``severity_profiles(..., readings=True)``, per row the per-slot
     networks' inputs ``features.slot_inputs.slot_inputs``: (n_blades, SLOT_SIZE) slot rows and
-    (RECORD_SIZE,) record inputs) of a model input frame in ``band_hz`` (Hz), from one pass over each
-    record (``envelope_slots.profile_and_slots``)."""
+    (RECORD_SIZE,) record inputs, (rows,) the share of blade slots that ring, ``slots_ringing``'s)
+    of a model input frame in ``band_hz`` (Hz), from one pass over each record
+    (``envelope_slots.profile_and_slots``; the ring rule reads the same onsets)."""
     def one(x, fs, speed, n, band):
         profile, sr = profile_and_slots(x, fs, speed, n, band)
-        return profile, slot_inputs_of(sr, n)
+        return profile, slot_inputs_of(sr, n), readings_ringing_share(sr, n)
 
     got = _per_row(frame, band_hz, one)
-    return np.asarray([g[0] for g in got], float).reshape(len(frame), READINGS_PROFILE_SIZE), [g[1] for g in got]
+    return (np.asarray([g[0] for g in got], float).reshape(len(frame), READINGS_PROFILE_SIZE), [g[1] for g in got],
+            np.asarray([g[2] for g in got], float).reshape(len(frame)))
 
 
 class SeverityRegressors(BaseEstimator):
@@ -194,11 +196,12 @@ class SeverityRegressors(BaseEstimator):
         """Whether ``slot_fraction`` needs the rows' slots (``inputs_of``)."""
         return bool(getattr(self, "slot_nets", None))
 
-    def inputs_of(self, frame: pd.DataFrame) -> tuple[np.ndarray | None, list | None]:
-        """(``profiles_of``, the per-slot networks' inputs or None) of the rows of a model input
-        frame, both from one pass over each record for a model with networks."""
+    def inputs_of(self, frame: pd.DataFrame) -> tuple[np.ndarray | None, list | None, np.ndarray | None]:
+        """(``profiles_of``, the per-slot networks' inputs, the share of slots that ring in
+        ``onset_band_hz``) of the rows of a model input frame, all from one pass over each record for
+        a model with networks; the last two None for a model without them."""
         if not self.reads_slots:
-            return self.profiles_of(frame), None
+            return self.profiles_of(frame), None, None
         return profiles_and_slots(frame, tuple(self.onset_band_hz))
 
     def slot_fraction(self, fraction: np.ndarray, slots: list | None) -> np.ndarray:

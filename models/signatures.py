@@ -64,7 +64,7 @@ def signatures(features: dict[str, float], n_blades: int) -> list[Signature]:
     if "log_bpf_to_floor" in features:
         v = float(10 ** features["log_bpf_to_floor"])
         out.append(Signature("BPF line over the local floor", v, f"{v:.3g}x the floor", f">= {BPF_OVER_FLOOR:g}x",
-                             v >= BPF_OVER_FLOOR, "impacts once per blade pass (Fig. 14)", f"BPF {v:.0f}x floor"))
+                             v >= BPF_OVER_FLOOR, "impacts once per blade pass (Fig. 14)", f"BPF {v:.1f}x floor" if v < 10 else f"BPF {v:.0f}x floor"))  # 4.8x, not a 5x that would meet the threshold
     if "sideband_count" in features:
         v = float(features["sideband_count"])
         out.append(Signature("sidebands BPF +- k f_r over 3x the floor", v, f"{int(round(v))} lines",

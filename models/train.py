@@ -5,6 +5,7 @@ calls ``train_baseline``; the CNN has its own trainer (``rubdx.models.cnn_train`
 """
 from __future__ import annotations
 
+import time
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -50,11 +51,16 @@ def train_baseline(s: TrainSettings) -> str:
     require_severity_columns(data)
     splits = split_records(data.records, s.val_fraction, s.test_fraction, s.seed)
     clf = classifier_pipeline(model_cfg, s.seed)  # validates the model config before any work
+    t0 = time.perf_counter()
+    print(f"features of {len(data.records)} records and their noisy copies ...", flush=True)
     tf = training_features(data, splits, s.features, s.noise_copies, s.noise_snr_db, s.seed,
                            severity_copies=s.severity_copies, severity_snr_db=s.severity_snr_db)
     feats, names, F, y = tf.feats, tf.names, tf.F, tf.y
+    print(f"  {time.perf_counter() - t0:.0f} s; fitting {model_cfg['name']} on {len(tf.y_fit)} rows, then the "
+          "severity regressors and per-slot networks ...", flush=True)
     clf.fit(tf.F_fit, tf.y_fit)
     model = fit_beside(tf, splits["train"], s.seed, clf)
+    print(f"  fitted; {time.perf_counter() - t0:.0f} s in all", flush=True)
     pipe = full_pipeline(feats, model)
 
     tracking.start(s.tracking_uri, s.experiment)
@@ -228,11 +234,11 @@ def _rub_inputs(frame: pd.DataFrame, band: tuple[float, float], rub: np.ndarray 
     the regressors fit on rub rows, and the profile costs 4.6x the features;
     benchmarks/bench_severity_profile.py)."""
     if rub is None:
-        return profiles_and_slots(frame, band)
+        return profiles_and_slots(frame, band)[:2]
     profiles, slots = np.full((len(frame), READINGS_PROFILE_SIZE), np.nan), [None] * len(frame)
     if rub.any():
         at = np.flatnonzero(rub)
-        profiles[at], got = profiles_and_slots(frame.iloc[at], band)
+        profiles[at], got, _ = profiles_and_slots(frame.iloc[at], band)
         for i, one in zip(at, got):
             slots[i] = one
     return profiles, slots

@@ -174,6 +174,7 @@ def test_a_file_without_metadata_where_it_is_needed(model_uri, store, tmp_path) 
 
 
 def test_bad_usage_fails_before_reading_any_file(store, tmp_path) -> None:
+    np.save(tmp_path / "x.npy", np.zeros(20480))
     res = _run("runs:/0123456789abcdef/model", store, tmp_path, tmp_path / "p.csv")
     assert res.returncode == 2 and "cannot be found" in res.stderr
     assert not (tmp_path / "p.csv").exists()
@@ -311,6 +312,58 @@ def test_bad_inputs_fail_before_the_model_is_loaded(store, tmp_path) -> None:
     np.save(tmp_path / "x.npy", np.zeros(100))
     with pytest.raises(ConfigError, match="meta"):
         predict(compose("predict", [*base, f"input={tmp_path / 'x.npy'}", f"meta={tmp_path / 'bad_meta.csv'}"]))
+    # the command line's per-file defaults are checked as a metadata CSV's cells are
+    for bad, said in (("speed_hz=0", "speed_hz: must be a number > 0"), ("speed_hz=-5", "speed_hz: must be a number > 0"),
+                      ("fs_hz=abc", "fs_hz: must be a number > 0"), ("n_blades=0", "n_blades: must be a whole number"),
+                      ("n_blades=1.5", "n_blades: must be a whole number"), ("scale=0", "scale: must be a finite, non-zero")):
+        with pytest.raises(ConfigError, match=said):
+            predict(compose("predict", [*base, f"input={tmp_path / 'x.npy'}", bad]))
+
+
+def test_a_directory_is_walked_without_its_hidden_files_and_folders(tmp_path) -> None:
+    """A run folder's ``.hydra`` config under the input (rubdx run from the recordings' folder) is
+    no recording."""
+    from rubdx.commands.predict import expand_inputs
+
+    for name in ("a.npy", "sub/b.npy", ".c.npy", "outputs/predict/t/.hydra/config.yaml", ".git/d.npy"):
+        (tmp_path / name).parent.mkdir(parents=True, exist_ok=True)
+        (tmp_path / name).write_text("")
+    assert [p.relative_to(tmp_path).as_posix() for p in expand_inputs(str(tmp_path))] == ["a.npy", "sub/b.npy"]
+
+
+def test_a_recording_that_breaks_the_features_is_an_error_row_and_the_rest_is_classified(
+        model_uri, store, other_seed_dataset, tmp_path, monkeypatch) -> None:
+    """A failure no check foresaw, in the batch's model read, costs only the file that caused it
+    (every file read alone after the batch failed), not the whole table."""
+    from rubdx.models.loading import LoadedModel
+
+    data = Dataset(other_seed_dataset)
+    rows = data.records.head(3)
+    for i, rid in enumerate(rows["record_id"]):
+        np.save(tmp_path / f"f{i}.npy", data.signal(rid).astype(np.float64))
+    read = LoadedModel.predict_explained
+
+    def breaks_at_41_hz(self, frame, shared=None):
+        if (frame["speed_hz"] == 41.0).any():
+            raise IndexError("index 109 is out of bounds")
+        return read(self, frame, shared)
+
+    monkeypatch.setattr(LoadedModel, "predict_explained", breaks_at_41_hz)
+    speeds = [*rows["speed_hz"].iloc[:2], 41.0]
+    (tmp_path / "meta.csv").write_text("file,fs_hz,speed_hz\n" + "".join(f"f{i}.npy,{FS},{s}\n" for i, s in enumerate(speeds)))
+    out = tmp_path / "p.csv"
+    assert predict(compose("predict", [f"model={model_uri}", f"input={tmp_path}", f"meta={tmp_path / 'meta.csv'}",
+                                       f"out={out}", f"tracking_uri={store}", "workers=1", "speed_check=false"])) == 3
+    pred = pd.read_csv(out, keep_default_na=False).set_index(pd.read_csv(out)["file"].map(lambda f: Path(f).name))
+    assert list(pred["status"]) == ["ok", "ok", "error"]
+    assert pred.loc["f2.npy", "error"] == "classifying failed: IndexError: index 109 is out of bounds"
+    alone = tmp_path / "alone.csv"  # the two good files without the bad one: read the same
+    assert predict(compose("predict", [f"model={model_uri}", f"input='{tmp_path / 'f[01].npy'}'",
+                                       f"meta={tmp_path / 'meta.csv'}", f"out={alone}", f"tracking_uri={store}",
+                                       "workers=1", "speed_check=false"])) == 0
+    ref = pd.read_csv(alone)
+    np.testing.assert_allclose(pred.loc[["f0.npy", "f1.npy"], [f"p_{c}" for c in CLASSES]].to_numpy(float),
+                               ref[[f"p_{c}" for c in CLASSES]].to_numpy(float), rtol=1e-9)
 
 
 def test_every_row_says_what_scaling_turned_its_values_into_m_s2(model_uri, store, other_seed_dataset,
@@ -408,9 +461,29 @@ def test_a_long_recording_gives_a_timeline_that_switches_at_the_rub_onset(model_
     assert (t.loc[~rubbing, "est_contact_fraction"] == 0).all()
     row = pd.read_csv(out, keep_default_na=False).iloc[0]
     assert row["n_windows"] == 20 and row["windows_disagree"]
+    # the recording rubs in part: it is read from its rubbing windows (models.pooling.read_windows), so
+    # its label, probabilities and severity are the rub's, not outvoted by its healthy half
+    assert row["label"] in ("light_rub", "severe_rub") and row["p_light_rub"] + row["p_severe_rub"] > 0.5
+    assert float(row["est_contact_fraction"]) > 0 and int(row["est_blades_in_contact"]) >= 1
     counts = dict(part.split(": ") for part in row["window_labels"].split("; "))
     assert counts == t["label"].value_counts().astype(str).to_dict()  # every window's label, counted
     assert "1 file whose windows do not all read the recording's label (window_labels): " in capsys.readouterr().out
+
+
+def test_a_recording_is_read_from_a_run_of_rub_windows_and_not_from_one() -> None:
+    """``read_windows``: every window, unless the pooled label is healthy while RUB_RUN_WINDOWS (2)
+    consecutive windows read a rub; then those runs' windows. One rub window alone (a misread) does
+    not relabel a healthy recording, and a rub recording is read from all its windows."""
+    from rubdx.models.pooling import RUB_RUN_WINDOWS, read_windows
+    from rubdx.models.severity import RUB_IDS
+
+    n, u, light, severe = [.97, .01, .01, .01], [.01, .97, .01, .01], [.01, .01, .9, .08], [.002, .002, .006, .99]
+    assert RUB_RUN_WINDOWS == 2
+    assert list(read_windows(np.array([n] * 6 + [severe] * 2), RUB_IDS)) == [6, 7]
+    assert list(read_windows(np.array([n] * 5 + [severe] + [u] * 4), RUB_IDS)) == list(range(10))
+    assert list(read_windows(np.array([n] * 3 + [light] * 2 + [n] * 3 + [severe] * 3), RUB_IDS)) == [3, 4, 8, 9, 10]
+    assert list(read_windows(np.array([severe] * 4 + [n] * 2), RUB_IDS)) == list(range(6))  # already a rub
+    assert list(read_windows(np.array([light, n, severe, n]), RUB_IDS)) == [0, 1, 2, 3]  # no two in a row
 
 
 def test_a_recordings_count_is_read_from_its_fraction_over_all_its_windows(model_uri, store, tmp_path) -> None:

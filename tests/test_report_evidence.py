@@ -103,8 +103,9 @@ def test_signatures_judge_each_against_its_threshold_and_keep_the_short_text() -
                "tsa_slots_ringing": 0.0}
     items = signatures(healthy, 12)
     assert not any(s.present for s in items)
-    assert evidence(healthy, 12) == ("BPF 2x floor; 1 sideband over floor; rahmonic 2.5 sd; 2X/1X 0.001; "
+    assert evidence(healthy, 12) == ("BPF 2.2x floor; 1 sideband over floor; rahmonic 2.5 sd; 2X/1X 0.001; "
                                      "sync 0%; 0/12 slots ring; 1X 1.4x healthy")  # none stands out of the noise
+    assert evidence({"log_bpf_to_floor": np.log10(4.83)}, 12) == "BPF 4.8x floor"  # under the 5x threshold: not "5x"
     one_x = [s for s in items if s.name == "1X over the healthy baseline"][0]
     assert one_x.value == pytest.approx(1.4) and one_x.threshold == ">= 2.5x"  # G2.5 / the reference G1
 
@@ -206,3 +207,5 @@ def test_a_long_recording_shows_the_rub_starting_halfway(rig_cfg, model, tmp_pat
     assert fraction[:3] == [0.0, 0.0, 0.0] and min(fraction[3:]) > 0.3, fraction
     assert "the first read as a rub starts at 3 s" in page
     assert "The windows disagree (" in page  # three healthy windows against three rubbing ones
+    # ... and the recording is read from its rubbing windows, not outvoted by the healthy ones
+    assert re.search(r"<th>predicted class</th><td>(light_rub|severe_rub) \(6 window", page), page

@@ -487,3 +487,24 @@ def test_the_observability_oracle_sees_the_truth_at_no_threshold_and_loses_the_g
     strong = bench.seen_by_oracle(rec, 0.1)
     assert strong["f_seen"] == pytest.approx(2 / 12) and strong["b_seen"] == 2
     assert strong["weak_share"] == pytest.approx(1 / 3)  # of the contact passes
+
+
+@pytest.mark.parametrize("speed_hz, n_blades", [(600.0, 4), (600.0, 12), (2000.0, 12)])
+def test_a_shaft_faster_than_the_read_windows_is_read_round_the_revolution(speed_hz: float, n_blades: int) -> None:
+    """At 600 Hz a revolution (1.7 ms) is shorter than the 2-ms read window: the windows wrap round
+    the averaged revolution more than once (a turbocharger's speed, or rpm typed as Hz), where they
+    broke the slotting before and with it every file of the batch; the wrap is the circular one a
+    shorter window takes. At 2000 Hz on 12 blades (a 0.04-ms blade pass, under the 7-kHz band's
+    resolution) the slots are read but white noise can ring some: such a speed lies outside any
+    trained domain and is flagged there."""
+    from rubdx.features.envelope_slots import _cumsum_padded, profile_and_slots
+
+    v = np.random.default_rng(0).standard_normal((3, 7))
+    for pad in (3, 7, 16):
+        expect = np.concatenate([np.zeros((3, 1)), np.cumsum(v[:, np.arange(-pad, 7 + pad) % 7], axis=1)], axis=1)
+        np.testing.assert_allclose(_cumsum_padded(v, pad), expect)
+    x = np.random.default_rng(1).standard_normal(int(FS))
+    profile, sr = profile_and_slots(x, FS, speed_hz, n_blades, BAND)
+    assert np.isfinite(profile).all() and sr.wide[RING_WINDOW][0].shape == (n_blades,)
+    if speed_hz * n_blades < BAND[1] - BAND[0]:
+        assert ringing_onsets(envelope_slots(x, FS, speed_hz, n_blades, BAND)).size == 0  # white noise rings no slot

@@ -154,6 +154,7 @@ def test_the_per_slot_networks_move_the_severity_never_the_label(logreg_uri, sto
     import copy
 
     from rubdx.models.rub_split import SPLIT_FOLDS
+    from rubdx.models.severity import slots_ringing
     from rubdx.models.slot_net import mean_estimate
 
     model = load_model(logreg_uri, store)
@@ -165,8 +166,9 @@ def test_the_per_slot_networks_move_the_severity_never_the_label(logreg_uri, sto
     p_with, _, s_with = model.predict_explained(frame)
     p_alone, _, s_alone = alone.predict_explained(frame)
     np.testing.assert_array_equal(p_with, p_alone)
-    profiles, slots = sev.inputs_of(frame)  # one pass: the same profiles as profiles_of's own
+    profiles, slots, ringing = sev.inputs_of(frame)  # one pass: the same profiles as profiles_of's own ...
     np.testing.assert_array_equal(profiles, sev.profiles_of(frame))
+    np.testing.assert_array_equal(ringing, slots_ringing(frame, tuple(sev.onset_band_hz)))  # ... and ring count
     nets = mean_estimate(sev.slot_nets, [a for a, _ in slots], np.stack([r for _, r in slots]))[0]
     near = np.abs(nets - s_alone[:, 0]) <= sev.slot_limit
     np.testing.assert_allclose(s_with[near, 0], 0.5 * (s_alone[near, 0] + nets[near]), atol=1e-12)

@@ -58,8 +58,7 @@ def read_healthy(cfg: dict) -> list[HealthyRecording]:
         files = expand_inputs(str(cfg["healthy"]), exclude=meta_path)
     except ConfigError as exc:
         raise ConfigError(str(exc).replace("input:", "healthy:", 1)) from None
-    defaults = Defaults(cfg.get("fs_hz"), cfg.get("speed_hz"), int(cfg["n_blades"]), cfg.get("channel"),
-                        float(cfg["scale"]))
+    defaults = Defaults.from_config(cfg)
     search = tuple(float(v) for v in cfg["speed_search_hz"])
     recs, problems = [], []
     for f in files:
@@ -187,7 +186,8 @@ def adapt(cfg: dict) -> str:
     out = Path(str(cfg["out"]))
     train_cfg = {k: cfg[k] for k in ("model", "seed", "split", "augment", "tracking_uri", "experiment")}
     train_cfg["data"] = str(out / "data")
-    train_cfg["run_name"] = cfg.get("run_name") or f"{cfg['model']['name']} for {out.name}"
+    # out's last two folders name the machine in either layout: machines/fan20 or machines/fan20/adapted
+    train_cfg["run_name"] = cfg.get("run_name") or f"{cfg['model']['name']} for {'/'.join(out.resolve().parts[-2:])}"
     is_cnn = cfg["model"]["kind"] == "torch"
     if is_cnn:  # the training config checked before any simulation, as the recordings are
         from rubdx.commands.train import cnn_settings

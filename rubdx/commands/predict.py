@@ -34,12 +34,14 @@ MAX_LISTED_ERRORS = 20  # failed files listed on the console; the table has them
 
 
 def expand_inputs(spec: str, exclude: Path | None = None) -> list[Path]:
-    """Files named by ``spec``: a file, a directory (recursive, sorted), or a glob (sorted)."""
+    """Files named by ``spec``: a file, a directory (recursive, sorted; hidden files and folders,
+    such as the ``.hydra`` config of a run folder under it, left out), or a glob (sorted)."""
     path = Path(spec)
     if any(ch in spec for ch in "*?["):
         files = sorted(Path(p) for p in glob.glob(spec, recursive=True) if Path(p).is_file())
     elif path.is_dir():
-        files = sorted(p for p in path.rglob("*") if p.is_file() and not p.name.startswith("."))
+        files = sorted(p for p in path.rglob("*")
+                       if p.is_file() and not any(part.startswith(".") for part in p.relative_to(path).parts))
     elif path.exists() or path.is_symlink():
         files = [path]
     else:
@@ -74,6 +76,7 @@ def predict(cfg: dict) -> int:
         raise ConfigError(f"executor: one of {EXECUTORS}, got {cfg.get('executor')!r}")
     if cfg.get("dask_address") and cfg.get("executor") != "dask":
         raise ConfigError("dask_address: only used with executor=dask")
+    Defaults.from_config(cfg)  # fs_hz, speed_hz, n_blades, channel, scale
     inputs = resolve_inputs(cfg)
     return predict_with(load_models(cfg["model"], cfg.get("tracking_uri")), cfg, inputs)
 
@@ -159,8 +162,7 @@ def predict_with(model: LoadedModel, cfg: dict, inputs: tuple | None = None) -> 
     out = Path(str(cfg["out"]))
     domain = model.domain
     limits = margins(cfg)
-    defaults = Defaults(cfg.get("fs_hz"), cfg.get("speed_hz"), int(cfg["n_blades"]), cfg.get("channel"),
-                        float(cfg["scale"]), cfg.get("speed_check", True))
+    defaults = Defaults.from_config(cfg)
     dataset, files, metadata, meta_path = resolve_inputs(cfg) if inputs is None else inputs
     timeline: list | None = [] if cfg.get("windows") else None
     if dataset is not None:

@@ -24,7 +24,6 @@ written under a temporary name and renamed into place (``rubdx.atomic``); docs/c
 """
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field, fields
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -35,11 +34,11 @@ from rubdx import dataset as ds
 from rubdx.atomic import save_bytes_atomic, save_text_atomic
 from rubdx.classes import CLASSES
 from rubdx.commands.predict import margins
-from rubdx.errors import ConfigError, DatasetError, RecordingError, UsageError
+from rubdx.errors import DatasetError, RecordingError, UsageError
 from rubdx.features.speed import SPEED_DISAGREEMENT, estimate_record_speed
 from rubdx.models.loading import LoadedModel
 from rubdx.models.predict import Defaults, Prepared, check_given_speed, classify, fit_to_model, resolve_meta
-from rubdx.recordings import DEFAULT_N_BLADES, meta_for, read_meta_recording, read_metadata
+from rubdx.recordings import meta_for, read_meta_recording, read_metadata
 from rubdx.models.signatures import signatures
 from rubdx.report.blades import BladeSlots, blade_slots, plot_blade_slots
 from rubdx.report.evidence import evidence_html, recording_features
@@ -79,15 +78,6 @@ class ReportInput:
     dataset: ds.Dataset | None = None  # the DATASET a record came from
 
 
-def _positive_or_none(cfg: dict, key: str) -> float | None:
-    v = cfg.get(key)
-    if v is None:
-        return None
-    if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or v <= 0:
-        raise ConfigError(f"{key}: must be a number > 0 or null, got {v!r}")
-    return float(v)
-
-
 def _dataset_input(root: Path, record: str | None, cfg: dict) -> ReportInput:
     if cfg.get("meta") is not None:
         raise UsageError("meta= describes recording files; a DATASET record carries its own metadata")
@@ -114,20 +104,10 @@ def _dataset_input(root: Path, record: str | None, cfg: dict) -> ReportInput:
                        table=table, parameters=params, dataset=data)
 
 
-def _defaults(cfg: dict) -> Defaults:
-    """The command line's settings for a file without a metadata row (conf/apply/report.yaml)."""
-    scale = cfg.get("scale", 1.0)
-    if isinstance(scale, bool) or not isinstance(scale, (int, float)):
-        raise ConfigError(f"scale: must be a number, got {scale!r}")
-    return Defaults(fs_hz=_positive_or_none(cfg, "fs_hz"), speed_hz=_positive_or_none(cfg, "speed_hz"),
-                    n_blades=int(cfg.get("n_blades") or DEFAULT_N_BLADES), channel=cfg.get("channel"),
-                    scale=float(scale))
-
-
 def _file_input(path: Path, cfg: dict) -> ReportInput:
     if cfg.get("record") is not None:
         raise UsageError("record= selects a record of a DATASET directory; input is a file")
-    defaults = _defaults(cfg)
+    defaults = Defaults.from_config(cfg)
     meta = None
     if cfg.get("meta") is not None:
         try:
