@@ -82,7 +82,7 @@ class LoadedModel:
     @property
     def count_rule(self):
         """The severity regressors' ``blade_count.CountRule`` (None for a model without one), which
-        reads a recording's count from its fraction over all its windows (``predict.classify``)."""
+        reads a recording's count from its fraction over the windows it is read from (``predict.classify``)."""
         parts = self.severity_steps()
         return None if parts is None else getattr(parts[1], "count_rule", None)
 

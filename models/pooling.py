@@ -39,7 +39,8 @@ def read_windows(window_proba: np.ndarray, rub_ids: tuple[int, ...]) -> np.ndarr
     """Indices of the windows (rows of ``window_proba``, (W, classes)) a recording is read from: all
     of them, unless their pooled label is not a rub (``rub_ids``) while at least RUB_RUN_WINDOWS
     consecutive windows read one; then the windows of every such run (a rub in part of the
-    recording: its healthy windows, confident, would otherwise outvote it in the product)."""
+    recording: its healthy windows, confident, would otherwise outvote it in the product), as long
+    as those windows pool to a rub."""
     p = np.asarray(window_proba, float)
     every = np.arange(len(p))
     if int(np.argmax(pool_proba(p, axis=0))) in rub_ids:
@@ -47,4 +48,8 @@ def read_windows(window_proba: np.ndarray, rub_ids: tuple[int, ...]) -> np.ndarr
     rub = np.isin(np.argmax(p, axis=1), rub_ids)
     edges = np.flatnonzero(np.diff(np.concatenate([[0], rub.astype(int), [0]])))  # run starts, ends
     runs = [every[a:b] for a, b in zip(edges[::2], edges[1::2]) if b - a >= RUB_RUN_WINDOWS]
-    return np.concatenate(runs) if runs else every
+    if not runs:
+        return every
+    at = np.concatenate(runs)
+    # runs of windows each a rub by a hair can pool to a healthy label: then the recording is all its windows'
+    return at if int(np.argmax(pool_proba(p[at], axis=0))) in rub_ids else every

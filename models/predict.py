@@ -73,7 +73,8 @@ class Defaults:
 
         blades, scale = cfg.get("n_blades"), cfg.get("scale", 1.0)
         blades = DEFAULT_N_BLADES if blades is None else blades  # as a metadata CSV's empty cell
-        if isinstance(blades, bool) or not isinstance(blades, (int, float)) or blades != int(blades) or blades < 1:
+        if (isinstance(blades, bool) or not isinstance(blades, (int, float)) or not math.isfinite(blades)
+                or blades != int(blades) or blades < 1):
             raise ConfigError(f"n_blades: must be a whole number >= 1, got {blades!r}")
         if isinstance(scale, bool) or not isinstance(scale, (int, float)) or not math.isfinite(scale) or scale == 0:
             raise ConfigError(f"scale: must be a finite, non-zero number, got {scale!r}")
@@ -118,6 +119,13 @@ class Prepared:
     speed_confidence: float = float("nan")  # of an estimated speed, 0-1 (record_speed_confidence); NaN: given
     signal_speed_hz: float = float("nan")  # beside a given speed, the signal's own where it is confident and
     #                                        differs by more than SPEED_DISAGREEMENT (check_given_speed); NaN: agrees
+    read_at: np.ndarray | None = None  # the windows its row was read from (classify: pooling.read_windows); None: all
+
+    @property
+    def windows_read(self) -> np.ndarray | None:
+        """The windows its row was read from (all before ``classify`` picks them, or for a rub in part
+        the rub's own): what the report's evidence and weights read, as the row did."""
+        return self.windows if self.windows is None or self.read_at is None else self.windows[self.read_at]
 
 
 def _resample(x: np.ndarray, fs_in: float, fs_out: float) -> np.ndarray:
@@ -317,7 +325,8 @@ def classify(model: LoadedModel, preps: list[Prepared], margins: DomainMargins,
         start = 0
         for p in ok:
             k = len(p.windows)
-            at = start + read_windows(proba[start: start + k], RUB_IDS)  # all, or a rub's own windows
+            p.read_at = read_windows(proba[start: start + k], RUB_IDS)  # all, or a rub's own windows
+            at = start + p.read_at
             feats = None if features is None else features.iloc[at].median().to_dict()
             sev = None if severity is None else severity[at].mean(axis=0)
             if sev is not None and rule is not None and len(at) > 1:  # the count of the recording's fraction,
@@ -325,7 +334,8 @@ def classify(model: LoadedModel, preps: list[Prepared], margins: DomainMargins,
             per_file[id(p)] = (_record_proba(proba[at]), feats, sev,
                                [CLASSES[i] for i in np.argmax(proba[start: start + k], axis=1)])
             if members is not None:
-                per_member[id(p)] = [CLASSES[int(np.argmax(_record_proba(m[at])))] for m in member_proba]
+                per_member[id(p)] = [CLASSES[int(np.argmax(_record_proba(mk[read_windows(mk, RUB_IDS)])))]
+                                     for mk in (m[start: start + k] for m in member_proba)]  # each as read alone
             if timeline is not None:
                 timeline.extend(_window_rows(p, proba[start: start + k], None if severity is None
                                              else severity[start: start + k], domain))

@@ -70,6 +70,9 @@ def predict_recordings(model, frame: pd.DataFrame) -> pd.DataFrame:
             raise ValueError(f"row {i}: {p.error}")
         preps.append(p)
     table = classify(model, preps, DomainMargins(0.0, 0.0))
+    failed = table[table["status"] == "error"]
+    if len(failed):  # a row the model could not read (models.batch_read) is refused, as a bad input is
+        raise ValueError(f"row {failed['file'].iloc[0]}: {failed['error'].iloc[0]}")
     return table[[*(f"p_{c}" for c in CLASSES), "label"]].reset_index(drop=True)
 
 

@@ -6,6 +6,7 @@ median over a recording's windows) and the share of its blade slots that ring
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 from rubdx.classes import NORMAL_MAX_GRADE_MM_S
@@ -56,6 +57,13 @@ def _ratio_to(features: dict[str, float], num: str, den: str) -> float | None:
     return None
 
 
+def _times_floor(v: float) -> str:
+    """``BPF 4.9x floor``: truncated, never rounded up to the threshold it is read against (4.97 is
+    not "5.0x"); whole numbers from 10x."""
+    t = math.floor(v * 10 + 1e-9) / 10  # + 1e-9: 10 ** log10(120) may come back as 119.99999999999997
+    return f"BPF {t:.1f}x floor" if v < 10 else f"BPF {math.floor(t):d}x floor"
+
+
 def signatures(features: dict[str, float], n_blades: int) -> list[Signature]:
     """The paper's signatures (Sec. 4: BPF and its +-k f_r sidebands, the shaft-period rahmonic,
     2X/3X, the synchronous share, blade slots ringing, 1X level) read off a recording's features
@@ -64,7 +72,7 @@ def signatures(features: dict[str, float], n_blades: int) -> list[Signature]:
     if "log_bpf_to_floor" in features:
         v = float(10 ** features["log_bpf_to_floor"])
         out.append(Signature("BPF line over the local floor", v, f"{v:.3g}x the floor", f">= {BPF_OVER_FLOOR:g}x",
-                             v >= BPF_OVER_FLOOR, "impacts once per blade pass (Fig. 14)", f"BPF {v:.1f}x floor" if v < 10 else f"BPF {v:.0f}x floor"))  # 4.8x, not a 5x that would meet the threshold
+                             v >= BPF_OVER_FLOOR, "impacts once per blade pass (Fig. 14)", _times_floor(v)))
     if "sideband_count" in features:
         v = float(features["sideband_count"])
         out.append(Signature("sidebands BPF +- k f_r over 3x the floor", v, f"{int(round(v))} lines",

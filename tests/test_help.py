@@ -39,3 +39,12 @@ def test_top_level_help_names_both_config_folders() -> None:
     assert "conf/SUBCOMMAND.yaml" in text and "conf/apply/SUBCOMMAND.yaml" in text
     for sub in ("generate", "train", "evaluate", "predict", "report", "adapt"):
         assert re.search(rf"^  {sub} ", text, re.M), sub
+
+
+def test_hydra_options_after_the_overrides_still_work(tmp_path) -> None:
+    """``rubdx SUBCOMMAND key=value ... --cfg job`` (the usage line's order): rubdx's own hydra
+    override goes among the user's, so hydra's parser still takes them in one run."""
+    res = subprocess.run([*RUBDX, "generate", f"out={tmp_path / 'd'}", "n_per_class=3", "--cfg", "job"],
+                         capture_output=True, text=True, timeout=120, cwd=tmp_path)
+    assert res.returncode == 0, res.stderr
+    assert "n_per_class: 3" in res.stdout and not (tmp_path / "d").exists()

@@ -484,6 +484,8 @@ def test_a_recording_is_read_from_a_run_of_rub_windows_and_not_from_one() -> Non
     assert list(read_windows(np.array([n] * 3 + [light] * 2 + [n] * 3 + [severe] * 3), RUB_IDS)) == [3, 4, 8, 9, 10]
     assert list(read_windows(np.array([severe] * 4 + [n] * 2), RUB_IDS)) == list(range(6))  # already a rub
     assert list(read_windows(np.array([light, n, severe, n]), RUB_IDS)) == [0, 1, 2, 3]  # no two in a row
+    hair_l, hair_s = [.4, .0, .55, .05], [.4, .0, .05, .55]  # light, then severe: together they pool to normal
+    assert list(read_windows(np.array([n] * 3 + [hair_l, hair_s]), RUB_IDS)) == [0, 1, 2, 3, 4]
 
 
 def test_a_recordings_count_is_read_from_its_fraction_over_all_its_windows(model_uri, store, tmp_path) -> None:

@@ -105,7 +105,8 @@ def test_signatures_judge_each_against_its_threshold_and_keep_the_short_text() -
     assert not any(s.present for s in items)
     assert evidence(healthy, 12) == ("BPF 2.2x floor; 1 sideband over floor; rahmonic 2.5 sd; 2X/1X 0.001; "
                                      "sync 0%; 0/12 slots ring; 1X 1.4x healthy")  # none stands out of the noise
-    assert evidence({"log_bpf_to_floor": np.log10(4.83)}, 12) == "BPF 4.8x floor"  # under the 5x threshold: not "5x"
+    for v, text in ((4.83, "BPF 4.8x floor"), (4.97, "BPF 4.9x floor"), (5.0, "BPF 5.0x floor")):
+        assert evidence({"log_bpf_to_floor": np.log10(v)}, 12) == text  # under the 5x threshold: never "5.0x"
     one_x = [s for s in items if s.name == "1X over the healthy baseline"][0]
     assert one_x.value == pytest.approx(1.4) and one_x.threshold == ">= 2.5x"  # G2.5 / the reference G1
 

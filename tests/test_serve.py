@@ -100,6 +100,22 @@ def test_a_served_model_answers_a_posted_recording_with_probabilities_and_label(
     assert np.allclose(answer[PROBA].to_numpy(), expected[PROBA].to_numpy(), atol=1e-9)
 
 
+def test_a_row_the_model_cannot_read_is_refused_not_answered_empty(model_dir, train_dataset, monkeypatch) -> None:
+    """The served call refuses a recording whose read fails (predict isolates it as an error row;
+    a served answer of NaN probabilities would pass for one)."""
+    from rubdx.models.loading import LoadedModel
+
+    model = load_model(str(model_dir))
+    frame = _recordings(train_dataset)
+
+    def breaks(self, frame, shared=None):
+        raise IndexError("index 109 is out of bounds")
+
+    monkeypatch.setattr(LoadedModel, "predict_explained", breaks)
+    with pytest.raises(ValueError, match="row 0: classifying failed: IndexError: index 109"):
+        predict_recordings(model, frame)
+
+
 _PROBE = r"""
 import importlib.metadata as md, importlib.util, json, sys
 site = sys.argv[3]

@@ -500,8 +500,8 @@ def test_a_shaft_faster_than_the_read_windows_is_read_round_the_revolution(speed
     from rubdx.features.envelope_slots import _cumsum_padded, profile_and_slots
 
     v = np.random.default_rng(0).standard_normal((3, 7))
-    for pad in (3, 7, 16):
-        expect = np.concatenate([np.zeros((3, 1)), np.cumsum(v[:, np.arange(-pad, 7 + pad) % 7], axis=1)], axis=1)
+    for pad in (3, 7, 16):  # the revolution laid end to end 2 x 3 + 1 times, cut to pad either side of the middle one
+        expect = np.concatenate([np.zeros((3, 1)), np.cumsum(np.tile(v, 7)[:, 21 - pad: 28 + pad], axis=1)], axis=1)
         np.testing.assert_allclose(_cumsum_padded(v, pad), expect)
     x = np.random.default_rng(1).standard_normal(int(FS))
     profile, sr = profile_and_slots(x, FS, speed_hz, n_blades, BAND)

@@ -187,7 +187,8 @@ def adapt(cfg: dict) -> str:
     train_cfg = {k: cfg[k] for k in ("model", "seed", "split", "augment", "tracking_uri", "experiment")}
     train_cfg["data"] = str(out / "data")
     # out's last two folders name the machine in either layout: machines/fan20 or machines/fan20/adapted
-    train_cfg["run_name"] = cfg.get("run_name") or f"{cfg['model']['name']} for {'/'.join(out.resolve().parts[-2:])}"
+    where = out.resolve()
+    train_cfg["run_name"] = cfg.get("run_name") or f"{cfg['model']['name']} for {where.relative_to(where.parent.parent)}"
     is_cnn = cfg["model"]["kind"] == "torch"
     if is_cnn:  # the training config checked before any simulation, as the recordings are
         from rubdx.commands.train import cnn_settings

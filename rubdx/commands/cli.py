@@ -204,8 +204,10 @@ def _main(argv: list[str] | None) -> None:
     sys.argv = [f"rubdx {sub}", *rest]
     if not any(a.lstrip("+~").startswith(("hydra/job_logging", "hydra.job_logging")) for a in rest):
         # rubdx prints what it says: the run folder's SUBCOMMAND.log is opened only when a library
-        # logs something, so an empty log file is never left beside the resolved config
-        sys.argv.append(LOG_ON_FIRST_MESSAGE)
+        # logs something, so an empty log file is never left beside the resolved config. It goes
+        # among the user's overrides (hydra's parser takes them in one run: `-m a=1 b=2`, `a=1 --cfg job`)
+        at = next((i for i, a in enumerate(rest) if "=" in a and not a.startswith("-")), len(rest))
+        sys.argv = [f"rubdx {sub}", *rest[:at], LOG_ON_FIRST_MESSAGE, *rest[at:]]
     try:
         app()
     except SystemExit as exc:

@@ -19,10 +19,11 @@ VERDICT = {True: "yes", False: "no", None: "(no threshold)"}
 
 
 def recording_features(model: LoadedModel, prep: Prepared) -> dict[str, float] | None:
-    """The features ``model`` reads on ``prep``'s windows (at the model's rate), median over the
-    windows as ``rubdx.models.predict.classify`` takes them for the ``evidence`` column; None for a
-    model without named features (a CNN logged before its severity regressors)."""
-    frame = window_frame(prep.windows, model.domain.fs_hz, prep.speed_hz, prep.n_blades)
+    """The features ``model`` reads on the windows ``prep``'s row was read from (at the model's rate;
+    ``Prepared.windows_read``), median over them as ``rubdx.models.predict.classify`` takes them for
+    the ``evidence`` column; None for a model without named features (a CNN logged before its
+    severity regressors)."""
+    frame = window_frame(prep.windows_read, model.domain.fs_hz, prep.speed_hz, prep.n_blades)
     features = model.predict_explained(frame)[1]
     return None if features is None else features.median().to_dict()
 

@@ -74,11 +74,12 @@ def disagreement(window_labels: str, label: str) -> str:
     """'' when every window reads ``label`` (the recording's; ``window_labels`` empty), else a sentence
     with the windows' label counts (the predictions row's ``window_labels``,
     ``rubdx.models.predict.window_labels``): the recording's label is the normalised product of the
-    windows' probabilities (``classify``), so a rub in some windows can be outvoted by confident others."""
+    windows' probabilities, or of a rub's own windows where two or more in a row read one
+    (``models.pooling.read_windows``)."""
     if not window_labels:
         return ""
     return (f"The windows disagree ({window_labels}); the recording's label, {label}, is the normalised product "
-            "of their probabilities. Read the timeline.")
+            "of their probabilities, or of a rub's own where two or more in a row read one. Read the timeline.")
 
 
 def timeline_html(frame: pd.DataFrame) -> str:

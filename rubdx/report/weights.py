@@ -67,7 +67,7 @@ def weights_section(model: LoadedModel, prep: Prepared, label: str, slots: Blade
                     settings: FigureSettings) -> tuple[str, Figure | None]:
     """The section's HTML and, for the CNN, its figure (None otherwise)."""
     label_id = CLASSES.index(label)
-    frame = window_frame(prep.windows, model.domain.fs_hz, prep.speed_hz, prep.n_blades)
+    frame = window_frame(prep.windows_read, model.domain.fs_hz, prep.speed_hz, prep.n_blades)  # the row's windows
     items = feature_contributions(model, frame, label_id)
     if items is not None:
         return features_html(items, label), None
@@ -83,7 +83,8 @@ def weights_section(model: LoadedModel, prep: Prepared, label: str, slots: Blade
     sector = (f"Silencing the sector {k * pitch:.0f}-{(k + 1) * pitch:.0f}° of the revolution (from the first "
               f"sample) lowered log p({html.escape(label)}) most, by {sectors[k]:.3f}" if sectors[k] > 0 else
               f"Silencing no sector of the revolution lowered log p({html.escape(label)})")
-    text = (f"<p>The network reads {len(w)} windows; the recording's probabilities are the mean of their "
+    part = "" if len(prep.windows_read) == len(prep.windows) else f" (of the recording's {len(prep.windows)}: a rub in part of it)"
+    text = (f"<p>The network reads {len(w)} windows{part}; the recording's probabilities are the mean of their "
             f"log-probabilities. The window starting at {t_s[i]:.3g} s weighed most towards {html.escape(label)} "
             f"({w[i]:+.3f} against the mean). {sector}"
             + (f"; the ringing blade slots are at {', '.join(f'{a:.0f}°' for a in slots.ringing_deg)}"
