@@ -101,6 +101,6 @@ def ringing_share(x: np.ndarray, fs_hz: float, speed_hz: float, n_blades: int,
 def readings_ringing_share(sr: SlotReadings | None, n_blades: int) -> float:
     """``ringing_share`` from a record's ``SlotReadings`` in the same band, which hold the same onsets
     (``wide[RING_WINDOW]``, to float rounding): the severity inputs' pass gives the count without a
-    second envelope (1.5 ms a 1-s record; benchmarks/ring_slots.py). 0 with fewer than 2 revolutions
+    second envelope (the model's read 1.10-1.15x faster; benchmarks/ring_share_reuse.py). 0 with fewer than 2 revolutions
     (``sr`` None)."""
     return 0.0 if sr is None else _ringing(sr.wide[RING_WINDOW][0], RING_ONSET_SD).size / int(n_blades)
