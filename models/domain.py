@@ -117,7 +117,9 @@ class TrainingDomain:
         out = []
         lo, hi = self.speed_hz
         if speed_hz is not None and not lo * (1 - speed_margin) <= speed_hz <= hi * (1 + speed_margin):
-            out.append(f"speed {speed_hz:.3g} Hz outside {lo:.3g}-{hi:.3g}")
+            rpm = lo * (1 - speed_margin) <= speed_hz / 60.0 <= hi * (1 + speed_margin)  # rpm typed as Hz
+            out.append(f"speed {speed_hz:.3g} Hz outside {lo:.3g}-{hi:.3g}"
+                       + (f" (looks like rpm: {speed_hz / 60.0:.4g} Hz; a metadata CSV takes speed_rpm)" if rpm else ""))
         if fs_hz is not None and fs_hz < self.fs_hz * (1 - 1e-9):
             out.append(f"fs {fs_hz:g} Hz below the model's {self.fs_hz:g} Hz")
         if n_blades not in self.n_blades:

@@ -33,8 +33,9 @@ from rubdx.models.batch_read import read_isolating_failures
 from rubdx.models.loading import LoadedModel
 from rubdx.models.pooling import pool_proba, read_windows
 from rubdx.models.severity import RUB_IDS, consistent_rub_work, consistent_severity
-from rubdx.models.signatures import evidence
-from rubdx.recordings import DEFAULT_N_BLADES, RecordingMeta, read_meta_recording
+from rubdx.models.signatures import contact_flags, evidence
+from rubdx.recordings import (DEFAULT_N_BLADES, NAMED_UNITS, Recording, RecordingMeta, named_unit,
+                              read_meta_recording)
 
 WINDOW_COLUMNS = ["file", "record_id", "window", "start_s", "label", *[f"p_{c}" for c in CLASSES],
                   "est_contact_fraction", "est_blades_in_contact", "est_rub_work_j_per_rev"]
@@ -50,7 +51,8 @@ SPEED_CHECK_WINDOWS = 16  # windows a given speed is checked on (check_given_spe
 
 @dataclass(frozen=True)
 class Defaults:
-    """Per-file settings for files without a metadata row (from the command line)."""
+    """Per-file settings from the command line: every setting of a file without a metadata row,
+    and the cells a row leaves empty (``resolve_meta``)."""
 
     fs_hz: float | None
     speed_hz: float | None
@@ -84,14 +86,19 @@ class Defaults:
 
 
 def resolve_meta(path: Path, meta: RecordingMeta | None, defaults: Defaults) -> RecordingMeta:
-    """How to read ``path``: its metadata row when it has one (the command line's fs_hz and
-    speed_hz filling the cells it leaves empty), else the command-line ``defaults``; read it
-    with ``rubdx.recordings.read_meta_recording``. ``rubdx predict`` and ``rubdx report`` share it."""
+    """How to read ``path``: its metadata row when it has one, the command-line ``defaults``
+    filling every cell it leaves empty (fs_hz, speed_hz, n_blades, channel, scale), else the
+    ``defaults``; read it with ``rubdx.recordings.read_meta_recording``. ``rubdx predict``,
+    ``rubdx report`` and ``rubdx adapt`` share it."""
     if meta is None:
-        return RecordingMeta(file=Path(path), fs_hz=defaults.fs_hz, speed_hz=defaults.speed_hz,
-                             n_blades=defaults.n_blades, channel=defaults.channel, scale=defaults.scale)
-    return replace(meta, file=Path(path), fs_hz=meta.fs_hz or defaults.fs_hz,
-                   speed_hz=meta.speed_hz or defaults.speed_hz)
+        meta = RecordingMeta(file=Path(path))
+
+    def filled(cell, given):
+        return given if cell is None else cell
+
+    return replace(meta, file=Path(path), fs_hz=filled(meta.fs_hz, defaults.fs_hz),
+                   speed_hz=filled(meta.speed_hz, defaults.speed_hz), n_blades=filled(meta.n_blades, defaults.n_blades),
+                   channel=filled(meta.channel, defaults.channel), scale=filled(meta.scale, defaults.scale))
 
 
 @dataclass(frozen=True)
@@ -119,6 +126,7 @@ class Prepared:
     speed_confidence: float = float("nan")  # of an estimated speed, 0-1 (record_speed_confidence); NaN: given
     signal_speed_hz: float = float("nan")  # beside a given speed, the signal's own where it is confident and
     #                                        differs by more than SPEED_DISAGREEMENT (check_given_speed); NaN: agrees
+    stated_unit: str | None = None  # the unit its column's name states where no scale= was given (rubdx.recordings.named_unit)
     read_at: np.ndarray | None = None  # the windows its row was read from (classify: pooling.read_windows); None: all
 
     @property
@@ -173,6 +181,20 @@ def check_revolutions(prep: Prepared, domain: TrainingDomain) -> str:
     return ""
 
 
+def too_short_for_any_speed(prep: Prepared, domain: TrainingDomain) -> str:
+    """Why ``prep`` (no speed given) could not be classified at any speed the model searches for
+    (fewer than MIN_REVOLUTIONS at the top of ``domain.speed_search_hz()`` in a recording shorter
+    than the model's records), or '': the cause to name where no speed could be estimated."""
+    top = domain.speed_search_hz()[1]
+    if prep.windows is None or prep.windows.shape[1] >= domain.n_samples:
+        return ""
+    seconds = prep.windows.shape[1] / domain.fs_hz
+    if seconds * top >= MIN_REVOLUTIONS:
+        return ""
+    return (f"{seconds:.3g} s is too short: it holds {seconds * top:.1f} shaft revolutions at {top:.3g} Hz, the "
+            f"fastest speed searched for, and a recording shorter than the model's records needs {MIN_REVOLUTIONS}")
+
+
 def prepare_file(path: Path, meta: RecordingMeta | None, defaults: Defaults, domain: TrainingDomain,
                  meta_given: bool) -> Prepared:
     """Read one file and bring it to what the model was trained on (runs in a worker)."""
@@ -181,6 +203,7 @@ def prepare_file(path: Path, meta: RecordingMeta | None, defaults: Defaults, dom
     try:
         rec = read_meta_recording(how)  # a file that cannot be read says why before what its row lacks
         prep.scaling = rec.scaling
+        prep.stated_unit = unread_unit(rec, how)
         if rec.fs_hz is None and meta is None and meta_given:
             raise RecordingError(path, "no row in the metadata CSV (its file cells resolve against the CSV's own "
                                         "folder), and its format carries no sampling rate: add its row to the CSV, "
@@ -196,7 +219,8 @@ def prepare_file(path: Path, meta: RecordingMeta | None, defaults: Defaults, dom
             if defaults.check_speed:
                 check_given_speed(prep, domain)
         elif not estimate_speed(prep, domain):
-            raise RecordingError(path, "no shaft speed given and none could be estimated from the signal")
+            raise RecordingError(path, too_short_for_any_speed(prep, domain)
+                                 or "no shaft speed given and none could be estimated from the signal")
         short = check_revolutions(prep, domain)
         if short:
             raise RecordingError(path, short)
@@ -258,6 +282,25 @@ def speed_flags(p: Prepared) -> list[str]:
         return [f"speed {p.speed_hz:.4g} Hz estimated with confidence {c:.2f} (< {SPEED_CONFIDENCE_MIN:g}): "
                 "give speed_hz"]
     return []
+
+
+def unread_unit(rec: Recording, how: RecordingMeta) -> str | None:
+    """The unit ``rec``'s column name states (``rubdx.recordings.named_unit``) where ``how`` gave
+    no scale to turn it into m/s^2, else None."""
+    return named_unit(rec.channel) if how.scale in (None, 1.0) else None
+
+
+def unit_flags(p: Prepared) -> list[str]:
+    """[] or why ``p``'s level cannot be trusted: its column's name states a unit other than m/s^2
+    and no scale= turned it into m/s^2 (a unit's factor moves the level-read classes, normal and
+    unbalance, while it may keep the level inside the trained range)."""
+    factor = NAMED_UNITS.get(p.stated_unit, 1.0)
+    if factor == 1.0:
+        return []
+    fix = (f"scale={factor:g}" if factor is not None else "scale= the sensor's sensitivity in m/s^2 per volt "
+           "(98.0665 for 100 mV/g)" if p.stated_unit == "v" else "scale= the sensor's sensitivity in m/s^2 per "
+           "millivolt (0.0980665 for 100 mV/g)")
+    return [f"its column names {p.stated_unit}, read as m/s^2 without a scale=: give {fix}"]
 
 
 def prepare_dataset_rows(root: Path, domain: TrainingDomain, speed: str = "given") -> list[Prepared]:
@@ -359,7 +402,9 @@ def classify(model: LoadedModel, preps: list[Prepared], margins: DomainMargins,
             label_id = int(np.argmax(pr))
             split = window_labels(labels, CLASSES[label_id])
             flags = domain.flags(p.windows, p.fs_hz, p.speed_hz, p.n_blades, margins.speed, margins.level_decades)
-            flags += speed_flags(p)
+            flags += speed_flags(p) + unit_flags(p)
+            if feats is not None:
+                flags += contact_flags(feats, p.n_blades, CLASSES[label_id])
             fraction, blades, work = (np.nan,) * 3 if sev is None else _bounded(label_id, sev, p.n_blades)
             row.update(status="ok", error="", label=CLASSES[label_id], window_labels=split,
                        windows_disagree=bool(split), out_of_domain=bool(flags),

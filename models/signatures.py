@@ -9,7 +9,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from rubdx.classes import NORMAL_MAX_GRADE_MM_S
+from rubdx.classes import CLASS_ID, NORMAL_MAX_GRADE_MM_S
 from rubdx.datagen.reference import REFERENCE_GRADE_MM_S
 from rubdx.features.ring_slots import RING_ONSET_SD
 from rubdx.wording import plural
@@ -28,6 +28,10 @@ SIDEBANDS_PRESENT = 4  # of the 2 x 3 lines BPF +- k f_r, each over 3x the floor
 RAHMONIC_SD = 5.0  # cepstral peak at the shaft period over the cepstrum's floor, in its sd (healthy: < 4)
 HARMONIC_RATIO = 0.1  # 2X/1X, 3X/1X: the linear unbalanced rotor keeps them under 0.01; a rub's
 #                       piecewise contact force grows them (paper Sec. 4.2, Fig. 15)
+CONTACT_SLOTS = 2  # slots ringing that, with the BPF line over BPF_OVER_FLOOR, mark contact under a healthy
+#                   label (``contact_flags``; benchmarks/results/contact_flags.md, session 22): 0 of 5100 healthy
+#                   readings flagged (seed 9, 16 blades and seed 31, held out of the choice, clean, 0 and -5 dB,
+#                   in m/s^2, g and volts); 29 of the 33 rubs that a 100 mV/g sensor's volts read as healthy
 HEALTHY_1X_RATIO = NORMAL_MAX_GRADE_MM_S / REFERENCE_GRADE_MM_S  # 1X over the healthy baseline (grade
 #                       G1) beyond the normal class's largest grade G2.5 (ISO 1940-1; the unbalance class
 #                       starts at G6.3, 6.3x)
@@ -119,3 +123,19 @@ def evidence(features: dict[str, float], n_blades: int) -> str:
     """The paper's signatures on one recording, short (``signatures``' short texts, e.g.
     ``BPF 12x floor; 6 sidebands over floor; rahmonic 9.0 sd; ...``)."""
     return "; ".join(s.short for s in signatures(features, n_blades) if s.short)
+
+
+def contact_flags(features: dict[str, float], n_blades: int, label: str) -> list[str]:
+    """[] or why a healthy ``label`` (normal, unbalance) is contradicted by the signatures of
+    contact that do not scale with the signal's level: the BPF line over BPF_OVER_FLOOR and
+    CONTACT_SLOTS or more blade slots ringing. A level off by a unit moves the level-read label,
+    not these (the domain's level range spans decades: a factor of 10 may stay inside it)."""
+    if CLASS_ID.get(label) not in (CLASS_ID["normal"], CLASS_ID["unbalance"]):
+        return []
+    if "log_bpf_to_floor" not in features or SLOTS_RINGING not in features:
+        return []
+    bpf, slots = float(10 ** features["log_bpf_to_floor"]), int(round(features[SLOTS_RINGING] * n_blades))
+    if bpf < BPF_OVER_FLOOR or slots < CONTACT_SLOTS:
+        return []
+    return [f"read {label}, yet the signatures of contact stand: {_times_floor(bpf)}, {slots}/{n_blades} slots ring "
+            "(a level a unit off reads a rub as healthy: check scale=)"]

@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import json
 import os
+import tempfile
 from pathlib import Path
 from typing import Any, Callable
 
@@ -29,6 +30,27 @@ def write_atomic(path: Path, write: Callable[[Path], None]) -> None:
     finally:
         if tmp.exists():
             tmp.unlink()
+
+
+def unwritable(path: Path) -> str | None:
+    """Why ``write_atomic`` could not write ``path``, or None: a folder there, an ancestor that is
+    a file, or a folder that refuses a file (probed: a temporary sibling created and removed in the
+    nearest folder that exists, since write_atomic makes the missing ones)."""
+    path = Path(path)
+    if path.is_dir():
+        return f"{path} is a folder"
+    folder = path.parent
+    while not folder.exists() and folder != folder.parent:
+        folder = folder.parent
+    if not folder.is_dir():
+        return f"{folder} is a file, not a folder"
+    try:
+        fd, probe = tempfile.mkstemp(prefix=f".{path.name}{TMP_MARK}probe-", dir=folder)
+    except OSError as exc:
+        return f"cannot write in {folder} ({exc.strerror or exc})"
+    os.close(fd)
+    os.unlink(probe)
+    return None
 
 
 def save_npy_atomic(path: Path, array: np.ndarray) -> None:

@@ -4,8 +4,8 @@ Formats, chosen by extension:
 
 | extension        | what is read                                                        | fs_hz from |
 |------------------|---------------------------------------------------------------------|------------|
-| ``.csv`` ``.txt``| one numeric column, or the column named by ``channel``; an optional header line; comma, semicolon, tab or whitespace separated | - |
-| ``.parquet``     | as CSV: the only numeric column, or the column named by ``channel`` | -          |
+| ``.csv`` ``.txt``| one numeric column, or the column named by ``channel``; an optional header line; comma, semicolon, tab or whitespace separated; a time column (``time``, ``t``, ``time_s``, ``time [ms]``...) is not a signal | its time column, evenly stepped |
+| ``.parquet``     | as CSV: the only numeric column, or the column named by ``channel`` | as CSV |
 | ``.npy``         | a 1-D numeric array (``(n, 1)`` / ``(1, n)`` accepted), loaded with ``allow_pickle=False``; object arrays are refused | - |
 | ``.wav``         | ``scipy.io.wavfile``; integer PCM scaled to [-1, 1); several channels need ``channel`` (0-based index) | the file |
 | ``.mat``         | ``scipy.io.loadmat`` (v4-v7.2): the variable named by ``channel``, or the only 1-D numeric array | - |
@@ -13,7 +13,8 @@ Formats, chosen by extension:
 
 Raw values are multiplied by ``scale`` into m/s^2. Every refused input raises ``RecordingError``
 naming the file. The metadata CSV (``read_metadata``) gives per file ``file``, ``fs_hz``,
-``speed_hz`` or ``speed_rpm``, ``n_blades`` (default 12), ``channel`` and ``scale``.
+``speed_hz`` or ``speed_rpm``, ``n_blades``, ``channel`` and ``scale``; an empty cell takes the
+command line's value (``n_blades`` 12 and ``scale`` 1 unless given).
 
 This module is longer than 400 lines for one reason: it is the one reader of every format above
 (each a short function with its own refusals), and the metadata CSV that selects among them.
@@ -38,6 +39,16 @@ DEFAULT_N_BLADES = 12  # paper Sec. 4.1; docs/contract.md
 MIN_SAMPLES = 2
 FS_RELATIVE_TOLERANCE = 1e-3  # a given fs_hz may differ this much from the file's own
 EXTENSIONS = (".csv", ".txt", ".parquet", ".npy", ".wav", ".mat", ".tdms")
+STANDARD_GRAVITY_M_S2 = 9.80665  # standard gravity (CGPM 1901): 1 g in m/s^2
+# acceleration units a column's name may state ("accel [g]", "acc (mm/s^2)", "a_g"), each as the scale=
+# that turns it into m/s^2 (1 inch = 0.0254 m exactly); volts: None, the sensor's sensitivity decides
+NAMED_UNITS = {"g": STANDARD_GRAVITY_M_S2, "gn": STANDARD_GRAVITY_M_S2, "mg": 1e-3 * STANDARD_GRAVITY_M_S2,
+               "m/s2": 1.0, "ms-2": 1.0, "mm/s2": 1e-3, "mms-2": 1e-3, "in/s2": 0.0254, "v": None, "mv": None}
+# a column of sample times: its name (time, t, zeit, timestamp) with an optional unit, seconds by default
+TIME_COLUMN = re.compile(r"^\s*(?:time|t|zeit|timestamp)\s*(?:[\[(_ ]\s*(?P<unit>s|ms|us|µs)\s*[\])]?)?\s*$", re.I)
+TIME_UNITS_S = {"s": 1.0, "ms": 1e-3, "us": 1e-6, "µs": 1e-6}
+TIME_STEP_JITTER = 0.5  # steps within this share of their median are one rate's, printed with rounding: the
+#                         rate is read over the whole span, (n - 1) / (t_last - t_first); a gap or a reset is not
 _NAN_WORDS = {"nan", "-nan", "+nan", "inf", "-inf", "+inf", "infinity", "-infinity", "+infinity"}
 
 
@@ -65,14 +76,16 @@ class Recording:
 
 @dataclass(frozen=True)
 class RecordingMeta:
-    """One row of a metadata CSV. ``file`` is resolved against the CSV's folder."""
+    """One row of a metadata CSV. ``file`` is resolved against the CSV's folder. An empty cell is
+    None: the command line's value fills it (``rubdx.models.predict.resolve_meta``), and
+    ``read_meta_recording`` reads an unfilled ``scale`` as 1 (m/s^2 already)."""
 
     file: Path
     fs_hz: float | None = None
     speed_hz: float | None = None
-    n_blades: int = DEFAULT_N_BLADES
+    n_blades: int | None = None
     channel: str | None = None
-    scale: float = 1.0
+    scale: float | None = None
 
 
 # --- signal checks ------------------------------------------------------------------------------
@@ -109,7 +122,8 @@ def _as_vector(path: Path, arr: np.ndarray, what: str) -> np.ndarray:
 # --- delimited text and parquet -----------------------------------------------------------------
 
 def _split_lines(path: Path, text: str) -> list[list[str]]:
-    """Non-empty lines split on the delimiter of the first line (, ; tab, else whitespace)."""
+    """Non-empty lines split on the delimiter of the first line (, ; tab, else whitespace; a
+    header over one whitespace-free column, ``accel [g]``, is that column's one name)."""
     lines = [ln.strip() for ln in text.splitlines()]
     lines = [ln for ln in lines if ln and not ln.startswith("#")]
     if not lines:
@@ -117,7 +131,10 @@ def _split_lines(path: Path, text: str) -> list[list[str]]:
     first = lines[0]
     sep = next((s for s in (",", ";", "\t") if s in first), None)
     if sep is None:
-        return [ln.split() for ln in lines]
+        rows = [ln.split() for ln in lines]
+        if len(rows) > 1 and len(rows[1]) == 1 and not all(_is_number(c) for c in rows[0]):
+            rows[0] = [first]
+        return rows
     return [[cell.strip().strip('"').strip("'") for cell in ln.split(sep)] for ln in lines]
 
 
@@ -127,6 +144,35 @@ def _is_number(cell: str) -> bool:
     except ValueError:
         return False
     return True
+
+
+def time_column(names: list[str]) -> tuple[int, float] | None:
+    """(index, seconds per unit) of the first column named as sample times (``TIME_COLUMN``), or None."""
+    for i, name in enumerate(names):
+        m = TIME_COLUMN.match(str(name))
+        if m:
+            return i, TIME_UNITS_S[(m.group("unit") or "s").lower().replace("µ", "u")]
+    return None
+
+
+def rate_of_times(times: np.ndarray, seconds_per_unit: float) -> float | None:
+    """The sampling rate (Hz) of a column of sample ``times`` (in units of ``seconds_per_unit``
+    seconds): (n - 1) / span where every step lies within TIME_STEP_JITTER of their median, else
+    None (too few, not increasing, uneven, or not numbers)."""
+    t = np.asarray(times, dtype=np.float64)
+    if t.size < 3 or not np.isfinite(t).all():
+        return None
+    steps = np.diff(t)
+    median = float(np.median(steps))
+    if median <= 0 or np.max(np.abs(steps - median)) > TIME_STEP_JITTER * median:
+        return None
+    return (t.size - 1) / ((t[-1] - t[0]) * seconds_per_unit)
+
+
+def _signal_columns(numeric: list[bool], names: list[str]) -> list[bool]:
+    """``numeric`` without the time column (``time_column``): the columns that may hold the signal."""
+    t = time_column(names)
+    return [ok and (t is None or i != t[0]) for i, ok in enumerate(numeric)]
 
 
 def _pick_column(path: Path, names: list[str], numeric: list[bool], channel: str | None) -> int:
@@ -144,14 +190,18 @@ def _pick_column(path: Path, names: list[str], numeric: list[bool], channel: str
         return 0
     candidates = [i for i, ok in enumerate(numeric) if ok]
     if not candidates:
-        raise RecordingError(path, f"{len(names)} columns {names}, none of them all numbers: no signal to read")
+        raise RecordingError(path, f"{len(names)} columns {names}, none of them all numbers"
+                                   f"{' besides the time column' if time_column(names) else ''}: no signal to read "
+                                   "(an empty or non-numeric cell? decimal commas, 0,25, are not read: export "
+                                   "with decimal points)")
     if len(candidates) == 1:
         return candidates[0]
     raise RecordingError(path, f"{len(names)} columns {names}; name the signal's column with channel=")
 
 
-def _text_column(path: Path, rows: list[list[str]], channel: str | None) -> tuple[np.ndarray, str]:
-    """Parse one column of split text rows into floats; the first row may be a header."""
+def _text_column(path: Path, rows: list[list[str]], channel: str | None) -> tuple[np.ndarray, str, float | None]:
+    """Parse one column of split text rows into floats, and the rate of its time column
+    (``rate_of_times``; None without one); the first row may be a header."""
     has_header = not all(_is_number(c) for c in rows[0])
     width = len(rows[0])
     names = rows[0] if has_header else [str(i) for i in range(width)]
@@ -159,7 +209,7 @@ def _text_column(path: Path, rows: list[list[str]], channel: str | None) -> tupl
     if not body:
         raise RecordingError(path, "header line only, no samples")
     numeric = [all(len(r) > i and _is_number(r[i]) for r in body[:50]) for i in range(width)]
-    col = _pick_column(path, names, numeric, channel)
+    col = _pick_column(path, names, _signal_columns(numeric, names), channel)
     values = np.empty(len(body))
     line0 = 2 if has_header else 1
     for j, r in enumerate(body):
@@ -170,25 +220,40 @@ def _text_column(path: Path, rows: list[list[str]], channel: str | None) -> tupl
         except ValueError:
             raise RecordingError(path, f"non-numeric value {r[col]!r} in column {names[col]!r} "
                                        f"at data line {line0 + j}") from None
-    return values, names[col]
+    t = time_column(names) if has_header else None
+    rate = None
+    if t is not None and t[0] != col and all(len(r) > t[0] and _is_number(r[t[0]]) for r in body):
+        rate = rate_of_times(np.array([float(r[t[0]]) for r in body]), t[1])
+    return values, names[col], rate
+
+
+def _decode(path: Path, raw: bytes) -> str:
+    """A text file's characters: UTF-16 where it starts with that BOM (a spreadsheet's "Unicode
+    text"), else UTF-8 (with or without a BOM), else Windows-1252 (a Western spreadsheet's
+    default, e.g. ``Beschleunigung [m/s²]``); NUL bytes left in it mean a binary file."""
+    try:
+        if raw.startswith((b"\xff\xfe", b"\xfe\xff")):
+            text = raw.decode("utf-16")
+        else:
+            try:
+                text = raw.decode("utf-8-sig")
+            except UnicodeDecodeError:
+                text = raw.decode("cp1252")
+    except UnicodeDecodeError:
+        raise RecordingError(path, "not a text file (neither UTF-8, UTF-16 nor Windows-1252)") from None
+    if "\x00" in text:
+        raise RecordingError(path, "not a text file (contains NUL bytes)")
+    return text
 
 
 def _read_text(path: Path, channel: str | None) -> tuple[np.ndarray, str | None, float | None]:
-    raw = path.read_bytes()
-    try:
-        text = raw.decode("utf-8-sig")
-    except UnicodeDecodeError:
-        raise RecordingError(path, "not a text file (not UTF-8)") from None
-    if "\x00" in text:
-        raise RecordingError(path, "not a text file (contains NUL bytes)")
-    values, name = _fast_text_column(path, text, channel)
-    return values, name, None
+    return _fast_text_column(path, _decode(path, path.read_bytes()), channel)
 
 
 HEAD_LINES = 60  # lines inspected in Python to find the delimiter, header and column
 
 
-def _fast_text_column(path: Path, text: str, channel: str | None) -> tuple[np.ndarray, str]:
+def _fast_text_column(path: Path, text: str, channel: str | None) -> tuple[np.ndarray, str, float | None]:
     """``_text_column`` with the bulk parsed by pandas' C reader: the delimiter, header and column
     are decided on the first HEAD_LINES lines; any irregularity falls back to the line-by-line
     parser, whose message names the offending line."""
@@ -201,17 +266,20 @@ def _fast_text_column(path: Path, text: str, channel: str | None) -> tuple[np.nd
     if not body:
         return _text_column(path, _split_lines(path, text), channel)  # header only: its message
     numeric = [all(len(r) > i and _is_number(r[i]) for r in body) for i in range(width)]
-    col = _pick_column(path, names, numeric, channel)
+    col = _pick_column(path, names, _signal_columns(numeric, names), channel)
+    t = time_column(names) if has_header else None
+    t = t if t is not None and t[0] != col and numeric[t[0]] else None
     first = next(ln.strip() for ln in head_lines if ln.strip() and not ln.strip().startswith("#"))
     sep = next((c for c in (",", ";", "\t") if c in first), None)
     try:
         frame = pd.read_csv(io.StringIO(text), sep=sep if sep else r"\s+", header=0 if has_header else None,
-                            usecols=[col], comment="#", skip_blank_lines=True, skipinitialspace=True,
-                            dtype=np.float64, engine="c")
-        values = frame.iloc[:, 0].to_numpy()
+                            usecols=[col] if t is None else sorted((col, t[0])), comment="#",
+                            skip_blank_lines=True, skipinitialspace=True, dtype=np.float64, engine="c")
+        values = frame.iloc[:, 0 if t is None or col < t[0] else 1].to_numpy()
         if np.isnan(values).any():  # an empty cell: let the line parser name it
             raise ValueError("empty cell")
-        return values, names[col]
+        rate = None if t is None else rate_of_times(frame.iloc[:, 0 if t[0] < col else 1].to_numpy(), t[1])
+        return values, names[col], rate
     except (ValueError, pd.errors.ParserError, IndexError):
         return _text_column(path, _split_lines(path, text), channel)
 
@@ -226,8 +294,11 @@ def _read_parquet(path: Path, channel: str | None) -> tuple[np.ndarray, str | No
     names = [str(c) for c in frame.columns]
     numeric = [pd.api.types.is_numeric_dtype(frame[c]) and not pd.api.types.is_bool_dtype(frame[c])
                for c in frame.columns]
-    col = _pick_column(path, names, numeric, channel)
+    col = _pick_column(path, names, _signal_columns(numeric, names), channel)
     series = frame.iloc[:, col]
+    t = time_column(names)
+    rate = (rate_of_times(frame.iloc[:, t[0]].to_numpy(dtype=np.float64), t[1])
+            if t is not None and t[0] != col and numeric[t[0]] else None)
     if not numeric[col]:
         converted = pd.to_numeric(series, errors="coerce")
         bad = converted.isna() & ~series.astype(str).str.strip().str.lower().isin(_NAN_WORDS)
@@ -235,7 +306,7 @@ def _read_parquet(path: Path, channel: str | None) -> tuple[np.ndarray, str | No
             i = int(np.flatnonzero(bad.to_numpy())[0])
             raise RecordingError(path, f"non-numeric value {series.iloc[i]!r} in column {names[col]!r} at row {i}")
         series = converted
-    return series.to_numpy(dtype=np.float64, na_value=np.nan), names[col], None
+    return series.to_numpy(dtype=np.float64, na_value=np.nan), names[col], rate
 
 
 # --- binary formats -----------------------------------------------------------------------------
@@ -389,6 +460,20 @@ def _resolve_fs(path: Path, file_fs: float | None, given_fs: float | None) -> tu
     return file_fs, "file"
 
 
+def named_unit(name: str | None) -> str | None:
+    """The acceleration unit (a ``NAMED_UNITS`` key) a column or channel ``name`` states in
+    brackets or parentheses, or as its last ``_``/space-separated word; None where it names none."""
+    if not name:
+        return None
+    inside = re.findall(r"[\[(]([^\])]*)[\])]", name)
+    words = inside[-1:] if inside else re.split(r"[_\s]+", name.strip())[-1:]
+    for word in words:
+        unit = re.sub(r"\s+|\^", "", word.replace("²", "2").replace("⁻", "-")).lower()
+        if unit in NAMED_UNITS:
+            return unit
+    return None
+
+
 def read_recording(path: Path | str, channel: str | None = None, scale: float = 1.0,
                    fs_hz: float | None = None) -> Recording:
     """Read the one signal of ``path`` (format by extension, see the module docstring).
@@ -421,7 +506,8 @@ def read_recording(path: Path | str, channel: str | None = None, scale: float = 
 
 def read_meta_recording(meta: RecordingMeta) -> Recording:
     """``read_recording`` with a metadata row's channel, scale and fs_hz."""
-    return read_recording(meta.file, channel=meta.channel, scale=meta.scale, fs_hz=meta.fs_hz)
+    return read_recording(meta.file, channel=meta.channel, scale=1.0 if meta.scale is None else meta.scale,
+                          fs_hz=meta.fs_hz)
 
 
 def _cell(value) -> object | None:
@@ -465,17 +551,17 @@ def _meta_row(meta_path: Path, line: int, row: dict) -> RecordingMeta:
         raise RecordingError(meta_path, f"line {line}: n_blades={row.get('n_blades')!r} must be a whole number")
     scale = _cell(row.get("scale"))
     try:
-        scale = 1.0 if scale is None else float(scale)
+        scale = None if scale is None else float(scale)
     except (TypeError, ValueError):
         raise RecordingError(meta_path, f"line {line}: scale={scale!r} is not a number") from None
-    if not (math.isfinite(scale) and scale != 0):
+    if scale is not None and not (math.isfinite(scale) and scale != 0):
         raise RecordingError(meta_path, f"line {line}: scale={scale!r} must be finite and non-zero")
     channel = _cell(row.get("channel"))
     file = Path(str(name).strip())
     if not file.is_absolute():
         file = meta_path.parent / file
     return RecordingMeta(file=file.resolve(), fs_hz=fs, speed_hz=speed_hz,
-                         n_blades=DEFAULT_N_BLADES if blades is None else int(blades),
+                         n_blades=None if blades is None else int(blades),
                          channel=None if channel is None else str(channel).strip(), scale=scale)
 
 
@@ -485,7 +571,7 @@ META_COLUMNS = ("file", "fs_hz", "speed_hz", "speed_rpm", "n_blades", "channel",
 def read_metadata(path: Path | str) -> dict[Path, RecordingMeta]:
     """Rows of a metadata CSV keyed by the resolved recording path (relative ``file`` cells are
     taken from the CSV's folder). Columns: ``file`` (required), ``fs_hz`` (Hz), ``speed_hz`` (Hz) or
-    ``speed_rpm`` (rev/min), ``n_blades`` (default 12), ``channel``, ``scale`` (raw -> m/s^2)."""
+    ``speed_rpm`` (rev/min), ``n_blades``, ``channel``, ``scale`` (raw -> m/s^2); empty cells None."""
     path = Path(path)
     if not path.is_file():
         raise RecordingError(path, "metadata CSV: no such file")

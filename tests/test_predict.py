@@ -180,6 +180,84 @@ def test_bad_usage_fails_before_reading_any_file(store, tmp_path) -> None:
     assert not (tmp_path / "p.csv").exists()
 
 
+def test_out_is_checked_before_any_work_and_overwrites_no_other_file(tmp_path) -> None:
+    """out= that names a recording, the metadata CSV or another file, or that cannot be written
+    (a folder there, a file for a folder), is refused before the model is loaded (its URI here
+    is bogus); every file stays as it was."""
+    rec, meta = tmp_path / "rec.csv", tmp_path / "meta.csv"
+    rec.write_text("acc\n1\n2\n3\n")
+    meta.write_text("file,fs_hz\nrec.csv,20480\n")
+    (tmp_path / "q.windows.csv").write_text("acc\n4\n5\n")
+    (tmp_path / "afile").write_text("not a folder")
+    (tmp_path / "d.csv").mkdir()
+    before = {p: p.read_bytes() for p in tmp_path.iterdir() if p.is_file()}
+
+    def refused(out: Path, match: str, *extra: str) -> None:
+        with pytest.raises(ConfigError, match=match):
+            predict(compose("predict", ["model=runs:/0123456789abcdef/model", f"input={tmp_path}",
+                                        f"meta={meta}", f"out={out}", *extra]))
+
+    refused(rec, "rec.csv exists and is not a table rubdx predict wrote")
+    refused(meta, "meta.csv exists and is not a table rubdx predict wrote")
+    refused(tmp_path / "q.csv", "q.windows.csv exists and is not a table", "windows=true")
+    refused(tmp_path / "afile" / "p.csv", "afile is a file, not a folder")
+    refused(tmp_path / "d.csv", "d.csv is a folder")
+    assert {p: p.read_bytes() for p in tmp_path.iterdir() if p.is_file()} == before
+
+
+def test_a_rerun_onto_the_same_out_inside_the_input_folder_reads_the_same_files(model_uri, store,
+                                                                                recordings, tmp_path) -> None:
+    """The predictions and windows tables of an earlier run onto the same out are not inputs of
+    the next: the rerun classifies the same files and writes the same table."""
+    import shutil
+
+    root = tmp_path / "rec"
+    shutil.copytree(recordings[0], root)
+    out = root / "pred.csv"
+    args = ["windows=true", f"meta={root / 'meta.csv'}", "workers=1"]
+    first = _run(model_uri, store, root, out, *args)
+    assert first.returncode == 0, first.stderr
+    table, windows = out.read_bytes(), (root / "pred.windows.csv").read_bytes()
+    again = _run(model_uri, store, root, out, *args)
+    assert again.returncode == 0, again.stderr
+    assert out.read_bytes() == table and (root / "pred.windows.csv").read_bytes() == windows
+
+
+def test_a_column_in_g_is_flagged_until_a_scale_reads_it_and_the_command_line_fills_empty_cells(
+        model_uri, store, other_seed_dataset, tmp_path) -> None:
+    """A CSV column named `accel [g]` read without a scale is out of domain, naming scale=9.80665;
+    a metadata row's empty channel and scale cells take the command line's channel= and scale=
+    (a filled cell keeps its own value)."""
+    data = Dataset(other_seed_dataset)
+    r = data.records.iloc[0]
+    x = data.signal(r["record_id"]).astype(np.float64) / 9.80665  # in g
+    for name in ("a.csv", "b.csv"):
+        pd.DataFrame({"time [s]": np.arange(x.size) / FS, "accel [g]": x}).to_csv(tmp_path / name, index=False)
+    pd.DataFrame([{"file": "a.csv", "fs_hz": FS, "speed_hz": r["speed_hz"], "channel": "accel [g]", "scale": ""},
+                  {"file": "b.csv", "fs_hz": FS, "speed_hz": r["speed_hz"], "channel": "", "scale": 9.80665}]
+                 ).to_csv(tmp_path / "meta.csv", index=False)
+
+    def rows(*extra: str) -> pd.DataFrame:
+        out = tmp_path / "pred.csv"
+        predict(compose("predict", [f"model={model_uri}", f"input={tmp_path}", f"meta={tmp_path / 'meta.csv'}",
+                                    f"out={out}", f"tracking_uri={store}", "workers=1", *extra]))
+        table = pd.read_csv(out, keep_default_na=False)
+        return table.set_index(table["file"].map(lambda f: Path(f).name))
+
+    first = rows("channel='accel [g]'")  # fills b's channel; a has no scale
+    assert first.loc["a.csv", "status"] == "ok" and first.loc["a.csv", "scaling"] == "none"
+    assert "its column names g, read as m/s^2 without a scale=: give scale=9.80665" in first.loc["a.csv", "ood_reasons"]
+    assert first.loc["a.csv", "out_of_domain"] in (True, "True")
+    assert first.loc["b.csv", "status"] == "ok" and first.loc["b.csv", "scaling"] == "x 9.80665"
+    assert "its column names" not in first.loc["b.csv", "ood_reasons"]
+    second = rows("scale=9.80665")  # fills a's scale; b's own 9.80665 stays
+    assert second.loc["a.csv", "scaling"] == "x 9.80665" and "its column names" not in second.loc["a.csv", "ood_reasons"]
+    for c in CLASSES:
+        assert float(second.loc["a.csv", f"p_{c}"]) == pytest.approx(float(first.loc["b.csv", f"p_{c}"]), abs=1e-9)
+    # b's channel now empty: its one signal column beside the time column is read, with its own scale
+    assert second.loc["b.csv", "status"] == "ok" and second.loc["b.csv", "scaling"] == "x 9.80665"
+
+
 def test_predict_on_a_dataset_matches_evaluate(model_uri, store, other_seed_dataset, tmp_path) -> None:
     out = tmp_path / "ds.parquet"
     res = _run(model_uri, store, other_seed_dataset, out)
@@ -260,17 +338,20 @@ def test_a_recording_shorter_than_the_training_records_is_classified_from_8_revo
     few = int(FS * 5.0 / r["speed_hz"])  # 5 revolutions
     np.save(tmp_path / "short.npy", x[:keep])
     np.save(tmp_path / "too_short.npy", x[:few])
-    pd.DataFrame([{"file": f, "fs_hz": FS, "speed_hz": r["speed_hz"], "n_blades": 12}
-                  for f in ("short.npy", "too_short.npy")]).to_csv(tmp_path / "meta.csv", index=False)
+    np.save(tmp_path / "tiny.npy", x[:1024])  # 0.05 s, no speed: too short at any speed searched for
+    pd.DataFrame([{"file": f, "fs_hz": FS, "speed_hz": r["speed_hz"] if f != "tiny.npy" else "", "n_blades": 12}
+                  for f in ("short.npy", "too_short.npy", "tiny.npy")]).to_csv(tmp_path / "meta.csv", index=False)
     out = tmp_path / "pred.csv"
     code = predict(compose("predict", [f"model={model_uri}", f"input={tmp_path}", f"meta={tmp_path / 'meta.csv'}",
                                        f"out={out}", f"tracking_uri={store}"]))
     table = pd.read_csv(out).set_index(pd.read_csv(out)["file"].map(lambda f: Path(f).name))
-    assert code == 3  # one file failed, the other written
+    assert code == 3  # files failed, the other written
     assert table.loc["short.npy", "status"] == "ok" and table.loc["short.npy", "n_windows"] == 1
     assert np.isclose(table.loc["short.npy", [f"p_{c}" for c in CLASSES]].sum(), 1.0)
     assert table.loc["too_short.npy", "status"] == "error"
     assert "5.0 shaft revolutions" in table.loc["too_short.npy", "error"] and "8" in table.loc["too_short.npy", "error"]
+    # the cause named where no speed was given: the length, not the speed search
+    assert table.loc["tiny.npy", "error"].startswith("0.05 s is too short") and "needs 8" in table.loc["tiny.npy", "error"]
 
 
 def test_more_than_20_failures_end_the_console_list_with_the_count(model_uri, store, tmp_path) -> None:
@@ -405,6 +486,10 @@ def test_a_level_outside_the_domain_names_the_unit_it_looks_like() -> None:
     louder = flags(10 ** 0.5)  # 0.4 decades above: a louder machine, not one in mm/s^2 (x 1e-3 lands inside too)
     assert "outside" in louder and "looks like" not in louder
     assert "raw counts" in flags(10 ** 4)
+    w = rng.normal(0.0, 10 ** -0.5, (1, 4096))
+    assert d.flags(w, 20480.0, 2100.0, 12, 0.05, 0.1) == [
+        "speed 2.1e+03 Hz outside 30-40 (looks like rpm: 35 Hz; a metadata CSV takes speed_rpm)"]
+    assert d.flags(w, 20480.0, 50.0, 12, 0.05, 0.1) == ["speed 50 Hz outside 30-40"]  # 0.83 Hz as rpm: no
 
 
 def test_severity_and_evidence_follow_the_label(model_uri, store, other_seed_dataset, tmp_path) -> None:

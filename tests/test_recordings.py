@@ -11,7 +11,8 @@ import scipy.io
 import scipy.io.wavfile
 
 from rubdx.errors import RecordingError
-from rubdx.recordings import (meta_for, read_meta_recording,
+from rubdx.models.predict import Defaults, resolve_meta
+from rubdx.recordings import (NAMED_UNITS, meta_for, named_unit, read_meta_recording,
                               read_metadata, read_recording)
 
 FS = 5000.0
@@ -39,9 +40,32 @@ def test_csv_named_column_and_scale(tmp_path: Path, signal: np.ndarray) -> None:
     pd.DataFrame({"time_s": np.arange(signal.size) / FS, "acc_v": signal}).to_csv(path, index=False)
     rec = read_recording(path, channel="acc_v", scale=9.80665)
     np.testing.assert_allclose(rec.samples, 9.80665 * signal, rtol=1e-12)
-    assert rec.fs_hz is None and rec.channel == "acc_v"
-    with pytest.raises(RecordingError, match="channel="):  # two numeric columns: which one?
+    assert rec.channel == "acc_v"
+    # the time column is no signal: the other is read, at the time column's rate
+    rec = read_recording(path)
+    assert rec.channel == "acc_v" and rec.fs_hz == pytest.approx(FS, rel=1e-9) and rec.fs_source == "file"
+    pd.DataFrame({"a": signal, "b": signal}).to_csv(path, index=False)
+    with pytest.raises(RecordingError, match="channel="):  # two numeric signal columns: which one?
         read_recording(path)
+
+
+def test_a_time_column_gives_the_rate_and_refuses_another(tmp_path: Path, signal: np.ndarray) -> None:
+    """A CSV or Parquet time column, evenly stepped (printed rounding allowed), gives fs_hz; a given
+    fs_hz it contradicts is refused naming both; an uneven one (a gap) gives none."""
+    t = np.arange(signal.size) / 25600.0
+    pd.DataFrame({"Time (ms)": np.round(1e3 * t, 3), "acc": signal}).to_csv(tmp_path / "ms.csv", sep=";", index=False)
+    rec = read_recording(tmp_path / "ms.csv")  # steps of 0.039 / 0.040 ms, the span exact to 1e-6
+    assert rec.fs_hz == pytest.approx(25600.0, rel=1e-4) and rec.fs_source == "file"
+    with pytest.raises(RecordingError, match="fs_hz=20480 given, but the file says 25600 Hz"):
+        read_recording(tmp_path / "ms.csv", fs_hz=20480.0)
+    pd.DataFrame({"t": t, "acc": signal}).to_parquet(tmp_path / "t.parquet")
+    assert read_recording(tmp_path / "t.parquet").fs_hz == pytest.approx(25600.0, rel=1e-9)
+    gap = t.copy()
+    gap[100:] += 0.01  # 256 samples lost
+    pd.DataFrame({"time_s": gap, "acc": signal}).to_csv(tmp_path / "gap.csv", index=False)
+    rec = read_recording(tmp_path / "gap.csv")
+    assert rec.fs_hz is None and rec.channel == "acc"
+    assert read_recording(tmp_path / "gap.csv", fs_hz=FS).fs_source == "given"
 
 
 def test_txt_without_header_whitespace(tmp_path: Path, signal: np.ndarray) -> None:
@@ -152,6 +176,17 @@ def test_non_numeric_text(tmp_path: Path) -> None:
     _refused(tmp_path / "bin.txt", "not a text file")
 
 
+def test_text_in_a_spreadsheets_encoding_is_read(tmp_path: Path, signal: np.ndarray) -> None:
+    """UTF-16 with its BOM ("Unicode text") and Windows-1252 (a header with ²) read as UTF-8 does."""
+    text = "Beschleunigung [m/s²]\n" + "\n".join(repr(float(v)) for v in signal[:500]) + "\n"
+    for name, data in (("utf16.txt", text.encode("utf-16")), ("cp1252.csv", text.encode("cp1252")),
+                       ("utf8.csv", text.encode("utf-8"))):
+        (tmp_path / name).write_bytes(data)
+        rec = read_recording(tmp_path / name, fs_hz=FS)
+        np.testing.assert_array_equal(rec.samples, signal[:500])
+        assert rec.channel == "Beschleunigung [m/s²]"
+
+
 @pytest.mark.parametrize("body", ["file,fs_hz,speed_hz,n_blades\nh1.npy,25600,45.2,20\nh2.npy,25600,47.0,20\n",
                                   "file,fs_hz\nh1.npy,25600\n"])  # one numeric column: not read as a signal
 def test_a_metadata_csv_read_as_a_recording_says_to_give_it_as_meta(tmp_path: Path, body: str) -> None:
@@ -224,9 +259,17 @@ def test_metadata_csv_resolves_relative_paths_and_defaults(tmp_path: Path, signa
                          f"{sub / 'b.npy'},5000,,16,\n")
     meta = read_metadata(meta_path)
     a = meta_for(meta, sub / "a.npy")
-    assert a is not None and a.speed_hz == pytest.approx(35.0) and a.n_blades == 12 and a.scale == 2.0
+    assert a is not None and a.speed_hz == pytest.approx(35.0) and a.n_blades is None and a.scale == 2.0
     b = meta_for(meta, sub / "b.npy")
-    assert b is not None and b.speed_hz is None and b.n_blades == 16 and b.scale == 1.0
+    assert b is not None and b.speed_hz is None and b.n_blades == 16 and b.scale is None
+    # empty cells take the command line's values (its defaults: 12 blades, scale 1), filled ones stay
+    plain = Defaults.from_config({})
+    assert resolve_meta(a.file, a, plain).n_blades == 12 and resolve_meta(b.file, b, plain).scale == 1.0
+    given = Defaults.from_config({"n_blades": 20, "scale": 9.80665, "channel": "acc", "speed_hz": 30.0})
+    ra, rb = resolve_meta(a.file, a, given), resolve_meta(b.file, b, given)
+    assert (ra.n_blades, ra.scale, ra.channel, ra.speed_hz) == (20, 2.0, "acc", pytest.approx(35.0))
+    assert (rb.n_blades, rb.scale, rb.channel, rb.speed_hz, rb.fs_hz) == (16, 9.80665, "acc", 30.0, 5000.0)
+    np.testing.assert_allclose(read_meta_recording(rb).samples, 9.80665 * signal)
     rec = read_meta_recording(a)
     np.testing.assert_allclose(rec.samples, 2.0 * signal)
     assert rec.fs_hz == 5000.0 and rec.fs_source == "given"
@@ -247,3 +290,11 @@ def test_metadata_csv_refusals(tmp_path: Path, body: str, match: str) -> None:
     with pytest.raises(RecordingError, match=match) as info:
         read_metadata(path)
     assert str(path) in str(info.value)
+
+
+def test_a_column_name_states_its_unit_in_brackets_or_as_its_last_word() -> None:
+    cases = {"accel [g]": "g", "acc (mm/s^2)": "mm/s2", "Beschleunigung [m/s²]": "m/s2", "a_g": "g", "accel_G": "g",
+             "ch1 [mV]": "mv", "x (in/s²)": "in/s2", "acc [ m/s^2 ]": "m/s2", "acc": None, "time_s": None,
+             "rig/casing_x": None, "0": None, None: None}
+    assert {k: named_unit(k) for k in cases} == cases
+    assert NAMED_UNITS["g"] == 9.80665 and NAMED_UNITS["mm/s2"] == 1e-3 and NAMED_UNITS["v"] is None

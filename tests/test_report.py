@@ -233,7 +233,7 @@ def test_report_on_a_wav_recording_via_the_cli(tiny_dataset: Path, tmp_path: Pat
     page = index.read_text()
     assert "ESTIMATED" in page and "(estimated)" in page
     assert "estimate_record_speed" in page and "figures.speed_search_hz" in page  # the one rule, no model
-    assert "the file&#x27;s header" in page  # fs came from the WAV header
+    assert "the file&#x27;s own (header or time column)" in page  # fs came from the WAV header
     speed = float(re.search(r"<th>speed \(Hz\)</th><td>([0-9.]+) \(estimated\)", page).group(1))
     assert speed == pytest.approx(row["speed_hz"], rel=0.02)
     # a given speed the signal disagrees with is noted; the right one is not
@@ -255,6 +255,9 @@ def test_cli_refuses_bad_input_with_exit_code_2(tmp_path: Path) -> None:
     assert proc.returncode == 2
     assert "bad.csv" in proc.stderr and "header line only" in proc.stderr
     assert not (tmp_path / "o" / "index.html").exists()
+    (tmp_path / "afile").write_text("not a folder")
+    with pytest.raises(UsageError, match="afile is a file, not a folder"):  # before any figure is drawn
+        report(_report_cfg(f"input={bad}", f"out={tmp_path / 'afile' / 'r'}", "fs_hz=1000"))
 
 
 def test_report_with_a_model_shows_its_prediction(train_dataset: Path, logreg_model, tmp_path: Path) -> None:
@@ -276,3 +279,14 @@ def test_report_with_a_model_shows_its_prediction(train_dataset: Path, logreg_mo
                    f"out={tmp_path / 'bad'}", f"hydra.run.dir={tmp_path / 'h2'}", cwd=tmp_path)
     assert bad.returncode == 2 and "cannot be found" in bad.stderr
     assert not (tmp_path / "bad").exists()
+    # a recording predict refuses as too short (0.05 s: 1.75 revolutions at 35 Hz, fewer than 8) is
+    # not classified here either: the page is written, the reason in its notes, and the exit code
+    # is predict's for a file that failed
+    short = tmp_path / "short.npy"
+    np.save(short, Dataset(train_dataset).signal(rec["record_id"])[:1024].astype(np.float64))
+    proc = _run_cli(f"input={short}", f"fs_hz={rec['fs_hz']}", "speed_hz=35", f"model={uri}", f"tracking_uri={store}",
+                    f"out={tmp_path / 'short'}", f"hydra.run.dir={tmp_path / 'h3'}", cwd=tmp_path)
+    assert proc.returncode == 3, proc.stderr
+    page = (tmp_path / "short" / "index.html").read_text()
+    assert "could not classify this signal" in page and "1.8 shaft revolutions" in page and "needs 8" in page
+    assert "<th>predicted class</th><td>none (see notes)</td>" in page

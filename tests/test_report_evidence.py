@@ -11,7 +11,7 @@ import pytest
 import rubdx.commands.cli
 from rubdx.datagen.rig import rig_params
 from rubdx.datagen.simulate import simulate_rig
-from rubdx.models.signatures import evidence, signatures
+from rubdx.models.signatures import contact_flags, evidence, signatures
 from rubdx.features.ring_slots import RING_ONSET_SD
 from rubdx.report.blades import blade_slots, plot_blade_slots
 from rubdx.report.figures import FigureSettings
@@ -109,6 +109,19 @@ def test_signatures_judge_each_against_its_threshold_and_keep_the_short_text() -
         assert evidence({"log_bpf_to_floor": np.log10(v)}, 12) == text  # under the 5x threshold: never "5.0x"
     one_x = [s for s in items if s.name == "1X over the healthy baseline"][0]
     assert one_x.value == pytest.approx(1.4) and one_x.threshold == ">= 2.5x"  # G2.5 / the reference G1
+
+
+def test_a_healthy_label_under_the_signatures_of_contact_is_flagged() -> None:
+    """contact_flags: a normal or unbalance label with the BPF line over 5x its floor and 2 or more
+    slots ringing is flagged (a level a unit off); one signature short, or a rub label, is not."""
+    contact = {"log_bpf_to_floor": np.log10(12.0), "tsa_slots_ringing": 3 / 12}
+    for label in ("normal", "unbalance"):
+        (flag,) = contact_flags(contact, 12, label)
+        assert f"read {label}" in flag and "BPF 12x floor, 3/12 slots ring" in flag and "scale=" in flag
+    assert contact_flags(contact, 12, "light_rub") == [] and contact_flags(contact, 12, "severe_rub") == []
+    assert contact_flags({**contact, "log_bpf_to_floor": np.log10(4.97)}, 12, "normal") == []
+    assert contact_flags({**contact, "tsa_slots_ringing": 1 / 12}, 12, "normal") == []
+    assert contact_flags({"log_bpf_to_floor": np.log10(12.0)}, 12, "normal") == []  # no ring count read
 
 
 # --- through the report, with a trained model --------------------------------------------------

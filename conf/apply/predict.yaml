@@ -5,12 +5,12 @@ model: ???                  # MLflow model URI (runs:/..., models:/...) or local
 input: ???                  # a file, a directory, a glob or a DATASET directory (above)
 meta: null                  # metadata CSV: file, fs_hz, speed_hz | speed_rpm, n_blades, channel, scale
 out: ???                    # the predictions table, .csv or .parquet (above)
-fs_hz: null                 # sampling rate (Hz) for files that carry none and have no metadata row
-speed_hz: null              # shaft speed (Hz) for files without one in the metadata (else estimated: speed_confidence)
+fs_hz: null                 # sampling rate (Hz) of files that carry none (the command line's values below fill a metadata row's empty cells)
+speed_hz: null              # shaft speed (Hz) of files without one in the metadata (else estimated: speed_confidence)
 speed_check: true           # a given speed the signal's own confident estimate puts >2 % away is flagged (~3 ms a 1-s window)
-n_blades: 12                # default blade count (docs/contract.md)
-channel: null               # default channel / column / variable for files without metadata
-scale: 1.0                  # default raw -> m/s^2 factor
+n_blades: 12                # blade count of files without one in the metadata (docs/contract.md)
+channel: null               # channel / column / variable of files without one in the metadata
+scale: 1.0                  # raw -> m/s^2 factor of files without one in the metadata (g: 9.80665; mm/s^2: 0.001)
 workers: 2                  # processes reading, preparing and classifying chunks of files (executor=local) or dask workers of a LocalCluster
 executor: local             # local (process pool) | dask (distributed: dask_address, or a LocalCluster of `workers`)
 dask_address: null          # tcp://host:8786 of a running dask scheduler

@@ -10,13 +10,13 @@ speed_margin: 0.05          # as rubdx predict: a speed this far outside the tra
 level_margin_decades: 0.5   # as rubdx predict: an RMS level this far outside the training range
 out: ???                    # output directory (required)
 
-# for a recording without a meta= CSV; a meta row, when given, takes precedence, these filling only its
-# empty fs_hz and speed cells (the rule rubdx predict uses: rubdx.models.predict.resolve_meta)
+# for a recording without a meta= CSV; a meta row, when given, takes precedence, these filling its
+# empty cells (the rule rubdx predict uses: rubdx.models.predict.resolve_meta)
 n_blades: 12                # blade count (paper Sec. 4.1); BPF = n_blades * shaft speed
-fs_hz: null                 # sampling rate, Hz, for formats that carry none (CSV, NPY, MAT, Parquet)
+fs_hz: null                 # sampling rate, Hz, for files that carry none (NPY, MAT, CSV/Parquet without a time column)
 speed_hz: null              # shaft speed, Hz; null: estimated from the signal (features.speed.estimate_record_speed), marked "estimated"
 channel: null               # column / variable / "group/channel" / WAV channel index; null: the only one
-scale: 1.0                  # multiplies raw values into m/s^2
+scale: 1.0                  # multiplies raw values into m/s^2 (g: 9.80665; mm/s^2: 0.001)
 
 figures:
   dpi: 90                   # PNG resolution

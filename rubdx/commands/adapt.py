@@ -55,7 +55,7 @@ def read_healthy(cfg: dict) -> list[HealthyRecording]:
     except RecordingError as exc:
         raise ConfigError(f"meta: {exc}") from None
     try:
-        files = expand_inputs(str(cfg["healthy"]), exclude=meta_path)
+        files = expand_inputs(str(cfg["healthy"]), exclude=[meta_path] if meta_path else [])
     except ConfigError as exc:
         raise ConfigError(str(exc).replace("input:", "healthy:", 1)) from None
     defaults = Defaults.from_config(cfg)

@@ -27,7 +27,7 @@ COMMANDS: dict[str, str] = {
     "train": "rubdx.commands.train:train",
     "evaluate": "rubdx.commands.evaluate:evaluate",
     "predict": "rubdx.commands.predict:predict",
-    "report": "rubdx.commands.report:report",
+    "report": "rubdx.commands.report:main",
     "adapt": "rubdx.commands.adapt:adapt",
 }
 
@@ -165,9 +165,14 @@ def _unreadable_override(overrides: list[str]) -> str:
 
 
 def main(argv: list[str] | None = None) -> None:
-    """``rubdx SUBCOMMAND ...``; a closed stdout (``rubdx train --help | head``) ends quietly."""
+    """``rubdx SUBCOMMAND ...``; a closed stdout (``rubdx train --help | head``) ends quietly, and
+    Ctrl-C with one line and exit code 130 (128 + SIGINT, the shells' convention)."""
     try:
         _main(argv)
+    except KeyboardInterrupt:
+        print("\nrubdx: interrupted. Every file rubdx writes is written whole or not at all (rubdx.atomic): "
+              "what is there is complete, what is not was not written.", file=sys.stderr)
+        raise SystemExit(130) from None
     except BrokenPipeError:
         import os
 

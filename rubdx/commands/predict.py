@@ -13,13 +13,15 @@ from __future__ import annotations
 import concurrent.futures as cf
 import glob
 import multiprocessing
+import signal
 import sys
 from pathlib import Path
+from typing import Iterable
 
 import pandas as pd
 
 from rubdx import dataset as ds
-from rubdx.atomic import save_parquet_atomic, save_text_atomic
+from rubdx.atomic import save_parquet_atomic, save_text_atomic, unwritable
 from rubdx.classes import CLASSES
 from rubdx.errors import ConfigError, RecordingError
 from rubdx.models.loading import LoadedModel, load_model
@@ -33,9 +35,10 @@ EXECUTORS = ("local", "dask")
 MAX_LISTED_ERRORS = 20  # failed files listed on the console; the table has them all
 
 
-def expand_inputs(spec: str, exclude: Path | None = None) -> list[Path]:
+def expand_inputs(spec: str, exclude: Iterable[Path] = ()) -> list[Path]:
     """Files named by ``spec``: a file, a directory (recursive, sorted; hidden files and folders,
-    such as the ``.hydra`` config of a run folder under it, left out), or a glob (sorted)."""
+    such as the ``.hydra`` config of a run folder under it, left out), or a glob (sorted); the
+    files of ``exclude`` (the metadata CSV, rubdx's own tables) left out."""
     path = Path(spec)
     if any(ch in spec for ch in "*?["):
         files = sorted(Path(p) for p in glob.glob(spec, recursive=True) if Path(p).is_file())
@@ -46,11 +49,48 @@ def expand_inputs(spec: str, exclude: Path | None = None) -> list[Path]:
         files = [path]
     else:
         raise ConfigError(f"input: {spec} does not exist")
-    if exclude is not None:
-        files = [f for f in files if f.resolve() != exclude.resolve()]
+    left_out = {Path(e).resolve() for e in exclude}
+    files = [f for f in files if f.resolve() not in left_out]
     if not files:
         raise ConfigError(f"input: {spec} names no files")
     return files
+
+
+def table_columns(path: Path) -> list[str]:
+    """The column names of the CSV (its first line) or Parquet table at ``path``; [] where it
+    reads as neither."""
+    try:
+        if path.suffix.lower() == ".parquet":
+            import pyarrow.parquet as pq
+
+            return list(pq.read_schema(path).names)
+        with open(path, encoding="utf-8") as fh:
+            return [c.strip() for c in fh.readline().split(",")]
+    except (OSError, UnicodeDecodeError, ValueError):  # pyarrow's ArrowInvalid is a ValueError
+        return []
+
+
+def own_tables(out: Path) -> list[Path]:
+    """``out`` and its windows table (``windows_path``), each where it is a file rubdx wrote (its
+    first columns are COLUMNS' or WINDOW_COLUMNS'): what a rerun leaves out of its inputs."""
+    pairs = ((out, COLUMNS[:3]), (windows_path(out), WINDOW_COLUMNS[:3]))
+    return [p for p, head in pairs if p.is_file() and table_columns(p)[:3] == head]
+
+
+def check_out(out: Path, windows: bool) -> None:
+    """Refuse, before any work, an ``out`` (and with ``windows`` its windows table) that could not
+    be written, or that would overwrite a file rubdx did not write as such a table: a recording,
+    the metadata CSV, any other file (``own_tables``)."""
+    if out.suffix.lower() not in (".csv", ".parquet"):
+        raise ConfigError(f"out: {out} must end in .csv or .parquet")
+    ours = {p.resolve() for p in own_tables(out)}
+    for path in [out] + ([windows_path(out)] if windows else []):
+        why = unwritable(path)
+        if why is not None:
+            raise ConfigError(f"out: cannot write {path}: {why}")
+        if path.exists() and path.resolve() not in ours:
+            raise ConfigError(f"out: {path} exists and is not a table rubdx predict wrote (a recording? the "
+                              "metadata CSV?); it is left as it is: name another out")
 
 
 def _write_table(frame: pd.DataFrame, out: Path) -> None:
@@ -62,16 +102,14 @@ def _write_table(frame: pd.DataFrame, out: Path) -> None:
 
 def predict(cfg: dict) -> int:
     """Run ``rubdx predict``; return the exit code (0 all ok, 3 some failed). Every input is checked
-    (out, workers, executor, the input paths, the metadata CSV) before the model is loaded."""
-    out = Path(str(cfg["out"]))
-    if out.suffix.lower() not in (".csv", ".parquet"):
-        raise ConfigError(f"out: {out} must end in .csv or .parquet")
+    (workers, out, executor, the input paths, the metadata CSV) before the model is loaded."""
     for key in ("workers", "chunk_files"):
         if not isinstance(cfg[key], int) or cfg[key] < 1:
             raise ConfigError(f"{key}: a whole number >= 1, got {cfg[key]!r}")
     for key in ("windows", "speed_check"):
         if not isinstance(cfg.get(key, False), bool):
             raise ConfigError(f"{key}: true or false, got {cfg.get(key)!r}")
+    check_out(Path(str(cfg["out"])), bool(cfg.get("windows", False)))
     if cfg.get("executor", "local") not in EXECUTORS:
         raise ConfigError(f"executor: one of {EXECUTORS}, got {cfg.get('executor')!r}")
     if cfg.get("dask_address") and cfg.get("executor") != "dask":
@@ -95,7 +133,8 @@ def load_models(spec, tracking: str | None = None):
 
 
 def resolve_inputs(cfg: dict) -> tuple[Path | None, list[Path], dict, Path | None]:
-    """(DATASET root or None, files, metadata rows, metadata CSV path) that ``cfg`` names."""
+    """(DATASET root or None, files, metadata rows, metadata CSV path) that ``cfg`` names; the
+    metadata CSV and the tables of an earlier run onto the same ``out`` are not inputs."""
     source = Path(str(cfg["input"]))
     if (source / ds.MANIFEST).is_file():
         return source, [], {}, None
@@ -104,7 +143,8 @@ def resolve_inputs(cfg: dict) -> tuple[Path | None, list[Path], dict, Path | Non
         metadata = read_metadata(meta_path) if meta_path else {}
     except RecordingError as exc:
         raise ConfigError(f"meta: {exc}") from None
-    return None, expand_inputs(str(cfg["input"]), exclude=meta_path), metadata, meta_path
+    exclude = ([meta_path] if meta_path else []) + own_tables(Path(str(cfg["out"])))
+    return None, expand_inputs(str(cfg["input"]), exclude=exclude), metadata, meta_path
 
 
 _WORKER_MODEL: LoadedModel | None = None  # a local pool worker's model (``_hold_model``)
@@ -112,9 +152,11 @@ _WORKER_MODEL: LoadedModel | None = None  # a local pool worker's model (``_hold
 
 def _hold_model(model: LoadedModel) -> None:
     """A local pool worker's initializer: keep ``model`` for every task, on one thread (the workers
-    are the parallelism: numba's, OpenMP's and torch's threads in each would oversubscribe)."""
+    are the parallelism: numba's, OpenMP's and torch's threads in each would oversubscribe), and
+    leave Ctrl-C to the main process (one message, not one traceback per worker)."""
     global _WORKER_MODEL
     _WORKER_MODEL = model
+    signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C reaches the whole group: the main process ends the pool
     import numba
     from threadpoolctl import threadpool_limits
 

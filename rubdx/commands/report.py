@@ -31,13 +31,14 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from rubdx import dataset as ds
-from rubdx.atomic import save_bytes_atomic, save_text_atomic
+from rubdx.atomic import save_bytes_atomic, save_text_atomic, unwritable
 from rubdx.classes import CLASSES
-from rubdx.commands.predict import margins
+from rubdx.commands.predict import EXIT_SOME_FAILED, margins
 from rubdx.errors import DatasetError, RecordingError, UsageError
 from rubdx.features.speed import SPEED_DISAGREEMENT, estimate_record_speed
 from rubdx.models.loading import LoadedModel
-from rubdx.models.predict import Defaults, Prepared, check_given_speed, classify, fit_to_model, resolve_meta
+from rubdx.models.predict import (Defaults, Prepared, check_given_speed, check_revolutions, classify, fit_to_model,
+                                  resolve_meta, unread_unit)
 from rubdx.recordings import meta_for, read_meta_recording, read_metadata
 from rubdx.models.signatures import signatures
 from rubdx.report.blades import BladeSlots, blade_slots, plot_blade_slots
@@ -76,6 +77,7 @@ class ReportInput:
     table: list[tuple[str, str]]
     parameters: dict[str, Any] = field(default_factory=dict)  # dataset row, for re-simulation
     dataset: ds.Dataset | None = None  # the DATASET a record came from
+    stated_unit: str | None = None  # the unit its column names, where no scale= was given (predict.unread_unit)
 
 
 def _dataset_input(root: Path, record: str | None, cfg: dict) -> ReportInput:
@@ -132,9 +134,9 @@ def _file_input(path: Path, cfg: dict) -> ReportInput:
     if meta is not None:
         table.append(("metadata CSV", str(cfg["meta"])))
     return ReportInput(samples=rec.samples, fs_hz=float(rec.fs_hz),
-                       fs_source={"file": "the file's header", "given": "given"}.get(rec.fs_source, "given"),
+                       fs_source={"file": "the file's own (header or time column)", "given": "given"}.get(rec.fs_source, "given"),
                        n_blades=int(how.n_blades), speed_hz=how.speed_hz, speed_source=source, title=path.name,
-                       table=table)
+                       table=table, stated_unit=unread_unit(rec, how))
 
 
 def load_input(cfg: dict) -> ReportInput:
@@ -283,6 +285,9 @@ def _out_dir(cfg: dict) -> Path:
     out = Path(str(out))
     if out.exists() and not out.is_dir():
         raise UsageError(f"out={out} exists and is not a directory")
+    why = unwritable(out / "index.html")
+    if why is not None:
+        raise UsageError(f"out={out}: cannot write the report there: {why}")
     return out
 
 
@@ -302,8 +307,21 @@ def _dynamics_png(inp: ReportInput, speed: float, settings: FigureSettings, tabl
     return figure_png(fig, settings.dpi)
 
 
+def main(cfg: dict) -> int:
+    """``rubdx report``: draw the report (``report``); the exit code, 0, or EXIT_SOME_FAILED (3, as
+    ``rubdx predict``'s) when a model was given and could not classify the signal (the page, with
+    its figures and the reason in its notes, is still written)."""
+    return 0 if draw(cfg)[1] else EXIT_SOME_FAILED
+
+
 def report(cfg: dict) -> Path:
     """Draw the report that ``cfg`` describes (conf/apply/report.yaml); return the index.html path."""
+    return draw(cfg)[0]
+
+
+def draw(cfg: dict) -> tuple[Path, bool]:
+    """Draw the report that ``cfg`` describes; (the index.html path, False where a model was given
+    and could not classify the signal, else True)."""
     out = _out_dir(cfg)
     settings = FigureSettings.from_config(cfg.get("figures"))
     inp = load_input(cfg)
@@ -318,7 +336,8 @@ def report(cfg: dict) -> Path:
         from rubdx.commands.evaluate import one_model
 
         model = load_model(one_model(cfg["model"], "rubdx report"), cfg.get("tracking_uri"))
-        prep = fit_to_model(Prepared(file=inp.title, n_blades=inp.n_blades), x, inp.fs_hz, model.domain)
+        prep = fit_to_model(Prepared(file=inp.title, n_blades=inp.n_blades, stated_unit=inp.stated_unit), x,
+                            inp.fs_hz, model.domain)
     speed, speed_rows = _speed(inp, settings, prep, model, notes)
     bpf = inp.n_blades * speed
     table = inp.table + [("sampling rate (Hz)", f"{inp.fs_hz:.6g} ({inp.fs_source})")] + speed_rows + [
@@ -342,6 +361,9 @@ def report(cfg: dict) -> Path:
         prep.speed_hz, prep.speed_source = speed, inp.speed_source or "estimated"
         if inp.speed_source is not None and inp.dataset is None:  # a given speed, checked as rubdx predict does
             check_given_speed(prep, model.domain)
+        short = check_revolutions(prep, model.domain)  # the rule rubdx predict refuses a short recording by
+        if short:
+            prep.error, prep.windows = short, None
         reading = prediction_rows(model, prep, cfg, notes)
         table += reading.rows
         if reading.row is not None:
@@ -360,4 +382,4 @@ def report(cfg: dict) -> Path:
     index = out / "index.html"
     save_text_atomic(index, render_html(inp.title, table, notes, figures, inp.parameters or None, sections))
     print(index)
-    return index
+    return index, model is None or reading.row is not None
