@@ -4,8 +4,8 @@ unit error reads as healthy it catches (session 22).
 
     .venv/bin/python benchmarks/contact_flags.py MODEL_URI DATASET [--tracking-uri URI] [--snr-db DB] [--seed 0]
 
-Every record of the DATASET is read as ``rubdx predict`` reads a DATASET (``prepare_dataset_rows``,
-``classify``), in m/s^2, in g (divided by 9.80665) and in the volts of a 100 mV/g sensor (divided
+Every record of the DATASET is read as ``rubdx predict`` reads a recording file of it
+(``prepare_dataset_rows``, ``classify``; the flag leaves a DATASET's own rows alone), in m/s^2, in g (divided by 9.80665) and in the volts of a 100 mV/g sensor (divided
 by 98.0665), all three with scale 1. With ``--snr-db``, white noise at that SNR is added to every
 record first (``datagen.sensor.add_noise_at_snr``, seeded). Prints per unit the healthy records
 flagged, the rubs read as healthy, and how many of those are flagged.
@@ -15,6 +15,7 @@ from __future__ import annotations
 import argparse
 
 import numpy as np
+import pandas as pd
 
 from rubdx.datagen.sensor import add_noise_at_snr
 from rubdx.dataset import Dataset
@@ -43,15 +44,17 @@ def main() -> None:
     print(f"{'unit (scale 1)':<16}{'healthy flagged':>18}{'rubs read healthy':>20}{'of them flagged':>17}")
     for unit, factor in UNITS:
         preps = prepare_dataset_rows(a.data, model.domain)
+        ids = [p.record_id for p in preps]
         rng = np.random.default_rng(a.seed)
         for p in preps:
+            p.record_id = None  # read as recording files are: the flag leaves a DATASET's rows alone
             if p.windows is not None:
                 w = p.windows.astype(np.float64)
                 if a.snr_db is not None:
                     w = add_noise_at_snr(w, a.snr_db, rng)
                 p.windows = (w / factor).astype(np.float32)
         rows = classify(model, preps, MARGINS)
-        true = rows["record_id"].map(truth)
+        true = pd.Series(ids).map(truth)
         flagged = rows["ood_reasons"].fillna("").str.contains(FLAG)
         healthy, read_healthy = true.isin(HEALTHY), rows["label"].isin(HEALTHY)
         missed = ~healthy & read_healthy

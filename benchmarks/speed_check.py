@@ -20,7 +20,8 @@ from rubdx.classes import CLASSES
 from rubdx.dataset import Dataset
 from rubdx.datagen.sensor import add_noise_at_snr
 from rubdx.models.domain import TrainingDomain
-from rubdx.models.predict import Prepared, check_given_speed
+from rubdx.models.prepared import Prepared
+from rubdx.models.row_flags import check_given_speed
 
 TRAINED_SPEEDS_HZ = (20.0, 50.0)  # the paper rig's speed draw (conf/dataset/paper_rig.yaml)
 

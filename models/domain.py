@@ -11,6 +11,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from rubdx.features.spectral import log_rms
+from rubdx.recordings import NAMED_UNITS
 from rubdx.wording import plural
 
 MIN_FEATURE_SAMPLES = 256  # features.extract.casing_features needs 256 samples at least
@@ -18,8 +19,7 @@ SPEED_SEARCH_WIDEN = (0.75, 1.25)  # a missing speed is searched from 0.75x the 
 
 
 # a level that lands in the domain once multiplied by one of these was recorded in another unit
-UNIT_FACTORS = (("g", 9.80665),  # standard gravity (CGPM 1901): a signal in g
-                ("mm/s^2", 1e-3))
+UNIT_FACTORS = (("g", NAMED_UNITS["g"]), ("mm/s^2", NAMED_UNITS["mm/s2"]))  # rubdx.recordings' factors
 
 
 def unit_hint(level: float, span: tuple[float, float]) -> str:

@@ -9,7 +9,7 @@ except where a run of rub windows would be outvoted by confident healthy ones: a
 rubs in part is read from its rubbing windows (``pooling.read_windows``). A recording whose windows
 do not all read its label says so (``window_labels``, ``windows_disagree``), and the timeline
 (``windows=true``) shows where. A given speed is checked against the signal's own estimate
-(``check_given_speed``): a wrong speed moves every order line and silently changes the label.
+(``row_flags.check_given_speed``): a wrong speed moves every order line and silently changes the label.
 The command (``rubdx.commands.predict``) streams files through a process pool and writes the table.
 """
 from __future__ import annotations
@@ -26,16 +26,16 @@ from scipy.signal import resample_poly
 from rubdx import dataset as ds
 from rubdx.classes import CLASSES
 from rubdx.errors import ConfigError, RecordingError
-from rubdx.features.speed import (SPEED_CONFIDENCE_MIN, SPEED_DISAGREEMENT, estimate_record_speed,
-                                  record_speed_confidence)
+from rubdx.features.speed import record_speed_confidence
 from rubdx.models.domain import TrainingDomain
 from rubdx.models.batch_read import read_isolating_failures
 from rubdx.models.loading import LoadedModel
 from rubdx.models.pooling import pool_proba, read_windows
+from rubdx.models.prepared import Prepared
+from rubdx.models.row_flags import check_given_speed, estimate_speed, speed_flags, unit_flags, unread_unit
 from rubdx.models.severity import RUB_IDS, consistent_rub_work, consistent_severity
 from rubdx.models.signatures import contact_flags, evidence
-from rubdx.recordings import (DEFAULT_N_BLADES, NAMED_UNITS, Recording, RecordingMeta, named_unit,
-                              read_meta_recording)
+from rubdx.recordings import DEFAULT_N_BLADES, RecordingMeta, read_meta_recording
 
 WINDOW_COLUMNS = ["file", "record_id", "window", "start_s", "label", *[f"p_{c}" for c in CLASSES],
                   "est_contact_fraction", "est_blades_in_contact", "est_rub_work_j_per_rev"]
@@ -46,7 +46,6 @@ COLUMNS = ["file", "status", "error", "label", *[f"p_{c}" for c in CLASSES], "sp
            "record_id"]
 ENSEMBLE_COLUMNS = ["member_labels", "models_disagree"]  # an ensemble's rows also say what each model read
 MAX_RESAMPLE_DENOMINATOR = 1000  # rational approximation of the rate ratio for resample_poly
-SPEED_CHECK_WINDOWS = 16  # windows a given speed is checked on (check_given_speed): ~30 MB, not ~2 MB per window
 
 
 @dataclass(frozen=True)
@@ -108,32 +107,6 @@ class DomainMargins:
 
     speed: float
     level_decades: float
-
-
-@dataclass
-class Prepared:
-    """One input ready for the model, or the reason it is not."""
-
-    file: str
-    windows: np.ndarray | None = None  # (n_windows, n_samples) float32 at the model's rate
-    fs_hz: float | None = None  # the recording's own rate
-    speed_hz: float | None = None
-    speed_source: str | None = None
-    n_blades: int = 12
-    error: str = ""
-    record_id: str | None = None
-    scaling: str = ""  # what turned the file's raw values into m/s^2 (rubdx.recordings.Recording); '': not read
-    speed_confidence: float = float("nan")  # of an estimated speed, 0-1 (record_speed_confidence); NaN: given
-    signal_speed_hz: float = float("nan")  # beside a given speed, the signal's own where it is confident and
-    #                                        differs by more than SPEED_DISAGREEMENT (check_given_speed); NaN: agrees
-    stated_unit: str | None = None  # the unit its column's name states where no scale= was given (rubdx.recordings.named_unit)
-    read_at: np.ndarray | None = None  # the windows its row was read from (classify: pooling.read_windows); None: all
-
-    @property
-    def windows_read(self) -> np.ndarray | None:
-        """The windows its row was read from (all before ``classify`` picks them, or for a rub in part
-        the rub's own): what the report's evidence and weights read, as the row did."""
-        return self.windows if self.windows is None or self.read_at is None else self.windows[self.read_at]
 
 
 def _resample(x: np.ndarray, fs_in: float, fs_out: float) -> np.ndarray:
@@ -231,76 +204,6 @@ def prepare_file(path: Path, meta: RecordingMeta | None, defaults: Defaults, dom
         prep.error = f"{type(exc).__name__}: {exc}"
         prep.windows = None
     return prep
-
-
-def estimate_speed(prep: Prepared, domain: TrainingDomain) -> bool:
-    """Set ``prep.speed_hz`` by the one rule for a missing speed (``estimate_record_speed`` over
-    its windows, searched in the domain's ``speed_search_hz``) and ``prep.speed_confidence`` by
-    ``record_speed_confidence`` (0 when none was found); False if none could be estimated."""
-    search = domain.speed_search_hz()
-    speed = estimate_record_speed(prep.windows, domain.fs_hz, search)
-    prep.speed_confidence = record_speed_confidence(prep.windows, domain.fs_hz, search, speed)
-    if speed is None:
-        return False
-    prep.speed_hz, prep.speed_source = speed, "estimated"
-    return True
-
-
-def check_given_speed(prep: Prepared, domain: TrainingDomain) -> None:
-    """Set ``prep.signal_speed_hz`` when the signal's own speed (``estimate_record_speed`` in the
-    domain's search range, confirmed by ``record_speed_confidence`` >= SPEED_CONFIDENCE_MIN) differs
-    from the given ``prep.speed_hz`` by more than SPEED_DISAGREEMENT. Only a given speed inside the
-    search range is checked (one outside it is flagged as out of domain already). The estimate costs
-    ~3 ms a 1-s window, on at most SPEED_CHECK_WINDOWS of them; the cross-check (~6 ms a window) runs
-    only where the two differ."""
-    search = domain.speed_search_hz()
-    if prep.windows is None or not search[0] <= prep.speed_hz <= search[1]:
-        return
-    # at most SPEED_CHECK_WINDOWS of a long recording's windows, evenly spread: the comb's scores are
-    # ~2 MB a window, held at once, and the drive holds its speed over the recording (docs/contract.md)
-    windows = prep.windows[np.unique(np.linspace(0, len(prep.windows) - 1, SPEED_CHECK_WINDOWS).round().astype(int))]
-    est = estimate_record_speed(windows, domain.fs_hz, search)
-    if est is None or abs(est / prep.speed_hz - 1.0) <= SPEED_DISAGREEMENT:
-        return
-    if record_speed_confidence(windows, domain.fs_hz, search, est) >= SPEED_CONFIDENCE_MIN:
-        prep.signal_speed_hz = est
-
-
-def speed_flags(p: Prepared) -> list[str]:
-    """Why ``p``'s speed cannot be trusted, or []: a given speed that the signal contradicts
-    (``check_given_speed``), an estimated one whose confidence is below SPEED_CONFIDENCE_MIN or could
-    not be checked. A label read at a wrong speed is confidently wrong."""
-    if np.isfinite(p.signal_speed_hz):  # only check_given_speed sets it, for a given speed
-        return [f"given speed {p.speed_hz:.4g} Hz, the signal's {p.signal_speed_hz:.4g} Hz "
-                f"({abs(p.signal_speed_hz / p.speed_hz - 1.0):.0%} apart): check speed_hz"]
-    if p.speed_source != "estimated":
-        return []
-    c = p.speed_confidence
-    if np.isnan(c):
-        return [f"speed {p.speed_hz:.4g} Hz estimated from too short a recording to cross-check it: give speed_hz"]
-    if c < SPEED_CONFIDENCE_MIN:
-        return [f"speed {p.speed_hz:.4g} Hz estimated with confidence {c:.2f} (< {SPEED_CONFIDENCE_MIN:g}): "
-                "give speed_hz"]
-    return []
-
-
-def unread_unit(rec: Recording, how: RecordingMeta) -> str | None:
-    """The unit ``rec``'s column name states (``rubdx.recordings.named_unit``) where ``how`` gave
-    no scale to turn it into m/s^2, else None."""
-    return named_unit(rec.channel) if how.scale in (None, 1.0) else None
-
-
-def unit_flags(p: Prepared) -> list[str]:
-    """[] or why ``p``'s level cannot be trusted: its column's name states a unit other than m/s^2
-    and no scale= turned it into m/s^2 (a unit's factor moves the level-read classes, normal and
-    unbalance, while it may keep the level inside the trained range)."""
-    factor = NAMED_UNITS.get(p.stated_unit, 1.0)
-    if factor == 1.0:
-        return []
-    fix = (f"scale={factor:g}" if factor is not None else "scale= the sensor's sensitivity in m/s^2 per volt "
-           "(98.0665 for 100 mV/g)" if p.stated_unit == "v" else "scale= the sensor's sensitivity in m/s^2 per "
-           "millivolt (0.0980665 for 100 mV/g)")
-    return [f"its column names {p.stated_unit}, read as m/s^2 without a scale=: give {fix}"]
 
 
 def prepare_dataset_rows(root: Path, domain: TrainingDomain, speed: str = "given") -> list[Prepared]:
@@ -403,7 +306,7 @@ def classify(model: LoadedModel, preps: list[Prepared], margins: DomainMargins,
             split = window_labels(labels, CLASSES[label_id])
             flags = domain.flags(p.windows, p.fs_hz, p.speed_hz, p.n_blades, margins.speed, margins.level_decades)
             flags += speed_flags(p) + unit_flags(p)
-            if feats is not None:
+            if feats is not None and p.record_id is None:  # a recording: a DATASET's records are m/s^2 by the contract
                 flags += contact_flags(feats, p.n_blades, CLASSES[label_id])
             fraction, blades, work = (np.nan,) * 3 if sev is None else _bounded(label_id, sev, p.n_blades)
             row.update(status="ok", error="", label=CLASSES[label_id], window_labels=split,

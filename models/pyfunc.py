@@ -47,7 +47,9 @@ def predict_recordings(model, frame: pd.DataFrame) -> pd.DataFrame:
     """``frame`` (the input above) -> probabilities and label per row, as ``rubdx predict`` gives
     them; a row that cannot be classified (too short, no speed given nor estimable) is refused."""
     from rubdx.classes import CLASSES
-    from rubdx.models.predict import DomainMargins, Prepared, check_revolutions, classify, estimate_speed, fit_to_model
+    from rubdx.models.predict import DomainMargins, check_revolutions, classify, fit_to_model
+    from rubdx.models.prepared import Prepared
+    from rubdx.models.row_flags import estimate_speed
 
     missing = [c for c in ("signal", "fs_hz", "n_blades") if c not in frame.columns]
     if missing:

@@ -29,9 +29,9 @@ RAHMONIC_SD = 5.0  # cepstral peak at the shaft period over the cepstrum's floor
 HARMONIC_RATIO = 0.1  # 2X/1X, 3X/1X: the linear unbalanced rotor keeps them under 0.01; a rub's
 #                       piecewise contact force grows them (paper Sec. 4.2, Fig. 15)
 CONTACT_SLOTS = 2  # slots ringing that, with the BPF line over BPF_OVER_FLOOR, mark contact under a healthy
-#                   label (``contact_flags``; benchmarks/results/contact_flags.md, session 22): 0 of 5100 healthy
-#                   readings flagged (seed 9, 16 blades and seed 31, held out of the choice, clean, 0 and -5 dB,
-#                   in m/s^2, g and volts); 29 of the 33 rubs that a 100 mV/g sensor's volts read as healthy
+#                   label (``contact_flags``; benchmarks/results/contact_flags.md, session 22): 0 of 1700 healthy
+#                   records flagged (seed 9, 16 blades and seed 31, held out of the choice, clean, 0 and -5 dB,
+#                   each read in m/s^2, g and volts); 29 of the 33 rubs that a 100 mV/g sensor's volts read as healthy
 HEALTHY_1X_RATIO = NORMAL_MAX_GRADE_MM_S / REFERENCE_GRADE_MM_S  # 1X over the healthy baseline (grade
 #                       G1) beyond the normal class's largest grade G2.5 (ISO 1940-1; the unbalance class
 #                       starts at G6.3, 6.3x)

@@ -45,10 +45,16 @@ STANDARD_GRAVITY_M_S2 = 9.80665  # standard gravity (CGPM 1901): 1 g in m/s^2
 NAMED_UNITS = {"g": STANDARD_GRAVITY_M_S2, "gn": STANDARD_GRAVITY_M_S2, "mg": 1e-3 * STANDARD_GRAVITY_M_S2,
                "m/s2": 1.0, "ms-2": 1.0, "mm/s2": 1e-3, "mms-2": 1e-3, "in/s2": 0.0254, "v": None, "mv": None}
 # a column of sample times: its name (time, t, zeit, timestamp) with an optional unit, seconds by default
-TIME_COLUMN = re.compile(r"^\s*(?:time|t|zeit|timestamp)\s*(?:[\[(_ ]\s*(?P<unit>s|ms|us|µs)\s*[\])]?)?\s*$", re.I)
-TIME_UNITS_S = {"s": 1.0, "ms": 1e-3, "us": 1e-6, "µs": 1e-6}
+TIME_COLUMN = re.compile(r"^\s*(?:time|t|zeit|timestamp)\s*(?:[\[(_ /]\s*(?P<unit>s|sec|ms|us|µs|μs)\s*[\])]?)?\s*$",
+                         re.I)
+TIME_UNITS_S = {"s": 1.0, "sec": 1.0, "ms": 1e-3, "us": 1e-6}  # µ (micro sign) and μ (Greek mu) read as u
 TIME_STEP_JITTER = 0.5  # steps within this share of their median are one rate's, printed with rounding: the
 #                         rate is read over the whole span, (n - 1) / (t_last - t_first); a gap or a reset is not
+TIME_RATE_SNAP = 1e-4  # a time column's rate this close (relative) to a whole number of Hz is that number: the
+#                        span's printed rounding (6 decimals of a second: 1e-6 in 1 s) is not a rate of its own
+TIME_RATE_HZ = (100.0, 1e7)  # a time column whose rate lies outside is in another unit than its name says
+#                              (ms or epoch ns read as s): it gives no rate (a casing mode of kHz needs >100 Hz)
+EMPTY_CELLS = ("", "n/a", "na", "-")  # a metadata cell that gives nothing: the command line's value fills it
 _NAN_WORDS = {"nan", "-nan", "+nan", "inf", "-inf", "+inf", "infinity", "-infinity", "+infinity"}
 
 
@@ -132,8 +138,10 @@ def _split_lines(path: Path, text: str) -> list[list[str]]:
     sep = next((s for s in (",", ";", "\t") if s in first), None)
     if sep is None:
         rows = [ln.split() for ln in lines]
-        if len(rows) > 1 and len(rows[1]) == 1 and not all(_is_number(c) for c in rows[0]):
-            rows[0] = [first]
+        if len(rows) > 1 and len(rows[0]) > len(rows[1]) and not all(_is_number(c) for c in rows[0]):
+            # a header wider than the data: its names carry units in brackets (``Time [s] Accel [g]``)
+            names = re.findall(r"[^\s\[(]+(?:\s*[\[(][^\])]*[\])])?|[\[(][^\])]*[\])]", first)
+            rows[0] = [first] if len(rows[1]) == 1 else names if len(names) == len(rows[1]) else rows[0]
         return rows
     return [[cell.strip().strip('"').strip("'") for cell in ln.split(sep)] for ln in lines]
 
@@ -151,22 +159,30 @@ def time_column(names: list[str]) -> tuple[int, float] | None:
     for i, name in enumerate(names):
         m = TIME_COLUMN.match(str(name))
         if m:
-            return i, TIME_UNITS_S[(m.group("unit") or "s").lower().replace("µ", "u")]
+            return i, TIME_UNITS_S[(m.group("unit") or "s").lower().replace("µ", "u").replace("μ", "u")]
     return None
 
 
 def rate_of_times(times: np.ndarray, seconds_per_unit: float) -> float | None:
-    """The sampling rate (Hz) of a column of sample ``times`` (in units of ``seconds_per_unit``
-    seconds): (n - 1) / span where every step lies within TIME_STEP_JITTER of their median, else
-    None (too few, not increasing, uneven, or not numbers)."""
-    t = np.asarray(times, dtype=np.float64)
+    """The sampling rate (Hz) of a column of sample ``times`` (numbers in units of
+    ``seconds_per_unit`` seconds, or datetime64): (n - 1) / span where every step lies within
+    TIME_STEP_JITTER of their median, snapped to whole Hz within TIME_RATE_SNAP; None where too few,
+    not increasing, uneven, not numbers or outside TIME_RATE_HZ (another unit than the name's)."""
+    t = np.asarray(times)
+    if t.dtype.kind == "M":  # datetime64: nanoseconds from the first (float64 keeps them exact over days)
+        ns = t.astype("datetime64[ns]").astype(np.int64)
+        t, seconds_per_unit = ns - ns[0], 1e-9
+    t = t.astype(np.float64)
     if t.size < 3 or not np.isfinite(t).all():
         return None
     steps = np.diff(t)
     median = float(np.median(steps))
     if median <= 0 or np.max(np.abs(steps - median)) > TIME_STEP_JITTER * median:
         return None
-    return (t.size - 1) / ((t[-1] - t[0]) * seconds_per_unit)
+    rate = (t.size - 1) / ((t[-1] - t[0]) * seconds_per_unit)
+    if not TIME_RATE_HZ[0] <= rate <= TIME_RATE_HZ[1]:
+        return None
+    return float(round(rate)) if abs(rate - round(rate)) <= TIME_RATE_SNAP * rate else rate
 
 
 def _signal_columns(numeric: list[bool], names: list[str]) -> list[bool]:
@@ -183,6 +199,9 @@ def _pick_column(path: Path, names: list[str], numeric: list[bool], channel: str
         if re.fullmatch(r"\d+", str(channel)) and int(channel) < len(names):
             return int(channel)
         raise RecordingError(path, f"no column {channel!r}; columns are {names}")
+    if names[:2] == ["file", "status"] or names[:3] == ["file", "record_id", "window"]:
+        raise RecordingError(path, "a predictions table of rubdx predict (its first columns file, status or file, "
+                                   "record_id, window), not a recording")
     if "file" in names:  # a metadata CSV's key column (docs/contract.md), not a signal
         raise RecordingError(path, f"columns {names}: a metadata CSV (its 'file' column names recordings), not a "
                                    f"recording; give it as meta={path}")
@@ -291,14 +310,17 @@ def _read_parquet(path: Path, channel: str | None) -> tuple[np.ndarray, str | No
         raise RecordingError(path, f"not a readable Parquet file ({exc})") from None
     if frame.empty:
         raise RecordingError(path, "no rows (empty table)")
+    if frame.index.name is not None and TIME_COLUMN.match(str(frame.index.name)):  # df.set_index("time")
+        frame = frame.reset_index()
     names = [str(c) for c in frame.columns]
     numeric = [pd.api.types.is_numeric_dtype(frame[c]) and not pd.api.types.is_bool_dtype(frame[c])
                for c in frame.columns]
     col = _pick_column(path, names, _signal_columns(numeric, names), channel)
     series = frame.iloc[:, col]
     t = time_column(names)
-    rate = (rate_of_times(frame.iloc[:, t[0]].to_numpy(dtype=np.float64), t[1])
-            if t is not None and t[0] != col and numeric[t[0]] else None)
+    times = None if t is None or t[0] == col else frame.iloc[:, t[0]]
+    rate = (rate_of_times(times.to_numpy(), t[1]) if times is not None and (
+        numeric[t[0]] or pd.api.types.is_datetime64_any_dtype(times)) else None)
     if not numeric[col]:
         converted = pd.to_numeric(series, errors="coerce")
         bad = converted.isna() & ~series.astype(str).str.strip().str.lower().isin(_NAN_WORDS)
@@ -449,15 +471,19 @@ _READERS = {".csv": _read_text, ".txt": _read_text, ".parquet": _read_parquet, "
 
 # --- public API ---------------------------------------------------------------------------------
 
-def _resolve_fs(path: Path, file_fs: float | None, given_fs: float | None) -> tuple[float | None, str | None]:
-    """The sampling rate (Hz) and where it came from; a given rate must agree with the file's."""
+def _resolve_fs(path: Path, file_fs: float | None, given_fs: float | None,
+                what: str = "the file says") -> tuple[float | None, str | None]:
+    """The sampling rate (Hz) and where it came from; a given rate must agree with the file's
+    (``what`` says where the file keeps it), and where it does the given number is the rate."""
     if given_fs is not None and not (math.isfinite(given_fs) and given_fs > 0):
         raise RecordingError(path, f"fs_hz={given_fs} is not a positive sampling rate")
     if file_fs is None:
         return (given_fs, "given") if given_fs is not None else (None, None)
-    if given_fs is not None and abs(given_fs - file_fs) > FS_RELATIVE_TOLERANCE * file_fs:
-        raise RecordingError(path, f"fs_hz={given_fs:g} given, but the file says {file_fs:g} Hz")
-    return file_fs, "file"
+    if given_fs is None:
+        return file_fs, "file"
+    if abs(given_fs - file_fs) > FS_RELATIVE_TOLERANCE * file_fs:
+        raise RecordingError(path, f"fs_hz={given_fs:g} given, but {what} {file_fs:g} Hz")
+    return given_fs, "file"
 
 
 def named_unit(name: str | None) -> str | None:
@@ -495,11 +521,17 @@ def read_recording(path: Path | str, channel: str | None = None, scale: float = 
         raw, used_channel, file_fs = _READERS[ext](path, channel)
     except OSError as exc:
         raise RecordingError(path, f"cannot read the file ({exc.strerror or exc})") from None
+    except RecordingError:
+        raise
+    except Exception as exc:  # a reader library failing in a way no check foresaw: still this file's error
+        raise RecordingError(path, f"cannot read the file ({type(exc).__name__}: {exc})") from None
     pcm = ""
     if ext == ".wav":
         raw, pcm = _wav_to_float(raw)
     samples = _check_samples(path, raw) * float(scale)
-    fs, source = _resolve_fs(path, file_fs, fs_hz)
+    what = ("its time column (in s unless its name says ms or us) steps at" if ext in (".csv", ".txt", ".parquet")
+            else "the file says")
+    fs, source = _resolve_fs(path, file_fs, fs_hz, what)
     scaling = ", ".join(part for part in (pcm, f"x {float(scale):g}" if scale != 1 else "") if part) or "none"
     return Recording(samples=samples, fs_hz=fs, fs_source=source, path=path, channel=used_channel, scaling=scaling)
 
@@ -516,7 +548,7 @@ def _cell(value) -> object | None:
         return None
     if isinstance(value, float) and math.isnan(value):
         return None
-    if isinstance(value, str) and value.strip() == "":
+    if isinstance(value, str) and value.strip().lower() in EMPTY_CELLS:
         return None
     return value
 
@@ -571,17 +603,21 @@ META_COLUMNS = ("file", "fs_hz", "speed_hz", "speed_rpm", "n_blades", "channel",
 def read_metadata(path: Path | str) -> dict[Path, RecordingMeta]:
     """Rows of a metadata CSV keyed by the resolved recording path (relative ``file`` cells are
     taken from the CSV's folder). Columns: ``file`` (required), ``fs_hz`` (Hz), ``speed_hz`` (Hz) or
-    ``speed_rpm`` (rev/min), ``n_blades``, ``channel``, ``scale`` (raw -> m/s^2); empty cells None."""
+    ``speed_rpm`` (rev/min), ``n_blades``, ``channel``, ``scale`` (raw -> m/s^2); empty cells (and
+    ``EMPTY_CELLS``) None. Comma or semicolon separated; column names in any case."""
     path = Path(path)
     if not path.is_file():
         raise RecordingError(path, "metadata CSV: no such file")
     try:
-        frame = pd.read_csv(path, dtype=str, keep_default_na=False, skipinitialspace=True)
+        text = _decode(path, path.read_bytes())  # a spreadsheet's encoding, as its recordings'
+        header = text.split("\n", 1)[0]
+        sep = ";" if ";" in header and "," not in header else ","  # a spreadsheet's ;-separated export
+        frame = pd.read_csv(io.StringIO(text), dtype=str, keep_default_na=False, skipinitialspace=True, sep=sep)
     except pd.errors.EmptyDataError:
         raise RecordingError(path, "metadata CSV is empty") from None
     except (pd.errors.ParserError, UnicodeDecodeError, OSError) as exc:
         raise RecordingError(path, f"not a readable metadata CSV ({exc})") from None
-    frame.columns = [str(c).strip() for c in frame.columns]
+    frame.columns = [str(c).strip().lower() for c in frame.columns]  # File, FS_HZ: the same columns
     if "file" not in frame.columns:
         raise RecordingError(path, f"metadata CSV needs a 'file' column; found {list(frame.columns)}")
     unknown = sorted(set(frame.columns) - set(META_COLUMNS))

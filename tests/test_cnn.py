@@ -471,7 +471,8 @@ def test_cnn_model_carries_the_baselines_severity_and_evidence(tiny, work, unbro
 
     from rubdx.commands.train import settings
     from rubdx.models.loading import SEVERITY, load_model
-    from rubdx.models.predict import DomainMargins, Prepared, classify
+    from rubdx.models.predict import DomainMargins, classify
+    from rubdx.models.prepared import Prepared
     from rubdx.models.train import train_baseline
 
     cfg, uri = unbroken

@@ -226,15 +226,16 @@ def test_a_rerun_onto_the_same_out_inside_the_input_folder_reads_the_same_files(
 def test_a_column_in_g_is_flagged_until_a_scale_reads_it_and_the_command_line_fills_empty_cells(
         model_uri, store, other_seed_dataset, tmp_path) -> None:
     """A CSV column named `accel [g]` read without a scale is out of domain, naming scale=9.80665;
-    a metadata row's empty channel and scale cells take the command line's channel= and scale=
-    (a filled cell keeps its own value)."""
+    a metadata row's empty channel and scale cells take the command line's channel= and scale=,
+    a filled cell keeps its own value."""
     data = Dataset(other_seed_dataset)
     r = data.records.iloc[0]
-    x = data.signal(r["record_id"]).astype(np.float64) / 9.80665  # in g
-    for name in ("a.csv", "b.csv"):
-        pd.DataFrame({"time [s]": np.arange(x.size) / FS, "accel [g]": x}).to_csv(tmp_path / name, index=False)
+    x = data.signal(r["record_id"]).astype(np.float64)
+    t = np.arange(x.size) / FS
+    pd.DataFrame({"time [s]": t, "accel [g]": x / 9.80665}).to_csv(tmp_path / "a.csv", index=False)
+    pd.DataFrame({"time [s]": t, "acc (mm/s^2)": x * 1e3, "spare": np.cos(t)}).to_csv(tmp_path / "b.csv", index=False)
     pd.DataFrame([{"file": "a.csv", "fs_hz": FS, "speed_hz": r["speed_hz"], "channel": "accel [g]", "scale": ""},
-                  {"file": "b.csv", "fs_hz": FS, "speed_hz": r["speed_hz"], "channel": "", "scale": 9.80665}]
+                  {"file": "b.csv", "fs_hz": FS, "speed_hz": r["speed_hz"], "channel": "", "scale": 1e-3}]
                  ).to_csv(tmp_path / "meta.csv", index=False)
 
     def rows(*extra: str) -> pd.DataFrame:
@@ -244,18 +245,17 @@ def test_a_column_in_g_is_flagged_until_a_scale_reads_it_and_the_command_line_fi
         table = pd.read_csv(out, keep_default_na=False)
         return table.set_index(table["file"].map(lambda f: Path(f).name))
 
-    first = rows("channel='accel [g]'")  # fills b's channel; a has no scale
+    first = rows("channel='acc (mm/s^2)'")  # fills b's channel (it has two signal columns); a has no scale
     assert first.loc["a.csv", "status"] == "ok" and first.loc["a.csv", "scaling"] == "none"
     assert "its column names g, read as m/s^2 without a scale=: give scale=9.80665" in first.loc["a.csv", "ood_reasons"]
     assert first.loc["a.csv", "out_of_domain"] in (True, "True")
-    assert first.loc["b.csv", "status"] == "ok" and first.loc["b.csv", "scaling"] == "x 9.80665"
+    assert first.loc["b.csv", "status"] == "ok" and first.loc["b.csv", "scaling"] == "x 0.001"
     assert "its column names" not in first.loc["b.csv", "ood_reasons"]
-    second = rows("scale=9.80665")  # fills a's scale; b's own 9.80665 stays
+    second = rows("scale=9.80665")  # fills a's scale; b keeps its own 0.001, its channel cell now unfilled
     assert second.loc["a.csv", "scaling"] == "x 9.80665" and "its column names" not in second.loc["a.csv", "ood_reasons"]
-    for c in CLASSES:
-        assert float(second.loc["a.csv", f"p_{c}"]) == pytest.approx(float(first.loc["b.csv", f"p_{c}"]), abs=1e-9)
-    # b's channel now empty: its one signal column beside the time column is read, with its own scale
-    assert second.loc["b.csv", "status"] == "ok" and second.loc["b.csv", "scaling"] == "x 9.80665"
+    for c in CLASSES:  # a in g times 9.80665 reads as b in mm/s^2 times 0.001: both m/s^2
+        assert float(second.loc["a.csv", f"p_{c}"]) == pytest.approx(float(first.loc["b.csv", f"p_{c}"]), abs=1e-6)
+    assert second.loc["b.csv", "status"] == "error" and "channel=" in second.loc["b.csv", "error"]
 
 
 def test_predict_on_a_dataset_matches_evaluate(model_uri, store, other_seed_dataset, tmp_path) -> None:
@@ -675,7 +675,8 @@ def test_a_given_speed_the_signal_contradicts_is_flagged(model_uri, store, other
     assert int(found.group(2)) in (7, 8)
     # a long recording is checked on SPEED_CHECK_WINDOWS of its windows, spread over it: flagged all the same
     from rubdx.models.domain import TrainingDomain
-    from rubdx.models.predict import SPEED_CHECK_WINDOWS, Prepared, check_given_speed
+    from rubdx.models.prepared import Prepared
+    from rubdx.models.row_flags import SPEED_CHECK_WINDOWS, check_given_speed
 
     x = np.tile(data.signal(r["record_id"]).astype(np.float32), (3 * SPEED_CHECK_WINDOWS, 1))
     domain = TrainingDomain(FS, x.shape[1], (20.0, 50.0), (12,), (-3.0, 2.0))

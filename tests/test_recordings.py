@@ -56,7 +56,7 @@ def test_a_time_column_gives_the_rate_and_refuses_another(tmp_path: Path, signal
     pd.DataFrame({"Time (ms)": np.round(1e3 * t, 3), "acc": signal}).to_csv(tmp_path / "ms.csv", sep=";", index=False)
     rec = read_recording(tmp_path / "ms.csv")  # steps of 0.039 / 0.040 ms, the span exact to 1e-6
     assert rec.fs_hz == pytest.approx(25600.0, rel=1e-4) and rec.fs_source == "file"
-    with pytest.raises(RecordingError, match="fs_hz=20480 given, but the file says 25600 Hz"):
+    with pytest.raises(RecordingError, match=r"fs_hz=20480 given, but its time column \(in s unless .*\) steps at 25600 Hz"):
         read_recording(tmp_path / "ms.csv", fs_hz=20480.0)
     pd.DataFrame({"t": t, "acc": signal}).to_parquet(tmp_path / "t.parquet")
     assert read_recording(tmp_path / "t.parquet").fs_hz == pytest.approx(25600.0, rel=1e-9)
@@ -66,6 +66,30 @@ def test_a_time_column_gives_the_rate_and_refuses_another(tmp_path: Path, signal
     rec = read_recording(tmp_path / "gap.csv")
     assert rec.fs_hz is None and rec.channel == "acc"
     assert read_recording(tmp_path / "gap.csv", fs_hz=FS).fs_source == "given"
+
+    # printed to the microsecond, the span's rounding is no rate of its own: whole Hz, and a given
+    # fs_hz that agrees is the rate
+    (tmp_path / "us.csv").write_text("time,acc\n" + "".join(f"{a:.6f},{b!r}\n" for a, b in zip(t, signal.tolist())))
+    assert read_recording(tmp_path / "us.csv").fs_hz == 25600.0
+    assert read_recording(tmp_path / "us.csv", fs_hz=25600.0 * (1 + 1e-4)).fs_hz == 25600.0 * (1 + 1e-4)
+    # a column in another unit than its name says gives no rate (ms read as s: 25.6 Hz; epoch ns: 2.6e13 Hz)
+    pd.DataFrame({"Time": 1e3 * t, "acc": signal}).to_csv(tmp_path / "ms_unnamed.csv", index=False)
+    assert read_recording(tmp_path / "ms_unnamed.csv", fs_hz=25600.0).fs_source == "given"
+    ns = (1.7e18 + 1e9 * t).astype(np.int64)
+    pd.DataFrame({"timestamp": ns, "acc": signal}).to_csv(tmp_path / "ns.csv", index=False)
+    assert read_recording(tmp_path / "ns.csv").fs_hz is None
+    for name in ("time [µs]", "time [μs]"):  # the micro sign and the Greek mu
+        pd.DataFrame({name: 1e6 * t, "acc": signal}).to_csv(tmp_path / "mu.csv", index=False)
+        assert read_recording(tmp_path / "mu.csv").fs_hz == 25600.0
+    pd.DataFrame({"time": pd.to_datetime(ns), "acc": signal}).to_parquet(tmp_path / "dt.parquet")
+    assert read_recording(tmp_path / "dt.parquet").fs_hz == 25600.0
+    pd.DataFrame({"time": t, "acc": signal}).set_index("time").to_parquet(tmp_path / "ix.parquet")
+    assert read_recording(tmp_path / "ix.parquet").fs_hz == 25600.0
+    lines = "".join(f"{a!r} {b!r}\n" for a, b in zip(t.tolist(), signal.tolist()))
+    (tmp_path / "ws.txt").write_text("Time [s] Accel [g]\n" + lines)
+    rec = read_recording(tmp_path / "ws.txt")  # a whitespace header whose names carry bracketed units
+    assert rec.channel == "Accel [g]" and rec.fs_hz == 25600.0
+    np.testing.assert_array_equal(rec.samples, signal)
 
 
 def test_txt_without_header_whitespace(tmp_path: Path, signal: np.ndarray) -> None:
@@ -290,6 +314,22 @@ def test_metadata_csv_refusals(tmp_path: Path, body: str, match: str) -> None:
     with pytest.raises(RecordingError, match=match) as info:
         read_metadata(path)
     assert str(path) in str(info.value)
+
+
+def test_a_spreadsheets_metadata_csv_is_read(tmp_path: Path) -> None:
+    """Semicolons, capitalised column names, a BOM and n/a cells read as the plain CSV does."""
+    (tmp_path / "meta.csv").write_bytes("\ufeffFile;FS_Hz;Speed_RPM;N_Blades\na.npy;20480;2100;n/a\n".encode())
+    (row,) = read_metadata(tmp_path / "meta.csv").values()
+    assert row.file == (tmp_path / "a.npy").resolve() and row.fs_hz == 20480.0
+    assert row.speed_hz == pytest.approx(35.0) and row.n_blades is None
+    (tmp_path / "m1252.csv").write_bytes("file,fs_hz\nmessung_ä.npy,20480\n".encode("cp1252"))
+    (row,) = read_metadata(tmp_path / "m1252.csv").values()
+    assert row.file.name == "messung_ä.npy"
+
+
+def test_a_predictions_table_is_not_read_as_a_recording(tmp_path: Path) -> None:
+    (tmp_path / "p.csv").write_text("file,status,error,label\na.npy,ok,,normal\n")
+    _refused(tmp_path / "p.csv", "a predictions table of rubdx predict")
 
 
 def test_a_column_name_states_its_unit_in_brackets_or_as_its_last_word() -> None:

@@ -6,8 +6,9 @@
 is hydra's. Those functions take the plain resolved dict, so tests call them without a command
 line (``compose`` gives the dict the command line would).
 
-Exit codes: 0 done, 2 bad usage or a config refused before any work, 1 a failure while working
-(predict adds 3: some files failed, the others written).
+Exit codes: 0 done, 2 bad usage or a config refused before any work, 1 a failure while working,
+3 from predict (some files failed, the others written) and report (the model could not classify
+the signal, the page written), 130 on Ctrl-C.
 """
 from __future__ import annotations
 

@@ -13,6 +13,7 @@ from __future__ import annotations
 import concurrent.futures as cf
 import glob
 import multiprocessing
+import os
 import signal
 import sys
 from pathlib import Path
@@ -150,13 +151,18 @@ def resolve_inputs(cfg: dict) -> tuple[Path | None, list[Path], dict, Path | Non
 _WORKER_MODEL: LoadedModel | None = None  # a local pool worker's model (``_hold_model``)
 
 
+def _quit_quietly(signum: int, frame) -> None:
+    """A pool worker's SIGINT handler: exit at once (it writes no file), printing nothing."""
+    os._exit(128 + signum)
+
+
 def _hold_model(model: LoadedModel) -> None:
     """A local pool worker's initializer: keep ``model`` for every task, on one thread (the workers
     are the parallelism: numba's, OpenMP's and torch's threads in each would oversubscribe), and
-    leave Ctrl-C to the main process (one message, not one traceback per worker)."""
+    end at once, without a traceback, on Ctrl-C (the main process says it once)."""
     global _WORKER_MODEL
     _WORKER_MODEL = model
-    signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C reaches the whole group: the main process ends the pool
+    signal.signal(signal.SIGINT, _quit_quietly)  # Ctrl-C reaches the whole group: one message, the main's
     import numba
     from threadpoolctl import threadpool_limits
 

@@ -37,8 +37,10 @@ from rubdx.commands.predict import EXIT_SOME_FAILED, margins
 from rubdx.errors import DatasetError, RecordingError, UsageError
 from rubdx.features.speed import SPEED_DISAGREEMENT, estimate_record_speed
 from rubdx.models.loading import LoadedModel
-from rubdx.models.predict import (Defaults, Prepared, check_given_speed, check_revolutions, classify, fit_to_model,
-                                  resolve_meta, unread_unit)
+from rubdx.models.predict import (Defaults, check_revolutions, classify, fit_to_model, resolve_meta,
+                                  too_short_for_any_speed)
+from rubdx.models.prepared import Prepared
+from rubdx.models.row_flags import check_given_speed, unread_unit
 from rubdx.recordings import meta_for, read_meta_recording, read_metadata
 from rubdx.models.signatures import signatures
 from rubdx.report.blades import BladeSlots, blade_slots, plot_blade_slots
@@ -215,6 +217,9 @@ def _speed(inp: ReportInput, settings: FigureSettings, prep: Prepared | None, mo
                          f"features' order search half-band ({SPEED_DISAGREEMENT:.0%}): check the speed. Markers, "
                          "zoom windows and the model's features rest on the given one.")
         return inp.speed_hz, rows
+    short = "" if est is not None or prep is None else too_short_for_any_speed(prep, model.domain)
+    if short:
+        raise UsageError(f"{inp.title}: {short}")
     if est is None:
         raise UsageError(f"{inp.title}: no speed given and none could be estimated ({how}: no spectral "
                          "lines); give speed_hz in the meta= CSV or speed_hz=HZ")

@@ -12,7 +12,7 @@ import html
 
 from rubdx.models.explain import window_frame
 from rubdx.models.loading import LoadedModel
-from rubdx.models.predict import Prepared
+from rubdx.models.prepared import Prepared
 from rubdx.models.signatures import Signature
 
 VERDICT = {True: "yes", False: "no", None: "(no threshold)"}

@@ -17,7 +17,7 @@ from rubdx.classes import CLASSES
 from rubdx.models.explain import (REVOLUTION_SECTORS, FeatureContribution, cnn_window_weights, feature_contributions,
                                   revolution_weights, window_frame)
 from rubdx.models.loading import LoadedModel
-from rubdx.models.predict import Prepared
+from rubdx.models.prepared import Prepared
 from rubdx.report.blades import BladeSlots, shade_ringing
 from rubdx.report.figures import FigureSettings, figure_grid
 

@@ -1,0 +1,86 @@
+"""Why a prepared recording's row cannot be trusted, beside the training domain
+(``models.domain.TrainingDomain.flags``): its shaft speed, given or estimated, and the unit its
+column names (the ``ood_reasons`` of ``models.predict.classify``). A label read at a wrong speed,
+or from a level in another unit, is confidently wrong.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from rubdx.features.speed import (SPEED_CONFIDENCE_MIN, SPEED_DISAGREEMENT, estimate_record_speed,
+                                  record_speed_confidence)
+from rubdx.models.domain import TrainingDomain
+from rubdx.models.prepared import Prepared
+from rubdx.recordings import NAMED_UNITS, Recording, RecordingMeta, named_unit
+
+SPEED_CHECK_WINDOWS = 16  # windows a given speed is checked on (check_given_speed): ~30 MB, not ~2 MB per window
+
+
+def estimate_speed(prep: Prepared, domain: TrainingDomain) -> bool:
+    """Set ``prep.speed_hz`` by the one rule for a missing speed (``estimate_record_speed`` over
+    its windows, searched in the domain's ``speed_search_hz``) and ``prep.speed_confidence`` by
+    ``record_speed_confidence`` (0 when none was found); False if none could be estimated."""
+    search = domain.speed_search_hz()
+    speed = estimate_record_speed(prep.windows, domain.fs_hz, search)
+    prep.speed_confidence = record_speed_confidence(prep.windows, domain.fs_hz, search, speed)
+    if speed is None:
+        return False
+    prep.speed_hz, prep.speed_source = speed, "estimated"
+    return True
+
+
+def check_given_speed(prep: Prepared, domain: TrainingDomain) -> None:
+    """Set ``prep.signal_speed_hz`` when the signal's own speed (``estimate_record_speed`` in the
+    domain's search range, confirmed by ``record_speed_confidence`` >= SPEED_CONFIDENCE_MIN) differs
+    from the given ``prep.speed_hz`` by more than SPEED_DISAGREEMENT. Only a given speed inside the
+    search range is checked (one outside it is flagged as out of domain already). The estimate costs
+    ~3 ms a 1-s window, on at most SPEED_CHECK_WINDOWS of them; the cross-check (~6 ms a window) runs
+    only where the two differ."""
+    search = domain.speed_search_hz()
+    if prep.windows is None or not search[0] <= prep.speed_hz <= search[1]:
+        return
+    # at most SPEED_CHECK_WINDOWS of a long recording's windows, evenly spread: the comb's scores are
+    # ~2 MB a window, held at once, and the drive holds its speed over the recording (docs/contract.md)
+    windows = prep.windows[np.unique(np.linspace(0, len(prep.windows) - 1, SPEED_CHECK_WINDOWS).round().astype(int))]
+    est = estimate_record_speed(windows, domain.fs_hz, search)
+    if est is None or abs(est / prep.speed_hz - 1.0) <= SPEED_DISAGREEMENT:
+        return
+    if record_speed_confidence(windows, domain.fs_hz, search, est) >= SPEED_CONFIDENCE_MIN:
+        prep.signal_speed_hz = est
+
+
+def speed_flags(p: Prepared) -> list[str]:
+    """Why ``p``'s speed cannot be trusted, or []: a given speed that the signal contradicts
+    (``check_given_speed``), an estimated one whose confidence is below SPEED_CONFIDENCE_MIN or could
+    not be checked. A label read at a wrong speed is confidently wrong."""
+    if np.isfinite(p.signal_speed_hz):  # only check_given_speed sets it, for a given speed
+        return [f"given speed {p.speed_hz:.4g} Hz, the signal's {p.signal_speed_hz:.4g} Hz "
+                f"({abs(p.signal_speed_hz / p.speed_hz - 1.0):.0%} apart): check speed_hz"]
+    if p.speed_source != "estimated":
+        return []
+    c = p.speed_confidence
+    if np.isnan(c):
+        return [f"speed {p.speed_hz:.4g} Hz estimated from too short a recording to cross-check it: give speed_hz"]
+    if c < SPEED_CONFIDENCE_MIN:
+        return [f"speed {p.speed_hz:.4g} Hz estimated with confidence {c:.2f} (< {SPEED_CONFIDENCE_MIN:g}): "
+                "give speed_hz"]
+    return []
+
+
+def unread_unit(rec: Recording, how: RecordingMeta) -> str | None:
+    """The unit ``rec``'s column name states (``rubdx.recordings.named_unit``) where ``how`` gave
+    no scale to turn it into m/s^2, else None."""
+    return named_unit(rec.channel) if how.scale in (None, 1.0) else None
+
+
+def unit_flags(p: Prepared) -> list[str]:
+    """[] or why ``p``'s level cannot be trusted: its column's name states a unit other than m/s^2
+    and no scale= turned it into m/s^2 (a unit's factor moves the level-read classes, normal and
+    unbalance, while it may keep the level inside the trained range)."""
+    factor = NAMED_UNITS.get(p.stated_unit, 1.0)
+    if factor == 1.0:
+        return []
+    fix = (f"scale={factor:g}" if factor is not None else "scale= the sensor's sensitivity in m/s^2 per volt "
+           "(98.0665 for 100 mV/g)" if p.stated_unit == "v" else "scale= the sensor's sensitivity in m/s^2 per "
+           "millivolt (0.0980665 for 100 mV/g)")
+    return [f"its column names {p.stated_unit}, read as m/s^2 without a scale=: give {fix}"]
