@@ -18,20 +18,23 @@ MIN_FEATURE_SAMPLES = 256  # features.extract.casing_features needs 256 samples 
 SPEED_SEARCH_WIDEN = (0.75, 1.25)  # a missing speed is searched from 0.75x the lowest to 1.25x the highest trained
 
 
-# a level that lands in the domain once multiplied by one of these was recorded in another unit
-UNIT_FACTORS = (("g", NAMED_UNITS["g"]), ("mm/s^2", NAMED_UNITS["mm/s2"]))  # rubdx.recordings' factors
+# a level that lands in the domain once multiplied by one of these was recorded in another unit: g and
+# mm/s^2 (rubdx.recordings' factors), and the volts of a 100 mV/g sensor, the common IEPE accelerometer's
+# sensitivity (e.g. PCB 352C33's datasheet), 98.0665 m/s^2 per volt
+SENSOR_VOLTS = "volts of a 100 mV/g sensor"
+UNIT_FACTORS = (("g", NAMED_UNITS["g"]), ("mm/s^2", NAMED_UNITS["mm/s2"]), (SENSOR_VOLTS, NAMED_UNITS["g"] / 0.1))
 
 
 def unit_hint(level: float, span: tuple[float, float]) -> str:
     """'' or why a level outside ``span`` (log10 m/s^2) looks like another unit, and the scale= that
-    fixes it: a unit whose factor brings the level inside, from at least a quarter of the factor's
+    fixes it: every unit whose factor brings the level inside, from at least a quarter of the factor's
     decades outside (a signal in mm/s^2 lies 3 decades high, one in g 1 decade low: a level just
     outside the span is a louder or quieter machine, not another unit)."""
     out = max(span[0] - level, level - span[1])
-    for unit, factor in UNIT_FACTORS:
-        shift = np.log10(factor)
-        if out >= 0.25 * abs(shift) and span[0] <= level + shift <= span[1]:
-            return f" (looks like {unit}: scale={factor:g} would bring it into the domain)"
+    fits = [f"{unit}: scale={factor:g}" for unit, factor in UNIT_FACTORS
+            if out >= 0.25 * abs(np.log10(factor)) and span[0] <= level + np.log10(factor) <= span[1]]
+    if fits:  # every unit that fits is named: a level 1.4 decades low may be g or a sensor's volts
+        return f" (looks like {' or '.join(fits)}: {'each' if len(fits) > 1 else 'it'} would bring it into the domain)"
     if level > span[1] + 2:
         return " (100x or more above: raw counts or volts? give the channel's scale= to m/s^2)"
     return ""

@@ -481,8 +481,11 @@ def test_a_level_outside_the_domain_names_the_unit_it_looks_like() -> None:
         return "; ".join(d.flags(w, 20480.0, 35.0, 12, 0.05, 0.1))
 
     assert flags(10 ** -0.5) == ""
-    assert "looks like g" in flags(10 ** -0.5 / 9.80665)
-    assert "looks like mm/s^2" in flags(10 ** -0.5 * 1000)
+    assert "(looks like g: scale=9.80665: it would bring it" in flags(10 ** -0.5 / 9.80665)  # 1 decade low: g alone
+    assert "looks like mm/s^2: scale=0.001:" in flags(10 ** -0.5 * 1000)
+    # 2 decades low: a sensor's volts, or g (either factor brings it inside): both are named
+    assert "(looks like g: scale=9.80665 or volts of a 100 mV/g sensor: scale=98.0665: each would" in flags(10 ** -2.0)
+    assert "(looks like volts of a 100 mV/g sensor: scale=98.0665: it would" in flags(10 ** -3.0)  # g alone is short
     louder = flags(10 ** 0.5)  # 0.4 decades above: a louder machine, not one in mm/s^2 (x 1e-3 lands inside too)
     assert "outside" in louder and "looks like" not in louder
     assert "raw counts" in flags(10 ** 4)
