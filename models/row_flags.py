@@ -80,7 +80,10 @@ def unit_flags(p: Prepared) -> list[str]:
     factor = NAMED_UNITS.get(p.stated_unit, 1.0)
     if factor == 1.0:
         return []
-    fix = (f"scale={factor:g}" if factor is not None else "scale= the sensor's sensitivity in m/s^2 per volt "
-           "(98.0665 for 100 mV/g)" if p.stated_unit == "v" else "scale= the sensor's sensitivity in m/s^2 per "
-           "millivolt (0.0980665 for 100 mV/g)")
+    if factor is None:  # volts: the sensor's sensitivity decides; a 100 mV/g sensor's as the example
+        per = {"v": ("volt", 1.0), "mv": ("millivolt", 1e-3)}[p.stated_unit]
+        fix = (f"scale= the sensor's sensitivity in m/s^2 per {per[0]} "
+               f"({per[1] * NAMED_UNITS['g'] / 0.1:g} for 100 mV/g)")
+    else:
+        fix = f"scale={factor:g}"
     return [f"its column names {p.stated_unit}, read as m/s^2 without a scale=: give {fix}"]

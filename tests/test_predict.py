@@ -258,6 +258,20 @@ def test_a_column_in_g_is_flagged_until_a_scale_reads_it_and_the_command_line_fi
     assert second.loc["b.csv", "status"] == "error" and "channel=" in second.loc["b.csv", "error"]
 
 
+def test_a_stated_unit_names_the_scale_that_reads_it_in_m_s2() -> None:
+    from rubdx.models.prepared import Prepared
+    from rubdx.models.row_flags import unit_flags
+
+    def fix(unit):
+        return unit_flags(Prepared(file="x", stated_unit=unit))
+
+    assert fix("g") == ["its column names g, read as m/s^2 without a scale=: give scale=9.80665"]
+    assert fix("mm/s2")[0].endswith("give scale=0.001")
+    assert fix("v")[0].endswith("per volt (98.0665 for 100 mV/g)")
+    assert fix("mv")[0].endswith("per millivolt (0.0980665 for 100 mV/g)")
+    assert fix("m/s2") == [] and fix(None) == []
+
+
 def test_predict_on_a_dataset_matches_evaluate(model_uri, store, other_seed_dataset, tmp_path) -> None:
     out = tmp_path / "ds.parquet"
     res = _run(model_uri, store, other_seed_dataset, out)
