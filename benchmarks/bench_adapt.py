@@ -2,10 +2,15 @@
 adaptation, and the wall time of ``adapt``.
 
     .venv/bin/python benchmarks/bench_adapt.py --work /tmp/bench_adapt [--before-model URI] [--model hgb] \\
-        [--machines fan20,comp8,blisk24] [--n-test 50] [--n-per-class N] [--out benchmarks/results/adapt.md]
+        [--rig rubdx|foreign] [--machines fan20,comp8,blisk24] [--n-test 50] [--n-per-class N] \\
+        [--own N] [--out benchmarks/results/adapt.md]
 
-Each machine of ``benchmarks/adapt_machines.py`` gets 5 healthy recordings and a labelled test
-set of ``--n-test`` records per class (another seed). "Before" classifies the test set with
+Each machine gets 5 healthy recordings and a labelled test set of ``--n-test`` records per class
+(another seed). ``--rig rubdx``: the machines of ``benchmarks/adapt_machines.py``, made by rubdx's
+own simulator; ``--rig foreign``: those of ``benchmarks/foreign_rig.py``, a rig model written
+without it (closed-form rotor, Hertzian pulses, modal casing, an aerodynamic blade-pass tone).
+``--own N`` adds the ceiling: hgb trained on N labelled records per class of the machine itself
+(a third seed), as if its rubs had been recorded. "Before" classifies the test set with
 ``--before-model`` (e.g. hgb trained on ``dataset=paper_rig``); a recording it refuses counts as
 wrong. "After" runs ``rubdx adapt model=--model`` on the healthy recordings alone and classifies
 the same set (with ``--model cnn1d``: the CNN with its batch norm anchored to them).
@@ -34,13 +39,16 @@ def _benchmark_module(name: str):
 
 
 machines = _benchmark_module("adapt_machines")
+foreign = _benchmark_module("foreign_rig")
 _protocol = _benchmark_module("evaluation_protocol")
 markdown_table, publish = _protocol.markdown_table, _protocol.publish
 
 from rubdx.classes import CLASSES  # noqa: E402
 from rubdx.commands.adapt import adapt  # noqa: E402
 from rubdx.commands.cli import compose  # noqa: E402
+from rubdx.commands.generate import generate  # noqa: E402
 from rubdx.commands.predict import predict  # noqa: E402
+from rubdx.commands.train import train  # noqa: E402
 
 
 def score(model: str, test: Path, table: Path, store: str) -> tuple[float, int]:
@@ -58,7 +66,10 @@ def main() -> None:
     ap.add_argument("--work", type=Path, required=True)
     ap.add_argument("--before-model", default=None, help="a paper-rig model URI (before adaptation); none: skipped")
     ap.add_argument("--model", default="hgb", help="the model adapt trains (conf/model: hgb, cnn1d, ...)")
-    ap.add_argument("--machines", default=",".join([*machines.MACHINES, *machines.HELD_OUT]))
+    ap.add_argument("--rig", choices=("rubdx", "foreign"), default="rubdx", help="which rig model makes the machines")
+    ap.add_argument("--machines", default=None, help="comma-separated names (default: every machine of --rig)")
+    ap.add_argument("--own", type=int, default=0, help="also train hgb on this many labelled records per class "
+                    "of the machine (the ceiling); 0: skipped")
     ap.add_argument("--set", nargs="*", default=[], metavar="KEY=VALUE", help="more adapt overrides, e.g. adabn=false")
     ap.add_argument("--n-test", type=int, default=50, help="test records per class")
     ap.add_argument("--n-per-class", type=int, default=None, help="adapt's matched dataset, records per class "
@@ -67,10 +78,17 @@ def main() -> None:
     a = ap.parse_args()
     a.work.mkdir(parents=True, exist_ok=True)
     store = f"sqlite:///{(a.work / 'mlflow.db').resolve()}"
+    held_out = machines.HELD_OUT if a.rig == "rubdx" else foreign.HELD_OUT
+    catalogue = {**(machines.MACHINES if a.rig == "rubdx" else foreign.FOREIGN_MACHINES), **held_out}
     rows = []
-    for name in a.machines.split(","):
-        m = {**machines.MACHINES, **machines.HELD_OUT}[name]
-        healthy, test = machines.make_machine(m, a.work, n_healthy=5, n_test_per_class=a.n_test)
+    for name in (a.machines.split(",") if a.machines else catalogue):
+        m = catalogue[name]
+        if a.rig == "rubdx":
+            healthy, test = machines.make_machine(m, a.work, n_healthy=5, n_test_per_class=a.n_test)
+        else:
+            healthy = foreign.write_healthy(m, a.work / f"{name}_healthy", 5, seed=100)
+            test = foreign.write_dataset(m, a.work / f"{name}_test", a.n_test, seed=101)
+        speeds = m.speed_hz if a.rig == "rubdx" else m.speed_range_hz
         before, refused = (score(a.before_model, test, a.work / f"{name}_before.csv", store) if a.before_model
                            else (float("nan"), 0))
         out = a.work / f"{name}_adapted"
@@ -82,9 +100,16 @@ def main() -> None:
         wall = time.perf_counter() - started
         tag = "_".join([a.model, *a.set]).replace("=", "-")
         after, _ = score(uri, test, a.work / f"{name}_after_{tag}.csv", store)
-        rows.append({"machine": name + (" (held out)" if name in machines.HELD_OUT else ""), "blades": m.n_blades, "speeds (Hz)": f"{m.speed_hz[0]:g}-{m.speed_hz[1]:g}",
+        own = float("nan")
+        if a.own:
+            data = foreign.write_dataset(m, a.work / f"{name}_own", a.own, seed=102) if a.rig == "foreign" else \
+                generate(machines.machine_config(m, a.work / f"{name}_own", a.own, 102), log=lambda _m: None)
+            own_uri = train(compose("train", [f"data={data}", "model=hgb", f"tracking_uri={store}"]))
+            own, _ = score(own_uri, test, a.work / f"{name}_own.csv", store)
+        rows.append({"machine": name + (" (held out)" if name in held_out else ""), "blades": m.n_blades, "speeds (Hz)": f"{speeds[0]:g}-{speeds[1]:g}",
                      "fs (kHz)": m.fs_hz / 1000, "record (s)": m.duration_s, "before": round(before, 3),
-                     "refused before": refused, f"after ({' '.join([a.model, *a.set])})": round(after, 3), "adapt wall (s)": round(wall)})
+                     "refused before": refused, f"after ({' '.join([a.model, *a.set])})": round(after, 3), "adapt wall (s)": round(wall),
+                     **({f"own data ({a.own}/class)": round(own, 3)} if a.own else {})})
         print(rows[-1], flush=True)
     table = pd.DataFrame(rows)
     n_per_class = a.n_per_class if a.n_per_class is not None else compose("adapt", ["healthy=x", "out=x"])["n_per_class"]

@@ -29,7 +29,10 @@ transient_s: 0.5            # least simulated time discarded before each record,
 transient_time_constants: 5.0  # discard 5 time constants of the record's least-damped mode (e^-5: 0.7 % of the start's
                             # mismatch left; 0.8 s at zeta 0.04, 1.6 s at zeta 0.02 on the 24.8 Hz mode)
 max_transient_s: 4.0        # upper bound of the discarded transient, s
-oversample: 4               # RK4 runs at fs_hz * oversample (81920 Hz: 12 us step, >=15 steps per blade contact)
+oversample: 4               # RK4 runs at fs_hz * oversample (81920 Hz: 12 us step, >=15 steps per blade contact),
+integration_rate_hz: 81920.0  # ... and at no less than this rate, Hz, whatever fs_hz: the factor is the larger of
+                            # oversample and ceil(integration_rate_hz / fs_hz) (8 at 10.24 kHz, 7 at 12.8 kHz, 4 at
+                            # 20.48-25.6 kHz), since the rig's stiffest mode (~9 kHz) and a blade contact set the step
 
 # per-record randomisation of rig parameters: [low, high] uniform, or {low, high, log: true}
 randomize:

@@ -38,7 +38,7 @@ import pandas as pd
 import rubdx
 from rubdx.datagen.draw import DrawSpec, Range, RecordDraw, draw_record
 from rubdx.datagen.executor import JobExecutor
-from rubdx.datagen.simulate import DEFAULT_BATCH_SIZE, simulate_rig
+from rubdx.datagen.simulate import DEFAULT_BATCH_SIZE, integration_factor, simulate_rig
 from rubdx import dataset as ds
 from rubdx.atomic import save_json_atomic, save_npy_atomic, save_parquet_atomic
 from rubdx.classes import CLASS_ID, CLASSES, label_of
@@ -123,8 +123,8 @@ class GenerateSpec:
 
         seed, n_per_class, workers = whole("seed", 0), whole("n_per_class", 1), whole("workers", 1)
         records_per_part, max_attempts = whole("records_per_part", 1), whole("max_attempts", 1)
-        oversample, batch_size = whole("oversample", 1), whole("batch_size", 1, DEFAULT_BATCH_SIZE)
         fs_hz, duration_s = number("fs_hz", 0, "> 0", strict=True), number("duration_s", 0, "> 0", strict=True)
+        oversample = integration_factor(fs_hz, whole("oversample", 1), number("integration_rate_hz", 0, ">= 0", 0.0))
         transient = number("transient_s", 0, ">= 0")
         n_tau = number("transient_time_constants", 0, ">= 0", 5.0)
         max_tr = number("max_transient_s", transient, ">= transient_s", 4.0)
@@ -144,7 +144,7 @@ class GenerateSpec:
         content["rig"] = {k: v for k, v in (cfg.get("rig") or {}).items() if k not in unapplied_rig_keys(cfg)}
         return GenerateSpec(Path(cfg["out"]), seed, n_per_class, workers, executor, cfg.get("dask_address"),
                             records_per_part, max_attempts, fs_hz, duration_s, transient, oversample, draw,
-                            content, n_tau, max_tr, batch_size)
+                            content, n_tau, max_tr, whole("batch_size", 1, DEFAULT_BATCH_SIZE))
 
 
 def _record_row(d: RecordDraw, spec: GenerateSpec, part: int, row: int, label: str,

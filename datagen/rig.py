@@ -108,6 +108,7 @@ class RigParams:
     background_damping_ratio: float = 0.03
     mains_hz: float = 50.0
     mains_line_m_s2: float = 0.0
+    aero_bpf_m_s2: float = 0.0
 
     def __post_init__(self) -> None:
         problems = []
@@ -129,7 +130,7 @@ class RigParams:
                     "sensor_gain", "speed_fluctuation_hz", "background_mode_a_hz",
                     "background_mode_b_hz", "background_damping_ratio", "mains_hz"]
         nonneg = ["shaft_damping_ratio", "bearing_damping_n_s_m", "bearing_cage_slip",
-                  "speed_fluctuation_frac", "background_rms_m_s2", "mains_line_m_s2",
+                  "speed_fluctuation_frac", "background_rms_m_s2", "mains_line_m_s2", "aero_bpf_m_s2",
                   "ring_damping_ratio", "pedestal_damping_ratio", "casing_damping_ratio",
                   "unbalance_grade_mm_s", "contact_damping_s_m", "friction_coefficient",
                   "sensor_noise_rms_m_s2"]

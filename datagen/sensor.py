@@ -19,6 +19,12 @@ Background (what a real casing signal carries besides the rig's deterministic re
   Vibration Preamplifiers, 1987, Ch. 8 "ground loops"); the fundamental's amplitude is
   ``mains_line_m_s2``. It enters after the sensor gain (it is electrical, not mechanical);
 - white sensor noise ``sensor_noise_rms_m_s2`` (RMS over 0..fs/2).
+- the aerodynamic blade-passing tone ``aero_bpf_m_s2``: a healthy fan or compressor stage rings
+  its casing at N x the shaft speed from the blades' pressure field (rotor-stator interaction:
+  Tyler & Sofrin, SAE Trans. 70, 1962; Randall 2011 Sec. 2.2 lists blade-pass lines among a healthy
+  machine's signature), so a BPF line alone is no rub. Locked to the blades: amplitude x
+  cos(N (theta_0 + theta(t))), following the speed's wander, no random draw (a record without the
+  tone keeps its bytes). Output-referred, as the mains lines: the level a recording shows.
 """
 from __future__ import annotations
 
@@ -176,6 +182,12 @@ def sensor_chain(true_acc: np.ndarray, p, fs_hz: float, rng: np.random.Generator
                                p.background_mode_b_hz, p.background_damping_ratio, rng, factor)
     lines = mains_lines(n, fs_hz, p.mains_hz, p.mains_line_m_s2, rng)
     return p.sensor_gain * (true_acc + bg) + lines + noise
+
+
+def blade_pass_tone(theta: np.ndarray, n_blades: int, blade_phase_rad: float, amplitude_m_s2: float) -> np.ndarray:
+    """The aerodynamic blade-passing tone (m/s^2) at shaft angles ``theta`` (rad): amplitude x
+    cos(N (theta_0 + theta)), peaking as a blade crosses the block beside the sensor."""
+    return amplitude_m_s2 * np.cos(n_blades * (blade_phase_rad + np.asarray(theta, dtype=np.float64)))
 
 
 def add_noise_at_snr(signals: np.ndarray, snr_db: float | np.ndarray, rng: np.random.Generator,

@@ -30,17 +30,33 @@ import numba as nb
 import numpy as np
 
 from rubdx.datagen.integrator import make_rk4
-from rubdx.datagen.rig import (IX2_ACC, I_NBL, I_TH0, N_DOF, N_STATE, RigParams, linearized_matrices,
-                               max_eigen_rate, parameter_vector, rig_rhs, slowest_decay_rate,
+from rubdx.datagen.rig import (IX2_ACC, I_NBL, I_SPE, I_SPPH, I_SPW, I_TH0, I_W, N_DOF, N_STATE, RigParams,
+                               linearized_matrices, max_eigen_rate, parameter_vector, rig_rhs, slowest_decay_rate,
                                static_equilibrium, steady_state_initial)
 from rubdx.datagen.rig_batch import LANES, batch_parameters, integrate_batch, lane_tips, workspace
-from rubdx.datagen.sensor import decimate, fir_half_length, sensor_chain
+from rubdx.datagen.sensor import blade_pass_tone, decimate, fir_half_length, sensor_chain
 
 RK4_STABILITY_LIMIT = 2.78  # |lambda h| bound of classical RK4 on the imaginary axis (2*sqrt(2))
 STABILITY_MARGIN = 0.5  # use at most half of it, so accuracy rather than stability sets the step
 TRANSIENT_TIME_CONSTANTS = 5.0  # default: time constants of the slowest mode discarded
 MAX_TRANSIENT_S = 4.0  # default upper bound of the discarded transient (s)
 DEFAULT_BATCH_SIZE = 16  # records per lock-step batch of the vectorised kernel
+
+
+def integration_factor(fs_hz: float, oversample: int, integration_rate_hz: float = 0.0) -> int:
+    """The RK4 rate as a whole multiple of the output rate ``fs_hz`` (Hz): at least ``oversample``,
+    and at least ``integration_rate_hz`` / ``fs_hz``, so that the step is set by the rig's physics
+    (its stiffest mode, the blade contact's duration), not by the rate the signal is written at: a
+    10.24 kHz dataset at 4x would step 24 us, past the stability bound of the rig's 9.2 kHz mode."""
+    return max(int(oversample), math.ceil(integration_rate_hz / fs_hz - 1e-9))
+
+
+def shaft_angles(vec: np.ndarray, t: np.ndarray) -> np.ndarray:
+    """``rig.shaft_angle`` over an array of times ``t`` (s): theta (rad) of the parameter vector ``vec``."""
+    eps, wf, ph = vec[I_SPE], vec[I_SPW], vec[I_SPPH]
+    if eps == 0.0:
+        return vec[I_W] * t
+    return vec[I_W] * (t + eps / wf * (np.sin(wf * t + ph) - np.sin(ph)))
 
 
 rig_step, rig_integrate_states = make_rk4(rig_rhs)
@@ -242,7 +258,7 @@ def simulate_rig(
         if rate * h > STABILITY_MARGIN * RK4_STABILITY_LIMIT:
             raise ValueError(
                 f"record {i}: step {h:.3g} s too long for the stiffest mode ({rate / (2 * np.pi):.0f} Hz,"
-                f" |lambda h| = {rate * h:.2f}); raise oversample")
+                f" |lambda h| = {rate * h:.2f}); raise integration_rate_hz (or oversample)")
         tr = transient_s if transient_time_constants == 0 else record_transient_s(
             p, matrices, transient_s, transient_time_constants, max_transient_s)
         s_rec0[i] = max(int(round(tr * fs_hz)), pad) * oversample
@@ -282,6 +298,9 @@ def simulate_rig(
     signals = np.empty((n, n_out), dtype=np.float32)
     for i, p in enumerate(params):
         signals[i] = sensor_chain(true_acc[i], p, fs_hz, rngs[i], oversample)
+        if p.aero_bpf_m_s2 > 0:
+            theta = shaft_angles(P[i], trans[i] + np.arange(n_out) / fs_hz)
+            signals[i] += blade_pass_tone(theta, p.n_blades, p.blade_phase_rad, p.aero_bpf_m_s2)
     signals[bad] = np.nan
     impulses = [contact[i, : n_pass[i]].copy() for i in range(n)]
     passes = [c > 0.0 for c in impulses]

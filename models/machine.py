@@ -19,6 +19,7 @@ from scipy.ndimage import median_filter
 
 from rubdx.features.extract import line_amplitude
 from rubdx.features.spectral import hann_spectrum, log_rms
+from rubdx.models.signatures import BPF_OVER_FLOOR
 
 SPEED_MARGIN = 0.15  # the matched dataset covers the speeds seen widened by 15 % each way
 IMPULSIVE_EXCESS_KURTOSIS = 3.0  # a healthy casing signal is near-Gaussian (issue 13: normal records < 3)
@@ -26,6 +27,8 @@ LINE_TOLERANCE = 0.02  # 1X is read within +-2 % of the given speed (features.ex
 RESONANCE_MIN_HZ = 300.0  # resonances of the background are searched above the shaft orders...
 RESONANCE_TOP_SHARE = 0.45  # ... up to 0.45 fs (the anti-alias filter's flat band)
 RESONANCE_PROMINENCE = 3.0  # a resonance stands 3x above the smoothed background around it
+TONE_PROMINENCE = BPF_OVER_FLOOR  # a blade-passing tone in a healthy recording stands as high over the median
+TONE_BAND = 0.1  # of its +-10 % as the evidence's 'BPF line over the floor' of a rub (models.signatures)
 
 
 @dataclass(frozen=True)
@@ -43,17 +46,30 @@ class HealthyRecording:
 
 @dataclass(frozen=True)
 class Measured:
-    """What one healthy recording shows: 1X amplitude (m/s^2), log10 RMS, excess kurtosis."""
+    """What one healthy recording shows: 1X amplitude (m/s^2), log10 RMS, excess kurtosis, and the
+    aerodynamic blade-passing tone (m/s^2; 0 where no line stands at N x the speed)."""
 
     name: str
     speed_hz: float
     amp_1x_m_s2: float
     log_rms: float
     excess_kurtosis: float
+    amp_bpf_m_s2: float = 0.0
+
+
+def blade_pass_tone(spec: np.ndarray, df: float, bpf_hz: float) -> float:
+    """The amplitude (m/s^2) of the line at ``bpf_hz`` (+-2 %) in the amplitude spectrum ``spec`` of
+    bin width ``df`` (Hz), or 0 where it does not stand TONE_PROMINENCE x over the band's median:
+    in a healthy recording, the blades' aerodynamic tone (datagen/sensor.py), which no rub made."""
+    amp, _ = line_amplitude(spec[None, :], df, np.array([bpf_hz]), np.array([LINE_TOLERANCE * bpf_hz]))
+    lo, hi = int((1 - TONE_BAND) * bpf_hz / df), int(np.ceil((1 + TONE_BAND) * bpf_hz / df)) + 1
+    floor = float(np.median(spec[lo:hi])) if hi <= spec.size else float("inf")
+    return float(amp[0]) if amp[0] > TONE_PROMINENCE * floor else 0.0
 
 
 def measure(rec: HealthyRecording) -> Measured:
-    """The 1X line amplitude (window-corrected peak in +-2 % of the speed), level and kurtosis."""
+    """The 1X line amplitude (window-corrected peak in +-2 % of the speed), level, kurtosis and
+    blade-passing tone."""
     x = np.asarray(rec.samples, dtype=np.float64)
     x = x - x.mean()
     n = x.size
@@ -61,7 +77,8 @@ def measure(rec: HealthyRecording) -> Measured:
     amp, _ = line_amplitude(spec, rec.fs_hz / n, np.array([rec.speed_hz]), np.array([LINE_TOLERANCE * rec.speed_hz]))
     var = float(np.mean(x**2))
     kurt = float(np.mean(x**4) / var**2 - 3.0) if var > 0 else float("nan")
-    return Measured(rec.name, rec.speed_hz, float(amp[0]), float(log_rms(x)), kurt)
+    tone = blade_pass_tone(spec[0], rec.fs_hz / n, rec.n_blades * rec.speed_hz)
+    return Measured(rec.name, rec.speed_hz, float(amp[0]), float(log_rms(x)), kurt, tone)
 
 
 def background_resonances(recs: list[HealthyRecording], count: int = 2) -> list[float]:
@@ -101,6 +118,7 @@ class MachineProfile:
     background_rms_m_s2: float
     resonances_hz: list[float]
     recordings: list[Measured]
+    aero_bpf_m_s2: tuple[float, float] = (0.0, 0.0)  # the blade-passing tones seen, min and max (0: none)
     sources: dict[str, str] = field(default_factory=dict)
     baseline: dict = field(default_factory=dict)  # the healthy 1X curve, set by fit_transfer's result
 
@@ -119,8 +137,10 @@ class MachineProfile:
             "level_log10_rms_m_s2": entry("level_log_rms", list(self.level_log_rms)),
             "background_rms_m_s2": entry("background_rms_m_s2", self.background_rms_m_s2),
             "resonances_hz": entry("resonances_hz", list(self.resonances_hz)),
+            "aero_bpf_m_s2": entry("aero_bpf_m_s2", list(self.aero_bpf_m_s2)),
             "recordings": [{"file": m.name, "speed_hz": _round(m.speed_hz), "amp_1x_m_s2": _round(m.amp_1x_m_s2),
-                            "log10_rms_m_s2": _round(m.log_rms), "excess_kurtosis": _round(m.excess_kurtosis)}
+                            "log10_rms_m_s2": _round(m.log_rms), "excess_kurtosis": _round(m.excess_kurtosis),
+                            "amp_bpf_m_s2": _round(m.amp_bpf_m_s2)}
                            for m in self.recordings],
         }
 
@@ -160,10 +180,13 @@ def profile(recs: list[HealthyRecording]) -> MachineProfile:
         "background_rms_m_s2": "median RMS of the healthy recordings (their 1X is a small share of it)",
         "resonances_hz": (f"peaks of the healthy recordings' mean spectrum {RESONANCE_MIN_HZ:g} Hz-0.45 fs standing "
                           f"{RESONANCE_PROMINENCE:g}x above the smoothed background"),
+        "aero_bpf_m_s2": (f"the line at n_blades x speed of the healthy recordings that show one ({TONE_PROMINENCE:g}x "
+                          f"over its +-{TONE_BAND:.0%}): the blades' aerodynamic tone, min and max"),
     }
+    tones = np.array([m.amp_bpf_m_s2 for m in meas if m.amp_bpf_m_s2 > 0])
     return MachineProfile(
         fs_hz=float(recs[0].fs_hz), duration_s=float(np.median(durations)), n_blades=int(recs[0].n_blades),
         speeds_seen_hz=(lo, hi), speed_range_hz=(lo * (1 - SPEED_MARGIN), hi * (1 + SPEED_MARGIN)),
         level_log_rms=(float(levels.min()), float(levels.max())),
         background_rms_m_s2=float(np.median(10.0 ** levels)), resonances_hz=res, recordings=meas,
-        sources=sources)
+        aero_bpf_m_s2=(float(tones.min()), float(tones.max())) if tones.size else (0.0, 0.0), sources=sources)

@@ -27,6 +27,7 @@ BLOCK_PITCH_SHARE = 0.6  # the block's half-width is at most 0.6 of half the bla
 GAIN_SPREAD = 2.0  # the sensor gain spans /2..x2 about the measured transfer ratio
 BACKGROUND_SPREAD = 2.0  # the background RMS spans /2..x2 about the healthy recordings'
 RESONANCE_SPREAD = 1.25  # a background resonance spans /1.25..x1.25 about the one found
+TONE_SPREAD = 1.5  # the blade-passing tone spans /1.5..x1.5 about the healthy recordings' lowest and highest
 CRITICAL_SPAN = 4.0  # the fit searches the shaft stiffness over /4..x4 of the rig's (first critical /2..x2)
 STIFFNESS_GRID = 41  # log-spaced stiffness scales tried
 STIFFNESS_SPREAD = 1.3  # the matched dataset draws the stiffness /1.3..x1.3 about the fit
@@ -101,6 +102,9 @@ def matched_presets(prof: MachineProfile, rig: dict, randomize: dict,
               "background_rms_m_s2": (ref_bg / BACKGROUND_SPREAD, ref_bg * BACKGROUND_SPREAD),
               "shaft_stiffness_n_m": (k1 / STIFFNESS_SPREAD, k1 * STIFFNESS_SPREAD),
               "casing_mode_hz": (CASING_MODE_LOW_HZ, CASING_MODE_TOP_SHARE * prof.fs_hz)}
+    tone_lo, tone_hi = prof.aero_bpf_m_s2
+    if tone_hi > 0:
+        ranges["aero_bpf_m_s2"] = (tone_lo / TONE_SPREAD, tone_hi * TONE_SPREAD)
     for key, f in zip(("background_mode_a_hz", "background_mode_b_hz"), prof.resonances_hz):
         ranges[key] = (f / RESONANCE_SPREAD, min(f * RESONANCE_SPREAD, 0.45 * prof.fs_hz))
     for key, (low, high) in ranges.items():
@@ -118,6 +122,9 @@ def matched_presets(prof: MachineProfile, rig: dict, randomize: dict,
         f"background RMS drawn {ref_bg / BACKGROUND_SPREAD:.3g}-{ref_bg * BACKGROUND_SPREAD:.3g} m/s^2 about the healthy recordings'",
         ("background resonances drawn about " + ", ".join(f"{f:.0f} Hz" for f in prof.resonances_hz))
         if prof.resonances_hz else "no background resonance found: the default ranges are kept",
+        (f"blade-passing tone in every class, drawn {tone_lo / TONE_SPREAD:.3g}-{tone_hi * TONE_SPREAD:.3g} m/s^2 about "
+         "the healthy recordings' (aerodynamic: a BPF line alone is no rub on this machine)") if tone_hi > 0
+        else "no blade-passing tone in the healthy recordings: none in the matched dataset",
         f"NOT measurable from healthy recordings, randomised widely: casing mode {CASING_MODE_LOW_HZ:g}-"
         f"{CASING_MODE_TOP_SHARE * prof.fs_hz:.0f} Hz, contact stiffness and friction as conf/generate.yaml, "
         "masses as the rig",

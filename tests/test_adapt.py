@@ -3,7 +3,6 @@ adapted model classifying that machine's labelled recordings; bad healthy sets r
 before any simulation."""
 from __future__ import annotations
 
-import importlib.util
 import subprocess
 import sys
 from pathlib import Path
@@ -19,12 +18,10 @@ from rubdx.commands.cli import compose
 from rubdx.commands.predict import predict
 from rubdx.errors import ConfigError
 from rubdx.models.loading import load_model
+from tests.benchmark_modules import benchmark_module
 
-ROOT = Path(__file__).resolve().parents[1]
-_spec = importlib.util.spec_from_file_location("adapt_machines", ROOT / "benchmarks" / "adapt_machines.py")
-machines = importlib.util.module_from_spec(_spec)
-sys.modules["adapt_machines"] = machines
-_spec.loader.exec_module(machines)
+machines = benchmark_module("adapt_machines")
+foreign = benchmark_module("foreign_rig")
 
 RUBDX = [sys.executable, "-m", "rubdx"]
 N_TEST_PER_CLASS = 10
@@ -82,7 +79,12 @@ def test_the_profile_and_presets_describe_the_machine(adapted, store) -> None:
     lo, hi = prof["speed_range_hz"]["value"]
     seen = pd.read_csv(healthy / "meta.csv")["speed_hz"]
     assert lo < seen.min() and hi > seen.max()
-    assert all(prof[k]["source"] for k in ("fs_hz", "healthy_1x", "speed_range_hz", "background_rms_m_s2"))
+    assert all(prof[k]["source"] for k in ("fs_hz", "healthy_1x", "speed_range_hz", "background_rms_m_s2",
+                                           "aero_bpf_m_s2"))
+    # rubdx's own rig has no aerodynamic blade-pass tone: none is measured, none is drawn
+    assert prof["aero_bpf_m_s2"]["value"] == [0.0, 0.0]
+    dataset = yaml.safe_load((out / "conf" / "dataset" / "machine.yaml").read_text())
+    assert "aero_bpf_m_s2" not in dataset["randomize"]
     assert any("NOT measurable" in note for note in prof["matched_dataset"])
     # the model carries the machine's healthy 1X law and its training domain is the machine's
     model = load_model(uri, store)
@@ -96,6 +98,34 @@ def test_the_profile_and_presets_describe_the_machine(adapted, store) -> None:
     run = mlflow.get_run(uri.split("/")[1])
     arts = {a.path for a in mlflow.MlflowClient().list_artifacts(run.info.run_id)}
     assert {"machine.yaml", "healthy_recordings.txt"} <= arts
+
+
+def test_a_blade_pass_tone_of_the_healthy_recordings_is_drawn_in_the_matched_dataset(tmp_path) -> None:
+    """A blower's healthy recordings carry its blades' aerodynamic tone at N f_r (made by
+    benchmarks/foreign_rig.py, a rig model that is not rubdx's): the profile measures it in each
+    recording, and the matched preset draws it, in every class, over a range that holds them all.
+    Before, the matched dataset had no such line and the adapted model read this machine's healthy
+    records as rubs (macro-F1 0.16, benchmarks/results/adapt.md)."""
+    from rubdx.commands.adapt import read_healthy
+    from rubdx.datagen.generate import GenerateSpec
+    from rubdx.models.machine import profile
+    from rubdx.models.matched_rig import fit_transfer, matched_presets
+
+    m = foreign.FOREIGN_MACHINES["blower_14"]
+    healthy = foreign.write_healthy(m, tmp_path / "healthy", 5, seed=7)
+    recs = read_healthy(compose("adapt", [f"healthy={healthy}", f"meta={healthy / 'meta.csv'}", f"out={tmp_path / 'o'}"]))
+    prof = profile(recs)
+    tones = np.array([r.amp_bpf_m_s2 for r in prof.recordings])
+    # each within the rig's own spread of its nominal tone (record to record x0.7-1.3, sensitivity +-3 %)
+    lo, hi = foreign.AERO_LEVEL_SPREAD
+    assert np.all(tones > 0.9 * lo * m.aero_bpf_m_s2) and np.all(tones < 1.1 * hi * m.aero_bpf_m_s2), tones
+    gen = compose("generate", [f"out={tmp_path / 'data'}"])
+    rig, dataset, notes = matched_presets(prof, gen["rig"], gen["randomize"], fit_transfer(prof, gen["rig"]))
+    drawn = dataset["randomize"]["aero_bpf_m_s2"]
+    assert drawn["low"] < tones.min() and drawn["high"] > tones.max() and drawn["high"] < 3 * tones.max()
+    assert any("blade-passing tone in every class" in n for n in notes)
+    spec = GenerateSpec.from_config({**gen, **dataset, "rig": rig})  # a preset rubdx generate accepts
+    assert any(r.key == "aero_bpf_m_s2" for r in spec.draw.randomize)
 
 
 def test_the_presets_work_with_rubdx_generate(adapted, tmp_path) -> None:

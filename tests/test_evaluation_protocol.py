@@ -1,17 +1,15 @@
 """The evaluation protocol's calibration figures and README table (benchmarks/evaluation_protocol.py)."""
 from __future__ import annotations
 
-import importlib.util
 from pathlib import Path
 
 import numpy as np
 import pandas as pd
 import pytest
 
-_spec = importlib.util.spec_from_file_location(
-    "evaluation_protocol", Path(__file__).resolve().parents[1] / "benchmarks" / "evaluation_protocol.py")
-protocol = importlib.util.module_from_spec(_spec)
-_spec.loader.exec_module(protocol)
+from tests.benchmark_modules import benchmark_module
+
+protocol = benchmark_module("evaluation_protocol")
 
 
 def _proba(top: np.ndarray, label: np.ndarray) -> np.ndarray:

@@ -215,3 +215,35 @@ def test_the_manifest_records_only_the_rig_values_that_applied(reference: Path, 
     bare = _gen(tmp_path / "bare", "~rig.speed_hz", "~rig.n_blades")
     assert _dataset_bytes(bare) == _dataset_bytes(reference)
     assert json.loads((bare / "manifest.json").read_text())["config_sha256"] == manifest["config_sha256"]
+
+
+def test_a_low_sampling_rate_keeps_the_rigs_integration_step(reference: Path, tmp_path: Path) -> None:
+    """The RK4 step is the rig's, not the output rate's (conf/generate.yaml integration_rate_hz): at
+    10.24 kHz the factor is 8, the 81920 Hz of 20.48 kHz x 4, where 4 steps 24 us, past the
+    stability bound of the rig's ~9 kHz mode (``rubdx generate fs_hz=10240`` stopped there). The
+    same records written at half the rate are the same motion: every record's 1X line agrees."""
+    from rubdx.datagen.generate import GenerateSpec
+    from rubdx.datagen.simulate import integration_factor
+    from rubdx.features.extract import line_amplitude
+    from rubdx.features.spectral import hann_spectrum
+    import scipy.fft as sfft
+
+    assert GenerateSpec.from_config(compose("generate", [f"out={tmp_path}", "fs_hz=10240"])).oversample == 8
+    assert GenerateSpec.from_config(compose("generate", [f"out={tmp_path}", "fs_hz=12800"])).oversample == 7
+    assert GenerateSpec.from_config(compose("generate", [f"out={tmp_path}", "fs_hz=51200"])).oversample == 4
+    assert integration_factor(20480.0, 4, 81920.0) == 4 and integration_factor(10240.0, 4, 0.0) == 4
+    low = Dataset(_gen(tmp_path / "low", "fs_hz=10240"))
+    high = Dataset(reference)
+    assert list(low.records["record_id"]) == list(high.records["record_id"])
+    assert list(low.records["label"]) == list(high.records["label"])
+
+    def one_x(data: Dataset) -> np.ndarray:
+        x = data.signals().astype(np.float64)
+        x -= x.mean(axis=1, keepdims=True)
+        spec = hann_spectrum(sfft.rfft(x, axis=1), x.shape[1])
+        f = data.records["speed_hz"].to_numpy(float)
+        return line_amplitude(spec, data.fs_hz / x.shape[1], f, 0.02 * f)[0]
+
+    # 3 %, and 2 mm/s^2 for the records whose 1X is down at the background (0.25 s: 6-12 revolutions,
+    # the sensor noise and background drawn anew for the other number of samples)
+    np.testing.assert_allclose(one_x(low), one_x(high), rtol=0.03, atol=2e-3)

@@ -142,3 +142,29 @@ def test_speed_fluctuation_keeps_the_mean_speed_and_the_pass_count(rig_cfg) -> N
     x, y = r.displacement_m[0]
     turns = np.unwrap(np.arctan2(y, x))
     assert (turns[-1] - turns[0]) / (2 * np.pi) == pytest.approx(35.0 * (1 - 1 / FS), abs=0.05)
+
+
+def test_the_aerodynamic_blade_pass_tone_is_locked_to_the_blades_and_draws_nothing(rig_cfg) -> None:
+    """``aero_bpf_m_s2`` (datagen/sensor.py): a healthy record with the tone is the same record
+    without it plus A cos(N (theta_0 + theta(t))), theta following the speed's wander; nothing else
+    moves (no random draw), so a rig without the tone keeps its bytes. Its line stands at N f_r."""
+    from rubdx.datagen.rig import base_speed_rad_s
+
+    base = dict(speed_hz=31.0, unbalance_grade_mm_s=1.0, blade_clearance_m=NO_CONTACT_M, speed_fluctuation_frac=0.002)
+    quiet = simulate_rig([rig_params(rig_cfg, **base)], fs_hz=FS, duration_s=0.5, rngs=[np.random.default_rng(4)])
+    amp = 0.03
+    p = rig_params(rig_cfg, **base, aero_bpf_m_s2=amp)
+    loud = simulate_rig([p], fs_hz=FS, duration_s=0.5, rngs=[np.random.default_rng(4)])
+    assert loud.contact_fraction[0] == 0 == quiet.contact_fraction[0]
+    tone = loud.acceleration_m_s2[0].astype(float) - quiet.acceleration_m_s2[0].astype(float)
+    # the tone's own law, written out: the record starts at t0 (its discarded transient), where the
+    # mean speed over the record is speed_hz (rig.base_speed_rad_s)
+    t0 = loud.transient_s[0]
+    t = t0 + np.arange(tone.size) / FS
+    wb = base_speed_rad_s(p, (t0, tone.size / FS))
+    wf, ph = 2 * np.pi * p.speed_fluctuation_hz, p.speed_fluctuation_phase_rad
+    theta = wb * (t + p.speed_fluctuation_frac / wf * (np.sin(wf * t + ph) - np.sin(ph)))
+    expected = amp * np.cos(p.n_blades * (p.blade_phase_rad + theta))
+    np.testing.assert_allclose(tone, expected, atol=2e-6 * np.abs(loud.acceleration_m_s2[0]).max() + 1e-7)
+    f, a = amplitude_spectrum(tone, FS)
+    assert abs(f[np.argmax(a)] - p.n_blades * p.speed_hz) < 2 * FS / tone.size

@@ -17,6 +17,7 @@ from rubdx.features.slot_inputs import RECORD_SIZE, SLOT_SIZE, slot_inputs
 from rubdx.features.synchronous import UPSAMPLE
 from rubdx.models.severity import SeverityClassifier, fit_severity
 from rubdx.report.blades import blade_slots
+from tests.benchmark_modules import benchmark_module
 
 FS = 20480.0
 BAND = (1000.0, 8000.0)  # the features' casing-mode band (conf/features/default.yaml)
@@ -423,15 +424,9 @@ def test_the_true_blade_count_is_the_fractions_worth_of_blades(train_dataset) ->
     (benchmarks/bench_severity.py, ``count_follows_fraction``): the truth's count is max(1,
     rint(f N)) for nearly every record (89-99 % of the rub records of each set in severity.md); a fraction
     read 0.1 off on 12 blades is 1.2 blades off, 0.2 off 2.4."""
-    import importlib.util
-    from pathlib import Path
-
     from rubdx.dataset import Dataset
 
-    spec = importlib.util.spec_from_file_location(
-        "bench_severity", Path(__file__).resolve().parents[1] / "benchmarks" / "bench_severity.py")
-    bench = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(bench)
+    bench = benchmark_module("bench_severity")
     r = Dataset(train_dataset).records
     rub = r[r["label"].isin(["light_rub", "severe_rub"])]
     f, k, n = (rub[c].to_numpy(float) for c in ("contact_fraction", "blades_in_contact", "n_blades"))
@@ -445,15 +440,9 @@ def test_two_models_are_compared_paired_on_the_rub_records_both_read() -> None:
     """bench_severity.paired_difference: this table minus the other over the rub records that both
     read (a record one refused and the non-rub records left out); a model 0.05 worse on every record
     reads +0.05 of MAE with an interval of zero width; two blades more on 4 of the 7, -57.1 points."""
-    import importlib.util
-    from pathlib import Path
-
     import pandas as pd
 
-    spec = importlib.util.spec_from_file_location(
-        "bench_severity", Path(__file__).resolve().parents[1] / "benchmarks" / "bench_severity.py")
-    bench = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(bench)
+    bench = benchmark_module("bench_severity")
     ids = [f"r{i}" for i in range(10)]
     truth = pd.DataFrame({"record_id": ids, "label": ["light_rub"] * 8 + ["normal"] * 2,
                           "contact_fraction": np.linspace(0.1, 0.8, 10), "blades_in_contact": np.arange(1, 11.0)})
@@ -471,13 +460,7 @@ def test_the_observability_oracle_sees_the_truth_at_no_threshold_and_loses_the_g
     """benchmarks/severity_observability.py: an oracle that sees every contact reads the truth's
     fraction and count; one that sees only contacts over 10 % of the record's largest impulse drops
     the grazes (here blade 7 at 2 % in every revolution: 1/12 of the passes, one blade)."""
-    import importlib.util
-    from pathlib import Path
-
-    spec = importlib.util.spec_from_file_location(
-        "severity_observability", Path(__file__).resolve().parents[1] / "benchmarks" / "severity_observability.py")
-    bench = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(bench)
+    bench = benchmark_module("severity_observability")
     per_rev = np.zeros(12)
     per_rev[[2, 5]], per_rev[7] = 1e-3, 2e-5  # N s: two blades hit, blade 7 grazes
     rec = {"label": "light_rub", "n_blades": 12, "impulse": np.tile(per_rev, 30), "blade": np.tile(np.arange(12), 30),

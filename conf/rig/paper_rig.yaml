@@ -53,3 +53,5 @@ background_mode_b_hz: 2500.0
 background_damping_ratio: 0.03
 mains_hz: 50.0                      # electrical line frequency picked up by the sensor cable (50 or 60 Hz)
 mains_line_m_s2: 0.001              # amplitude of the mains fundamental, m/s^2 equivalent; harmonics 2-5 random (datagen/sensor.py)
+aero_bpf_m_s2: 0.0                  # aerodynamic blade-passing tone at the sensor, m/s^2 (datagen/sensor.py): none on
+                                    # the paper's rig (a slow 12-blade disk in still air); rubdx adapt sets it per machine
