@@ -96,7 +96,10 @@ def matched_presets(prof: MachineProfile, rig: dict, randomize: dict,
     rig_out = {**rig, "n_blades": prof.n_blades, "speed_hz": float(np.mean(prof.speeds_seen_hz)),
                "block_half_width_deg": half_width, "shaft_stiffness_n_m": k1, "sensor_gain": fit.gain}
     k = fit.gain
-    ref_bg = prof.background_rms_m_s2
+    # the rig's background is mechanical, scaled by the sensor gain with the rest (datagen/sensor.py): drawn
+    # about the healthy RMS over the fitted gain, it is recorded at the healthy recordings' level (before
+    # session 23 it was drawn about the healthy RMS itself and recorded x gain: 25x too loud at a gain of 25)
+    ref_bg = prof.background_rms_m_s2 / k
     rand = dict(randomize)
     ranges = {"sensor_gain": (k / GAIN_SPREAD, k * GAIN_SPREAD),
               "background_rms_m_s2": (ref_bg / BACKGROUND_SPREAD, ref_bg * BACKGROUND_SPREAD),
@@ -119,7 +122,8 @@ def matched_presets(prof: MachineProfile, rig: dict, randomize: dict,
         f"/{STIFFNESS_SPREAD:g}..x{STIFFNESS_SPREAD:g} and the gain {k / GAIN_SPREAD:.3g}-{k * GAIN_SPREAD:.3g} about it",
         f"rub block half-width {half_width:.3g} deg for {prof.n_blades} blades (below half the pitch, "
         f"{180 / prof.n_blades:.3g} deg)",
-        f"background RMS drawn {ref_bg / BACKGROUND_SPREAD:.3g}-{ref_bg * BACKGROUND_SPREAD:.3g} m/s^2 about the healthy recordings'",
+        f"background RMS drawn {ref_bg / BACKGROUND_SPREAD:.3g}-{ref_bg * BACKGROUND_SPREAD:.3g} m/s^2 before the sensor gain: "
+        f"about the healthy recordings' {prof.background_rms_m_s2:.3g} m/s^2 once recorded",
         ("background resonances drawn about " + ", ".join(f"{f:.0f} Hz" for f in prof.resonances_hz))
         if prof.resonances_hz else "no background resonance found: the default ranges are kept",
         (f"blade-passing tone in every class, drawn {tone_lo / TONE_SPREAD:.3g}-{tone_hi * TONE_SPREAD:.3g} m/s^2 about "

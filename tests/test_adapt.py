@@ -100,6 +100,23 @@ def test_the_profile_and_presets_describe_the_machine(adapted, store) -> None:
     assert {"machine.yaml", "healthy_recordings.txt"} <= arts
 
 
+def test_the_matched_healthy_records_are_as_loud_as_the_machines(adapted) -> None:
+    """The matched dataset's normal records are recorded at the healthy recordings' RMS (their
+    background is drawn before the sensor gain the 1X fit found, /2..x2 each): before session 23 it
+    was drawn at the healthy RMS and then multiplied by the gain, fan20's (gain 3) 3x too loud and
+    comp8's (gain 0.4) 2.5x too quiet."""
+    from rubdx.dataset import Dataset
+    from rubdx.recordings import read_meta_recording, read_metadata
+
+    _, healthy, _, out, _ = adapted
+    rows = read_metadata(healthy / "meta.csv").values()
+    machine_rms = np.median([read_meta_recording(row).samples.std() for row in rows])
+    data = Dataset(out / "data")
+    normal = data.records[data.records["label"] == "normal"]
+    matched_rms = np.median(data.signals(normal).std(axis=1))
+    assert 0.6 < matched_rms / machine_rms < 1.6, (matched_rms, machine_rms)
+
+
 def test_a_blade_pass_tone_of_the_healthy_recordings_is_drawn_in_the_matched_dataset(tmp_path) -> None:
     """A blower's healthy recordings carry its blades' aerodynamic tone at N f_r (made by
     benchmarks/foreign_rig.py, a rig model that is not rubdx's): the profile measures it in each
