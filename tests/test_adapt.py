@@ -24,7 +24,8 @@ machines = benchmark_module("adapt_machines")
 foreign = benchmark_module("foreign_rig")
 
 RUBDX = [sys.executable, "-m", "rubdx"]
-N_TEST_PER_CLASS = 10
+N_TEST_PER_CLASS = 20  # 80 records a machine: a macro-F1 near 0.93 is known to about +-0.03 (0.045 on the 40 of
+#                        sessions 9-22, where fan20 read 0.8996 against its 0.935 on 200, benchmarks/results/adapt.md)
 MATCHED_PER_CLASS = 60  # adapt's default is 250 (conf/adapt.yaml); 60 keeps these tests about 4x faster
 # what these tests judge is the label: the severity regressors train on the matched rubs without their
 # two low-SNR copies (conf/adapt.yaml's augment.severity_copies), a third of the rows (~6 s an adapt)
