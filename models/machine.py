@@ -57,7 +57,7 @@ class Measured:
     amp_bpf_m_s2: float = 0.0
 
 
-def blade_pass_tone(spec: np.ndarray, df: float, bpf_hz: float) -> float:
+def tone_amplitude(spec: np.ndarray, df: float, bpf_hz: float) -> float:
     """The amplitude (m/s^2) of the line at ``bpf_hz`` (+-2 %) in the amplitude spectrum ``spec`` of
     bin width ``df`` (Hz), or 0 where it does not stand TONE_PROMINENCE x over the band's median:
     in a healthy recording, the blades' aerodynamic tone (datagen/sensor.py), which no rub made."""
@@ -77,7 +77,7 @@ def measure(rec: HealthyRecording) -> Measured:
     amp, _ = line_amplitude(spec, rec.fs_hz / n, np.array([rec.speed_hz]), np.array([LINE_TOLERANCE * rec.speed_hz]))
     var = float(np.mean(x**2))
     kurt = float(np.mean(x**4) / var**2 - 3.0) if var > 0 else float("nan")
-    tone = blade_pass_tone(spec[0], rec.fs_hz / n, rec.n_blades * rec.speed_hz)
+    tone = tone_amplitude(spec[0], rec.fs_hz / n, rec.n_blades * rec.speed_hz)
     return Measured(rec.name, rec.speed_hz, float(amp[0]), float(log_rms(x)), kurt, tone)
 
 
