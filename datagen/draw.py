@@ -26,7 +26,7 @@ from dataclasses import dataclass, fields, replace
 
 import numpy as np
 
-from rubdx.datagen.rig import RIG_CONFIG_ONLY_KEYS, RigParams, rig_params, static_equilibrium, steady_state_initial
+from rubdx.datagen.rig import RIG_CONFIG_ONLY_KEYS, TABLE_FIELDS, RigParams, rig_params, static_equilibrium, steady_state_initial
 from rubdx.errors import ConfigError
 from rubdx.classes import (CLASSES, NORMAL_MAX_GRADE_MM_S, UNBALANCE_MAX_GRADE_MM_S,
                            UNBALANCE_MIN_GRADE_MM_S)
@@ -128,6 +128,8 @@ class DrawSpec:
                                   "or in classes")
             if key not in RIG_KEYS and key not in RIG_CONFIG_ONLY_KEYS:
                 raise ConfigError(f"randomize.{key}: not a rig parameter")
+            if key in TABLE_FIELDS:
+                raise ConfigError(f"randomize.{key}: a table of the rig (conf/rig), not drawn")
             r = replace(Range.parse(f"randomize.{key}", value), key=key)
             for bound in {r.low, r.high}:  # the ends of the range must make a valid rig
                 try:

@@ -109,6 +109,10 @@ class RigParams:
     mains_hz: float = 50.0
     mains_line_m_s2: float = 0.0
     aero_bpf_m_s2: float = 0.0
+    # the background's amplitude spectrum as a table (log-spaced Hz, log10 relative amplitude) in place of
+    # the two modes: a machine's healthy recordings measured by rubdx adapt (models.machine.background_floor)
+    background_shape_hz: tuple[float, ...] = ()
+    background_shape_log10: tuple[float, ...] = ()
 
     def __post_init__(self) -> None:
         problems = []
@@ -136,6 +140,7 @@ class RigParams:
                   "sensor_noise_rms_m_s2"]
         problems += [f"{k} must be > 0, got {getattr(self, k)}" for k in positive if getattr(self, k) <= 0]
         problems += [f"{k} must be >= 0, got {getattr(self, k)}" for k in nonneg if getattr(self, k) < 0]
+        problems += _shape_problems(self.background_shape_hz, self.background_shape_log10)
         if len(self.tip_errors_m) != self.n_blades:
             problems.append(f"tip_errors_m has {len(self.tip_errors_m)} values for {self.n_blades} blades")
         if not 0 < self.bearing_contact_angle_deg < 90:
@@ -165,10 +170,26 @@ class RigParams:
         return self.unbalance_grade_mm_s * 1e-3 / self.omega_rad_s
 
     def as_columns(self) -> dict:
-        """Flat, parquet-ready dict: scalars as they are, tip errors as a list."""
+        """Flat, parquet-ready dict: scalars as they are, tip errors and the background table as lists."""
         d = asdict(self)
-        d["tip_errors_m"] = list(self.tip_errors_m)
+        for key in TABLE_FIELDS:
+            d[key] = list(getattr(self, key))
         return d
+
+
+TABLE_FIELDS = ("tip_errors_m", "background_shape_hz", "background_shape_log10")  # tuple-valued fields
+
+
+def _shape_problems(freqs: tuple, levels: tuple) -> list[str]:
+    """What is wrong with a background table: not tuples, lengths that differ, fewer than two knots,
+    frequencies not positive and increasing."""
+    if not isinstance(freqs, tuple) or not isinstance(levels, tuple):
+        return ["background_shape_hz and background_shape_log10 must be lists of numbers"]
+    if len(freqs) != len(levels):
+        return [f"background_shape_hz has {len(freqs)} knots, background_shape_log10 {len(levels)}"]
+    if len(freqs) == 1 or (freqs and not (freqs[0] > 0 and all(b > a for a, b in zip(freqs, freqs[1:])))):
+        return ["background_shape_hz must be empty or two or more increasing frequencies > 0"]
+    return []
 
 
 def _zeta_to_c(zeta: float, k: float, m: float) -> float:
@@ -464,6 +485,9 @@ def rig_params(cfg, **overrides) -> RigParams:
         d["tip_errors_m"] = tuple(np.random.default_rng(int(seed)).normal(0.0, std, int(d["n_blades"])))
     else:
         d["tip_errors_m"] = tuple(float(v) for v in d["tip_errors_m"])
+    for key in TABLE_FIELDS[1:]:
+        if not isinstance(d.get(key), (str, bytes)) and hasattr(d.get(key), "__len__"):
+            d[key] = tuple(float(v) for v in d[key])
     missing = sorted(names - set(d))
     if missing:
         raise ValueError(f"rig: missing key(s) {missing}")

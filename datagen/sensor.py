@@ -12,7 +12,9 @@ Background (what a real casing signal carries besides the rig's deterministic re
   two structural resonances ``background_mode_a_hz``, ``background_mode_b_hz`` of damping ratio
   ``background_damping_ratio`` (velocity-shaped band-pass, falling as 1/f either side), RMS
   ``background_rms_m_s2`` (Randall, Vibration-based Condition Monitoring, Wiley 2011, Sec. 2.2-2.3:
-  random excitation of structural resonances is the casing signal's background);
+  random excitation of structural resonances is the casing signal's background); or, for a machine
+  ``rubdx adapt`` has measured, the amplitude spectrum of its healthy recordings' floor as a table
+  (``background_shape_hz``, ``background_shape_log10``) in place of the two modes;
 - electrical lines: the mains frequency ``mains_hz`` (50 or 60 Hz, grid deviation +-0.2 %) and
   harmonics 2-5 of random amplitude (odd ones stronger, as non-linear loads and drives make them)
   picked up by ground loops in the sensor cable (Bruel & Kjaer, Piezoelectric Accelerometers and
@@ -133,17 +135,33 @@ def fir_half_length(factor: int) -> int:
     return -(-(len(antialias_taps(factor)) // 2) // factor) + 1
 
 
-def structural_background(n: int, fs_hz: float, rms: float, mode_a_hz: float, mode_b_hz: float,
-                          zeta: float, rng: np.random.Generator, factor: int = 1) -> np.ndarray:
-    """Random broadband response of two structural resonances, RMS ``rms`` (m/s^2), through the
-    anti-alias filter of decimation ``factor``."""
-    if rms <= 0 or n < 2:
-        return np.zeros(n)
-    f = np.fft.rfftfreq(n, 1.0 / fs_hz)
+def background_shape(f: np.ndarray, mode_a_hz: float, mode_b_hz: float, zeta: float,
+                     table_hz: tuple = (), table_log10: tuple = ()) -> np.ndarray:
+    """Relative amplitude spectrum of the background at frequencies ``f`` (Hz): the sum of two
+    velocity-shaped resonances (module docstring), or, where a table is given, its log10 amplitudes
+    interpolated linearly in log frequency (flat beyond its ends): the spectrum a machine's healthy
+    recordings show (``models.machine.background_floor``)."""
+    f = np.asarray(f, dtype=np.float64)
+    if len(table_hz):
+        logf = np.log(np.maximum(f, np.finfo(float).tiny))
+        return 10.0 ** np.interp(logf, np.log(np.asarray(table_hz, dtype=np.float64)),
+                                 np.asarray(table_log10, dtype=np.float64))
     shape = np.zeros_like(f)
     for fn in (mode_a_hz, mode_b_hz):
         r = f / fn
         shape += 2.0 * zeta * r / np.sqrt((1.0 - r * r) ** 2 + (2.0 * zeta * r) ** 2)
+    return shape
+
+
+def structural_background(n: int, fs_hz: float, rms: float, mode_a_hz: float, mode_b_hz: float,
+                          zeta: float, rng: np.random.Generator, factor: int = 1,
+                          table_hz: tuple = (), table_log10: tuple = ()) -> np.ndarray:
+    """Random broadband response of shape ``background_shape`` (two structural resonances, or a
+    measured table), RMS ``rms`` (m/s^2), through the anti-alias filter of decimation ``factor``."""
+    if rms <= 0 or n < 2:
+        return np.zeros(n)
+    f = np.fft.rfftfreq(n, 1.0 / fs_hz)
+    shape = background_shape(f, mode_a_hz, mode_b_hz, zeta, table_hz, table_log10)
     shape *= _rfft_antialias_response(factor, n, fs_hz)
     spec = (rng.standard_normal(f.size) + 1j * rng.standard_normal(f.size)) * shape
     spec[0] = 0.0
@@ -179,7 +197,8 @@ def sensor_chain(true_acc: np.ndarray, p, fs_hz: float, rng: np.random.Generator
     n = true_acc.shape[-1]
     noise = p.sensor_noise_rms_m_s2 * rng.standard_normal(n)
     bg = structural_background(n, fs_hz, p.background_rms_m_s2, p.background_mode_a_hz,
-                               p.background_mode_b_hz, p.background_damping_ratio, rng, factor)
+                               p.background_mode_b_hz, p.background_damping_ratio, rng, factor,
+                               p.background_shape_hz, p.background_shape_log10)
     lines = mains_lines(n, fs_hz, p.mains_hz, p.mains_line_m_s2, rng)
     return p.sensor_gain * (true_acc + bg) + lines + noise
 

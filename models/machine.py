@@ -1,8 +1,8 @@
 """A machine profile from a few of its healthy recordings, and the rig that mimics it.
 
 ``rubdx adapt`` measures what healthy recordings can tell about a machine (sampling rate, record
-length, blade count, speeds, the healthy 1X level against speed, the broadband background and the
-resonances it excites), and randomises widely what they cannot tell (casing mode, critical speed,
+length, blade count, speeds, the healthy 1X level against speed, the broadband background's level
+and spectrum), and randomises widely what they cannot tell (casing mode, critical speed,
 contact stiffness). Every value of the profile carries where it came from.
 
 The healthy 1X of each recording is measured here; the curve of healthy 1X against speed comes
@@ -15,7 +15,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 import scipy.fft as sfft
-from scipy.ndimage import median_filter
+from scipy.signal.windows import blackmanharris
 
 from rubdx.features.extract import line_amplitude
 from rubdx.features.spectral import hann_spectrum, log_rms
@@ -24,11 +24,20 @@ from rubdx.models.signatures import BPF_OVER_FLOOR
 SPEED_MARGIN = 0.15  # the matched dataset covers the speeds seen widened by 15 % each way
 IMPULSIVE_EXCESS_KURTOSIS = 3.0  # a healthy casing signal is near-Gaussian (issue 13: normal records < 3)
 LINE_TOLERANCE = 0.02  # 1X is read within +-2 % of the given speed (features.extract's order tolerance)
-RESONANCE_MIN_HZ = 300.0  # resonances of the background are searched above the shaft orders...
-RESONANCE_TOP_SHARE = 0.45  # ... up to 0.45 fs (the anti-alias filter's flat band)
-RESONANCE_PROMINENCE = 3.0  # a resonance stands 3x above the smoothed background around it
+FLAT_BAND_SHARE = 0.45  # of fs: the anti-alias filter's flat band, where a recording's spectrum is the casing's
 TONE_PROMINENCE = BPF_OVER_FLOOR  # a blade-passing tone in a healthy recording stands as high over the median
 TONE_BAND = 0.1  # of its +-10 % as the evidence's 'BPF line over the floor' of a rub (models.signatures)
+FLOOR_KNOTS_PER_DECADE = 24  # the background's spectrum is tabulated at 24 log-spaced frequencies a decade (10 % apart)...
+FLOOR_LOW_ORDER = 0.25  # ... from a quarter of the lowest speed seen (below the 0.5X the features read) to 0.45 fs
+FLOOR_HALF_WIDTH = 0.05  # a knot's level: a low quantile of the amplitude spectrum over +-5 % of its frequency...
+FLOOR_MIN_BINS = 12  # ... and at least +-12 bins, three times a line's (the Blackman-Harris main lobe, +-4 bins)
+FLOOR_QUANTILE = 0.5  # the median: the floor while other lines (no one knew of) fill under half of the bins
+LINE_ORDERS = 10  # the shaft's orders 1X-10X, the blade-passing frequency x1-3 and the mains' harmonics 1-5 of 50 and
+MAINS_HZ = (50.0, 60.0)  # 60 Hz (datagen/sensor.py) are left out of the floor: +-LINE_BINS plus the speed's wander...
+LINE_BINS = 4  # ... the Blackman-Harris main lobe's half-width in bins
+LINE_WANDER = 0.003  # a line's relative spread: the speed wanders 0.05-0.3 % (conf/generate.yaml), the grid 0.2 %
+# the q-quantile of a Rayleigh amplitude (|complex Gaussian|) is sqrt(-ln(1 - q)) of its RMS: the floor's power
+RAYLEIGH_QUANTILE_POWER = float(-np.log1p(-FLOOR_QUANTILE))
 
 
 @dataclass(frozen=True)
@@ -81,28 +90,78 @@ def measure(rec: HealthyRecording) -> Measured:
     return Measured(rec.name, rec.speed_hz, float(amp[0]), float(log_rms(x)), kurt, tone)
 
 
-def background_resonances(recs: list[HealthyRecording], count: int = 2) -> list[float]:
-    """The ``count`` most prominent peaks (Hz) of the recordings' mean amplitude spectrum between
-    RESONANCE_MIN_HZ and 0.45 fs: structural resonances the background excites."""
-    n = min(r.samples.size for r in recs)
+@dataclass(frozen=True)
+class BackgroundFloor:
+    """The broadband floor of a machine's healthy recordings, lines left out: its amplitude spectrum
+    at ``knots_hz`` (log10, relative to its highest knot) and its RMS (m/s^2) up to 0.45 fs."""
+
+    knots_hz: tuple[float, ...]
+    log10_amplitude: tuple[float, ...]
+    rms_m_s2: float
+
+
+def _line_free(n_bins: int, df: float, speed_hz: float, n_blades: int) -> np.ndarray:
+    """The bins (of width ``df``, Hz) of an amplitude spectrum that no line of a healthy recording
+    covers: the shaft orders up to LINE_ORDERS, the blade-passing frequency's first three harmonics and
+    the mains', each +-LINE_BINS bins plus its LINE_WANDER share."""
+    lines = [k * speed_hz for k in range(1, LINE_ORDERS + 1)] + [k * n_blades * speed_hz for k in (1, 2, 3)]
+    lines += [k * m for m in MAINS_HZ for k in range(1, 6)]
+    keep = np.ones(n_bins, dtype=bool)
+    for f in lines:
+        c, half = f / df, LINE_BINS + LINE_WANDER * f / df
+        keep[max(0, int(np.floor(c - half))): max(0, int(np.ceil(c + half)) + 1)] = False
+    return keep
+
+
+def _knot_levels(spec: np.ndarray, keep: np.ndarray, df: float, knots: np.ndarray) -> np.ndarray:
+    """The FLOOR_QUANTILE quantile of amplitude spectrum ``spec`` (bin width ``df``, Hz) over the bins
+    ``keep`` within +-FLOOR_HALF_WIDTH of each knot frequency (Hz), at least +-FLOOR_MIN_BINS bins;
+    widened (x1.5 at a time, up to +-half the knot's frequency) where lines leave fewer than
+    FLOOR_MIN_BINS of them."""
+    out = np.empty(knots.size)
+    for i, f in enumerate(knots):
+        c = int(round(f / df))
+        half = max(FLOOR_MIN_BINS, int(round(FLOOR_HALF_WIDTH * f / df)))
+        while True:
+            window = slice(max(1, c - half), min(spec.size - 1, c + half + 1))
+            values = spec[window][keep[window]]
+            if values.size >= FLOOR_MIN_BINS or half >= 0.5 * c:
+                break
+            half = int(np.ceil(1.5 * half))
+        out[i] = np.quantile(values if values.size else spec[window], FLOOR_QUANTILE)
+    return out
+
+
+def background_floor(recs: list[HealthyRecording]) -> BackgroundFloor:
+    """The healthy recordings' broadband floor. Per recording: the Blackman-Harris amplitude spectrum
+    (sidelobes 92 dB down, so a 1X line does not leak into a floor 50-80 dB below it, as a Hann
+    window's would), the bins of its known lines left out (``_line_free``), the FLOOR_QUANTILE
+    quantile of the rest about each knot (against lines no one knew of); then the median over the
+    recordings, whose lines sit elsewhere. The RMS of one recording's floor is its RMS times the
+    floor's share of its spectral power up to 0.45 fs (Parseval; the quantile of Rayleigh amplitudes
+    converted to power), and the floor's RMS the median of those."""
     fs = recs[0].fs_hz
-    spec = np.mean([hann_spectrum(sfft.rfft(np.asarray(r.samples[:n], float) - np.mean(r.samples[:n]))[None, :], n)[0]
-                    for r in recs], axis=0)
-    df = fs / n
-    width = max(5, int(round(50.0 / df)))  # ~50 Hz smoothing: lines drop out, resonance humps stay
-    smooth = median_filter(spec, size=width, mode="nearest")
-    wide = median_filter(smooth, size=max(15, int(round(1500.0 / df))), mode="nearest")
-    lo, hi = int(RESONANCE_MIN_HZ / df), int(RESONANCE_TOP_SHARE * fs / df)
-    ratio = smooth[lo:hi] / np.maximum(wide[lo:hi], np.finfo(float).tiny)
-    peaks = []
-    order = np.argsort(ratio)[::-1]
-    for i in order:
-        if ratio[i] < RESONANCE_PROMINENCE or len(peaks) == count:
-            break
-        f = (lo + i) * df
-        if all(abs(f - p) > 0.2 * p for p in peaks):
-            peaks.append(float(f))
-    return sorted(peaks)
+    df_max = max(fs / r.samples.size for r in recs)
+    lo = max(FLOOR_LOW_ORDER * min(r.speed_hz for r in recs), (FLOOR_MIN_BINS + 2) * df_max)
+    hi = FLAT_BAND_SHARE * fs
+    count = max(2, int(np.ceil(FLOOR_KNOTS_PER_DECADE * np.log10(hi / lo))) + 1)
+    knots = np.geomspace(lo, hi, count)
+    tiny = np.finfo(float).tiny
+    levels, rms = [], []
+    for r in recs:
+        x = np.asarray(r.samples, dtype=np.float64) - np.mean(r.samples)
+        spec = np.abs(sfft.rfft(x * blackmanharris(x.size, sym=False)))
+        df = fs / x.size
+        level = _knot_levels(spec, _line_free(spec.size, df, r.speed_hz, r.n_blades), df, knots)
+        levels.append(level)
+        f = np.arange(spec.size) * df
+        band = (f > 0) & (f <= hi)
+        floor = 10.0 ** np.interp(np.log(f[band]), np.log(knots), np.log10(np.maximum(level, tiny)))
+        share = np.sum(floor**2) / RAYLEIGH_QUANTILE_POWER / max(np.sum(spec**2), tiny)
+        rms.append(float(np.sqrt(np.mean(x**2) * min(1.0, share))))
+    med = np.log10(np.maximum(np.median(levels, axis=0), tiny))
+    return BackgroundFloor(tuple(float(round(v, 3)) for v in knots), tuple(float(round(v, 4)) for v in med - med.max()),
+                           float(np.median(rms)))
 
 
 @dataclass
@@ -115,8 +174,7 @@ class MachineProfile:
     speeds_seen_hz: tuple[float, float]
     speed_range_hz: tuple[float, float]
     level_log_rms: tuple[float, float]
-    background_rms_m_s2: float
-    resonances_hz: list[float]
+    background: BackgroundFloor
     recordings: list[Measured]
     aero_bpf_m_s2: tuple[float, float] = (0.0, 0.0)  # the blade-passing tones seen, min and max (0: none)
     sources: dict[str, str] = field(default_factory=dict)
@@ -135,8 +193,9 @@ class MachineProfile:
             "speed_range_hz": entry("speed_range_hz", list(self.speed_range_hz)),
             "healthy_1x": entry("healthy_1x", dict(self.baseline), exact=True),  # what the model uses
             "level_log10_rms_m_s2": entry("level_log_rms", list(self.level_log_rms)),
-            "background_rms_m_s2": entry("background_rms_m_s2", self.background_rms_m_s2),
-            "resonances_hz": entry("resonances_hz", list(self.resonances_hz)),
+            "background_rms_m_s2": entry("background_rms_m_s2", self.background.rms_m_s2),
+            "background_spectrum": entry("background_spectrum", {"hz": list(self.background.knots_hz),
+                                                                 "log10": list(self.background.log10_amplitude)}, exact=True),
             "aero_bpf_m_s2": entry("aero_bpf_m_s2", list(self.aero_bpf_m_s2)),
             "recordings": [{"file": m.name, "speed_hz": _round(m.speed_hz), "amp_1x_m_s2": _round(m.amp_1x_m_s2),
                             "log10_rms_m_s2": _round(m.log_rms), "excess_kurtosis": _round(m.excess_kurtosis),
@@ -167,7 +226,7 @@ def profile(recs: list[HealthyRecording]) -> MachineProfile:
     durations = np.array([r.samples.size / r.fs_hz for r in recs])
     levels = np.array([m.log_rms for m in meas])
     lo, hi = float(speeds.min()), float(speeds.max())
-    res = background_resonances(recs)
+    floor = background_floor(recs)
     given = sum(r.speed_source == "given" for r in recs)
     sources = {
         "fs_hz": "the recordings (file header or metadata CSV)",
@@ -177,9 +236,13 @@ def profile(recs: list[HealthyRecording]) -> MachineProfile:
         "speed_range_hz": f"speeds seen widened by {SPEED_MARGIN:.0%} each way",
         "healthy_1x": "the rig model fitted to the 1X line of each healthy recording (matched_dataset says how well)",
         "level_log_rms": "log10 RMS of the healthy recordings, min and max",
-        "background_rms_m_s2": "median RMS of the healthy recordings (their 1X is a small share of it)",
-        "resonances_hz": (f"peaks of the healthy recordings' mean spectrum {RESONANCE_MIN_HZ:g} Hz-0.45 fs standing "
-                          f"{RESONANCE_PROMINENCE:g}x above the smoothed background"),
+        "background_rms_m_s2": ("median RMS of the healthy recordings' broadband floor up to 0.45 fs, lines "
+                                "(1X, blade-passing tone, mains) left out"),
+        "background_spectrum": (f"the healthy recordings' floor at {FLOOR_KNOTS_PER_DECADE} log-spaced frequencies a "
+                                f"decade, {FLOOR_LOW_ORDER:g} x the lowest speed to 0.45 fs: the {FLOOR_QUANTILE:.0%} quantile of "
+                                f"each one's spectrum over +-{FLOOR_HALF_WIDTH:.0%} (lines left out), the median over "
+                                "the recordings; "
+                                "log10 amplitude re its highest knot"),
         "aero_bpf_m_s2": (f"the line at n_blades x speed of the healthy recordings that show one ({TONE_PROMINENCE:g}x "
                           f"over its +-{TONE_BAND:.0%}): the blades' aerodynamic tone, min and max"),
     }
@@ -188,5 +251,5 @@ def profile(recs: list[HealthyRecording]) -> MachineProfile:
         fs_hz=float(recs[0].fs_hz), duration_s=float(np.median(durations)), n_blades=int(recs[0].n_blades),
         speeds_seen_hz=(lo, hi), speed_range_hz=(lo * (1 - SPEED_MARGIN), hi * (1 + SPEED_MARGIN)),
         level_log_rms=(float(levels.min()), float(levels.max())),
-        background_rms_m_s2=float(np.median(10.0 ** levels)), resonances_hz=res, recordings=meas,
+        background=floor, recordings=meas,
         aero_bpf_m_s2=(float(tones.min()), float(tones.max())) if tones.size else (0.0, 0.0), sources=sources)

@@ -1,7 +1,8 @@
 """The rig and dataset presets that make ``rubdx generate`` write a machine's matched dataset.
 
 From a ``MachineProfile``: the machine's sampling rate, record length, blade count and speed range;
-a rub block that fits the blade count; the background level and the resonances it excites.
+a rub block that fits the blade count; the background's level and spectrum (the healthy
+recordings' floor, tabulated).
 
 The healthy 1X against speed is the machine's transfer path, and the rig model can be fitted to
 it: the linearised rig (``datagen.reference``) with its shaft stiffness scaled by s (which moves
@@ -25,8 +26,7 @@ from rubdx.models.machine import MachineProfile
 
 BLOCK_PITCH_SHARE = 0.6  # the block's half-width is at most 0.6 of half the blade pitch (one blade on it at a time)
 GAIN_SPREAD = 2.0  # the sensor gain spans /2..x2 about the measured transfer ratio
-BACKGROUND_SPREAD = 2.0  # the background RMS spans /2..x2 about the healthy recordings'
-RESONANCE_SPREAD = 1.25  # a background resonance spans /1.25..x1.25 about the one found
+BACKGROUND_SPREAD = 2.0  # the background RMS spans /2..x2 about the healthy recordings' floor (machine.background_floor)
 TONE_SPREAD = 1.5  # the blade-passing tone spans /1.5..x1.5 about the healthy recordings' lowest and highest
 CRITICAL_SPAN = 4.0  # the fit searches the shaft stiffness over /4..x4 of the rig's (first critical /2..x2)
 STIFFNESS_GRID = 41  # log-spaced stiffness scales tried
@@ -94,12 +94,14 @@ def matched_presets(prof: MachineProfile, rig: dict, randomize: dict,
     half_width = block_half_width_deg(prof.n_blades, float(rig["block_half_width_deg"]))
     k1 = float(rig["shaft_stiffness_n_m"]) * fit.stiffness_scale
     rig_out = {**rig, "n_blades": prof.n_blades, "speed_hz": float(np.mean(prof.speeds_seen_hz)),
-               "block_half_width_deg": half_width, "shaft_stiffness_n_m": k1, "sensor_gain": fit.gain}
+               "block_half_width_deg": half_width, "shaft_stiffness_n_m": k1, "sensor_gain": fit.gain,
+               "background_shape_hz": list(prof.background.knots_hz),
+               "background_shape_log10": list(prof.background.log10_amplitude)}
     k = fit.gain
     # the rig's background is mechanical, scaled by the sensor gain with the rest (datagen/sensor.py): drawn
     # about the healthy RMS over the fitted gain, it is recorded at the healthy recordings' level (before
     # session 23 it was drawn about the healthy RMS itself and recorded x gain: 25x too loud at a gain of 25)
-    ref_bg = prof.background_rms_m_s2 / k
+    ref_bg = prof.background.rms_m_s2 / k
     rand = dict(randomize)
     ranges = {"sensor_gain": (k / GAIN_SPREAD, k * GAIN_SPREAD),
               "background_rms_m_s2": (ref_bg / BACKGROUND_SPREAD, ref_bg * BACKGROUND_SPREAD),
@@ -108,8 +110,6 @@ def matched_presets(prof: MachineProfile, rig: dict, randomize: dict,
     tone_lo, tone_hi = prof.aero_bpf_m_s2
     if tone_hi > 0:
         ranges["aero_bpf_m_s2"] = (tone_lo / TONE_SPREAD, tone_hi * TONE_SPREAD)
-    for key, f in zip(("background_mode_a_hz", "background_mode_b_hz"), prof.resonances_hz):
-        ranges[key] = (f / RESONANCE_SPREAD, min(f * RESONANCE_SPREAD, 0.45 * prof.fs_hz))
     for key, (low, high) in ranges.items():
         rand[key] = _range_like(randomize.get(key, {}), low, high, log=True)
     dataset = {"fs_hz": prof.fs_hz, "duration_s": round(prof.duration_s, 6), "n_blades": prof.n_blades,
@@ -123,9 +123,9 @@ def matched_presets(prof: MachineProfile, rig: dict, randomize: dict,
         f"rub block half-width {half_width:.3g} deg for {prof.n_blades} blades (below half the pitch, "
         f"{180 / prof.n_blades:.3g} deg)",
         f"background RMS drawn {ref_bg / BACKGROUND_SPREAD:.3g}-{ref_bg * BACKGROUND_SPREAD:.3g} m/s^2 before the sensor gain: "
-        f"about the healthy recordings' {prof.background_rms_m_s2:.3g} m/s^2 once recorded",
-        ("background resonances drawn about " + ", ".join(f"{f:.0f} Hz" for f in prof.resonances_hz))
-        if prof.resonances_hz else "no background resonance found: the default ranges are kept",
+        f"about the healthy recordings' floor, {prof.background.rms_m_s2:.3g} m/s^2 once recorded",
+        f"background spectrum: the healthy recordings' floor at {len(prof.background.knots_hz)} frequencies "
+        f"{prof.background.knots_hz[0]:.3g}-{prof.background.knots_hz[-1]:.0f} Hz (the rig's two background modes unused)",
         (f"blade-passing tone in every class, drawn {tone_lo / TONE_SPREAD:.3g}-{tone_hi * TONE_SPREAD:.3g} m/s^2 about "
          "the healthy recordings' (aerodynamic: a BPF line alone is no rub on this machine)") if tone_hi > 0
         else "no blade-passing tone in the healthy recordings: none in the matched dataset",

@@ -86,12 +86,17 @@ def test_the_profile_and_presets_describe_the_machine(adapted, store) -> None:
     assert prof["aero_bpf_m_s2"]["value"] == [0.0, 0.0]
     dataset = yaml.safe_load((out / "conf" / "dataset" / "machine.yaml").read_text())
     assert "aero_bpf_m_s2" not in dataset["randomize"]
+    # the background is the healthy recordings' floor, tabulated over 0.25 x the lowest speed .. 0.45 fs
+    floor = prof["background_spectrum"]["value"]
+    rig = yaml.safe_load((out / "conf" / "rig" / "machine.yaml").read_text())
+    assert rig["background_shape_hz"] == floor["hz"] and rig["background_shape_log10"] == floor["log10"]
+    assert floor["hz"][0] >= 0.25 * seen.min() and floor["hz"][-1] == pytest.approx(0.45 * m.fs_hz, rel=1e-3)
+    assert max(floor["log10"]) == 0.0 and prof["background_spectrum"]["source"]
     assert any("NOT measurable" in note for note in prof["matched_dataset"])
     # the model carries the machine's healthy 1X law and its training domain is the machine's
     model = load_model(uri, store)
     assert model.metadata["machine"]["healthy_1x"] == prof["healthy_1x"]["value"]
     assert model.domain.n_blades == (m.n_blades,) and model.domain.fs_hz == m.fs_hz
-    rig = yaml.safe_load((out / "conf" / "rig" / "machine.yaml").read_text())
     assert rig["n_blades"] == m.n_blades and rig["block_half_width_deg"] < 180.0 / m.n_blades
     import mlflow
 
@@ -116,6 +121,41 @@ def test_the_matched_healthy_records_are_as_loud_as_the_machines(adapted) -> Non
     normal = data.records[data.records["label"] == "normal"]
     matched_rms = np.median(data.signals(normal).std(axis=1))
     assert 0.6 < matched_rms / machine_rms < 1.6, (matched_rms, machine_rms)
+
+
+def test_the_background_floor_is_read_between_the_lines() -> None:
+    """``models.machine.background_floor``: five healthy recordings whose background follows a known
+    table (datagen/sensor.py), with a 1X line 6x the background's RMS, its 2X, a blade-passing tone 10x
+    and mains lines on top. The floor read is the table's shape (to the noise of 25-bin quantiles and
+    five recordings) and its RMS the background's, as if the lines were not there; a plain band mean
+    would read the lines (2.5 decades off beside them, the RMS 8x)."""
+    from rubdx.datagen.sensor import background_shape, structural_background
+    from rubdx.models.machine import HealthyRecording, background_floor
+
+    fs, n, blades = 20480.0, 20480, 14
+    table_hz, table = (10.0, 100.0, 900.0, 3000.0, 9000.0), (-3.0, -1.5, 0.0, -0.7, -1.5)
+    t = np.arange(n) / fs
+
+    def recordings(lines: bool) -> list[HealthyRecording]:
+        out = []
+        for i, f in enumerate((20.0, 23.0, 26.0, 29.0, 32.0)):
+            x = structural_background(n, fs, 0.05, 800.0, 2500.0, 0.03, np.random.default_rng(10 + i),
+                                      table_hz=table_hz, table_log10=table)
+            if lines:
+                x = x + (0.3 * np.cos(2 * np.pi * f * t) + 0.03 * np.cos(4 * np.pi * f * t + 1.0)
+                         + 0.5 * np.cos(2 * np.pi * blades * f * t + 2.0) + 0.01 * np.cos(2 * np.pi * 50.0 * t)
+                         + 0.005 * np.cos(2 * np.pi * 150.0 * t))
+            out.append(HealthyRecording(f"r{i}", x, fs, f, "given", blades))
+        return out
+
+    lined, bare = background_floor(recordings(True)), background_floor(recordings(False))
+    assert np.max(np.abs(np.subtract(lined.log10_amplitude, bare.log10_amplitude))) < 0.02
+    assert lined.rms_m_s2 == pytest.approx(0.05, rel=0.05)  # the recordings' own RMS is 0.42
+    knots = np.array(lined.knots_hz)
+    assert knots[0] >= 0.25 * 20.0 and knots[-1] == pytest.approx(0.45 * fs, rel=1e-3)
+    dev = np.array(lined.log10_amplitude) - np.log10(background_shape(knots, 0.0, 0.0, 0.0, table_hz, table))
+    dev -= np.median(dev)  # the table is relative
+    assert np.std(dev) < 0.12 and np.max(np.abs(dev)) < 0.35, np.round(dev, 2)
 
 
 def test_a_blade_pass_tone_of_the_healthy_recordings_is_drawn_in_the_matched_dataset(tmp_path) -> None:
@@ -144,6 +184,13 @@ def test_a_blade_pass_tone_of_the_healthy_recordings_is_drawn_in_the_matched_dat
     assert any("blade-passing tone in every class" in n for n in notes)
     spec = GenerateSpec.from_config({**gen, **dataset, "rig": rig})  # a preset rubdx generate accepts
     assert any(r.key == "aero_bpf_m_s2" for r in spec.draw.randomize)
+    # the background is the floor between the lines: the rig's own level (foreign_rig.py), not the
+    # recordings' RMS, which the tone makes 10x larger (before session 24 the matched background was
+    # drawn about that RMS, and in the two-mode shape of rubdx's rig, 8x too loud at the low orders)
+    rms = np.median([r.samples.std() for r in recs])
+    assert m.background_m_s2 / 1.6 < prof.background.rms_m_s2 < m.background_m_s2 * 1.6 < rms / 4
+    assert rig["background_shape_hz"] == list(prof.background.knots_hz)
+    assert rig["background_shape_log10"] == list(prof.background.log10_amplitude)
 
 
 def test_the_presets_work_with_rubdx_generate(adapted, tmp_path) -> None:

@@ -168,3 +168,25 @@ def test_the_aerodynamic_blade_pass_tone_is_locked_to_the_blades_and_draws_nothi
     np.testing.assert_allclose(tone, expected, atol=2e-6 * np.abs(loud.acceleration_m_s2[0]).max() + 1e-7)
     f, a = amplitude_spectrum(tone, FS)
     assert abs(f[np.argmax(a)] - p.n_blades * p.speed_hz) < 2 * FS / tone.size
+
+
+def test_a_tabulated_background_follows_its_table_at_the_rms_asked() -> None:
+    """``background_shape_hz`` / ``background_shape_log10`` (datagen/sensor.py): the background's
+    amplitude spectrum is the table, interpolated linearly in log frequency and flat beyond its ends,
+    at exactly the RMS asked; the two modes (800, 2500 Hz here) no longer shape it."""
+    from scipy.signal import welch
+
+    from rubdx.datagen.sensor import background_shape, structural_background
+
+    table_hz, table = (40.0, 400.0, 1200.0, 6000.0), (-2.0, -0.5, 0.0, -1.5)
+    x = structural_background(1 << 17, FS, 0.1, 800.0, 2500.0, 0.03, np.random.default_rng(3),
+                              table_hz=table_hz, table_log10=table)
+    assert x.std() == pytest.approx(0.1, rel=1e-9)
+    f, pxx = welch(x, FS, nperseg=2048)
+    keep = (f > 10.0) & (f < 0.45 * FS)
+    ratio = np.log10(np.sqrt(pxx[keep]) / background_shape(f[keep], 800.0, 2500.0, 0.03, table_hz, table))
+    # 127 averaged segments: each bin's amplitude within ~+-0.05 decades; the modal shape would be off by 1-2
+    assert np.percentile(np.abs(ratio - np.median(ratio)), 95) < 0.06
+    # beyond the table's ends the shape is flat at the end values, and between knots log-log
+    shape = background_shape(np.array([5.0, 20.0, 126.49, 8000.0]), 800.0, 2500.0, 0.03, table_hz, table)
+    np.testing.assert_allclose(np.log10(shape), [-2.0, -2.0, -1.25, -1.5], atol=1e-3)

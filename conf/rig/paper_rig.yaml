@@ -55,3 +55,5 @@ mains_hz: 50.0                      # electrical line frequency picked up by the
 mains_line_m_s2: 0.001              # amplitude of the mains fundamental, m/s^2 equivalent; harmonics 2-5 random (datagen/sensor.py)
 aero_bpf_m_s2: 0.0                  # aerodynamic blade-passing tone at the sensor, m/s^2 (datagen/sensor.py): none on
                                     # the paper's rig (a slow 12-blade disk in still air); rubdx adapt sets it per machine
+background_shape_hz: []             # the background's spectrum as a table (Hz, log10 amplitude) in place of the two modes
+background_shape_log10: []          # above: empty here; rubdx adapt fills it from a machine's healthy recordings
