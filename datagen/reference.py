@@ -31,14 +31,12 @@ def linear_casing_1x_m_s2(p: RigParams, grade_mm_s: float = REFERENCE_GRADE_MM_S
 
 def healthy_1x_of_records(records) -> np.ndarray:
     """``linear_casing_1x_m_s2`` at the reference grade for every row of a DATASET's
-    records.parquet (each row holds every ``RigParams`` field)."""
-    from dataclasses import fields
+    records.parquet (each row holds every ``RigParams`` field, or an older dataset's defaulted ones
+    take their defaults: ``rig_values_of_row``)."""
+    from rubdx.datagen.rig import rig_params, rig_values_of_row
 
-    from rubdx.datagen.rig import rig_params
-
-    names = [f.name for f in fields(RigParams)]
-    missing = [n for n in names if n not in records.columns]
+    _, missing = rig_values_of_row(dict.fromkeys(records.columns))
     if missing:
         raise ValueError(f"records lack the rig column(s) {missing}: not a dataset of this simulator")
-    return np.array([linear_casing_1x_m_s2(rig_params({n: r[n] for n in names}))
-                     for r in records[names].to_dict("records")])
+    return np.array([linear_casing_1x_m_s2(rig_params(rig_values_of_row(r)[0]))
+                     for r in records.to_dict("records")])

@@ -37,7 +37,7 @@ one model and change together.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, fields, asdict
+from dataclasses import MISSING, asdict, dataclass, fields
 
 import numba as nb
 import numpy as np
@@ -178,6 +178,21 @@ class RigParams:
 
 
 TABLE_FIELDS = ("tip_errors_m", "background_shape_hz", "background_shape_log10")  # tuple-valued fields
+
+
+def rig_values_of_row(row) -> tuple[dict, list[str]]:
+    """(the ``RigParams`` values of a records.parquet row, the fields it lacks): a field with a default
+    that an older dataset's rows lack (``aero_bpf_m_s2``, session 23; the background table, session 24)
+    had that default when the record was made."""
+    values, missing = {}, []
+    for f in fields(RigParams):
+        if f.name in row:
+            values[f.name] = row[f.name]
+        elif f.default is not MISSING:
+            values[f.name] = f.default
+        else:
+            missing.append(f.name)
+    return values, missing
 
 
 def _shape_problems(freqs: tuple, levels: tuple) -> list[str]:

@@ -28,8 +28,8 @@ FLAT_BAND_SHARE = 0.45  # of fs: the anti-alias filter's flat band, where a reco
 TONE_PROMINENCE = BPF_OVER_FLOOR  # a blade-passing tone in a healthy recording stands as high over the median
 TONE_BAND = 0.1  # of its +-10 % as the evidence's 'BPF line over the floor' of a rub (models.signatures)
 FLOOR_KNOTS_PER_DECADE = 24  # the background's spectrum is tabulated at 24 log-spaced frequencies a decade (10 % apart)...
-FLOOR_LOW_ORDER = 0.25  # ... from a quarter of the lowest speed seen (below the 0.5X the features read) to 0.45 fs
-FLOOR_HALF_WIDTH = 0.05  # a knot's level: a low quantile of the amplitude spectrum over +-5 % of its frequency...
+FLOOR_LOW_ORDER = 0.25  # ... from a quarter of the lowest speed seen (or 14 bins, on short records) to 0.45 fs
+FLOOR_HALF_WIDTH = 0.05  # a knot's level: the median of the amplitude spectrum over +-5 % of its frequency...
 FLOOR_MIN_BINS = 12  # ... and at least +-12 bins, three times a line's (the Blackman-Harris main lobe, +-4 bins)
 FLOOR_QUANTILE = 0.5  # the median: the floor while other lines (no one knew of) fill under half of the bins
 LINE_ORDERS = 10  # the shaft's orders 1X-10X, the blade-passing frequency x1-3 and the mains' harmonics 1-5 of 50 and
@@ -137,9 +137,11 @@ def background_floor(recs: list[HealthyRecording]) -> BackgroundFloor:
     (sidelobes 92 dB down, so a 1X line does not leak into a floor 50-80 dB below it, as a Hann
     window's would), the bins of its known lines left out (``_line_free``), the FLOOR_QUANTILE
     quantile of the rest about each knot (against lines no one knew of); then the median over the
-    recordings, whose lines sit elsewhere. The RMS of one recording's floor is its RMS times the
-    floor's share of its spectral power up to 0.45 fs (Parseval; the quantile of Rayleigh amplitudes
-    converted to power), and the floor's RMS the median of those."""
+    recordings, whose lines sit elsewhere. The mean square of one recording's floor is its mean
+    square times the floor's share of its spectral power up to 0.45 fs (Parseval; the quantile of
+    Rayleigh amplitudes converted to power), and the floor's RMS the median of their roots. The
+    lowest knot is a quarter of the lowest speed, or FLOOR_MIN_BINS + 2 bins of the shortest
+    recording where that is higher (28 Hz on a 0.5 s record): below it the table is flat."""
     fs = recs[0].fs_hz
     df_max = max(fs / r.samples.size for r in recs)
     lo = max(FLOOR_LOW_ORDER * min(r.speed_hz for r in recs), (FLOOR_MIN_BINS + 2) * df_max)
@@ -239,10 +241,9 @@ def profile(recs: list[HealthyRecording]) -> MachineProfile:
         "background_rms_m_s2": ("median RMS of the healthy recordings' broadband floor up to 0.45 fs, lines "
                                 "(1X, blade-passing tone, mains) left out"),
         "background_spectrum": (f"the healthy recordings' floor at {FLOOR_KNOTS_PER_DECADE} log-spaced frequencies a "
-                                f"decade, {FLOOR_LOW_ORDER:g} x the lowest speed to 0.45 fs: the {FLOOR_QUANTILE:.0%} quantile of "
-                                f"each one's spectrum over +-{FLOOR_HALF_WIDTH:.0%} (lines left out), the median over "
-                                "the recordings; "
-                                "log10 amplitude re its highest knot"),
+                                f"decade, {FLOOR_LOW_ORDER:g} x the lowest speed (or {FLOOR_MIN_BINS + 2} bins) to "
+                                f"0.45 fs: the median of each one's spectrum over +-{FLOOR_HALF_WIDTH:.0%}, its lines "
+                                "left out, then over the recordings; log10 amplitude re its highest knot"),
         "aero_bpf_m_s2": (f"the line at n_blades x speed of the healthy recordings that show one ({TONE_PROMINENCE:g}x "
                           f"over its +-{TONE_BAND:.0%}): the blades' aerodynamic tone, min and max"),
     }

@@ -85,7 +85,11 @@ def quiet_mlflow() -> Iterator[None]:
 def log_dataset(data: Dataset, context: str) -> None:
     """Log the DATASET as an MLflow dataset input named by its path and manifest hash."""
     ident = data.identity()
-    frame = data.records.drop(columns=[c for c in ("tip_errors_m",) if c in data.records.columns])
+    # list columns (the tip errors, the background table) give mlflow no schema: left out of it
+    rec = data.records
+    lists = [c for c in rec.columns
+             if rec[c].dtype == object and len(rec) and isinstance(rec[c].iloc[0], (list, np.ndarray))]
+    frame = rec.drop(columns=lists)
     with quiet_mlflow():
         ds = mlflow.data.from_pandas(frame, source=ident["path"], name=Path(ident["path"]).name,
                                      digest=ident["manifest_sha256"][:16])

@@ -190,3 +190,36 @@ def test_a_tabulated_background_follows_its_table_at_the_rms_asked() -> None:
     # beyond the table's ends the shape is flat at the end values, and between knots log-log
     shape = background_shape(np.array([5.0, 20.0, 126.49, 8000.0]), 800.0, 2500.0, 0.03, table_hz, table)
     np.testing.assert_allclose(np.log10(shape), [-2.0, -2.0, -1.25, -1.5], atol=1e-3)
+
+
+def test_a_simulated_record_carries_its_rigs_background_table(rig_cfg) -> None:
+    """The table reaches the recorded signal through ``simulate_rig`` (the sensor chain): a healthy
+    record whose background (1 m/s^2, far above its 1X) follows a table rising 1.5 decades from 100 Hz
+    to 3 kHz shows that rise; the two-mode background of the same rig does not."""
+    from scipy.signal import welch
+
+    table_hz, table = (100.0, 3000.0), (-1.5, 0.0)
+    base = dict(speed_hz=31.0, unbalance_grade_mm_s=1.0, blade_clearance_m=NO_CONTACT_M, background_rms_m_s2=1.0)
+    rise = {}
+    for name, extra in (("table", dict(background_shape_hz=table_hz, background_shape_log10=table)), ("modes", {})):
+        res = simulate_rig([rig_params(rig_cfg, **base, **extra)], fs_hz=FS, duration_s=1.0, rngs=[np.random.default_rng(5)])
+        f, pxx = welch(res.acceleration_m_s2[0].astype(float), FS, nperseg=2048)
+        amp = np.sqrt(pxx)
+        rise[name] = np.log10(np.median(amp[(f > 2800) & (f < 3200)]) / np.median(amp[(f > 300) & (f < 400)]))
+    # the table: log10 amp rises by 1.5 * log10(3000/350) / log10(30) = 1.0 decade from 350 Hz to 3 kHz
+    assert rise["table"] == pytest.approx(1.5 * np.log10(3000 / 350) / np.log10(30), abs=0.1)
+    assert abs(rise["modes"] - rise["table"]) > 0.3
+
+
+def test_an_older_datasets_records_without_the_newer_rig_columns_keep_their_healthy_1x(rig_cfg) -> None:
+    """``datagen.reference.healthy_1x_of_records`` (what relative-level training reads): rows written
+    before ``aero_bpf_m_s2`` and the background table existed take those fields' defaults."""
+    import pandas as pd
+
+    from rubdx.datagen.reference import healthy_1x_of_records
+
+    rows = pd.DataFrame([rig_params(rig_cfg, speed_hz=f).as_columns() for f in (22.0, 35.0)])
+    old = rows.drop(columns=["aero_bpf_m_s2", "background_shape_hz", "background_shape_log10"])
+    np.testing.assert_array_equal(healthy_1x_of_records(old), healthy_1x_of_records(rows))
+    with pytest.raises(ValueError, match="shaft_stiffness_n_m"):
+        healthy_1x_of_records(rows.drop(columns=["shaft_stiffness_n_m"]))

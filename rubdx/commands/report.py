@@ -24,7 +24,7 @@ written under a temporary name and renamed into place (``rubdx.atomic``); docs/c
 """
 from __future__ import annotations
 
-from dataclasses import MISSING, dataclass, field, fields
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -160,19 +160,17 @@ def resimulate(inp: ReportInput) -> RigBatchResult:
     """Re-run the simulator for a DATASET record from its records.parquet row (``RigParams``
     fields, fs_hz, duration_s, noise_seed) and the manifest's transient_s and RK4 rate; returns
     the ``RigBatchResult`` with the disk displacement (m)."""
-    from rubdx.datagen.rig import RigParams, rig_params
+    from rubdx.datagen.rig import rig_params, rig_values_of_row
     from rubdx.datagen.simulate import MAX_TRANSIENT_S, TRANSIENT_TIME_CONSTANTS, integration_factor, simulate_rig
 
     row = inp.parameters
-    names = [f.name for f in fields(RigParams)]
-    # a field with a default that an older dataset's rows lack (aero_bpf_m_s2, session 23) had that value
-    defaults = {f.name: f.default for f in fields(RigParams) if f.default is not MISSING}
-    missing = [n for n in names + ["noise_seed", "duration_s"] if n not in row and n not in defaults]
+    values, missing = rig_values_of_row(row)
+    missing += [n for n in ("noise_seed", "duration_s") if n not in row]
     if missing:
         raise DatasetError(f"records.parquet lacks column(s) {missing}; cannot re-simulate the record")
     config = inp.dataset.manifest.get("config", {})
     try:
-        params = rig_params({n: row[n] if n in row else defaults[n] for n in names})
+        params = rig_params(values)
     except ValueError as exc:
         raise DatasetError(f"record {row.get('record_id')}: {exc}") from None
     return simulate_rig([params], fs_hz=float(row["fs_hz"]), duration_s=float(row["duration_s"]),
