@@ -17,6 +17,7 @@ import numpy as np
 import scipy.fft as sfft
 from scipy.signal.windows import blackmanharris
 
+from rubdx.datagen.sensor import AA_PASSBAND
 from rubdx.features.extract import line_amplitude
 from rubdx.features.spectral import hann_spectrum, log_rms
 from rubdx.models.signatures import BPF_OVER_FLOOR
@@ -24,20 +25,17 @@ from rubdx.models.signatures import BPF_OVER_FLOOR
 SPEED_MARGIN = 0.15  # the matched dataset covers the speeds seen widened by 15 % each way
 IMPULSIVE_EXCESS_KURTOSIS = 3.0  # a healthy casing signal is near-Gaussian (issue 13: normal records < 3)
 LINE_TOLERANCE = 0.02  # 1X is read within +-2 % of the given speed (features.extract's order tolerance)
-FLAT_BAND_SHARE = 0.45  # of fs: the anti-alias filter's flat band, where a recording's spectrum is the casing's
 TONE_PROMINENCE = BPF_OVER_FLOOR  # a blade-passing tone in a healthy recording stands as high over the median
 TONE_BAND = 0.1  # of its +-10 % as the evidence's 'BPF line over the floor' of a rub (models.signatures)
 FLOOR_KNOTS_PER_DECADE = 24  # the background's spectrum is tabulated at 24 log-spaced frequencies a decade (10 % apart)...
 FLOOR_LOW_ORDER = 0.25  # ... from a quarter of the lowest speed seen (or 14 bins, on short records) to 0.45 fs
 FLOOR_HALF_WIDTH = 0.05  # a knot's level: the median of the amplitude spectrum over +-5 % of its frequency...
 FLOOR_MIN_BINS = 12  # ... and at least +-12 bins, three times a line's (the Blackman-Harris main lobe, +-4 bins)
-FLOOR_QUANTILE = 0.5  # the median: the floor while other lines (no one knew of) fill under half of the bins
 LINE_ORDERS = 10  # the shaft's orders 1X-10X, the blade-passing frequency x1-3 and the mains' harmonics 1-5 of 50 and
 MAINS_HZ = (50.0, 60.0)  # 60 Hz (datagen/sensor.py) are left out of the floor: +-LINE_BINS plus the speed's wander...
 LINE_BINS = 4  # ... the Blackman-Harris main lobe's half-width in bins
 LINE_WANDER = 0.003  # a line's relative spread: the speed wanders 0.05-0.3 % (conf/generate.yaml), the grid 0.2 %
-# the q-quantile of a Rayleigh amplitude (|complex Gaussian|) is sqrt(-ln(1 - q)) of its RMS: the floor's power
-RAYLEIGH_QUANTILE_POWER = float(-np.log1p(-FLOOR_QUANTILE))
+RAYLEIGH_MEDIAN_POWER = float(np.log(2.0))  # median^2 / mean square of a Rayleigh amplitude (|complex Gaussian|)
 
 
 @dataclass(frozen=True)
@@ -114,7 +112,7 @@ def _line_free(n_bins: int, df: float, speed_hz: float, n_blades: int) -> np.nda
 
 
 def _knot_levels(spec: np.ndarray, keep: np.ndarray, df: float, knots: np.ndarray) -> np.ndarray:
-    """The FLOOR_QUANTILE quantile of amplitude spectrum ``spec`` (bin width ``df``, Hz) over the bins
+    """The median of amplitude spectrum ``spec`` (bin width ``df``, Hz) over the bins
     ``keep`` within +-FLOOR_HALF_WIDTH of each knot frequency (Hz), at least +-FLOOR_MIN_BINS bins;
     widened (x1.5 at a time, up to +-half the knot's frequency) where lines leave fewer than
     FLOOR_MIN_BINS of them."""
@@ -128,24 +126,24 @@ def _knot_levels(spec: np.ndarray, keep: np.ndarray, df: float, knots: np.ndarra
             if values.size >= FLOOR_MIN_BINS or half >= 0.5 * c:
                 break
             half = int(np.ceil(1.5 * half))
-        out[i] = np.quantile(values if values.size else spec[window], FLOOR_QUANTILE)
+        out[i] = np.median(values if values.size else spec[window])
     return out
 
 
 def background_floor(recs: list[HealthyRecording]) -> BackgroundFloor:
     """The healthy recordings' broadband floor. Per recording: the Blackman-Harris amplitude spectrum
     (sidelobes 92 dB down, so a 1X line does not leak into a floor 50-80 dB below it, as a Hann
-    window's would), the bins of its known lines left out (``_line_free``), the FLOOR_QUANTILE
-    quantile of the rest about each knot (against lines no one knew of); then the median over the
+    window's would), the bins of its known lines left out (``_line_free``), the median of the rest
+    about each knot (against lines no one knew of); then the median over the
     recordings, whose lines sit elsewhere. The mean square of one recording's floor is its mean
-    square times the floor's share of its spectral power up to 0.45 fs (Parseval; the quantile of
+    square times the floor's share of its spectral power up to 0.45 fs (Parseval; the median of
     Rayleigh amplitudes converted to power), and the floor's RMS the median of their roots. The
     lowest knot is a quarter of the lowest speed, or FLOOR_MIN_BINS + 2 bins of the shortest
     recording where that is higher (28 Hz on a 0.5 s record): below it the table is flat."""
     fs = recs[0].fs_hz
     df_max = max(fs / r.samples.size for r in recs)
     lo = max(FLOOR_LOW_ORDER * min(r.speed_hz for r in recs), (FLOOR_MIN_BINS + 2) * df_max)
-    hi = FLAT_BAND_SHARE * fs
+    hi = AA_PASSBAND * fs  # the anti-alias filter's flat band, where a recording's spectrum is the casing's
     count = max(2, int(np.ceil(FLOOR_KNOTS_PER_DECADE * np.log10(hi / lo))) + 1)
     knots = np.geomspace(lo, hi, count)
     tiny = np.finfo(float).tiny
@@ -159,7 +157,7 @@ def background_floor(recs: list[HealthyRecording]) -> BackgroundFloor:
         f = np.arange(spec.size) * df
         band = (f > 0) & (f <= hi)
         floor = 10.0 ** np.interp(np.log(f[band]), np.log(knots), np.log10(np.maximum(level, tiny)))
-        share = np.sum(floor**2) / RAYLEIGH_QUANTILE_POWER / max(np.sum(spec**2), tiny)
+        share = np.sum(floor**2) / RAYLEIGH_MEDIAN_POWER / max(np.sum(spec**2), tiny)
         rms.append(float(np.sqrt(np.mean(x**2) * min(1.0, share))))
     med = np.log10(np.maximum(np.median(levels, axis=0), tiny))
     return BackgroundFloor(tuple(float(round(v, 3)) for v in knots), tuple(float(round(v, 4)) for v in med - med.max()),
