@@ -28,7 +28,7 @@ import numpy as np
 
 from rubdx.datagen.rig import RIG_CONFIG_ONLY_KEYS, TABLE_FIELDS, RigParams, rig_params, static_equilibrium, steady_state_initial
 from rubdx.errors import ConfigError
-from rubdx.classes import (CLASSES, NORMAL_MAX_GRADE_MM_S, UNBALANCE_MAX_GRADE_MM_S,
+from rubdx.classes import (CLASSES, RUB_CLASSES, NORMAL_MAX_GRADE_MM_S, UNBALANCE_MAX_GRADE_MM_S,
                            UNBALANCE_MIN_GRADE_MM_S)
 
 RIG_KEYS = {f.name for f in fields(RigParams)}
@@ -220,7 +220,7 @@ def draw_record(spec: DrawSpec, seed: int, index: int, attempt: int) -> RecordDr
     s = tip_excursion_scale_m(p)
     clearance = scale * s
     feasible = True
-    if target in ("light_rub", "severe_rub"):
+    if target in RUB_CLASSES:
         # the interference the linear orbit predicts, s - clearance, at most the cap
         clearance = max(clearance, s - spec.interference_cap_m)
         if target == "severe_rub" and clearance > 0.0:

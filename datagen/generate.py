@@ -15,7 +15,8 @@ simulator's kernels, so its start-up is paid once, not once per worker.
 A draw is redrawn (next attempt) when its outcome misses its class, when the simulation ran away,
 when the bearing unloaded completely at some instant (a rattling ring is a simulator defect, never
 an ``unbalance`` record: docs/contract.md, Classes), or when a blade penetrated the block deeper than
-``interference_cap_m``.
+``interference_cap_m``; with ``rub_visibility_min`` > 0 (default 0: off), also a rub record whose
+rub no sensor could record (``datagen.visibility``: a twin without contact is simulated).
 
 A dataset takes each record's shaft speed from the top-level ``speed_hz`` and its blade count from
 ``n_blades``; the rig preset's own ``speed_hz`` and ``n_blades`` (its operating point for a single
@@ -39,6 +40,7 @@ import rubdx
 from rubdx.datagen.draw import DrawSpec, Range, RecordDraw, draw_record
 from rubdx.datagen.executor import JobExecutor
 from rubdx.datagen.simulate import DEFAULT_BATCH_SIZE, integration_factor, simulate_rig
+from rubdx.datagen.visibility import rub_visibility
 from rubdx import dataset as ds
 from rubdx.atomic import save_json_atomic, save_npy_atomic, save_parquet_atomic
 from rubdx.classes import CLASS_ID, CLASSES, label_of
@@ -84,6 +86,7 @@ class GenerateSpec:
     transient_time_constants: float = 5.0
     max_transient_s: float = 4.0
     batch_size: int = DEFAULT_BATCH_SIZE  # records per lock-step batch of the simulator (bytes do not depend on it)
+    rub_visibility_min: float = 0.0  # least rub / background power in the casing band (datagen.visibility); 0: off
 
     @property
     def n_records(self) -> int:
@@ -96,6 +99,13 @@ class GenerateSpec:
     @property
     def n_samples(self) -> int:
         return int(round(self.duration_s * self.fs_hz))
+
+    def simulate_kwargs(self) -> dict:
+        """The ``simulate_rig`` arguments of every record of the job, but its parameters and noise."""
+        return dict(fs_hz=self.fs_hz, duration_s=self.duration_s, transient_s=self.transient_s,
+                    oversample=self.oversample, raise_on_divergence=False,
+                    transient_time_constants=self.transient_time_constants,
+                    max_transient_s=self.max_transient_s, batch_size=self.batch_size)
 
     def part_indices(self, part: int) -> range:
         start = part * self.records_per_part
@@ -144,7 +154,8 @@ class GenerateSpec:
         content["rig"] = {k: v for k, v in (cfg.get("rig") or {}).items() if k not in unapplied_rig_keys(cfg)}
         return GenerateSpec(Path(cfg["out"]), seed, n_per_class, workers, executor, cfg.get("dask_address"),
                             records_per_part, max_attempts, fs_hz, duration_s, transient, oversample, draw,
-                            content, n_tau, max_tr, whole("batch_size", 1, DEFAULT_BATCH_SIZE))
+                            content, n_tau, max_tr, whole("batch_size", 1, DEFAULT_BATCH_SIZE),
+                            number("rub_visibility_min", 0, ">= 0", 0.0))
 
 
 def _record_row(d: RecordDraw, spec: GenerateSpec, part: int, row: int, label: str,
@@ -192,21 +203,16 @@ def simulate_records(spec: GenerateSpec, part: int, indices: list[int]) -> tuple
         draws = [d for d in draws if d.feasible]
         if not draws:
             continue
-        res = simulate_rig([d.params for d in draws], fs_hz=spec.fs_hz, duration_s=spec.duration_s,
-                           transient_s=spec.transient_s, oversample=spec.oversample,
-                           rngs=[np.random.default_rng(d.noise_seed) for d in draws],
-                           raise_on_divergence=False,
-                           transient_time_constants=spec.transient_time_constants,
-                           max_transient_s=spec.max_transient_s, batch_size=spec.batch_size)
+        kwargs = spec.simulate_kwargs()
+        res = simulate_rig([d.params for d in draws], rngs=[np.random.default_rng(d.noise_seed) for d in draws],
+                           **kwargs)
+        labels = [_outcome(spec, d, res, j) for j, d in enumerate(draws)]
+        visibility = rub_visibility(draws, labels, res, kwargs) if spec.rub_visibility_min > 0 else {}
         for j, d in enumerate(draws):
-            if res.diverged[j]:
-                label = "diverged"
-            elif res.bearing_unloaded[j]:
-                label = "bearing unloaded (rattle)"
-            elif res.max_interference_m[j] > spec.draw.interference_cap_m:
-                label = f"interference {res.max_interference_m[j]:.3g} m over the cap"
-            else:
-                label = label_of(res.contact_fraction[j], d.params.unbalance_grade_mm_s)
+            label = labels[j]
+            if j in visibility and visibility[j] < spec.rub_visibility_min:
+                label = (f"a rub {visibility[j]:.3g} of the background's power in the casing band, under "
+                         "rub_visibility_min")
             if label == d.target:
                 extra = {
                     "n_revolutions": int(res.n_revolutions[j]),
@@ -216,6 +222,8 @@ def simulate_records(spec: GenerateSpec, part: int, indices: list[int]) -> tuple
                     "bearing_min_loaded_balls": int(res.min_loaded_balls[j]),
                     "transient_s": float(res.transient_s[j]),
                 }
+                if spec.rub_visibility_min > 0:
+                    extra["rub_band_ratio"] = visibility.get(j, float("nan"))
                 accepted[d.index] = (d, res.acceleration_m_s2[j], res.contact_passes[j],
                                      float(res.contact_fraction[j]), float(res.peak_contact_force_n[j]), extra)
                 continue
@@ -228,6 +236,17 @@ def simulate_records(spec: GenerateSpec, part: int, indices: list[int]) -> tuple
         signals[k] = sig
         rows.append(_record_row(d, spec, part, i - first, d.target, contact, fraction, peak, extra))
     return signals, rows, redraws
+
+
+def _outcome(spec: GenerateSpec, d: RecordDraw, res, j: int) -> str:
+    """The class record j of ``res`` (drawn as ``d``) falls in, or why it is no record."""
+    if res.diverged[j]:
+        return "diverged"
+    if res.bearing_unloaded[j]:
+        return "bearing unloaded (rattle)"
+    if res.max_interference_m[j] > spec.draw.interference_cap_m:
+        return f"interference {res.max_interference_m[j]:.3g} m over the cap"
+    return label_of(res.contact_fraction[j], d.params.unbalance_grade_mm_s)
 
 
 def simulate_part(spec: GenerateSpec, part: int) -> tuple[np.ndarray, pd.DataFrame, int]:
@@ -279,14 +298,6 @@ def save_part(spec: GenerateSpec, part: int, signals: np.ndarray, records: pd.Da
     }
 
 
-def _part_is_complete(spec: GenerateSpec, entry: dict | None) -> bool:
-    if not entry:
-        return False
-    sig, rec = ds.signals_path(spec.out, entry["part"]), ds.part_records_path(spec.out, entry["part"])
-    return (sig.is_file() and rec.is_file() and ds.file_sha256(sig) == entry["signals_sha256"]
-            and ds.file_sha256(rec) == entry["records_sha256"])
-
-
 def _new_manifest(spec: GenerateSpec) -> dict:
     return {
         "format_version": ds.FORMAT_VERSION,
@@ -309,17 +320,6 @@ def _new_manifest(spec: GenerateSpec) -> dict:
     }
 
 
-def _diff_keys(a: dict, b: dict, prefix: str = "") -> list[str]:
-    keys = []
-    for k in sorted(set(a) | set(b)):
-        va, vb = a.get(k), b.get(k)
-        if isinstance(va, dict) and isinstance(vb, dict):
-            keys += _diff_keys(va, vb, f"{prefix}{k}.")
-        elif va != vb:
-            keys.append(f"{prefix}{k}")
-    return keys
-
-
 def open_output(spec: GenerateSpec) -> dict:
     """The manifest to continue from: new, or the existing one when its config is the same;
     ``ConfigError`` for an ``out`` of another config. Writes nothing (``rubdx adapt`` checks first)."""
@@ -329,7 +329,7 @@ def open_output(spec: GenerateSpec) -> dict:
     if (out / ds.MANIFEST).is_file():
         manifest = ds.read_manifest(out)
         if manifest.get("config_sha256") != ds.config_hash(spec.config):
-            keys = _diff_keys(manifest.get("config", {}), spec.config)
+            keys = ds.config_differences(manifest.get("config", {}), spec.config)
             raise ConfigError(f"out: {out} holds a dataset made with another config (differs in "
                               f"{', '.join(keys) or 'its hash'}); choose a new out= or delete it")
         return manifest
@@ -367,7 +367,7 @@ def run_generation(spec: GenerateSpec, log: Callable[[str], None] = print) -> Pa
     if manifest.get("complete") and (spec.out / ds.RECORDS).is_file():
         log(f"{spec.out}: dataset already complete ({spec.n_records} records); nothing to do")
         return spec.out
-    todo = [k for k in range(spec.n_parts) if not _part_is_complete(spec, manifest["parts"].get(ds.part_name(k)))]
+    todo = [k for k in range(spec.n_parts) if not ds.part_is_complete(spec.out, manifest["parts"].get(ds.part_name(k)))]
     done = spec.n_parts - len(todo)
     if done:
         log(f"{spec.out}: resuming, {done} of {spec.n_parts} parts already complete")

@@ -325,3 +325,13 @@ def simulate_rig(
         min_loaded_balls=loaded,
         transient_s=trans,
     )
+
+
+def dataset_simulate_kwargs(config: dict, fs_hz: float, duration_s: float) -> dict:
+    """The ``simulate_rig`` arguments (but parameters and noise) a dataset's records were made with,
+    from its manifest's ``config`` (conf/generate.yaml's defaults where an older one lacks a key)."""
+    return dict(fs_hz=fs_hz, duration_s=duration_s, transient_s=float(config.get("transient_s", 0.5)),
+                transient_time_constants=float(config.get("transient_time_constants", TRANSIENT_TIME_CONSTANTS)),
+                max_transient_s=float(config.get("max_transient_s", MAX_TRANSIENT_S)),
+                oversample=integration_factor(fs_hz, int(config.get("oversample", 4)),
+                                              float(config.get("integration_rate_hz", 0.0))))

@@ -5,6 +5,7 @@ import math
 
 CLASSES: tuple[str, ...] = ("normal", "unbalance", "light_rub", "severe_rub")
 CLASS_ID: dict[str, int] = {name: i for i, name in enumerate(CLASSES)}
+RUB_CLASSES: tuple[str, ...] = ("light_rub", "severe_rub")  # the classes with blade-casing contact
 
 # ISO 1940-1 balance quality grades, e * Omega in mm/s (docs/contract.md)
 NORMAL_MAX_GRADE_MM_S = 2.5  # G2.5

@@ -57,6 +57,18 @@ def config_hash(config: dict) -> str:
     return hashlib.sha256(json.dumps(config, sort_keys=True, default=json_default).encode()).hexdigest()
 
 
+def config_differences(a: dict, b: dict, prefix: str = "") -> list[str]:
+    """The dotted keys where two (nested) configs differ, sorted."""
+    keys = []
+    for k in sorted(set(a) | set(b)):
+        va, vb = a.get(k), b.get(k)
+        if isinstance(va, dict) and isinstance(vb, dict):
+            keys += config_differences(va, vb, f"{prefix}{k}.")
+        elif va != vb:
+            keys.append(f"{prefix}{k}")
+    return keys
+
+
 def read_manifest(root: Path) -> dict:
     path = Path(root) / MANIFEST
     if not Path(root).exists():
@@ -79,6 +91,16 @@ def signals_path(root: Path, part: int) -> Path:
 
 def part_records_path(root: Path, part: int) -> Path:
     return Path(root) / PART_RECORDS_DIR / f"{part_name(part)}.parquet"
+
+
+def part_is_complete(root: Path, entry: dict | None) -> bool:
+    """Whether the part of manifest ``entry`` lies in ``root`` with the signals and records it names
+    (their sha256)."""
+    if not entry:
+        return False
+    sig, rec = signals_path(root, entry["part"]), part_records_path(root, entry["part"])
+    return (sig.is_file() and rec.is_file() and file_sha256(sig) == entry["signals_sha256"]
+            and file_sha256(rec) == entry["records_sha256"])
 
 
 class Dataset:

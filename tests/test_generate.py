@@ -142,6 +142,7 @@ def test_sigkill_then_resume_equals_an_uninterrupted_run(tmp_path: Path) -> None
     ("+randomize.blade_count=[1,2]", "randomize.blade_count"),
     ("classes.unbalance.unbalance_grade_mm_s=[3,40]", "classes.unbalance.unbalance_grade_mm_s"),
     ("n_per_class=0", "n_per_class"),
+    ("rub_visibility_min=-1", "rub_visibility_min"),
     # a rig value that cannot apply to a dataset is refused, naming the key that does
     ("rig.speed_hz=40", "rig.speed_hz: does not apply to a dataset: "),
     ("rig.n_blades=9", "give n_blades=9"),

@@ -161,7 +161,7 @@ def resimulate(inp: ReportInput) -> RigBatchResult:
     fields, fs_hz, duration_s, noise_seed) and the manifest's transient_s and RK4 rate; returns
     the ``RigBatchResult`` with the disk displacement (m)."""
     from rubdx.datagen.rig import rig_params, rig_values_of_row
-    from rubdx.datagen.simulate import MAX_TRANSIENT_S, TRANSIENT_TIME_CONSTANTS, integration_factor, simulate_rig
+    from rubdx.datagen.simulate import dataset_simulate_kwargs, simulate_rig
 
     row = inp.parameters
     values, missing = rig_values_of_row(row)
@@ -173,12 +173,7 @@ def resimulate(inp: ReportInput) -> RigBatchResult:
         params = rig_params(values)
     except ValueError as exc:
         raise DatasetError(f"record {row.get('record_id')}: {exc}") from None
-    return simulate_rig([params], fs_hz=float(row["fs_hz"]), duration_s=float(row["duration_s"]),
-                        transient_s=float(config.get("transient_s", 0.5)),
-                        transient_time_constants=float(config.get("transient_time_constants", TRANSIENT_TIME_CONSTANTS)),
-                        max_transient_s=float(config.get("max_transient_s", MAX_TRANSIENT_S)),
-                        oversample=integration_factor(float(row["fs_hz"]), int(config.get("oversample", 4)),
-                                                      float(config.get("integration_rate_hz", 0.0))),
+    return simulate_rig([params], **dataset_simulate_kwargs(config, float(row["fs_hz"]), float(row["duration_s"])),
                         rngs=[np.random.default_rng(int(row["noise_seed"]))], return_displacement=True)
 
 

@@ -14,11 +14,10 @@ import numpy as np
 import pandas as pd
 from matplotlib.figure import Figure
 
-from rubdx.classes import CLASSES, SEVERE_MIN_CONTACT_FRACTION
+from rubdx.classes import CLASSES, RUB_CLASSES, SEVERE_MIN_CONTACT_FRACTION
 from rubdx.models.predict import WINDOW_COLUMNS
 from rubdx.report.figures import FigureSettings, figure_grid
 
-RUB_CLASSES = ("light_rub", "severe_rub")
 CLASS_COLOURS = {"normal": "tab:green", "unbalance": "tab:blue", "light_rub": "tab:orange", "severe_rub": "tab:red"}
 
 
