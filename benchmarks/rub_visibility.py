@@ -31,6 +31,8 @@ BIN_EDGES = (0.0, 0.1, 1.0, 10.0, 100.0, np.inf)  # rub / background power in th
 def rub_ratios(data: Dataset, batch: int = 32) -> pd.DataFrame:
     """record_id, label, contact_fraction and rub_band_ratio of every rub record of ``data``."""
     rows = data.records[data.records["label"].isin(RUB_CLASSES)]
+    if rows.empty:
+        raise SystemExit(f"{data.root}: no rub records")
     kwargs = {**dataset_simulate_kwargs(data.manifest["config"], data.fs_hz, float(rows["duration_s"].iloc[0])),
               "raise_on_divergence": False}
     ratios = []
@@ -44,6 +46,7 @@ def rub_ratios(data: Dataset, batch: int = 32) -> pd.DataFrame:
 def table(ratios: pd.DataFrame, predictions: pd.DataFrame) -> str:
     """The markdown table of the light rubs by ratio bin, read as a rub / as no contact."""
     m = ratios.merge(predictions[["record_id", "label"]].rename(columns={"label": "read"}), on="record_id")
+    unread = len(ratios) - int(m["read"].isin(["normal", "unbalance", *RUB_CLASSES]).sum())
     light = m[m["label"] == "light_rub"]
     lines = ["| rub / background power, casing band | light rubs | read as a rub | read normal or unbalance |",
              "|---|---:|---:|---:|"]
@@ -52,7 +55,9 @@ def table(ratios: pd.DataFrame, predictions: pd.DataFrame) -> str:
         lines.append(f"| {lo:g} - {hi:g} | {len(g)} | {int(g['read'].isin(RUB_CLASSES).sum())} | "
                      f"{int(g['read'].isin(['normal', 'unbalance']).sum())} |")
     severe = m[m["label"] == "severe_rub"]["rub_band_ratio"]
-    lines.append(f"\nSevere rubs: {len(severe)}, the least ratio {severe.min():.3g}.")
+    lines.append(f"\nSevere rubs: {len(severe)}, the least ratio {severe.min():.3g}. Twins that diverged (no "
+                 f"ratio): {int(ratios['rub_band_ratio'].isna().sum())}; rub records without a label in the "
+                 f"predictions: {unread}.")
     return "\n".join(lines)
 
 

@@ -19,7 +19,7 @@ interference_cap_m: 1.0e-4  # largest tip penetration into the block, m: tens of
                             # rub draws are capped at it and a record that exceeds it is redrawn
 rub_visibility_min: 0.0     # > 0: a rub record whose rub adds under this share of the background's power in the casing band
                             # (1 kHz-0.45 fs, datagen/visibility.py) is redrawn, as no sensor could record it; 0 keeps
-                            # every rub (rubdx adapt's matched datasets set it: models/matched_rig.py)
+                            # every rub (and leaves the key out of manifest.json's config, so older datasets keep their hash)
 
 # record shape (top level, docs/contract.md). The rig preset's own speed_hz and n_blades (its operating point for a
 # single simulation) do not apply to a dataset, nor do rig values drawn per record (randomize, classes, tip errors):

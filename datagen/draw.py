@@ -29,7 +29,7 @@ import numpy as np
 from rubdx.datagen.rig import RIG_CONFIG_ONLY_KEYS, TABLE_FIELDS, RigParams, rig_params, static_equilibrium, steady_state_initial
 from rubdx.errors import ConfigError
 from rubdx.classes import (CLASSES, RUB_CLASSES, NORMAL_MAX_GRADE_MM_S, UNBALANCE_MAX_GRADE_MM_S,
-                           UNBALANCE_MIN_GRADE_MM_S)
+                           UNBALANCE_MIN_GRADE_MM_S, label_of)
 
 RIG_KEYS = {f.name for f in fields(RigParams)}
 # keys a dataset draws itself and so cannot appear in `randomize`
@@ -227,3 +227,15 @@ def draw_record(spec: DrawSpec, seed: int, index: int, attempt: int) -> RecordDr
             feasible = False  # more than half of the blades touch only with tips interfering at rest
     p = replace(p, blade_clearance_m=clearance)
     return RecordDraw(index, attempt, target, p, scale, float(tip_std), noise_seed, feasible)
+
+
+def draw_outcome(d: RecordDraw, res, j: int, interference_cap_m: float) -> str | None:
+    """The class record j of ``res`` (its ``simulate_rig`` result, drawn as ``d``) falls in, or why
+    it is no record: diverged, a rattling bearing, an interference over the cap (``datagen.generate``)."""
+    if res.diverged[j]:
+        return "diverged"
+    if res.bearing_unloaded[j]:
+        return "bearing unloaded (rattle)"
+    if res.max_interference_m[j] > interference_cap_m:
+        return f"interference {res.max_interference_m[j]:.3g} m over the cap"
+    return label_of(res.contact_fraction[j], d.params.unbalance_grade_mm_s)

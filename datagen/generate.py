@@ -37,13 +37,14 @@ import numpy as np
 import pandas as pd
 
 import rubdx
-from rubdx.datagen.draw import DrawSpec, Range, RecordDraw, draw_record
+from rubdx.datagen.draw import DrawSpec, Range, RecordDraw, draw_outcome, draw_record
 from rubdx.datagen.executor import JobExecutor
 from rubdx.datagen.simulate import DEFAULT_BATCH_SIZE, integration_factor, simulate_rig
-from rubdx.datagen.visibility import rub_visibility
+from rubdx.datagen.sensor import AA_PASSBAND
+from rubdx.datagen.visibility import BAND_LOW_HZ, rub_visibility
 from rubdx import dataset as ds
 from rubdx.atomic import save_json_atomic, save_npy_atomic, save_parquet_atomic
-from rubdx.classes import CLASS_ID, CLASSES, label_of
+from rubdx.classes import CLASS_ID, CLASSES
 from rubdx.errors import ConfigError
 
 # do not change the dataset's bytes
@@ -150,12 +151,18 @@ class GenerateSpec:
             rig["speed_hz"] = Range.parse("speed_hz", cfg.get("speed_hz")).low
         draw = DrawSpec.from_config(rig, cfg.get("speed_hz"), cfg.get("n_blades"), cfg.get("randomize") or {},
                                     cfg.get("classes") or {}, cfg.get("interference_cap_m", 1.0e-4))
-        content = {k: v for k, v in cfg.items() if k not in EXECUTION_KEYS and k != "hydra"}
+        visibility_min = number("rub_visibility_min", 0, ">= 0", 0.0)
+        if visibility_min > 0 and AA_PASSBAND * fs_hz <= BAND_LOW_HZ:
+            raise ConfigError(f"rub_visibility_min: the casing band starts at {BAND_LOW_HZ:g} Hz, above 0.45 fs "
+                              f"at fs_hz={fs_hz:g}")
+        # off, the key is left out of the dataset's config: the datasets made before it keep their hash
+        content = {k: v for k, v in cfg.items() if k not in EXECUTION_KEYS and k != "hydra"
+                   and not (k == "rub_visibility_min" and visibility_min == 0)}
         content["rig"] = {k: v for k, v in (cfg.get("rig") or {}).items() if k not in unapplied_rig_keys(cfg)}
         return GenerateSpec(Path(cfg["out"]), seed, n_per_class, workers, executor, cfg.get("dask_address"),
                             records_per_part, max_attempts, fs_hz, duration_s, transient, oversample, draw,
                             content, n_tau, max_tr, whole("batch_size", 1, DEFAULT_BATCH_SIZE),
-                            number("rub_visibility_min", 0, ">= 0", 0.0))
+                            visibility_min)
 
 
 def _record_row(d: RecordDraw, spec: GenerateSpec, part: int, row: int, label: str,
@@ -206,11 +213,11 @@ def simulate_records(spec: GenerateSpec, part: int, indices: list[int]) -> tuple
         kwargs = spec.simulate_kwargs()
         res = simulate_rig([d.params for d in draws], rngs=[np.random.default_rng(d.noise_seed) for d in draws],
                            **kwargs)
-        labels = [_outcome(spec, d, res, j) for j, d in enumerate(draws)]
+        labels = [draw_outcome(d, res, j, spec.draw.interference_cap_m) for j, d in enumerate(draws)]
         visibility = rub_visibility(draws, labels, res, kwargs) if spec.rub_visibility_min > 0 else {}
         for j, d in enumerate(draws):
             label = labels[j]
-            if j in visibility and visibility[j] < spec.rub_visibility_min:
+            if j in visibility and not visibility[j] >= spec.rub_visibility_min:  # a diverged twin (NaN) too
                 label = (f"a rub {visibility[j]:.3g} of the background's power in the casing band, under "
                          "rub_visibility_min")
             if label == d.target:
@@ -236,17 +243,6 @@ def simulate_records(spec: GenerateSpec, part: int, indices: list[int]) -> tuple
         signals[k] = sig
         rows.append(_record_row(d, spec, part, i - first, d.target, contact, fraction, peak, extra))
     return signals, rows, redraws
-
-
-def _outcome(spec: GenerateSpec, d: RecordDraw, res, j: int) -> str:
-    """The class record j of ``res`` (drawn as ``d``) falls in, or why it is no record."""
-    if res.diverged[j]:
-        return "diverged"
-    if res.bearing_unloaded[j]:
-        return "bearing unloaded (rattle)"
-    if res.max_interference_m[j] > spec.draw.interference_cap_m:
-        return f"interference {res.max_interference_m[j]:.3g} m over the cap"
-    return label_of(res.contact_fraction[j], d.params.unbalance_grade_mm_s)
 
 
 def simulate_part(spec: GenerateSpec, part: int) -> tuple[np.ndarray, pd.DataFrame, int]:

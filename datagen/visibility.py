@@ -13,9 +13,9 @@ dataset that labels it a rub teaches its model that a quiet record may be one.
 Why not the optimum detector's deflection (d^2 = sum_k 2 |S_k|^2 / E|N_k|^2, Kay, Detection Theory,
 1998, Sec. 4.5): it knows the signal, which no classifier does, and reads every rub of a matched
 dataset as plain (d^2 >= 2.7e5 on blower_14's, contact stiffness down to 2e4 N/m; session 25). The
-band ratio is what an energy or envelope feature reads. Measured on the rubdx fan20 machine's light
-rubs (50, of its test set) against a model adapted to it: the three below 0.07 were read normal,
-the faintest found was at 0.32.
+band ratio is what an energy or envelope feature reads (it leaves out what the rub does below 1 kHz).
+On four test sets (benchmarks/results/rub_visibility.md) every light rub a model read as normal or
+unbalance was under 0.1, and every one above it was read as a rub.
 """
 from __future__ import annotations
 

@@ -2,6 +2,8 @@
 option that redraws the rubs no sensor could record (``rub_visibility_min``)."""
 from __future__ import annotations
 
+import json
+
 import numpy as np
 import pandas as pd
 
@@ -43,9 +45,10 @@ def test_the_band_ratio_of_a_tone_over_white_noise_is_its_power_over_the_noises(
 def test_the_background_power_is_what_the_sensor_chain_draws() -> None:
     """The expected background power in the band (the table's shape through the anti-alias filter,
     scaled to its RMS by Parseval, times the gain squared) against 200 draws of the structural
-    background the sensor chain adds: within 3 % (the draws' own scatter is ~0.3 %); a
-    normalisation off by the one-sided factor of 2 would read 100 % off."""
-    table_hz, table_log10 = (100.0, 1000.0, 8000.0), (0.0, -1.0, -2.5)
+    background the sensor chain adds: within 1 % (measured 0.01 %; the mean of 200 draws of ~8000
+    bins scatters ~0.1 %); a normalisation off by the one-sided factor of 2 would read 100 % off,
+    one without the anti-alias filter's roll-off above 0.45 fs 3.8 %."""
+    table_hz, table_log10 = (100.0, 1000.0, 8000.0), (-1.0, -0.5, 0.0)  # loudest at the top: the filter's roll-off counts
     p = _rig(background_rms_m_s2=0.02, sensor_noise_rms_m_s2=0.0, sensor_gain=1.7,
              background_shape_hz=table_hz, background_shape_log10=table_log10)
     rng = np.random.default_rng(5)
@@ -53,7 +56,7 @@ def test_the_background_power_is_what_the_sensor_chain_draws() -> None:
     drawn = np.mean([np.sum(np.abs(np.fft.rfft(p.sensor_gain * structural_background(
         N, FS, p.background_rms_m_s2, 1.0, 1.0, 0.05, rng, 4, table_hz, table_log10)))[band] ** 2)
         for _ in range(200)])
-    assert abs(background_power(p, N, FS, 4)[band].sum() / drawn - 1) < 0.03
+    assert abs(background_power(p, N, FS, 4)[band].sum() / drawn - 1) < 0.01
 
 
 def test_a_twin_differs_from_its_record_by_the_rub_alone() -> None:
@@ -62,14 +65,32 @@ def test_a_twin_differs_from_its_record_by_the_rub_alone() -> None:
     above the background (the paper rig's rubs: 0.17 up, session 25)."""
     from rubdx.datagen.simulate import simulate_rig
 
-    kwargs = dict(fs_hz=FS, duration_s=0.25, transient_s=0.3, oversample=4, raise_on_divergence=False,
-                  transient_time_constants=0.0)
-    params = [_rig(blade_clearance_m=1e-3, tip_errors_m=tuple([0.0] * 12)),
-              _rig(blade_clearance_m=-5e-6, tip_errors_m=tuple([0.0] * 12))]
+    kwargs = dict(fs_hz=FS, duration_s=0.25, transient_s=0.1, oversample=4, raise_on_divergence=False,
+                  transient_time_constants=1.0, max_transient_s=0.4)  # a per-record transient, as generate's
+    tone = dict(aero_bpf_m_s2=0.05, tip_errors_m=tuple([0.0] * 12))  # a blade-pass tone in both, locked to the blades
+    params = [_rig(blade_clearance_m=1e-3, **tone), _rig(blade_clearance_m=-5e-6, **tone)]
     res = simulate_rig(params, rngs=[np.random.default_rng(s) for s in (1, 2)], **kwargs)
     assert res.contact_fraction[0] == 0 and res.contact_fraction[1] > 0.25
     ratio = twin_band_ratios(params, [1, 2], res.acceleration_m_s2, **kwargs)
     assert ratio[0] == 0.0 and ratio[1] > 10.0
+
+
+def test_a_rub_whose_twin_gives_no_ratio_is_redrawn_and_a_band_above_the_passband_refused(tmp_path, monkeypatch) -> None:
+    """A twin that diverged reads NaN, which is no visibility: the record is redrawn (here every
+    time, so the job stops naming the rule); at fs_hz 2 kHz the casing band (1 kHz up) lies above
+    0.45 fs and the option is refused before anything runs."""
+    import pytest
+
+    import rubdx.datagen.generate as gen
+    from rubdx.errors import ConfigError
+
+    monkeypatch.setattr(gen, "rub_visibility", lambda draws, labels, res, kw: {
+        j: float("nan") for j, d in enumerate(draws) if labels[j] == d.target and d.target == "light_rub"})
+    args = ["n_per_class=1", "duration_s=0.25", "seed=11", "speed_hz=[40,50]", "max_attempts=3", "rub_visibility_min=0.1"]
+    with pytest.raises(RuntimeError, match="light_rub.*under rub_visibility_min"):
+        generate(compose("generate", [f"out={tmp_path / 'nan'}", *args]), log=lambda _: None)
+    with pytest.raises(ConfigError, match="rub_visibility_min: the casing band"):
+        gen.GenerateSpec.from_config(compose("generate", [f"out={tmp_path / 'low'}", "fs_hz=2000", *args]))
 
 
 def test_generate_redraws_the_rubs_under_the_visibility_floor(tmp_path) -> None:
@@ -82,6 +103,9 @@ def test_generate_redraws_the_rubs_under_the_visibility_floor(tmp_path) -> None:
                       log=lambda _: None)
     a, b = pd.read_parquet(plain / "records.parquet"), pd.read_parquet(strict / "records.parquet")
     assert "rub_band_ratio" not in a.columns
+    # off, the key is not in the dataset's config: a dataset made before the option keeps its hash
+    assert "rub_visibility_min" not in json.loads((plain / "manifest.json").read_text())["config"]
+    assert json.loads((strict / "manifest.json").read_text())["config"]["rub_visibility_min"] == 3000
     rubs = b["label"].isin(["light_rub", "severe_rub"])
     assert (b.loc[rubs, "rub_band_ratio"] >= 3000).all() and b.loc[~rubs, "rub_band_ratio"].isna().all()
     assert (b.loc[rubs, "draw_attempts"] >= a.loc[rubs, "draw_attempts"]).all()
