@@ -2,7 +2,7 @@
 
 From a ``MachineProfile``: the machine's sampling rate, record length, blade count and speed range;
 a rub block that fits the blade count; the background's level and spectrum (the healthy
-recordings' floor, tabulated).
+recordings' floor, tabulated, and a white sensor noise below it).
 
 The healthy 1X against speed is the machine's transfer path, and the rig model can be fitted to
 it: the linearised rig (``datagen.reference``) with its shaft stiffness scaled by s (which moves
@@ -34,6 +34,10 @@ STIFFNESS_SPREAD = 1.3  # the matched dataset draws the stiffness /1.3..x1.3 abo
 BASELINE_KNOTS = 24  # knots of the healthy 1X curve over the profile's speed range
 CASING_MODE_LOW_HZ = 1000.0  # the casing mode, unknown, log-uniform from 1 kHz to 0.4 fs
 CASING_MODE_TOP_SHARE = 0.4
+# the white sensor noise is in the healthy recordings' floor already (its table holds it): the matched rig adds its own
+# at 1/30..1/3 of the floor's RMS (0.1-11 % of its power), not conf/generate.yaml's 0.001-0.02 m/s^2, which on a quiet
+# machine (comp8: floor 0.009 m/s^2) was up to twice the floor and flattened the table's shape
+SENSOR_NOISE_SHARE = (1.0 / 30.0, 1.0 / 3.0)
 
 
 def block_half_width_deg(n_blades: int, default_deg: float) -> float:
@@ -105,6 +109,7 @@ def matched_presets(prof: MachineProfile, rig: dict, randomize: dict,
     rand = dict(randomize)
     ranges = {"sensor_gain": (k / GAIN_SPREAD, k * GAIN_SPREAD),
               "background_rms_m_s2": (ref_bg / BACKGROUND_SPREAD, ref_bg * BACKGROUND_SPREAD),
+              "sensor_noise_rms_m_s2": tuple(share * prof.background.rms_m_s2 for share in SENSOR_NOISE_SHARE),
               "shaft_stiffness_n_m": (k1 / STIFFNESS_SPREAD, k1 * STIFFNESS_SPREAD),
               "casing_mode_hz": (CASING_MODE_LOW_HZ, CASING_MODE_TOP_SHARE * prof.fs_hz)}
     tone_lo, tone_hi = prof.aero_bpf_m_s2
@@ -126,6 +131,8 @@ def matched_presets(prof: MachineProfile, rig: dict, randomize: dict,
         f"about the healthy recordings' floor, {prof.background.rms_m_s2:.3g} m/s^2 once recorded",
         f"background spectrum: the healthy recordings' floor at {len(prof.background.knots_hz)} frequencies "
         f"{prof.background.knots_hz[0]:.3g}-{prof.background.knots_hz[-1]:.0f} Hz (the rig's two background modes unused)",
+        f"white sensor noise drawn {SENSOR_NOISE_SHARE[0] * prof.background.rms_m_s2:.3g}-"
+        f"{SENSOR_NOISE_SHARE[1] * prof.background.rms_m_s2:.3g} m/s^2: below the floor, which holds the machine's own",
         (f"blade-passing tone in every class, drawn {tone_lo / TONE_SPREAD:.3g}-{tone_hi * TONE_SPREAD:.3g} m/s^2 about "
          "the healthy recordings' (aerodynamic: a BPF line alone is no rub on this machine)") if tone_hi > 0
         else "no blade-passing tone in the healthy recordings: none in the matched dataset",

@@ -123,6 +123,27 @@ def test_the_matched_healthy_records_are_as_loud_as_the_machines(adapted) -> Non
     assert 0.6 < matched_rms / machine_rms < 1.6, (matched_rms, machine_rms)
 
 
+def test_the_matched_healthy_records_have_the_machines_floor(adapted) -> None:
+    """The matched normal records' broadband floor, read as adapt reads the machine's, is the
+    machine's: RMS within 15 %, shape within 0.3 decades at every knot (measured 1.00 / 1.02 and
+    0.25 / 0.18 on fan20 / comp8). Before session 25 the matched rig added conf/generate.yaml's white
+    sensor noise (0.001-0.02 m/s^2) on a floor that holds the machine's own: comp8's floor read 1.31x
+    and fan20's shape 0.42 decades off."""
+    from rubdx.dataset import Dataset
+    from rubdx.models.machine import HealthyRecording, background_floor
+
+    m, _, _, out, _ = adapted
+    prof = yaml.safe_load((out / "machine.yaml").read_text())
+    data = Dataset(out / "data")
+    normal = data.records[data.records["label"] == "normal"]
+    recs = [HealthyRecording(r.record_id, sig.astype(float), data.fs_hz, float(r.speed_hz), "given", m.n_blades)
+            for (_, r), sig in zip(normal.iterrows(), data.signals(normal))]
+    floor, table = background_floor(recs), prof["background_spectrum"]["value"]
+    matched = np.interp(np.log(table["hz"]), np.log(floor.knots_hz), floor.log10_amplitude)  # at the machine's knots
+    assert floor.rms_m_s2 / prof["background_rms_m_s2"]["value"] == pytest.approx(1.0, abs=0.15)
+    assert np.abs(matched - np.asarray(table["log10"])).max() < 0.3
+
+
 def test_the_background_floor_is_read_between_the_lines() -> None:
     """``models.machine.background_floor``: five healthy recordings whose background follows a known
     table (datagen/sensor.py), with a 1X line 6x the background's RMS, its 2X, a blade-passing tone 10x

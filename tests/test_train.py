@@ -26,6 +26,9 @@ from rubdx.models.splits import split_records
 RUBDX = [sys.executable, "-m", "rubdx"]
 
 
+NO_COPIES = ["augment.noise_copies=0", "augment.severity_copies=0"]  # for tests of the plumbing, not the fit
+
+
 def _cfg(data: Path, store: str, model: str = "logreg", *extra: str) -> dict:
     return compose("train", [f"data={data}", f"model={model}", f"tracking_uri={store}", *extra])
 
@@ -210,8 +213,9 @@ def test_evaluate_and_report_refuse_a_list_of_models_naming_predict(train_datase
 
 
 def test_cli_train_prints_the_model_uri_last(train_dataset, tmp_path) -> None:
-    res = subprocess.run([*RUBDX, "train", f"data={train_dataset}", "model=logreg", f"hydra.run.dir={tmp_path / 'h'}"],
-                         cwd=tmp_path, capture_output=True, text=True, timeout=300)
+    # what it judges is the command line's output: no noisy copies to fit (a fifth of the rows)
+    res = subprocess.run([*RUBDX, "train", f"data={train_dataset}", "model=logreg", *NO_COPIES,
+                          f"hydra.run.dir={tmp_path / 'h'}"], cwd=tmp_path, capture_output=True, text=True, timeout=300)
     assert res.returncode == 0, res.stderr
     last = res.stdout.strip().splitlines()[-1]
     assert last.startswith("runs:/") and last.endswith("/model")
@@ -277,7 +281,7 @@ def mlflow_server(tmp_path):
 
 
 def test_training_against_a_real_mlflow_server(train_dataset, mlflow_server) -> None:
-    uri = train(_cfg(train_dataset, mlflow_server, "logreg", "experiment=server-test"))
+    uri = train(_cfg(train_dataset, mlflow_server, "logreg", "experiment=server-test", *NO_COPIES))
     client = MlflowClient(mlflow_server)  # over HTTP
     run = client.get_run(uri.split("/")[1])
     assert run.info.status == "FINISHED"
