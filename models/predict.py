@@ -32,7 +32,8 @@ from rubdx.models.batch_read import read_isolating_failures
 from rubdx.models.loading import LoadedModel
 from rubdx.models.pooling import pool_proba, read_windows
 from rubdx.models.prepared import Prepared
-from rubdx.models.row_flags import check_given_speed, estimate_speed, speed_flags, unit_flags, unread_unit
+from rubdx.models.row_flags import (check_given_speed, clip_flags, clipped_rails, estimate_speed, speed_flags,
+                                    unit_flags, unread_unit)
 from rubdx.models.severity import RUB_IDS, consistent_rub_work, consistent_severity
 from rubdx.models.signatures import contact_flags, evidence
 from rubdx.recordings import DEFAULT_N_BLADES, RecordingMeta, read_meta_recording
@@ -177,6 +178,8 @@ def prepare_file(path: Path, meta: RecordingMeta | None, defaults: Defaults, dom
         rec = read_meta_recording(how)  # a file that cannot be read says why before what its row lacks
         prep.scaling = rec.scaling
         prep.stated_unit = unread_unit(rec, how)
+        rails = clipped_rails(rec.samples)
+        prep.clipped = (rails, int(rec.samples.size)) if rails else None
         if rec.fs_hz is None and meta is None and meta_given:
             raise RecordingError(path, "no row in the metadata CSV (its file cells resolve against the CSV's own "
                                         "folder), and its format carries no sampling rate: add its row to the CSV, "
@@ -305,7 +308,7 @@ def classify(model: LoadedModel, preps: list[Prepared], margins: DomainMargins,
             label_id = int(np.argmax(pr))
             split = window_labels(labels, CLASSES[label_id])
             flags = domain.flags(p.windows, p.fs_hz, p.speed_hz, p.n_blades, margins.speed, margins.level_decades)
-            flags += speed_flags(p) + unit_flags(p)
+            flags += speed_flags(p) + unit_flags(p) + clip_flags(p)
             if feats is not None and p.record_id is None:  # a recording: a DATASET's records are m/s^2 by the contract
                 flags += contact_flags(feats, p.n_blades, CLASSES[label_id])
             fraction, blades, work = (np.nan,) * 3 if sev is None else _bounded(label_id, sev, p.n_blades)

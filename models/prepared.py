@@ -27,6 +27,7 @@ class Prepared:
     #                                        differs by more than SPEED_DISAGREEMENT (row_flags.check_given_speed); NaN: agrees
     stated_unit: str | None = None  # the unit its column's name states, where no scale= was given
     #                                 (row_flags.unread_unit)
+    clipped: tuple | None = None  # (rails, samples) where its raw samples pile up at an extreme (row_flags.clipped_rails)
     read_at: np.ndarray | None = None  # the windows its row was read from (classify: pooling.read_windows); None: all
 
     @property

@@ -14,6 +14,10 @@ from rubdx.models.prepared import Prepared
 from rubdx.recordings import NAMED_UNITS, Recording, RecordingMeta, named_unit
 
 SPEED_CHECK_WINDOWS = 16  # windows a given speed is checked on (check_given_speed): ~30 MB, not ~2 MB per window
+# clipping: a saturated sensor or DAQ range holds its rail value, so the amplitude histogram piles up at its edge; a
+# clean signal, however coarsely quantised, thins out towards its extremes (each code outward is rarer)
+CLIP_MIN_SAMPLES = 8  # a rail is held by at least 8 samples ...
+CLIP_PILEUP = 4.0  # ... and by 4x as many as the next value inward
 
 
 def estimate_speed(prep: Prepared, domain: TrainingDomain) -> bool:
@@ -87,3 +91,37 @@ def unit_flags(p: Prepared) -> list[str]:
     else:
         fix = f"scale={factor:g}"
     return [f"its column names {p.stated_unit}, read as m/s^2 without a scale=: give {fix}"]
+
+
+def clipped_rails(x: np.ndarray) -> list[tuple[float, int]]:
+    """(value, samples on it) of each extreme of the raw recording ``x`` where it piles up
+    (CLIP_MIN_SAMPLES, CLIP_PILEUP): a clipped recording's rails; [] for a clean or constant one.
+    Two comparisons per sample in the usual case (each extreme held by one sample)."""
+    x = np.asarray(x).ravel()
+    rails = []
+    if x.size == 0 or not np.isfinite(x).all():
+        return rails
+    low, high = x.min(), x.max()
+    if low == high:
+        return rails
+    for rail, inward in ((high, x < high), (low, x > low)):
+        n_rail = int(np.count_nonzero(x == rail))
+        if n_rail < CLIP_MIN_SAMPLES:
+            continue
+        inner = x[inward]
+        nxt = inner.max() if rail == high else inner.min()
+        if n_rail >= CLIP_PILEUP * np.count_nonzero(inner == nxt):
+            rails.append((float(rail), n_rail))
+    return rails
+
+
+def clip_flags(p: Prepared) -> list[str]:
+    """[] or why ``p``'s recording cannot be trusted: it was clipped (``p.clipped``, from
+    ``clipped_rails`` of its raw samples), so its impacts are cut off and its level read short."""
+    if not p.clipped:
+        return []
+    rails, n = p.clipped
+    on = sum(count for _, count in rails)
+    where = " and ".join(f"{value:.4g}" for value, _ in rails)
+    return [f"clipped: {on} of its {n} samples ({on / n:.2%}) sit on {where} m/s^2, the sensor's or the DAQ's range: "
+            "its impacts are cut off and its level read short; record with a larger range"]

@@ -298,6 +298,16 @@ def test_an_impulsive_healthy_recording_is_refused_by_name(adapted, tmp_path) ->
     _refused(folder, tmp_path, f"impulsive.*{meta.loc[0, 'file']}", meta)
 
 
+def test_a_clipped_healthy_recording_is_refused_by_name(adapted, tmp_path) -> None:
+    """A saturated sensor's recording would set the machine's level and floor short."""
+    folder, meta = _healthy_copy(adapted, tmp_path)
+    bad = folder / meta.loc[1, "file"]
+    x = np.load(bad)
+    top = 0.5 * np.abs(x).max()
+    np.save(bad, np.clip(x, -top, top))
+    _refused(folder, tmp_path, f"{meta.loc[1, 'file']}: clipped, {int((np.abs(x) >= top).sum())} samples", meta)
+
+
 def test_a_recording_without_a_speed_that_cannot_be_estimated_is_refused_by_name(adapted, tmp_path) -> None:
     folder, meta = _healthy_copy(adapted, tmp_path)
     noise = folder / "noise.npy"

@@ -742,3 +742,43 @@ def test_a_pipeline_naming_a_function_or_a_foreign_type_is_refused(tmp_path) -> 
             load_pipeline(tmp_path / "bad.skops", "bad")
     sio.dump(StandardScaler().fit(np.ones((3, 2))), tmp_path / "ok.skops")
     assert isinstance(load_pipeline(tmp_path / "ok.skops", "ok"), StandardScaler)
+
+
+def test_a_clipped_recording_is_flagged_with_its_rails(model_uri, store, other_seed_dataset, tmp_path) -> None:
+    """A recording whose sensor or DAQ range saturated holds its rail values: the row is out of
+    domain and names how many samples sit on which rails (``row_flags.clipped_rails``); the same
+    recording unclipped, and written as 16-bit integer codes, is not flagged."""
+    data = Dataset(other_seed_dataset)
+    row = data.records[data.records["label"] == "normal"].iloc[0]
+    x = data.signal(row["record_id"]).astype(np.float64)
+    top = 0.6 * np.abs(x).max()
+    np.save(tmp_path / "clean.npy", x)
+    np.save(tmp_path / "codes.npy", np.round(x / np.abs(x).max() * 32767).astype(np.int16))
+    np.save(tmp_path / "clipped.npy", np.clip(x, -top, top))
+    n_on = int(np.count_nonzero(np.abs(x) >= top))
+    out = tmp_path / "p.csv"
+    assert predict(compose("predict", [f"model={model_uri}", f"input={tmp_path}", f"out={out}", f"tracking_uri={store}",
+                                       f"fs_hz={FS}", f"speed_hz={row['speed_hz']}"])) == 0
+    pred = pd.read_csv(out, keep_default_na=False).set_index(pd.Series([Path(f).stem for f in pd.read_csv(out)["file"]]))
+    assert "clipped" not in pred.loc["clean", "ood_reasons"] and "clipped" not in pred.loc["codes", "ood_reasons"]
+    assert pred.loc["clipped", "out_of_domain"] in (True, "True")
+    assert f"clipped: {n_on} of its {x.size} samples" in pred.loc["clipped", "ood_reasons"]
+
+
+def test_the_clipping_rule_reads_a_pile_up_at_the_edge_not_quantisation() -> None:
+    """Clipped at +-2.5 sd, the rails hold exactly the samples that reached them; a clean float
+    recording, the same quantised to 60 codes, and a constant one have none. Quantised to 60 codes,
+    a clipping that puts 17 % of the samples on the rails is read; one of 5 % (at +-14 codes) is
+    not, since its rail holds less than 4x the next code: the rule's limit on coarse codes."""
+    from rubdx.models.row_flags import clipped_rails
+
+    x = np.random.default_rng(0).normal(0.0, 1.0, 20480) + 2.0 * np.sin(np.arange(20480) * 0.05)
+    assert clipped_rails(x) == [] and clipped_rails(np.zeros(100)) == []
+    assert clipped_rails(np.clip(x, -2.5, 2.5)) == [(2.5, int((x >= 2.5).sum())), (-2.5, int((x <= -2.5).sum()))]
+    step = (x.max() - x.min()) / 60
+    q = np.round(x / step) * step
+    assert clipped_rails(q) == []
+    deep = np.clip(q, -10 * step, 10 * step)
+    assert clipped_rails(deep) == [(float(deep.max()), int((deep == deep.max()).sum())),
+                                   (float(deep.min()), int((deep == deep.min()).sum()))]
+    assert (deep == deep.max()).mean() > 0.15 and clipped_rails(np.clip(q, -14 * step, 14 * step)) == []

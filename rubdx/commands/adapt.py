@@ -2,7 +2,7 @@
 machine from a few of its healthy recordings.
 
 1. Read and check the healthy recordings (before any simulation): one sampling rate, one blade
-   count, a speed for each (given or estimated), none impulsive.
+   count, a speed for each (given or estimated), none impulsive or clipped.
 2. Their profile, ``out/machine.yaml`` (``rubdx.models.machine``), and the presets that mimic the
    machine, ``out/conf/rig/machine.yaml`` and ``out/conf/dataset/machine.yaml``
    (``rubdx.models.matched_rig``), usable as ``rubdx generate -cd OUT/conf rig=machine
@@ -34,6 +34,7 @@ from rubdx.features.speed import estimate_record_speed
 from rubdx.models.machine import IMPULSIVE_EXCESS_KURTOSIS, HealthyRecording, MachineProfile, measure, profile
 from rubdx.models.matched_rig import fit_transfer, matched_features, matched_presets
 from rubdx.models.predict import Defaults, resolve_meta
+from rubdx.models.row_flags import clipped_rails
 from rubdx.models.train import train_baseline
 from rubdx.recordings import meta_for, read_meta_recording, read_metadata
 
@@ -73,6 +74,12 @@ def read_healthy(cfg: dict) -> list[HealthyRecording]:
             continue
         if rec.samples.size < MIN_SAMPLES:
             problems.append(f"{f}: {rec.samples.size} samples; a healthy recording needs {MIN_SAMPLES}")
+            continue
+        rails = clipped_rails(rec.samples)
+        if rails:
+            problems.append(f"{f}: clipped, {sum(n for _, n in rails)} samples on "
+                            f"{' and '.join(f'{v:.4g}' for v, _ in rails)} (the sensor's or the DAQ's range): its "
+                            "level and background would be read short")
             continue
         speed, source = how.speed_hz, "given"
         if speed is None:
