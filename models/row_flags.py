@@ -17,7 +17,9 @@ SPEED_CHECK_WINDOWS = 16  # windows a given speed is checked on (check_given_spe
 # clipping: a saturated sensor or DAQ range holds its rail value, so the amplitude histogram piles up at its edge; a
 # clean signal, however coarsely quantised, thins out towards its extremes (each code outward is rarer)
 CLIP_MIN_SAMPLES = 8  # a rail is held by at least 8 samples ...
-CLIP_PILEUP = 4.0  # ... and by 4x as many as the next value inward
+CLIP_PILEUP = 4.0  # ... and by 4x as many as the next value inward ...
+CLIP_GAP = 0.1  # ... which lies within a tenth of the recording's range of it: a signal that ran into its rail, not a
+# padding of zeros beside an offset signal (a gap, not a clipping)
 
 
 def estimate_speed(prep: Prepared, domain: TrainingDomain) -> bool:
@@ -95,8 +97,9 @@ def unit_flags(p: Prepared) -> list[str]:
 
 def clipped_rails(x: np.ndarray) -> list[tuple[float, int]]:
     """(value, samples on it) of each extreme of the raw recording ``x`` where it piles up
-    (CLIP_MIN_SAMPLES, CLIP_PILEUP): a clipped recording's rails; [] for a clean or constant one.
-    Two comparisons per sample in the usual case (each extreme held by one sample)."""
+    (CLIP_MIN_SAMPLES, CLIP_PILEUP, CLIP_GAP): a clipped recording's rails; [] for a clean or constant
+    one. Exact equality: a clipping in the ADC or in software, not an analog saturation filtered after
+    it. About 0.06 ms a 1-s record at 25.6 kHz."""
     x = np.asarray(x).ravel()
     rails = []
     if x.size == 0 or not np.isfinite(x).all():
@@ -110,7 +113,7 @@ def clipped_rails(x: np.ndarray) -> list[tuple[float, int]]:
             continue
         inner = x[inward]
         nxt = inner.max() if rail == high else inner.min()
-        if n_rail >= CLIP_PILEUP * np.count_nonzero(inner == nxt):
+        if n_rail >= CLIP_PILEUP * np.count_nonzero(inner == nxt) and abs(rail - nxt) <= CLIP_GAP * (high - low):
             rails.append((float(rail), n_rail))
     return rails
 
@@ -123,5 +126,5 @@ def clip_flags(p: Prepared) -> list[str]:
     rails, n = p.clipped
     on = sum(count for _, count in rails)
     where = " and ".join(f"{value:.4g}" for value, _ in rails)
-    return [f"clipped: {on} of its {n} samples ({on / n:.2%}) sit on {where} m/s^2, the sensor's or the DAQ's range: "
+    return [f"clipped: {on} of its {n} samples ({on / n:.2%}) sit on {where}, the sensor's or the DAQ's range: "
             "its impacts are cut off and its level read short; record with a larger range"]

@@ -766,7 +766,7 @@ def test_a_clipped_recording_is_flagged_with_its_rails(model_uri, store, other_s
 
 
 def test_the_clipping_rule_reads_a_pile_up_at_the_edge_not_quantisation() -> None:
-    """Clipped at +-2.5 sd, the rails hold exactly the samples that reached them; a clean float
+    """Clipped at +-2.5 sd, the rails hold exactly the samples that reached them (8 at least); a clean float
     recording, the same quantised to 60 codes, and a constant one have none. Quantised to 60 codes,
     a clipping that puts 17 % of the samples on the rails is read; one of 5 % (at +-14 codes) is
     not, since its rail holds less than 4x the next code: the rule's limit on coarse codes."""
@@ -782,3 +782,9 @@ def test_the_clipping_rule_reads_a_pile_up_at_the_edge_not_quantisation() -> Non
     assert clipped_rails(deep) == [(float(deep.max()), int((deep == deep.max()).sum())),
                                    (float(deep.min()), int((deep == deep.min()).sum()))]
     assert (deep == deep.max()).mean() > 0.15 and clipped_rails(np.clip(q, -14 * step, 14 * step)) == []
+    # a rail needs 8 samples on it: the float recording clipped at its 8th and at its 7th largest value
+    top = np.sort(x)[::-1]
+    assert clipped_rails(np.minimum(x, top[7])) == [(float(top[7]), 8)] and clipped_rails(np.minimum(x, top[6])) == []
+    # zeros padded beside a recording offset by 5: a gap, not a clipping; zeros padded into a centred one: neither
+    assert clipped_rails(np.concatenate([np.zeros(1000), x + 5.0])) == []
+    assert clipped_rails(np.concatenate([np.zeros(1000), x])) == []

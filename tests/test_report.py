@@ -290,3 +290,13 @@ def test_report_with_a_model_shows_its_prediction(train_dataset: Path, logreg_mo
     page = (tmp_path / "short" / "index.html").read_text()
     assert "could not classify this signal" in page and "1.8 shaft revolutions" in page and "needs 8" in page
     assert "<th>predicted class</th><td>none (see notes)</td>" in page
+    # a clipped recording is flagged on the page as predict flags its row
+    x = Dataset(train_dataset).signal(rec["record_id"]).astype(np.float64)
+    top = 0.5 * np.abs(x).max()
+    np.save(tmp_path / "clipped.npy", np.clip(x, -top, top))
+    proc = _run_cli(f"input={tmp_path / 'clipped.npy'}", f"fs_hz={rec['fs_hz']}", f"speed_hz={rec['speed_hz']}",
+                    f"model={uri}", f"tracking_uri={store}", f"out={tmp_path / 'clipped'}",
+                    f"hydra.run.dir={tmp_path / 'h4'}", cwd=tmp_path)
+    assert proc.returncode == 0, proc.stderr
+    page = (tmp_path / "clipped" / "index.html").read_text()
+    assert f"clipped: {int((np.abs(x) >= top).sum())} of its {x.size} samples" in page

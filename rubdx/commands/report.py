@@ -40,7 +40,7 @@ from rubdx.models.loading import LoadedModel
 from rubdx.models.predict import (Defaults, check_revolutions, classify, fit_to_model, resolve_meta,
                                   too_short_for_any_speed)
 from rubdx.models.prepared import Prepared
-from rubdx.models.row_flags import check_given_speed, unread_unit
+from rubdx.models.row_flags import check_given_speed, clipped_rails, unread_unit
 from rubdx.recordings import meta_for, read_meta_recording, read_metadata
 from rubdx.models.signatures import signatures
 from rubdx.report.blades import BladeSlots, blade_slots, plot_blade_slots
@@ -80,6 +80,7 @@ class ReportInput:
     parameters: dict[str, Any] = field(default_factory=dict)  # dataset row, for re-simulation
     dataset: ds.Dataset | None = None  # the DATASET a record came from
     stated_unit: str | None = None  # the unit its column names, where no scale= was given (predict.unread_unit)
+    clipped: tuple | None = None  # (rails, samples) of a clipped recording file (row_flags.clipped_rails)
 
 
 def _dataset_input(root: Path, record: str | None, cfg: dict) -> ReportInput:
@@ -138,7 +139,12 @@ def _file_input(path: Path, cfg: dict) -> ReportInput:
     return ReportInput(samples=rec.samples, fs_hz=float(rec.fs_hz),
                        fs_source={"file": "the file's own (header or time column)", "given": "given"}.get(rec.fs_source, "given"),
                        n_blades=int(how.n_blades), speed_hz=how.speed_hz, speed_source=source, title=path.name,
-                       table=table, stated_unit=unread_unit(rec, how))
+                       table=table, stated_unit=unread_unit(rec, how), clipped=_clipped(rec.samples))
+
+
+def _clipped(samples: np.ndarray) -> tuple | None:
+    rails = clipped_rails(samples)
+    return (rails, int(samples.size)) if rails else None
 
 
 def load_input(cfg: dict) -> ReportInput:
@@ -337,8 +343,8 @@ def draw(cfg: dict) -> tuple[Path, bool]:
         from rubdx.commands.evaluate import one_model
 
         model = load_model(one_model(cfg["model"], "rubdx report"), cfg.get("tracking_uri"))
-        prep = fit_to_model(Prepared(file=inp.title, n_blades=inp.n_blades, stated_unit=inp.stated_unit), x,
-                            inp.fs_hz, model.domain)
+        prep = fit_to_model(Prepared(file=inp.title, n_blades=inp.n_blades, stated_unit=inp.stated_unit,
+                                     clipped=inp.clipped), x, inp.fs_hz, model.domain)
     speed, speed_rows = _speed(inp, settings, prep, model, notes)
     bpf = inp.n_blades * speed
     table = inp.table + [("sampling rate (Hz)", f"{inp.fs_hz:.6g} ({inp.fs_source})")] + speed_rows + [
