@@ -6,9 +6,10 @@ Formats, chosen by extension:
 |------------------|---------------------------------------------------------------------|------------|
 | ``.csv`` ``.txt``| one numeric column, or the column named by ``channel``; an optional header line; comma, semicolon, tab or whitespace separated; a time column (``time``, ``t``, ``time_s``, ``time [ms]``...) is not a signal | its time column, evenly stepped |
 | ``.parquet``     | as CSV: the only numeric column, or the column named by ``channel`` | as CSV |
-| ``.npy``         | a 1-D numeric array (``(n, 1)`` / ``(1, n)`` accepted), loaded with ``allow_pickle=False``; object arrays are refused | - |
+| ``.npy``         | a 1-D numeric array (``(n, 1)`` / ``(1, n)`` accepted), loaded with ``allow_pickle=False``; object arrays are refused; a 2-D array holds its channels along its shorter axis and needs ``channel`` (0-based index) | - |
+| ``.npz``         | ``numpy.load`` (no pickle): the array named by ``channel``, or the only 1-D numeric one; ``"name:k"`` picks channel k of a 2-D array (as ``.npy``) | - |
 | ``.wav``         | ``scipy.io.wavfile``; integer PCM scaled to [-1, 1); several channels need ``channel`` (0-based index) | the file |
-| ``.mat``         | ``scipy.io.loadmat`` (v4-v7.2): the variable named by ``channel``, or the only 1-D numeric array | - |
+| ``.mat``         | ``scipy.io.loadmat`` (v4-v7.2): the variable named by ``channel``, or the only 1-D numeric array; ``"name:k"`` as ``.npz`` | - |
 | ``.tdms``        | ``npTDMS``: the channel named ``"group/channel"`` by ``channel``, or the only channel | the channel's ``wf_increment`` |
 
 Raw values are multiplied by ``scale`` into m/s^2. Every refused input raises ``RecordingError``
@@ -27,6 +28,7 @@ import math
 import numbers
 import re
 import warnings
+import zipfile
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -38,7 +40,7 @@ from rubdx.errors import RecordingError
 DEFAULT_N_BLADES = 12  # paper Sec. 4.1; docs/contract.md
 MIN_SAMPLES = 2
 FS_RELATIVE_TOLERANCE = 1e-3  # a given fs_hz may differ this much from the file's own
-EXTENSIONS = (".csv", ".txt", ".parquet", ".npy", ".wav", ".mat", ".tdms")
+EXTENSIONS = (".csv", ".txt", ".parquet", ".npy", ".npz", ".wav", ".mat", ".tdms")
 STANDARD_GRAVITY_M_S2 = 9.80665  # standard gravity (CGPM 1901): 1 g in m/s^2
 # acceleration units a column's name may state ("accel [g]", "acc (mm/s^2)", "a_g"), each as the scale=
 # that turns it into m/s^2 (1 inch = 0.0254 m exactly); volts: None, the sensor's sensitivity decides
@@ -115,11 +117,23 @@ def _check_samples(path: Path, values: np.ndarray) -> np.ndarray:
     return x
 
 
-def _as_vector(path: Path, arr: np.ndarray, what: str) -> np.ndarray:
-    """``arr`` as 1-D, accepting one singleton axis (``(n, 1)``, ``(1, n)``)."""
+def _as_vector(path: Path, arr: np.ndarray, what: str, index: str | None = None, prefix: str = "") -> np.ndarray:
+    """``arr`` as 1-D, accepting one singleton axis (``(n, 1)``, ``(1, n)``); of a 2-D array, channel
+    ``index`` (0-based) along its shorter axis, which a 2-D array without one is refused for (the
+    refusal shows ``channel=PREFIX0..``)."""
     squeezed = np.squeeze(arr)
     if squeezed.ndim == 0:
         squeezed = squeezed.reshape(1)
+    if squeezed.ndim == 2:
+        n_channels = min(squeezed.shape)
+        if index is None:
+            raise RecordingError(path, f"{what} has shape {arr.shape}: {n_channels} channels along its shorter axis; "
+                                       f"choose one with channel={prefix}0..{n_channels - 1}")
+        if not re.fullmatch(r"\d+", index) or int(index) >= n_channels:
+            raise RecordingError(path, f"channel {index!r}: {what} has channels 0..{n_channels - 1}")
+        return squeezed[:, int(index)] if squeezed.shape[1] == n_channels else squeezed[int(index)]
+    if index is not None:
+        raise RecordingError(path, f"channel index {index!r}: {what} has shape {arr.shape}, one channel")
     if squeezed.ndim != 1:
         raise RecordingError(path, f"{what} has shape {arr.shape}; need a 1-D signal")
     return squeezed
@@ -346,7 +360,24 @@ def _read_npy(path: Path, channel: str | None) -> tuple[np.ndarray, str | None, 
         raise RecordingError(path, "not a single .npy array")
     if arr.dtype.kind not in "iuf":
         raise RecordingError(path, f"array of dtype {arr.dtype} is not numeric")
-    return _as_vector(path, arr, "array"), None, None
+    if np.squeeze(arr).ndim != 2:  # one channel: a channel= meant for other formats of the folder is not its
+        return _as_vector(path, arr, "array"), None, None
+    return _as_vector(path, arr, "array", channel), channel, None
+
+
+def _read_npz(path: Path, channel: str | None) -> tuple[np.ndarray, str | None, float | None]:
+    if not zipfile.is_zipfile(path):  # numpy.load would take it for a pickle
+        raise RecordingError(path, "not a readable .npz file (not a zip archive of .npy arrays)")
+    try:
+        with np.load(path, allow_pickle=False) as archive:
+            variables = {name: archive[name] for name in archive.files}
+    except ValueError as exc:
+        if "allow_pickle" in str(exc) or "Object arrays" in str(exc):
+            raise RecordingError(path, "object array (pickled data) refused; save numeric arrays") from None
+        raise RecordingError(path, f"not a readable .npz file ({exc})") from None
+    except (OSError, EOFError, zipfile.BadZipFile) as exc:
+        raise RecordingError(path, f"not a readable .npz file ({exc})") from None
+    return _named_variable(path, variables, channel)
 
 
 def _wav_to_float(data: np.ndarray) -> tuple[np.ndarray, str]:
@@ -404,13 +435,20 @@ def _read_mat(path: Path, channel: str | None) -> tuple[np.ndarray, str | None, 
         raise RecordingError(path, "MATLAB v7.3 (HDF5) file; save it with -v7 or as CSV/NPY") from None
     except Exception as exc:  # OSError, ValueError, IndexError... on a damaged file
         raise RecordingError(path, f"not a readable MAT file ({type(exc).__name__}: {exc})") from None
+    return _named_variable(path, variables, channel)
+
+
+def _named_variable(path: Path, variables: dict, channel: str | None) -> tuple[np.ndarray, str | None, float | None]:
+    """The signal among a MAT or NPZ file's ``variables``: the one ``channel`` names (``"name"``, or
+    ``"name:k"`` for channel k of a 2-D one), or the only 1-D numeric one."""
     if channel is not None:
-        if channel not in variables:
-            raise RecordingError(path, f"no variable {channel!r}; variables are {sorted(variables)}")
-        value = variables[channel]
+        name, _, index = channel.rpartition(":") if channel not in variables and ":" in channel else (channel, "", "")
+        if name not in variables:
+            raise RecordingError(path, f"no variable {name!r}; variables are {sorted(variables)}")
+        value = variables[name]
         if not isinstance(value, np.ndarray) or value.dtype.kind not in "iuf":
-            raise RecordingError(path, f"variable {channel!r} is not a numeric array")
-        return _as_vector(path, value, f"variable {channel!r}"), channel, None
+            raise RecordingError(path, f"variable {name!r} is not a numeric array")
+        return _as_vector(path, value, f"variable {name!r}", index or None, f"{name}:"), channel, None
     names = _mat_candidates(variables)
     if len(names) != 1:
         found = f"{len(names)} 1-D numeric variables {names}" if names else "no 1-D numeric variable"
@@ -466,7 +504,7 @@ def _read_tdms(path: Path, channel: str | None) -> tuple[np.ndarray, str | None,
 
 
 _READERS = {".csv": _read_text, ".txt": _read_text, ".parquet": _read_parquet, ".npy": _read_npy,
-            ".wav": _read_wav, ".mat": _read_mat, ".tdms": _read_tdms}
+            ".npz": _read_npz, ".wav": _read_wav, ".mat": _read_mat, ".tdms": _read_tdms}
 
 
 # --- public API ---------------------------------------------------------------------------------
@@ -504,7 +542,8 @@ def read_recording(path: Path | str, channel: str | None = None, scale: float = 
                    fs_hz: float | None = None) -> Recording:
     """Read the one signal of ``path`` (format by extension, see the module docstring).
 
-    channel: column / variable / ``"group/channel"`` / WAV channel index; None picks the only one.
+    channel: column / variable (``"name:k"`` for channel k of a 2-D one) / ``"group/channel"`` / WAV or
+    2-D ``.npy`` channel index; None picks the only one.
     scale: multiplies the raw values (after WAV PCM scaling to [-1, 1)) into m/s^2.
     fs_hz: sampling rate (Hz) for formats that carry none; for WAV/TDMS it must match the file's.
     """

@@ -239,7 +239,7 @@ def test_object_npy_is_refused_not_unpickled(tmp_path: Path) -> None:
     _refused(path, "object array")
 
 
-@pytest.mark.parametrize("ext", [".wav", ".mat", ".tdms", ".parquet"])
+@pytest.mark.parametrize("ext", [".wav", ".mat", ".tdms", ".parquet", ".npz"])
 def test_truncated_or_corrupt_binary(tmp_path: Path, signal: np.ndarray, ext: str) -> None:
     from nptdms import ChannelObject, TdmsWriter
 
@@ -248,6 +248,8 @@ def test_truncated_or_corrupt_binary(tmp_path: Path, signal: np.ndarray, ext: st
         scipy.io.wavfile.write(good, int(FS), (signal * 1000).astype(np.int16))
     elif ext == ".mat":
         scipy.io.savemat(good, {"acc": signal})
+    elif ext == ".npz":
+        np.savez(good, acc=signal)
     elif ext == ".tdms":
         with TdmsWriter(good) as w:
             w.write_segment([ChannelObject("g", "c", signal, properties={"wf_increment": 1 / FS})])
@@ -338,3 +340,31 @@ def test_a_column_name_states_its_unit_in_brackets_or_as_its_last_word() -> None
              "rig/casing_x": None, "0": None, None: None}
     assert {k: named_unit(k) for k in cases} == cases
     assert NAMED_UNITS["g"] == 9.80665 and NAMED_UNITS["mm/s2"] == 1e-3 and NAMED_UNITS["v"] is None
+
+
+def test_npz_and_multichannel_arrays(tmp_path: Path, signal: np.ndarray) -> None:
+    """An .npz archive's only 1-D array, or the one ``channel`` names; a 2-D array (in .npy, .npz or
+    .mat) holds its channels along its shorter axis and ``channel`` picks one (an index, or
+    ``name:k``); without one it is refused naming the choice. A 1-D .npy ignores a channel meant
+    for the folder's other formats, as before."""
+    other = np.cos(np.arange(signal.size) * 0.02)
+    np.savez(tmp_path / "one.npz", acc=signal)
+    np.savez(tmp_path / "two.npz", acc=signal, tach=other)
+    np.savez(tmp_path / "multi.npz", daq=np.stack([signal, other], axis=1))
+    np.save(tmp_path / "rows.npy", np.stack([signal, other, signal]))
+    scipy.io.savemat(tmp_path / "cols.mat", {"daq": np.stack([signal, other], axis=1)})
+    np.save(tmp_path / "flat.npy", signal)
+    assert np.array_equal(read_recording(tmp_path / "one.npz", fs_hz=FS).samples, signal)
+    assert np.array_equal(read_recording(tmp_path / "two.npz", "tach", fs_hz=FS).samples, other)
+    assert np.array_equal(read_recording(tmp_path / "multi.npz", "daq:1", fs_hz=FS).samples, other)
+    assert np.array_equal(read_recording(tmp_path / "rows.npy", "1", fs_hz=FS).samples, other)
+    assert np.array_equal(read_recording(tmp_path / "cols.mat", "daq:0", fs_hz=FS).samples, signal)
+    assert np.array_equal(read_recording(tmp_path / "flat.npy", "acc", fs_hz=FS).samples, signal)
+    for name, channel, match in [("two.npz", None, "2 1-D numeric variables"),
+                                 ("multi.npz", None, "no 1-D numeric variable"),
+                                 ("multi.npz", "daq", r"2 channels along its shorter axis; choose one with channel=daq:0\.\.1"),
+                                 ("rows.npy", None, r"3 channels .* channel=0\.\.2"),
+                                 ("rows.npy", "3", "has channels 0..2"), ("cols.mat", "daq:x", "has channels 0..1"),
+                                 ("one.npz", "acc:0", "one channel"), ("one.npz", "nope", "no variable 'nope'")]:
+        with pytest.raises(RecordingError, match=match):
+            read_recording(tmp_path / name, channel, fs_hz=FS)
