@@ -6,7 +6,7 @@ Formats, chosen by extension:
 |------------------|---------------------------------------------------------------------|------------|
 | ``.csv`` ``.txt``| one numeric column, or the column named by ``channel``; an optional header line; comma, semicolon, tab or whitespace separated; a time column (``time``, ``t``, ``time_s``, ``time [ms]``...) is not a signal | its time column, evenly stepped |
 | ``.parquet``     | as CSV: the only numeric column, or the column named by ``channel`` | as CSV |
-| ``.npy``         | a 1-D numeric array (``(n, 1)`` / ``(1, n)`` accepted), loaded with ``allow_pickle=False``; object arrays are refused; a 2-D array holds its channels along its shorter axis and needs ``channel`` (0-based index) | - |
+| ``.npy``         | a 1-D numeric array (``(n, 1)`` / ``(1, n)`` accepted), loaded with ``allow_pickle=False``; object arrays are refused; a 2-D array holds its channels (at most MAX_CHANNELS) along its shorter axis, a square one in its columns, and needs ``channel`` (0-based index) | - |
 | ``.npz``         | ``numpy.load`` (no pickle): the array named by ``channel``, or the only 1-D numeric one; ``"name:k"`` picks channel k of a 2-D array (as ``.npy``) | - |
 | ``.wav``         | ``scipy.io.wavfile``; integer PCM scaled to [-1, 1); several channels need ``channel`` (0-based index) | the file |
 | ``.mat``         | ``scipy.io.loadmat`` (v4-v7.2): the variable named by ``channel``, or the only 1-D numeric array; ``"name:k"`` as ``.npz`` | - |
@@ -40,6 +40,8 @@ from rubdx.errors import RecordingError
 DEFAULT_N_BLADES = 12  # paper Sec. 4.1; docs/contract.md
 MIN_SAMPLES = 2
 FS_RELATIVE_TOLERANCE = 1e-3  # a given fs_hz may differ this much from the file's own
+MAX_CHANNELS = 64  # a 2-D array is a DAQ's channels when its shorter axis holds at most 64 (the chassis of this field
+# hold 4-64: e.g. NI PXIe-4497, 16 a card, 4 cards); a larger one (a feature matrix, windows x samples) is no recording
 EXTENSIONS = (".csv", ".txt", ".parquet", ".npy", ".npz", ".wav", ".mat", ".tdms")
 STANDARD_GRAVITY_M_S2 = 9.80665  # standard gravity (CGPM 1901): 1 g in m/s^2
 # acceleration units a column's name may state ("accel [g]", "acc (mm/s^2)", "a_g"), each as the scale=
@@ -126,12 +128,16 @@ def _as_vector(path: Path, arr: np.ndarray, what: str, index: str | None = None,
         squeezed = squeezed.reshape(1)
     if squeezed.ndim == 2:
         n_channels = min(squeezed.shape)
+        if not 0 < n_channels <= MAX_CHANNELS:
+            raise RecordingError(path, f"{what} has shape {arr.shape}: not a DAQ's channels (1-{MAX_CHANNELS} along "
+                                       "its shorter axis); save one signal")
         if index is None:
             raise RecordingError(path, f"{what} has shape {arr.shape}: {n_channels} channels along its shorter axis; "
                                        f"choose one with channel={prefix}0..{n_channels - 1}")
-        if not re.fullmatch(r"\d+", index) or int(index) >= n_channels:
+        if not re.fullmatch(r"\d+(\.0*)?", index) or int(float(index)) >= n_channels:  # "2.0": a CSV cell's number
             raise RecordingError(path, f"channel {index!r}: {what} has channels 0..{n_channels - 1}")
-        return squeezed[:, int(index)] if squeezed.shape[1] == n_channels else squeezed[int(index)]
+        k = int(float(index))
+        return squeezed[:, k] if squeezed.shape[1] == n_channels else squeezed[k]  # a square one: its columns
     if index is not None:
         raise RecordingError(path, f"channel index {index!r}: {what} has shape {arr.shape}, one channel")
     if squeezed.ndim != 1:
@@ -368,14 +374,17 @@ def _read_npy(path: Path, channel: str | None) -> tuple[np.ndarray, str | None, 
 def _read_npz(path: Path, channel: str | None) -> tuple[np.ndarray, str | None, float | None]:
     if not zipfile.is_zipfile(path):  # numpy.load would take it for a pickle
         raise RecordingError(path, "not a readable .npz file (not a zip archive of .npy arrays)")
+    variables = {}
     try:
         with np.load(path, allow_pickle=False) as archive:
-            variables = {name: archive[name] for name in archive.files}
-    except ValueError as exc:
-        if "allow_pickle" in str(exc) or "Object arrays" in str(exc):
-            raise RecordingError(path, "object array (pickled data) refused; save numeric arrays") from None
-        raise RecordingError(path, f"not a readable .npz file ({exc})") from None
-    except (OSError, EOFError, zipfile.BadZipFile) as exc:
+            for name in archive.files:
+                try:
+                    variables[name] = archive[name]
+                except ValueError as exc:  # an object array (pickled data) is no signal, and never unpickled
+                    if "allow_pickle" not in str(exc) and "Object arrays" not in str(exc):
+                        raise
+                    variables[name] = None
+    except (ValueError, OSError, EOFError, zipfile.BadZipFile) as exc:
         raise RecordingError(path, f"not a readable .npz file ({exc})") from None
     return _named_variable(path, variables, channel)
 
@@ -440,7 +449,8 @@ def _read_mat(path: Path, channel: str | None) -> tuple[np.ndarray, str | None, 
 
 def _named_variable(path: Path, variables: dict, channel: str | None) -> tuple[np.ndarray, str | None, float | None]:
     """The signal among a MAT or NPZ file's ``variables``: the one ``channel`` names (``"name"``, or
-    ``"name:k"`` for channel k of a 2-D one), or the only 1-D numeric one."""
+    ``"name:k"`` for channel k of a 2-D one), or the only 1-D numeric one where no 2-D one (a DAQ's
+    channels) is beside it: a time vector beside the channels is not the signal."""
     if channel is not None:
         name, _, index = channel.rpartition(":") if channel not in variables and ":" in channel else (channel, "", "")
         if name not in variables:
@@ -450,9 +460,12 @@ def _named_variable(path: Path, variables: dict, channel: str | None) -> tuple[n
             raise RecordingError(path, f"variable {name!r} is not a numeric array")
         return _as_vector(path, value, f"variable {name!r}", index or None, f"{name}:"), channel, None
     names = _mat_candidates(variables)
-    if len(names) != 1:
-        found = f"{len(names)} 1-D numeric variables {names}" if names else "no 1-D numeric variable"
-        raise RecordingError(path, f"{found}; name the signal's variable with channel=")
+    multi = {n: v.shape for n, v in variables.items()
+             if isinstance(v, np.ndarray) and v.dtype.kind in "iuf" and np.squeeze(v).ndim == 2}
+    if len(names) != 1 or multi:
+        found = [f"{len(names)} 1-D numeric variables {names}" if names else "no 1-D numeric variable"]
+        found += [f"2-D {n} {shape} (channel={n}:k)" for n, shape in multi.items()]
+        raise RecordingError(path, f"{'; '.join(found)}; name the signal's variable with channel=")
     return _as_vector(path, variables[names[0]], names[0]), names[0], None
 
 

@@ -354,6 +354,11 @@ def test_npz_and_multichannel_arrays(tmp_path: Path, signal: np.ndarray) -> None
     np.save(tmp_path / "rows.npy", np.stack([signal, other, signal]))
     scipy.io.savemat(tmp_path / "cols.mat", {"daq": np.stack([signal, other], axis=1)})
     np.save(tmp_path / "flat.npy", signal)
+    np.savez(tmp_path / "timed.npz", t=np.arange(signal.size) / FS, daq=np.stack([signal, other], axis=1))
+    np.save(tmp_path / "big.npy", np.zeros((300, 200)))  # a feature matrix, not 200 channels
+    np.savez(tmp_path / "mixed.npz", acc=signal, obj=np.array([{"a": 1}], dtype=object))
+    assert np.array_equal(read_recording(tmp_path / "mixed.npz", "acc", fs_hz=FS).samples, signal)  # never unpickled
+    assert np.array_equal(read_recording(tmp_path / "rows.npy", "2.0", fs_hz=FS).samples, signal)  # a CSV cell's 2.0
     assert np.array_equal(read_recording(tmp_path / "one.npz", fs_hz=FS).samples, signal)
     assert np.array_equal(read_recording(tmp_path / "two.npz", "tach", fs_hz=FS).samples, other)
     assert np.array_equal(read_recording(tmp_path / "multi.npz", "daq:1", fs_hz=FS).samples, other)
@@ -361,7 +366,9 @@ def test_npz_and_multichannel_arrays(tmp_path: Path, signal: np.ndarray) -> None
     assert np.array_equal(read_recording(tmp_path / "cols.mat", "daq:0", fs_hz=FS).samples, signal)
     assert np.array_equal(read_recording(tmp_path / "flat.npy", "acc", fs_hz=FS).samples, signal)
     for name, channel, match in [("two.npz", None, "2 1-D numeric variables"),
-                                 ("multi.npz", None, "no 1-D numeric variable"),
+                                 ("multi.npz", None, r"no 1-D numeric variable; 2-D daq \(2000, 2\) \(channel=daq:k\)"),
+                                 ("timed.npz", None, r"\['t'\]; 2-D daq"), ("big.npy", "0", "not a DAQ's channels"),
+                                 ("mixed.npz", "obj", "not a numeric array"),
                                  ("multi.npz", "daq", r"2 channels along its shorter axis; choose one with channel=daq:0\.\.1"),
                                  ("rows.npy", None, r"3 channels .* channel=0\.\.2"),
                                  ("rows.npy", "3", "has channels 0..2"), ("cols.mat", "daq:x", "has channels 0..1"),
