@@ -32,7 +32,7 @@ from rubdx.models.batch_read import read_isolating_failures
 from rubdx.models.loading import LoadedModel
 from rubdx.models.pooling import pool_proba, read_windows
 from rubdx.models.prepared import Prepared
-from rubdx.models.row_flags import (check_given_speed, clip_flags, clipped_rails, estimate_speed, speed_flags,
+from rubdx.models.row_flags import (check_given_speed, clip_flags, clipping, estimate_speed, speed_flags,
                                     unit_flags, unread_unit)
 from rubdx.models.severity import RUB_IDS, consistent_rub_work, consistent_severity
 from rubdx.models.signatures import contact_flags, evidence
@@ -178,8 +178,7 @@ def prepare_file(path: Path, meta: RecordingMeta | None, defaults: Defaults, dom
         rec = read_meta_recording(how)  # a file that cannot be read says why before what its row lacks
         prep.scaling = rec.scaling
         prep.stated_unit = unread_unit(rec, how)
-        rails = clipped_rails(rec.samples)
-        prep.clipped = (rails, int(rec.samples.size)) if rails else None
+        prep.clipped = clipping(rec.samples)
         if rec.fs_hz is None and meta is None and meta_given:
             raise RecordingError(path, "no row in the metadata CSV (its file cells resolve against the CSV's own "
                                         "folder), and its format carries no sampling rate: add its row to the CSV, "

@@ -107,24 +107,35 @@ def clipped_rails(x: np.ndarray) -> list[tuple[float, int]]:
     low, high = x.min(), x.max()
     if low == high:
         return rails
-    for rail, inward in ((high, x < high), (low, x > low)):
+    for rail in (high, low):
         n_rail = int(np.count_nonzero(x == rail))
-        if n_rail < CLIP_MIN_SAMPLES:
+        if n_rail < CLIP_MIN_SAMPLES:  # the usual case: the inward mask is never built
             continue
-        inner = x[inward]
+        inner = x[x < high] if rail == high else x[x > low]
         nxt = inner.max() if rail == high else inner.min()
         if n_rail >= CLIP_PILEUP * np.count_nonzero(inner == nxt) and abs(rail - nxt) <= CLIP_GAP * (high - low):
             rails.append((float(rail), n_rail))
     return rails
 
 
+def clipping(x: np.ndarray) -> tuple | None:
+    """(``clipped_rails`` of the raw recording ``x``, its sample count), or None where it is not clipped:
+    what ``Prepared.clipped`` holds."""
+    rails = clipped_rails(x)
+    return (rails, int(np.size(x))) if rails else None
+
+
+def clipping_text(clipped: tuple) -> str:
+    """``clipping``'s result in words: how many samples sit on which rails."""
+    rails, n = clipped
+    on = sum(count for _, count in rails)
+    return f"{on} of its {n} samples ({on / n:.2%}) sit on {' and '.join(f'{v:.4g}' for v, _ in rails)}"
+
+
 def clip_flags(p: Prepared) -> list[str]:
-    """[] or why ``p``'s recording cannot be trusted: it was clipped (``p.clipped``, from
-    ``clipped_rails`` of its raw samples), so its impacts are cut off and its level read short."""
+    """[] or why ``p``'s recording cannot be trusted: it was clipped (``p.clipped``, from ``clipping``
+    of its raw samples), so its impacts are cut off and its level read short."""
     if not p.clipped:
         return []
-    rails, n = p.clipped
-    on = sum(count for _, count in rails)
-    where = " and ".join(f"{value:.4g}" for value, _ in rails)
-    return [f"clipped: {on} of its {n} samples ({on / n:.2%}) sit on {where}, the sensor's or the DAQ's range: "
-            "its impacts are cut off and its level read short; record with a larger range"]
+    return [f"clipped: {clipping_text(p.clipped)}, the sensor's or the DAQ's range: its impacts are cut off and "
+            "its level read short; record with a larger range"]

@@ -305,7 +305,8 @@ def test_a_clipped_healthy_recording_is_refused_by_name(adapted, tmp_path) -> No
     x = np.load(bad)
     top = 0.5 * np.abs(x).max()
     np.save(bad, np.clip(x, -top, top))
-    _refused(folder, tmp_path, f"{meta.loc[1, 'file']}: clipped, {int((np.abs(x) >= top).sum())} samples", meta)
+    _refused(folder, tmp_path, f"{meta.loc[1, 'file']}: clipped, {int((np.abs(x) >= top).sum())} of its {x.size} samples",
+             meta)
 
 
 def test_a_recording_without_a_speed_that_cannot_be_estimated_is_refused_by_name(adapted, tmp_path) -> None:

@@ -34,7 +34,7 @@ from rubdx.features.speed import estimate_record_speed
 from rubdx.models.machine import IMPULSIVE_EXCESS_KURTOSIS, HealthyRecording, MachineProfile, measure, profile
 from rubdx.models.matched_rig import fit_transfer, matched_features, matched_presets
 from rubdx.models.predict import Defaults, resolve_meta
-from rubdx.models.row_flags import clipped_rails
+from rubdx.models.row_flags import clipping, clipping_text
 from rubdx.models.train import train_baseline
 from rubdx.recordings import meta_for, read_meta_recording, read_metadata
 
@@ -75,11 +75,10 @@ def read_healthy(cfg: dict) -> list[HealthyRecording]:
         if rec.samples.size < MIN_SAMPLES:
             problems.append(f"{f}: {rec.samples.size} samples; a healthy recording needs {MIN_SAMPLES}")
             continue
-        rails = clipped_rails(rec.samples)
-        if rails:
-            problems.append(f"{f}: clipped, {sum(n for _, n in rails)} samples on "
-                            f"{' and '.join(f'{v:.4g}' for v, _ in rails)} (the sensor's or the DAQ's range): its "
-                            "level and background would be read short")
+        clipped = clipping(rec.samples)
+        if clipped:
+            problems.append(f"{f}: clipped, {clipping_text(clipped)} (the sensor's or the DAQ's range): its level "
+                            "and background would be read short")
             continue
         speed, source = how.speed_hz, "given"
         if speed is None:

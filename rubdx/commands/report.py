@@ -40,7 +40,7 @@ from rubdx.models.loading import LoadedModel
 from rubdx.models.predict import (Defaults, check_revolutions, classify, fit_to_model, resolve_meta,
                                   too_short_for_any_speed)
 from rubdx.models.prepared import Prepared
-from rubdx.models.row_flags import check_given_speed, clipped_rails, unread_unit
+from rubdx.models.row_flags import check_given_speed, clipping, unread_unit
 from rubdx.recordings import meta_for, read_meta_recording, read_metadata
 from rubdx.models.signatures import signatures
 from rubdx.report.blades import BladeSlots, blade_slots, plot_blade_slots
@@ -80,7 +80,7 @@ class ReportInput:
     parameters: dict[str, Any] = field(default_factory=dict)  # dataset row, for re-simulation
     dataset: ds.Dataset | None = None  # the DATASET a record came from
     stated_unit: str | None = None  # the unit its column names, where no scale= was given (predict.unread_unit)
-    clipped: tuple | None = None  # (rails, samples) of a clipped recording file (row_flags.clipped_rails)
+    clipped: tuple | None = None  # of a clipped recording file, row_flags.clipping
 
 
 def _dataset_input(root: Path, record: str | None, cfg: dict) -> ReportInput:
@@ -139,12 +139,7 @@ def _file_input(path: Path, cfg: dict) -> ReportInput:
     return ReportInput(samples=rec.samples, fs_hz=float(rec.fs_hz),
                        fs_source={"file": "the file's own (header or time column)", "given": "given"}.get(rec.fs_source, "given"),
                        n_blades=int(how.n_blades), speed_hz=how.speed_hz, speed_source=source, title=path.name,
-                       table=table, stated_unit=unread_unit(rec, how), clipped=_clipped(rec.samples))
-
-
-def _clipped(samples: np.ndarray) -> tuple | None:
-    rails = clipped_rails(samples)
-    return (rails, int(samples.size)) if rails else None
+                       table=table, stated_unit=unread_unit(rec, how), clipped=clipping(rec.samples))
 
 
 def load_input(cfg: dict) -> ReportInput:
