@@ -22,7 +22,7 @@ from rubdx.models import tracking
 from rubdx.models.baselines import classifier_pipeline, full_pipeline
 from rubdx.models.domain import TrainingDomain
 from rubdx.models.explain import FEATURE_REFERENCE, feature_reference
-from rubdx.models.loading import MODEL_FORMAT, LoadedModel, small_batch_threads
+from rubdx.models.loading import MODEL_FORMAT, LoadedModel
 from rubdx.models.metrics import classification_metrics, severity_metrics, work_metrics
 from rubdx.models.severity import RUB_IDS, SeverityRegressors, fit_regressors, fit_severity, profiles_and_slots
 from rubdx.models.splits import split_records
@@ -323,11 +323,11 @@ def _log_importances(clf, F: np.ndarray, y: np.ndarray, names: list[str], seed: 
     if hasattr(est, "feature_importances_"):
         tracking.log_importances(names, np.asarray(est.feature_importances_), "impurity importance")
         return
-    from sklearn.inspection import permutation_importance
+    from rubdx.models.importance import permutation_importance
 
-    with small_batch_threads(len(F)):  # a gradient-boosted model on a small split: one OpenMP thread (loading)
-        res = permutation_importance(clf, F, y, scoring="f1_macro", n_repeats=5, random_state=seed, n_jobs=1)
-    tracking.log_importances(names, res.importances_mean, "permutation importance (macro-F1 drop, val)")
+    # the permuted copies are read in a few large batches (models.importance), OpenMP's threads as any batch's
+    tracking.log_importances(names, permutation_importance(clf, F, y, n_repeats=5, random_state=seed),
+                             "permutation importance (macro-F1 drop, val)")
 
 
 def evaluate_model(model: LoadedModel, data: Dataset, tracking_uri: str | None, experiment: str,

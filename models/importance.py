@@ -1,0 +1,56 @@
+"""Permutation importance of a fitted classifier (Breiman, Machine Learning 45, 2001, Sec. 10): the
+drop in macro-F1 when one feature's column is shuffled, averaged over repeats, read in a few large
+batches.
+
+``sklearn.inspection.permutation_importance`` calls the model once per feature and repeat, 5 x 170
+small predictions for rubdx's features; on a model whose every call costs threads and Python
+overhead (a gradient-boosted classifier) that was about 5 s of a 240-record ``rubdx adapt``.
+``permutation_importance`` here stacks the permuted copies of many columns into one matrix and
+calls the model once for them all. It draws the same permutations as scikit-learn 1.9 (one seed
+from ``random_state``, a fresh ``RandomState(seed)`` per column whose index array is shuffled again
+before each repeat, each shuffle composed onto the last), so its importances are scikit-learn's to
+rounding: the models read a row the same alone or in a batch.
+"""
+from __future__ import annotations
+
+import numpy as np
+from sklearn.metrics import f1_score
+
+BATCH_ROWS = 200_000  # rows predicted at once: 200k x 170 float64 features = 270 MB at most
+
+
+def permuted_columns(values: np.ndarray, seed: int, n_repeats: int) -> np.ndarray:
+    """(n_repeats, n) the column ``values`` as each repeat reads it: a ``RandomState(seed)`` shuffles
+    an index array before each repeat, and each repeat's column is the last one taken through it."""
+    rs = np.random.RandomState(seed)
+    idx = np.arange(len(values))
+    col = np.asarray(values).copy()
+    out = np.empty((n_repeats, len(col)), dtype=col.dtype)
+    for r in range(n_repeats):
+        rs.shuffle(idx)
+        col = col[idx]
+        out[r] = col
+    return out
+
+
+def permutation_importance(model, X: np.ndarray, y: np.ndarray, n_repeats: int = 5,
+                           random_state: int = 0) -> np.ndarray:
+    """(n_features,) mean drop in macro-F1 of ``model.predict`` on (``X``, ``y``) when each column
+    is shuffled, over ``n_repeats`` shuffles (module docstring: scikit-learn's permutations)."""
+    X = np.asarray(X, float)
+    n, n_features = X.shape
+    if n == 0 or n_repeats < 1:
+        raise ValueError(f"permutation_importance: needs rows and n_repeats >= 1, got {X.shape}, {n_repeats}")
+    seed = np.random.RandomState(random_state).randint(np.iinfo(np.int32).max + 1)
+    baseline = f1_score(y, model.predict(X), average="macro")
+    per_batch = max(1, BATCH_ROWS // (n * n_repeats))  # columns whose copies go in one call
+    drops = np.empty((n_features, n_repeats))
+    for lo in range(0, n_features, per_batch):
+        cols = range(lo, min(lo + per_batch, n_features))
+        stack = np.repeat(X[None], len(cols) * n_repeats, axis=0)  # (copies, n, n_features)
+        for i, j in enumerate(cols):
+            stack[i * n_repeats:(i + 1) * n_repeats, :, j] = permuted_columns(X[:, j], seed, n_repeats)
+        pred = np.asarray(model.predict(stack.reshape(-1, n_features))).reshape(len(cols) * n_repeats, n)
+        for i, j in enumerate(cols):
+            drops[j] = [baseline - f1_score(y, pred[i * n_repeats + r], average="macro") for r in range(n_repeats)]
+    return drops.mean(axis=1)

@@ -1,0 +1,51 @@
+"""``models.importance.permutation_importance``: scikit-learn's permutation importance, read in
+batches."""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from sklearn.ensemble import HistGradientBoostingClassifier
+from sklearn.inspection import permutation_importance as sklearn_importance
+from sklearn.linear_model import LogisticRegression
+from sklearn.pipeline import make_pipeline
+from sklearn.preprocessing import StandardScaler
+
+from rubdx.models import importance
+from rubdx.models.importance import permutation_importance
+
+
+def _data(n: int = 60, seed: int = 0) -> tuple[np.ndarray, np.ndarray]:
+    rng = np.random.default_rng(seed)
+    X = rng.normal(size=(n, 7))
+    y = (X[:, 0] > 0).astype(int) + 2 * (X[:, 3] > 0.3)  # four classes read off columns 0 and 3
+    return X, y
+
+
+@pytest.mark.parametrize("model", [make_pipeline(StandardScaler(), LogisticRegression(max_iter=500)),
+                                   HistGradientBoostingClassifier(max_iter=30, random_state=0)])
+def test_the_importances_are_scikit_learns(model, monkeypatch) -> None:
+    """The same permutations and the same scores as sklearn.inspection.permutation_importance, also
+    when the columns are read in several batches; the two columns the labels come from weigh most."""
+    X, y = _data()
+    model.fit(X, y)
+    want = sklearn_importance(model, X, y, scoring="f1_macro", n_repeats=5, random_state=7, n_jobs=1).importances_mean
+    monkeypatch.setattr(importance, "BATCH_ROWS", 2 * 60 * 5)  # two columns a call: four calls
+    got = permutation_importance(model, X, y, n_repeats=5, random_state=7)
+    np.testing.assert_allclose(got, want, rtol=0, atol=1e-12)
+    assert set(np.argsort(got)[-2:]) == {0, 3} and got[0] > 0.1 and got[3] > 0.1
+
+
+def test_each_repeat_shuffles_the_last_one_again() -> None:
+    cols = importance.permuted_columns(np.arange(10.0), seed=3, n_repeats=3)
+    rs, idx = np.random.RandomState(3), np.arange(10)
+    rs.shuffle(idx)
+    first = idx.copy()
+    rs.shuffle(idx)
+    np.testing.assert_array_equal(cols[0], np.arange(10.0)[first])
+    np.testing.assert_array_equal(cols[1], cols[0][idx])
+    assert all(sorted(c) == list(range(10)) for c in cols)
+
+
+def test_no_rows_are_refused() -> None:
+    with pytest.raises(ValueError, match="needs rows"):
+        permutation_importance(LogisticRegression(), np.empty((0, 3)), np.empty(0))
