@@ -1,6 +1,7 @@
-"""Permutation importance of a trained gradient-boosted classifier: ``models.importance`` (batched)
-against ``sklearn.inspection.permutation_importance`` as ``models/train.py`` called it before
-session 26 (one OpenMP thread, one call per feature and repeat), in one process.
+"""Permutation importance of a trained gradient-boosted classifier: ``models.importance`` (batched;
+a batch of 1000 rows or more on every OpenMP thread, a smaller one on one) against
+``sklearn.inspection.permutation_importance`` as ``models/train.py`` called it before session 26
+(one OpenMP thread, one call per feature and repeat), in one process: the product before and after.
 
     .venv/bin/python benchmarks/bench_importance.py [--rows 36 300] [--features 170] [--repeat 3]
 

@@ -5,18 +5,23 @@ batches.
 ``sklearn.inspection.permutation_importance`` calls the model once per feature and repeat, 5 x 170
 small predictions for rubdx's features; on a model whose every call costs threads and Python
 overhead (a gradient-boosted classifier) that was about 5 s of a 240-record ``rubdx adapt``.
-``permutation_importance`` here stacks the permuted copies of many columns into one matrix and
-calls the model once for them all. It draws the same permutations as scikit-learn 1.9 (one seed
-from ``random_state``, a fresh ``RandomState(seed)`` per column whose index array is shuffled again
-before each repeat, each shuffle composed onto the last), so its importances are scikit-learn's to
-rounding: the models read a row the same alone or in a batch.
+``permutation_importance`` here stacks the permuted copies of many columns into one matrix of at
+most ``BATCH_VALUES`` values and calls the model once for them all. It draws the same permutations
+as scikit-learn 1.9 (one seed from ``random_state``, a fresh ``RandomState(seed)`` per column whose
+index array is shuffled again before each repeat, each shuffle composed onto the last), so its
+importances are scikit-learn's wherever the model reads a row the same in any batch: exactly for
+hgb and the SVC (tested), and for logistic regression up to its BLAS's last digits (1e-14 in a
+decision function between batch sizes), which moves a label only on an exact tie.
 """
 from __future__ import annotations
 
 import numpy as np
 from sklearn.metrics import f1_score
 
-BATCH_ROWS = 200_000  # rows predicted at once: 200k x 170 float64 features = 270 MB at most
+from rubdx.models.loading import small_batch_threads
+
+BATCH_VALUES = 10_000_000  # values (rows x features) predicted at once: 80 MB of float64, about 3x that
+#                            at the peak with a scaled pipeline's two copies (logreg, svm)
 
 
 def permuted_columns(values: np.ndarray, seed: int, n_repeats: int) -> np.ndarray:
@@ -42,15 +47,31 @@ def permutation_importance(model, X: np.ndarray, y: np.ndarray, n_repeats: int =
     if n == 0 or n_repeats < 1:
         raise ValueError(f"permutation_importance: needs rows and n_repeats >= 1, got {X.shape}, {n_repeats}")
     seed = np.random.RandomState(random_state).randint(np.iinfo(np.int32).max + 1)
-    baseline = f1_score(y, model.predict(X), average="macro")
-    per_batch = max(1, BATCH_ROWS // (n * n_repeats))  # columns whose copies go in one call
+    baseline = f1_score(y, _predict(model, X), average="macro")
+    rows = max(1, BATCH_VALUES // n_features)  # rows a call reads
     drops = np.empty((n_features, n_repeats))
+    per_batch = rows // (n * n_repeats)  # columns whose copies go in one stack
+    if per_batch == 0:  # a set too large for one column's copies: one copy of X at a time, read in chunks
+        for j in range(n_features):
+            copy = X.copy()
+            for r, col in enumerate(permuted_columns(X[:, j], seed, n_repeats)):
+                copy[:, j] = col
+                pred = np.concatenate([_predict(model, copy[a:a + rows]) for a in range(0, n, rows)])
+                drops[j, r] = baseline - f1_score(y, pred, average="macro")
+        return drops.mean(axis=1)
     for lo in range(0, n_features, per_batch):
         cols = range(lo, min(lo + per_batch, n_features))
         stack = np.repeat(X[None], len(cols) * n_repeats, axis=0)  # (copies, n, n_features)
         for i, j in enumerate(cols):
             stack[i * n_repeats:(i + 1) * n_repeats, :, j] = permuted_columns(X[:, j], seed, n_repeats)
-        pred = np.asarray(model.predict(stack.reshape(-1, n_features))).reshape(len(cols) * n_repeats, n)
+        pred = _predict(model, stack.reshape(-1, n_features)).reshape(len(cols) * n_repeats, n)
         for i, j in enumerate(cols):
             drops[j] = [baseline - f1_score(y, pred[i * n_repeats + r], average="macro") for r in range(n_repeats)]
     return drops.mean(axis=1)
+
+
+def _predict(model, X: np.ndarray) -> np.ndarray:
+    """``model.predict(X)``, on one OpenMP thread below ``loading.SMALL_BATCH`` rows (waking the
+    threads costs a small batch more than its trees: ``loading.small_batch_threads``)."""
+    with small_batch_threads(len(X)):
+        return np.asarray(model.predict(X))

@@ -325,7 +325,7 @@ def _log_importances(clf, F: np.ndarray, y: np.ndarray, names: list[str], seed: 
         return
     from rubdx.models.importance import permutation_importance
 
-    # the permuted copies are read in a few large batches (models.importance), OpenMP's threads as any batch's
+    # the permuted copies are read in a few large batches, a small one on one OpenMP thread (models.importance)
     tracking.log_importances(names, permutation_importance(clf, F, y, n_repeats=5, random_state=seed),
                              "permutation importance (macro-F1 drop, val)")
 

@@ -4,14 +4,13 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from sklearn.ensemble import HistGradientBoostingClassifier
 from sklearn.inspection import permutation_importance as sklearn_importance
 from sklearn.linear_model import LogisticRegression
-from sklearn.pipeline import make_pipeline
-from sklearn.preprocessing import StandardScaler
 
 from rubdx.models import importance
+from rubdx.models.baselines import classifier_pipeline
 from rubdx.models.importance import permutation_importance
+from tests.conftest import load_conf
 
 
 def _data(n: int = 60, seed: int = 0) -> tuple[np.ndarray, np.ndarray]:
@@ -21,18 +20,25 @@ def _data(n: int = 60, seed: int = 0) -> tuple[np.ndarray, np.ndarray]:
     return X, y
 
 
-@pytest.mark.parametrize("model", [make_pipeline(StandardScaler(), LogisticRegression(max_iter=500)),
-                                   HistGradientBoostingClassifier(max_iter=30, random_state=0)])
-def test_the_importances_are_scikit_learns(model, monkeypatch) -> None:
-    """The same permutations and the same scores as sklearn.inspection.permutation_importance, also
-    when the columns are read in several batches; the two columns the labels come from weigh most."""
+@pytest.mark.parametrize("name", ["logreg", "svm", "hgb"])
+@pytest.mark.parametrize("batch_values", [2 * 60 * 5 * 7, 20 * 7])
+def test_the_importances_are_scikit_learns(name, batch_values, monkeypatch) -> None:
+    """``rubdx train``'s own pipelines (conf/model: the scaled logistic regression, the calibrated
+    SVC, hgb): the same permutations and scores as sklearn.inspection.permutation_importance, read
+    two columns' copies a call, or (a set too large for one column's copies) one copy at a time in
+    chunks of 20 rows; the two columns the labels come from weigh most."""
     X, y = _data()
-    model.fit(X, y)
+    model = classifier_pipeline(load_conf("model", name), seed=0).fit(X, y)
     want = sklearn_importance(model, X, y, scoring="f1_macro", n_repeats=5, random_state=7, n_jobs=1).importances_mean
-    monkeypatch.setattr(importance, "BATCH_ROWS", 2 * 60 * 5)  # two columns a call: four calls
+    monkeypatch.setattr(importance, "BATCH_VALUES", batch_values)
+    calls = []
+    real = importance._predict
+    monkeypatch.setattr(importance, "_predict", lambda m, x: calls.append(len(x)) or real(m, x))
     got = permutation_importance(model, X, y, n_repeats=5, random_state=7)
     np.testing.assert_allclose(got, want, rtol=0, atol=1e-12)
     assert set(np.argsort(got)[-2:]) == {0, 3} and got[0] > 0.1 and got[3] > 0.1
+    # after the baseline's call on X: 7 columns as 2 + 2 + 2 + 1 columns' copies, or 7 x 5 copies in 3 chunks each
+    assert calls[0] == 60 and calls[1:] == ([600, 600, 600, 300] if batch_values > 1000 else [20] * 105)
 
 
 def test_each_repeat_shuffles_the_last_one_again() -> None:
