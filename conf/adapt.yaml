@@ -19,7 +19,8 @@ n_per_class: 250            # matched dataset: records per class (4 x 250 = 1000
                             # contact fraction's MAE 0.064 -> 0.053 (fan20), 0.046 -> 0.027 (comp8), 0.094 -> 0.072
                             # (ring16, held out), macro-F1 level or better (ring16 0.925 -> 0.960); adapt takes
                             # longer: fan20 95 s on 2 cores against 21-27 s (benchmarks/results/adapt.md, session 11).
-                            # 60 for a quick look
+                            # On the foreign rig's five machines macro-F1 0.842 -> 0.885 on average, 0.907 with
+                            # their own data (benchmarks/results/adapt_foreign.md, session 26). 60 for a quick look
 seed: 0                     # matched dataset and training seed
 adabn: true                 # cnn1d: batch norm anchored to the healthy recordings (models/adabn.py); false to compare
 workers: 2                  # generation processes
