@@ -16,7 +16,6 @@ decision function between batch sizes), which moves a label only on an exact tie
 from __future__ import annotations
 
 import numpy as np
-from sklearn.metrics import f1_score
 
 from rubdx.models.loading import small_batch_threads
 
@@ -47,17 +46,18 @@ def permutation_importance(model, X: np.ndarray, y: np.ndarray, n_repeats: int =
     if n == 0 or n_repeats < 1:
         raise ValueError(f"permutation_importance: needs rows and n_repeats >= 1, got {X.shape}, {n_repeats}")
     seed = np.random.RandomState(random_state).randint(np.iinfo(np.int32).max + 1)
-    baseline = f1_score(y, _predict(model, X), average="macro")
+    baseline = macro_f1(y, _predict(model, X)[None])[0]
     rows = max(1, BATCH_VALUES // n_features)  # rows a call reads
     drops = np.empty((n_features, n_repeats))
     per_batch = rows // (n * n_repeats)  # columns whose copies go in one stack
     if per_batch == 0:  # a set too large for one column's copies: one copy of X at a time, read in chunks
+        copy = X.copy()
         for j in range(n_features):
-            copy = X.copy()
             for r, col in enumerate(permuted_columns(X[:, j], seed, n_repeats)):
                 copy[:, j] = col
                 pred = np.concatenate([_predict(model, copy[a:a + rows]) for a in range(0, n, rows)])
-                drops[j, r] = baseline - f1_score(y, pred, average="macro")
+                drops[j, r] = baseline - macro_f1(y, pred[None])[0]
+            copy[:, j] = X[:, j]
         return drops.mean(axis=1)
     for lo in range(0, n_features, per_batch):
         cols = range(lo, min(lo + per_batch, n_features))
@@ -65,9 +65,26 @@ def permutation_importance(model, X: np.ndarray, y: np.ndarray, n_repeats: int =
         for i, j in enumerate(cols):
             stack[i * n_repeats:(i + 1) * n_repeats, :, j] = permuted_columns(X[:, j], seed, n_repeats)
         pred = _predict(model, stack.reshape(-1, n_features)).reshape(len(cols) * n_repeats, n)
-        for i, j in enumerate(cols):
-            drops[j] = [baseline - f1_score(y, pred[i * n_repeats + r], average="macro") for r in range(n_repeats)]
+        drops[lo:lo + len(cols)] = (baseline - macro_f1(y, pred)).reshape(len(cols), n_repeats)
     return drops.mean(axis=1)
+
+
+def macro_f1(y: np.ndarray, pred: np.ndarray) -> np.ndarray:
+    """(copies,) macro-F1 of each row of ``pred`` (copies, n) against ``y`` (n,), as
+    ``sklearn.metrics.f1_score(y, p, average="macro")`` reads it: per label of y or p,
+    2 TP / (2 TP + FP + FN) = 2 TP / (predicted + true), averaged over those labels. One vectorised
+    count for every copy: f1_score's per-call checks cost 1.8 s of the 2.2 s of 850 small copies."""
+    y, pred = np.asarray(y), np.atleast_2d(np.asarray(pred))
+    labels = np.unique(np.concatenate([y, pred.ravel()]))
+    t, p = np.searchsorted(labels, y), np.searchsorted(labels, pred)
+    k, c = len(labels), len(pred)
+    offset = np.arange(c)[:, None] * k
+    predicted = np.bincount((p + offset).ravel(), minlength=c * k).reshape(c, k)
+    hits = np.bincount((p + offset)[p == t[None, :]], minlength=c * k).reshape(c, k)
+    true = np.bincount(t, minlength=k)[None, :]
+    present = (predicted + true) > 0
+    f1 = np.where(present, 2.0 * hits / np.maximum(predicted + true, 1), 0.0)
+    return f1.sum(axis=1) / present.sum(axis=1)
 
 
 def _predict(model, X: np.ndarray) -> np.ndarray:

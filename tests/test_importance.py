@@ -55,3 +55,22 @@ def test_each_repeat_shuffles_the_last_one_again() -> None:
 def test_no_rows_are_refused() -> None:
     with pytest.raises(ValueError, match="needs rows"):
         permutation_importance(LogisticRegression(), np.empty((0, 3)), np.empty(0))
+
+
+def test_macro_f1_is_scikit_learns_for_every_copy() -> None:
+    """Labels only in the truth, only in a copy's predictions, or in neither copy: f1_score's
+    macro-F1 over the labels of y and that copy."""
+    from sklearn.metrics import f1_score
+
+    rng = np.random.default_rng(1)
+    y = rng.integers(0, 3, 40)  # label 3 never true
+    pred = rng.integers(0, 4, (6, 40))
+    pred[0] = 1  # one label predicted only
+    pred[1] = y  # perfect
+    got = importance.macro_f1(y, pred)
+    want = [f1_score(y, p, average="macro") for p in pred]
+    np.testing.assert_allclose(got, want, rtol=0, atol=1e-15)
+    assert got[1] == 1.0
+    names = np.array(["normal", "unbalance"])[rng.integers(0, 2, 40)]
+    flip = np.where(rng.random(40) < 0.3, "light_rub", names)
+    assert importance.macro_f1(names, flip[None])[0] == pytest.approx(f1_score(names, flip, average="macro"), abs=1e-15)
