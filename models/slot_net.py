@@ -11,11 +11,19 @@ truth alone (the TSA's slots are not aligned with blade indices). Trained in tor
 (``fit_slot_net``); ``SlotNet`` keeps the weights as numpy arrays and applies them in numpy, so a
 model that carries it predicts without importing torch. ``fit_slot_nets`` fits one per fold of the
 training rows (their mean is read: one network alone read half the gain, severity.md) and the guard
-``severity.SeverityRegressors.slot_fraction`` reads them with.
+``severity.SeverityRegressors.slot_fraction`` reads them with; the folds are fitted side by side,
+in this process and worker processes, one thread each, with the weights of one after another
+(``fit_fold_nets``).
 """
 from __future__ import annotations
 
+import os
+import pickle
+import subprocess
+import sys
+import tempfile
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 
@@ -143,22 +151,108 @@ def mean_estimate(nets: list[SlotNet], slots: list[np.ndarray], records: np.ndar
     return np.mean([g[0] for g in got], axis=0), np.mean([g[1] for g in got], axis=0)
 
 
+def _fit_rows(fit_rows: np.ndarray, seed: int, rows: dict) -> SlotNet:
+    """``fit_slot_net`` on ``fit_rows`` of ``rows`` (slot_rows, records, fraction, blades)."""
+    return fit_slot_net([rows["slot_rows"][i] for i in fit_rows], rows["records"][fit_rows],
+                        rows["fraction"][fit_rows], rows["blades"][fit_rows], seed)
+
+
+def fold_workers(workers: int | None, n_folds: int) -> int:
+    """Processes that fit ``n_folds`` networks: ``workers``, or None for this process's cores, at most
+    one per fold."""
+    n = len(os.sched_getaffinity(0)) if workers is None else int(workers)
+    if n < 1:
+        raise ValueError(f"fold_workers: workers must be >= 1 or None, got {workers!r}")
+    return min(n, n_folds)
+
+
+def _fold_worker() -> None:
+    """A worker process's body (``python -c``, argv: job file, result file): the networks of the
+    job's (rows, tasks), pickled into the result file, which appears whole or not at all."""
+    job, result = sys.argv[1:3]
+    try:
+        with open(job, "rb") as f:
+            rows, tasks = pickle.load(f)
+        nets = [_fit_rows(fit_rows, seed, rows) for fit_rows, seed in tasks]
+    except KeyboardInterrupt:  # Ctrl-C reaches the whole process group: the caller reports it
+        sys.exit(130)
+    with open(result + ".part", "wb") as f:
+        pickle.dump(nets, f, protocol=pickle.HIGHEST_PROTOCOL)
+    os.replace(result + ".part", result)
+
+
+def _start_worker(folder: Path, rows: dict, tasks: list) -> tuple[subprocess.Popen, Path]:
+    """A fresh interpreter fitting ``tasks`` on ``rows`` (``_fold_worker``), and its result file; its
+    errors go to ``folder``/stderr.txt. Not multiprocessing: fork is unsafe once torch and OpenMP
+    have started threads, and spawn re-imports the caller's main module, which runs a script without
+    a main guard again. This one imports rubdx alone, on the caller's sys.path (as spawn would)."""
+    job, result = folder / "job.pickle", folder / "nets.pickle"
+    folder.mkdir()
+    with open(job, "wb") as f:
+        pickle.dump((rows, tasks), f, protocol=pickle.HIGHEST_PROTOCOL)
+    path = [p for p in sys.path if isinstance(p, str)]  # import skips other entries; their repr is no literal
+    code = f"import sys; sys.path[:] = {path!r}; from rubdx.models.slot_net import _fold_worker; _fold_worker()"
+    env = {**os.environ, "OMP_NUM_THREADS": "1"}  # fit_slot_net runs on one thread
+    with open(folder / "stderr.txt", "wb") as err:
+        return subprocess.Popen([sys.executable, "-c", code, str(job), str(result)], env=env, stderr=err), result
+
+
+def _worker_failure(proc: subprocess.Popen, folder: Path, folds: list[int]) -> RuntimeError:
+    """The error of a worker that left no result: how it ended and the end of what it wrote."""
+    rc = proc.returncode
+    how = f"was killed by signal {-rc}" if rc < 0 else f"exited with {rc}"
+    said = (folder / "stderr.txt").read_text(errors="replace").strip().splitlines()[-15:]
+    return RuntimeError(f"fit_fold_nets: the worker process fitting folds {folds} {how}"
+                        + (":\n" + "\n".join(said) if said else " and wrote nothing"))
+
+
+def fit_fold_nets(slot_rows: list, records: np.ndarray, fraction: np.ndarray, blades: np.ndarray,
+                  tasks: list[tuple[np.ndarray, int]], workers: int | None = None) -> list[SlotNet]:
+    """``fit_slot_net`` on each task's (rows, seed), in order. With ``fold_workers`` n > 1, task k is
+    fitted by this process when k % n == 0, else by worker process k % n of n - 1 (``_start_worker``;
+    none in a frozen application or without ``sys.executable``): each network is seeded and
+    single-threaded alone, so the weights are the same bits as one after another
+    (tests/test_slot_net.py), and on 2 cores the networks of a default adapt or of the paper rig's
+    training take 0.56-0.66 of their time (two runs of benchmarks/bench_slot_nets.py)."""
+    rows = dict(slot_rows=slot_rows, records=records, fraction=fraction, blades=blades)
+    n = fold_workers(workers, len(tasks)) if sys.executable and not getattr(sys, "frozen", False) else 1
+    share = [[k for k in range(len(tasks)) if k % n == w] for w in range(n)]
+    procs: list[tuple[subprocess.Popen, Path]] = []
+    with tempfile.TemporaryDirectory(prefix="rubdx-folds-") as tmp:
+        try:
+            for w in range(1, n):
+                procs.append(_start_worker(Path(tmp) / f"worker{w}", rows, [tasks[k] for k in share[w]]))
+            nets = {k: _fit_rows(*tasks[k], rows) for k in share[0]}
+            for w, (proc, result) in enumerate(procs, start=1):
+                if proc.wait() != 0 or not result.is_file():
+                    raise _worker_failure(proc, Path(tmp) / f"worker{w}", share[w])
+                with open(result, "rb") as f:
+                    nets.update(zip(share[w], pickle.load(f)))
+        finally:
+            for proc, _ in procs:
+                if proc.poll() is None:
+                    proc.kill()
+                    proc.wait()
+    return [nets[k] for k in range(len(tasks))]
+
+
 def fit_slot_nets(slots: list, fraction: np.ndarray, blades: np.ndarray, regressor_oof: np.ndarray, folds: list,
-                  seed: int) -> tuple[list, float, np.ndarray]:
+                  seed: int, workers: int | None = None) -> tuple[list, float, np.ndarray]:
     """(one per-slot network per fold, fitted without that fold's rows, on the rub rows' ``slots``
     and truth; the guard's limit; every row's fraction read by its own fold's network): the limit is
     the SLOT_GUARD_QUANTILE quantile over the rows of |that network - regressor|, with
     ``regressor_oof`` (the regressor's out-of-fold estimates on the same ``folds``). The networks' mean is what predict reads; with
     five folds, 5 networks on 4/5 of the rows each replace 3 on all of them plus 3 per fold for the
     guard (18): the same guarded fractions within 0.003 MAE on 16 sets, the limit 0.226 against
-    0.218, a quarter of the training (benchmarks/results/severity.md, session 19)."""
+    0.218, a quarter of the training (benchmarks/results/severity.md, session 19). ``workers``: of
+    ``fit_fold_nets``."""
     slot_rows, records = [s for s, _ in slots], np.stack([r for _, r in slots])
-    nets, oof = [], np.empty(len(fraction))
-    for k, (fit_rows, held) in enumerate(folds):
-        net = fit_slot_net([slot_rows[i] for i in fit_rows], records[fit_rows], fraction[fit_rows], blades[fit_rows],
-                           seed + k)
+    fraction, blades = np.asarray(fraction, float), np.asarray(blades, float)
+    nets = fit_fold_nets(slot_rows, records, fraction, blades,
+                         [(np.asarray(fit_rows), seed + k) for k, (fit_rows, _) in enumerate(folds)], workers)
+    oof = np.empty(len(fraction))
+    for net, (_, held) in zip(nets, folds):
         oof[held] = net.predict([slot_rows[i] for i in held], records[held])[0]
-        nets.append(net)
     return nets, float(np.quantile(np.abs(oof - regressor_oof), SLOT_GUARD_QUANTILE)), oof
 
 

@@ -82,18 +82,22 @@ def test_the_same_seed_trains_the_same_network() -> None:
     assert isinstance(a, SlotNet)
 
 
-def test_one_network_per_fold_and_the_guard_from_each_rows_own_fold() -> None:
+@pytest.mark.parametrize("workers, n_folds", [(1, 3), (2, 3), (3, 5)])
+def test_one_network_per_fold_and_the_guard_from_each_rows_own_fold(workers: int, n_folds: int) -> None:
     """fit_slot_nets fits one network per fold on the other folds' rows only (fold k's network is
-    fit_slot_net on those rows with seed + k, weight for weight), and its limit is the quantile of
-    |fold k's network - regressor| over fold k's rows: a row read by a network that saw it would
-    give a smaller limit."""
+    fit_slot_net on those rows with seed + k, weight for weight, whether this process fitted it or a
+    worker process did: with workers=3 on five folds, one worker fits folds 1 and 4, the other 2), and
+    its limit is the quantile of |fold k's network - regressor| over fold k's rows: a row read by a
+    network that saw it would give a smaller limit."""
     rng = np.random.default_rng(12)
     slots, records, fraction, count = _records(90, rng)
     oof = fraction + rng.normal(0.0, 0.05, len(fraction))
     rows = np.arange(len(fraction))
-    folds = [(rows[rows % 3 != k], rows[rows % 3 == k]) for k in range(3)]
-    nets, limit, nets_oof = fit_slot_nets(list(zip(slots, records)), fraction, count, oof, folds, seed=6)
-    assert len(nets) == 3
+    folds = [(rows[rows % n_folds != k], rows[rows % n_folds == k]) for k in range(n_folds)]
+    nets, limit, nets_oof = fit_slot_nets(list(zip(slots, records)), fraction, count, oof, folds, seed=6,
+                                          workers=workers)
+    assert len(nets) == n_folds
+    assert not np.array_equal(nets[0].layers[0][0], nets[1].layers[0][0])
     apart = np.empty(len(fraction))
     for k, (fit_rows, held) in enumerate(folds):
         alone = fit_slot_net([slots[i] for i in fit_rows], records[fit_rows], fraction[fit_rows], count[fit_rows],
@@ -102,3 +106,53 @@ def test_one_network_per_fold_and_the_guard_from_each_rows_own_fold() -> None:
         np.testing.assert_array_equal(nets_oof[held], alone.predict([slots[i] for i in held], records[held])[0])
         apart[held] = np.abs(nets_oof[held] - oof[held])
     assert limit == pytest.approx(np.quantile(apart, SLOT_GUARD_QUANTILE), abs=1e-12)
+
+
+def test_fold_workers_as_many_as_asked_or_cores_never_more_than_folds(monkeypatch) -> None:
+    import os
+
+    from rubdx.models.slot_net import fold_workers
+
+    assert fold_workers(8, 5) == 5 and fold_workers(2, 5) == 2 and fold_workers(1, 5) == 1
+    monkeypatch.setattr(os, "sched_getaffinity", lambda pid: {0, 1, 2})
+    assert fold_workers(None, 5) == 3 and fold_workers(None, 2) == 2
+    with pytest.raises(ValueError, match="workers"):
+        fold_workers(0, 5)
+
+
+def test_a_failing_worker_is_an_error_naming_its_folds_and_leaves_nothing(monkeypatch, tmp_path) -> None:
+    """A worker process that fails (here: its fold names a row that is not there) raises in the
+    caller, naming the folds it held, how it ended and its own error; its files go with it."""
+    import tempfile
+
+    from rubdx.models.slot_net import fit_fold_nets
+
+    monkeypatch.setattr(tempfile, "tempdir", str(tmp_path))
+    rng = np.random.default_rng(5)
+    slots, records, fraction, count = _records(30, rng)
+    tasks = [(np.arange(20), 0), (np.array([0, 99]), 1)]
+    with pytest.raises(RuntimeError, match=r"folds \[1\] exited with 1:\n(.|\n)*IndexError"):
+        fit_fold_nets(slots, records, fraction, count, tasks, workers=2)
+    assert list(tmp_path.iterdir()) == []
+    assert len(fit_fold_nets(slots, records, fraction, count, tasks[:1], workers=2)) == 1  # one fold: no worker
+
+
+def test_an_unguarded_script_runs_its_top_level_once(tmp_path) -> None:
+    """The worker processes do not re-import the caller's main module (as multiprocessing's spawn
+    does), so a script without ``if __name__ == "__main__"`` fits its folds in workers and runs once."""
+    import subprocess
+    import sys
+
+    script = tmp_path / "unguarded.py"
+    script.write_text(
+        "import numpy as np\n"
+        "from rubdx.features.slot_inputs import RECORD_SIZE, SLOT_SIZE\n"
+        "from rubdx.models.slot_net import fit_fold_nets\n"
+        "print('top level ran')\n"
+        "rng = np.random.default_rng(0)\n"
+        "slots = [rng.normal(size=(4, SLOT_SIZE)) for _ in range(20)]\n"
+        "records, f, b = rng.normal(size=(20, RECORD_SIZE)), rng.uniform(size=20), np.ones(20)\n"
+        "print(len(fit_fold_nets(slots, records, f, b, [(np.arange(10), 0), (np.arange(10, 20), 1)], workers=2)))\n")
+    done = subprocess.run([sys.executable, str(script)], capture_output=True, text=True, cwd=tmp_path, timeout=300)
+    assert done.returncode == 0, done.stderr
+    assert done.stdout.splitlines() == ["top level ran", "2"]
