@@ -54,11 +54,8 @@ def rub_records(n: int, seed: int, overrides: list[str]) -> list[dict]:
         if not draws:  # every pending draw infeasible: redrawn
             attempts = {i: a + 1 for i, a in attempts.items() if a + 1 < spec.max_attempts}
             continue
-        res = simulate_rig([d.params for d in draws], fs_hz=spec.fs_hz, duration_s=spec.duration_s,
-                           transient_s=spec.transient_s, oversample=spec.oversample,
-                           rngs=[np.random.default_rng(d.noise_seed) for d in draws], raise_on_divergence=False,
-                           transient_time_constants=spec.transient_time_constants,
-                           max_transient_s=spec.max_transient_s, batch_size=spec.batch_size)
+        res = simulate_rig([d.params for d in draws], rngs=[np.random.default_rng(d.noise_seed) for d in draws],
+                           **spec.simulate_kwargs())
         for j, d in enumerate(draws):
             ok = not (res.diverged[j] or res.bearing_unloaded[j]
                       or res.max_interference_m[j] > spec.draw.interference_cap_m)

@@ -39,7 +39,8 @@ import pandas as pd
 import rubdx
 from rubdx.datagen.draw import DrawSpec, Range, RecordDraw, draw_outcome, draw_record
 from rubdx.datagen.executor import JobExecutor
-from rubdx.datagen.simulate import DEFAULT_BATCH_SIZE, integration_factor, simulate_rig
+from rubdx.datagen.simulate import (DEFAULT_BATCH_SIZE, MAX_TRANSIENT_S, TRANSIENT_TIME_CONSTANTS, dataset_simulate_kwargs,
+                                    integration_factor, simulate_rig)
 from rubdx.datagen.sensor import AA_PASSBAND
 from rubdx.datagen.visibility import BAND_LOW_HZ, rub_visibility
 from rubdx import dataset as ds
@@ -84,8 +85,8 @@ class GenerateSpec:
     oversample: int
     draw: DrawSpec
     config: dict  # the resolved config that defines the dataset's content
-    transient_time_constants: float = 5.0
-    max_transient_s: float = 4.0
+    transient_time_constants: float = TRANSIENT_TIME_CONSTANTS
+    max_transient_s: float = MAX_TRANSIENT_S
     batch_size: int = DEFAULT_BATCH_SIZE  # records per lock-step batch of the simulator (bytes do not depend on it)
     rub_visibility_min: float = 0.0  # least rub / background power in the casing band (datagen.visibility); 0: off
 
@@ -102,11 +103,10 @@ class GenerateSpec:
         return int(round(self.duration_s * self.fs_hz))
 
     def simulate_kwargs(self) -> dict:
-        """The ``simulate_rig`` arguments of every record of the job, but its parameters and noise."""
-        return dict(fs_hz=self.fs_hz, duration_s=self.duration_s, transient_s=self.transient_s,
-                    oversample=self.oversample, raise_on_divergence=False,
-                    transient_time_constants=self.transient_time_constants,
-                    max_transient_s=self.max_transient_s, batch_size=self.batch_size)
+        """The ``simulate_rig`` arguments of every record of the job, but its parameters and noise:
+        those its dataset's manifest gives (``dataset_simulate_kwargs``) and the job's execution."""
+        return {**dataset_simulate_kwargs(self.config, self.fs_hz, self.duration_s), "raise_on_divergence": False,
+                "batch_size": self.batch_size}
 
     def part_indices(self, part: int) -> range:
         start = part * self.records_per_part
@@ -137,8 +137,8 @@ class GenerateSpec:
         fs_hz, duration_s = number("fs_hz", 0, "> 0", strict=True), number("duration_s", 0, "> 0", strict=True)
         oversample = integration_factor(fs_hz, whole("oversample", 1), number("integration_rate_hz", 0, ">= 0", 0.0))
         transient = number("transient_s", 0, ">= 0")
-        n_tau = number("transient_time_constants", 0, ">= 0", 5.0)
-        max_tr = number("max_transient_s", transient, ">= transient_s", 4.0)
+        n_tau = number("transient_time_constants", 0, ">= 0", TRANSIENT_TIME_CONSTANTS)
+        max_tr = number("max_transient_s", transient, ">= transient_s", MAX_TRANSIENT_S)
         executor = cfg.get("executor")
         if executor not in ("local", "dask"):
             raise ConfigError(f"executor: local or dask, got {executor!r}")

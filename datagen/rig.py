@@ -41,7 +41,6 @@ from dataclasses import MISSING, asdict, dataclass, fields
 
 import numba as nb
 import numpy as np
-from scipy.optimize import brentq
 
 from rubdx.datagen.bearing import ball_damping_n_s_m, bearing_force, cage_speed_ratio
 
@@ -392,6 +391,8 @@ def static_equilibrium(p: RigParams) -> np.ndarray:
         raise ValueError(f"rig: bearing cannot carry the rotor weight ({load:.1f} N)")
     if lo < -1e-2:
         raise ValueError(f"rig: bearing cannot carry the rotor weight ({load:.1f} N)")
+    from scipy.optimize import brentq  # here: scipy.optimize is 0.4 s of `rubdx generate`'s start
+
     dy = brentq(residual, lo, 0.0, xtol=1e-16, rtol=1e-14, maxiter=200)
     yb = -(m1 + m2 + m3 + mw + mb) * g / p.pedestal_stiffness_n_m
     yw = yb - (m1 + m3 + mw) * g / p.ring_stiffness_n_m

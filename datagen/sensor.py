@@ -34,7 +34,6 @@ from functools import lru_cache
 
 import numpy as np
 import numba as nb
-from scipy.signal import firwin, freqz, kaiserord
 
 AA_PASSBAND = 0.45  # of the output rate fs: flat below
 AA_STOPBAND = 0.55  # of fs: attenuated by AA_ATTENUATION_DB above
@@ -47,6 +46,8 @@ MAINS_HARMONIC_RANGES = ((1.0, 1.0), (0.0, 0.3), (0.1, 0.6), (0.0, 0.2), (0.05, 
 @lru_cache(maxsize=8)
 def antialias_taps(factor: int) -> np.ndarray:
     """FIR taps (at the input rate, DC gain 1) of the anti-alias filter for decimation by ``factor``."""
+    from scipy.signal import firwin, kaiserord  # here: scipy.signal is 0.5 s of `rubdx generate`'s start
+
     if factor < 2:
         return np.ones(1)
     width = (AA_STOPBAND - AA_PASSBAND) * 2.0 / factor  # transition width / input Nyquist
@@ -57,6 +58,8 @@ def antialias_taps(factor: int) -> np.ndarray:
 
 def antialias_response(factor: int, freqs_hz: np.ndarray, fs_out_hz: float) -> np.ndarray:
     """|H(f)| of the anti-alias filter at output frequencies ``freqs_hz``."""
+    from scipy.signal import freqz
+
     if factor < 2:
         return np.ones_like(freqs_hz, dtype=np.float64)
     _, h = freqz(antialias_taps(factor), worN=np.asarray(freqs_hz, dtype=np.float64), fs=fs_out_hz * factor)
