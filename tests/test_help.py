@@ -48,3 +48,22 @@ def test_hydra_options_after_the_overrides_still_work(tmp_path) -> None:
                          capture_output=True, text=True, timeout=120, cwd=tmp_path)
     assert res.returncode == 0, res.stderr
     assert "n_per_class: 3" in res.stdout and not (tmp_path / "d").exists()
+
+
+def test_options_written_with_dashes_are_refused_with_the_command_line_as_it_should_read(capsys) -> None:
+    """``--key value`` and ``--key=value`` (argparse habits) exit 2 before any work, naming them and
+    giving the key=value command line; hydra's own flags (--cfg job, -m) are not touched."""
+    import pytest
+
+    from rubdx.commands.cli import _dashed_options, main
+
+    with pytest.raises(SystemExit) as done:
+        main(["predict", "--model", "runs:/abc/model", "--input=rec/", "out=p.csv"])
+    assert done.value.code == 2
+    err = capsys.readouterr().err
+    assert "--model --input=rec/: options are key=value" in err
+    assert "rubdx predict model=runs:/abc/model input=rec/ out=p.csv" in err
+    assert _dashed_options("train", ["data=d", "--fast"]).endswith(
+        "rubdx train data=d fast=VALUE (rubdx train --help lists the keys)")
+    assert _dashed_options("generate", ["out=x", "--cfg", "job"]) == ""
+    assert _dashed_options("generate", ["-m", "n_blades=9,16", "--multirun"]) == ""

@@ -165,6 +165,31 @@ def _unreadable_override(overrides: list[str]) -> str:
     return ""
 
 
+# hydra 1.3's own command-line flags (`python app.py --hydra-help`): left to hydra
+HYDRA_FLAGS = {"-m", "--multirun", "-c", "--cfg", "-p", "--package", "-i", "--info", "--resolve", "-r", "--run",
+               "--hydra-help", "--version", "-cp", "--config-path", "-cn", "--config-name", "-cd", "--config-dir",
+               "--experimental-rerun", "-sc", "--shell-completion"}
+
+
+def _dashed_options(sub: str, rest: list[str]) -> str:
+    """The error for options written ``--key value`` or ``--key=value`` (rubdx takes ``key=value``),
+    giving the command line as it should read; '' if there are none."""
+    if not any(a.startswith("--") and a.split("=", 1)[0] not in HYDRA_FLAGS for a in rest):
+        return ""
+    fixed, dashed, i = [], [], 0
+    while i < len(rest):
+        a = rest[i]
+        if a.startswith("--") and a.split("=", 1)[0] not in HYDRA_FLAGS:
+            dashed.append(a)
+            if "=" not in a and i + 1 < len(rest) and not rest[i + 1].startswith("-") and "=" not in rest[i + 1]:
+                a, i = f"{a}={rest[i + 1]}", i + 1
+            a = a[2:] if "=" in a else f"{a[2:]}=VALUE"
+        fixed.append(a)
+        i += 1
+    return (f"{' '.join(dashed)}: options are key=value, without dashes: rubdx {sub} {' '.join(fixed)} "
+            f"(rubdx {sub} --help lists the keys)")
+
+
 def main(argv: list[str] | None = None) -> None:
     """``rubdx SUBCOMMAND ...``; a closed stdout (``rubdx train --help | head``) ends quietly, and
     Ctrl-C with one line and exit code 130 (128 + SIGINT, the shells' convention)."""
@@ -197,6 +222,10 @@ def _main(argv: list[str] | None) -> None:
         sys.stdout.write(command_help(config_dir(sub), sub, usage))
         sys.stdout.flush()
         raise SystemExit(0)
+    dashed = _dashed_options(sub, rest)
+    if dashed:
+        print(f"rubdx {sub}: error: {dashed}", file=sys.stderr)
+        raise SystemExit(2)
     _check_overrides(sub, rest)
     import hydra
 
