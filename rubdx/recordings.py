@@ -539,14 +539,16 @@ def _resolve_fs(path: Path, file_fs: float | None, given_fs: float | None,
 
 def named_unit(name: str | None) -> str | None:
     """The acceleration unit (a ``NAMED_UNITS`` key) a column or channel ``name`` states in
-    brackets or parentheses, or as its last two ``_``/space-separated words read as a quotient
-    (``acc_mm_s2``: mm/s2, the style of rubdx's own ``acc_x_m_s2``) or its last word (``a_g``); None
-    where it names none."""
+    brackets or parentheses, or as its last two ``_``/space-separated words read as a quotient of
+    metres (``acc_mm_s2``: mm/s2, the style of rubdx's own ``acc_x_m_s2``; ``in`` is read in brackets
+    only: ``acc_in_s2`` is more often an input's sensor 2) or its last word (``a_g``); None where it
+    names none."""
     if not name:
         return None
     inside = re.findall(r"[\[(]([^\])]*)[\])]", name)
     last = re.split(r"[_\s]+", name.strip())
-    words = inside[-1:] if inside else ["/".join(last[-2:])] * (len(last) > 1) + last[-1:]
+    metres = len(last) > 1 and last[-2].lower() in ("m", "mm")
+    words = inside[-1:] if inside else ["/".join(last[-2:])] * metres + last[-1:]
     for word in words:
         unit = re.sub(r"\s+|\^", "", word.replace("²", "2").replace("⁻", "-")).lower()
         if unit in NAMED_UNITS:

@@ -66,4 +66,7 @@ def test_options_written_with_dashes_are_refused_with_the_command_line_as_it_sho
     assert _dashed_options("train", ["data=d", "--fast"]).endswith(
         "rubdx train data=d fast=VALUE (rubdx train --help lists the keys)")
     assert _dashed_options("generate", ["out=x", "--cfg", "job"]) == ""
-    assert _dashed_options("generate", ["-m", "n_blades=9,16", "--multirun"]) == ""
+    assert _dashed_options("generate", ["-m", "n_blades=9,16", "--multirun", "run_name=--x"]) == ""
+    assert _dashed_options("generate", ["--multi", "n_blades=9,16", "--"]) == ""  # argparse's prefixes
+    said = _dashed_options("train", ["--run_name", "my run", "--n-per-class", "3", "--offset", "-1"])
+    assert "rubdx train 'run_name=my run' n_per_class=3 offset=-1 (" in said

@@ -338,7 +338,7 @@ def test_a_column_name_states_its_unit_in_brackets_or_as_its_last_word() -> None
     cases = {"accel [g]": "g", "acc (mm/s^2)": "mm/s2", "Beschleunigung [m/s²]": "m/s2", "a_g": "g", "accel_G": "g",
              "ch1 [mV]": "mv", "x (in/s²)": "in/s2", "acc [ m/s^2 ]": "m/s2", "acc": None, "time_s": None,
              "rig/casing_x": None, "0": None, None: None, "acc_x_mm_s2": "mm/s2", "acc_x_m_s2": "m/s2",
-             "a mm s^2": "mm/s2", "vib_in_s2": "in/s2", "acc_x_s2": None, "speed_m_s": None}
+             "a mm s^2": "mm/s2", "motor_in_s2": None, "acc_x_s2": None, "speed_m_s": None}
     assert {k: named_unit(k) for k in cases} == cases
     assert NAMED_UNITS["g"] == 9.80665 and NAMED_UNITS["mm/s2"] == 1e-3 and NAMED_UNITS["v"] is None
 

@@ -171,20 +171,41 @@ HYDRA_FLAGS = {"-m", "--multirun", "-c", "--cfg", "-p", "--package", "-i", "--in
                "--experimental-rerun", "-sc", "--shell-completion"}
 
 
+def _dashed(arg: str) -> bool:
+    """``arg`` is ``--key`` or ``--key=value`` and no hydra flag, nor a prefix of one (argparse takes
+    ``--multi`` for ``--multirun``), nor the bare ``--``."""
+    name = arg.split("=", 1)[0]
+    return (arg.startswith("--") and name != "--"
+            and not any(f.startswith(name) for f in HYDRA_FLAGS if f.startswith("--")))
+
+
+def _is_value(arg: str) -> bool:
+    """``arg`` reads as an option's value: no flag (a negative number is a value) and no override."""
+    try:
+        float(arg)
+        return True
+    except ValueError:
+        return not arg.startswith("-") and "=" not in arg
+
+
 def _dashed_options(sub: str, rest: list[str]) -> str:
     """The error for options written ``--key value`` or ``--key=value`` (rubdx takes ``key=value``),
-    giving the command line as it should read; '' if there are none."""
-    if not any(a.startswith("--") and a.split("=", 1)[0] not in HYDRA_FLAGS for a in rest):
+    giving the command line as it should read (shell-quoted; ``-`` in a key read as ``_``, as the
+    config's keys are written); '' if there are none."""
+    import shlex
+
+    if not any(_dashed(a) for a in rest):
         return ""
     fixed, dashed, i = [], [], 0
     while i < len(rest):
         a = rest[i]
-        if a.startswith("--") and a.split("=", 1)[0] not in HYDRA_FLAGS:
+        if _dashed(a):
             dashed.append(a)
-            if "=" not in a and i + 1 < len(rest) and not rest[i + 1].startswith("-") and "=" not in rest[i + 1]:
-                a, i = f"{a}={rest[i + 1]}", i + 1
-            a = a[2:] if "=" in a else f"{a[2:]}=VALUE"
-        fixed.append(a)
+            key, _, value = a[2:].partition("=")
+            if "=" not in a and i + 1 < len(rest) and _is_value(rest[i + 1]):
+                value, i = rest[i + 1], i + 1
+            a = f"{key.replace('-', '_')}={value or 'VALUE'}"
+        fixed.append(shlex.quote(a))
         i += 1
     return (f"{' '.join(dashed)}: options are key=value, without dashes: rubdx {sub} {' '.join(fixed)} "
             f"(rubdx {sub} --help lists the keys)")
