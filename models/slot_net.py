@@ -216,6 +216,8 @@ def fit_fold_nets(slot_rows: list, records: np.ndarray, fraction: np.ndarray, bl
     training take 0.56-0.66 of their time (two runs of benchmarks/bench_slot_nets.py)."""
     rows = dict(slot_rows=slot_rows, records=records, fraction=fraction, blades=blades)
     n = fold_workers(workers, len(tasks)) if sys.executable and not getattr(sys, "frozen", False) else 1
+    if n == 1:  # no worker: no job files either
+        return [_fit_rows(fit_rows, seed, rows) for fit_rows, seed in tasks]
     share = [[k for k in range(len(tasks)) if k % n == w] for w in range(n)]
     procs: list[tuple[subprocess.Popen, Path]] = []
     with tempfile.TemporaryDirectory(prefix="rubdx-folds-") as tmp:
