@@ -13,7 +13,7 @@ speed_hz: null              # shaft speed (Hz) for files without one in the meta
 speed_search_hz: [5.0, 120.0]  # where a missing speed is searched, Hz
 n_blades: 12                # blade count of files without one in the metadata
 channel: null               # channel / column / variable of files without one in the metadata
-scale: 1.0                  # raw -> m/s^2 of files without one in the metadata (g: 9.80665)
+scale: null                 # raw -> m/s^2 of files without one in the metadata (g: 9.80665); null: 1
 min_recordings: 3           # fewer healthy recordings than this are refused (5 or more recommended)
 n_per_class: 250            # matched dataset: records per class (4 x 250 = 1000 records). Against 60: the
                             # contact fraction's MAE 0.064 -> 0.053 (fan20), 0.046 -> 0.027 (comp8), 0.094 -> 0.072

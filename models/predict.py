@@ -58,13 +58,14 @@ class Defaults:
     speed_hz: float | None
     n_blades: int
     channel: str | None
-    scale: float
+    scale: float | None  # None: not given, the raw values read as m/s^2 (a column naming another unit is flagged)
     check_speed: bool = True  # a given speed checked against the signal's own (check_given_speed)
 
     @classmethod
     def from_config(cls, cfg: dict) -> "Defaults":
         """The command line's ``fs_hz``, ``speed_hz`` (numbers > 0 or null), ``n_blades`` (a whole
-        number >= 1; null: DEFAULT_N_BLADES), ``channel``, ``scale`` (finite, non-zero) and ``speed_check``, checked as a
+        number >= 1; null: DEFAULT_N_BLADES), ``channel``, ``scale`` (finite, non-zero; null: not given, read as 1) and
+        ``speed_check``, checked as a
         metadata CSV's cells are (``rubdx.recordings``): a bad value is refused before any work."""
         def positive_or_none(key: str) -> float | None:
             v = cfg.get(key)
@@ -73,16 +74,18 @@ class Defaults:
                 raise ConfigError(f"{key}: must be a number > 0 or null, got {v!r}")
             return None if v is None else float(v)
 
-        blades, scale = cfg.get("n_blades"), cfg.get("scale", 1.0)
+        blades, scale = cfg.get("n_blades"), cfg.get("scale")
         blades = DEFAULT_N_BLADES if blades is None else blades  # as a metadata CSV's empty cell
         if (isinstance(blades, bool) or not isinstance(blades, (int, float)) or not math.isfinite(blades)
                 or blades != int(blades) or blades < 1):
             raise ConfigError(f"n_blades: must be a whole number >= 1, got {blades!r}")
-        if isinstance(scale, bool) or not isinstance(scale, (int, float)) or not math.isfinite(scale) or scale == 0:
-            raise ConfigError(f"scale: must be a finite, non-zero number, got {scale!r}")
+        if scale is not None and (isinstance(scale, bool) or not isinstance(scale, (int, float))
+                                  or not math.isfinite(scale) or scale == 0):
+            raise ConfigError(f"scale: must be a finite, non-zero number or null, got {scale!r}")
         channel = cfg.get("channel")
         return cls(positive_or_none("fs_hz"), positive_or_none("speed_hz"), int(blades),
-                   None if channel is None else str(channel), float(scale), bool(cfg.get("speed_check", True)))
+                   None if channel is None else str(channel), None if scale is None else float(scale),
+                   bool(cfg.get("speed_check", True)))
 
 
 def resolve_meta(path: Path, meta: RecordingMeta | None, defaults: Defaults) -> RecordingMeta:

@@ -75,24 +75,31 @@ def speed_flags(p: Prepared) -> list[str]:
 
 def unread_unit(rec: Recording, how: RecordingMeta) -> str | None:
     """The unit ``rec``'s column name states (``rubdx.recordings.named_unit``) where ``how`` gave
-    no scale to turn it into m/s^2, else None."""
-    return named_unit(rec.channel) if how.scale in (None, 1.0) else None
+    no scale (None) to turn it into m/s^2, else None: a scale given, 1 too, says what the raw values are."""
+    return named_unit(rec.channel) if how.scale is None else None
+
+
+def unit_text(unit: str | None) -> str | None:
+    """Why a level read from a column that names ``unit`` (``rubdx.recordings.named_unit``) without a
+    scale cannot be trusted, naming the scale= that reads it in m/s^2; None for m/s^2 or no unit."""
+    factor = NAMED_UNITS.get(unit, 1.0)
+    if factor == 1.0:
+        return None
+    if factor is None:  # volts: the sensor's sensitivity decides; a 100 mV/g sensor's as the example
+        per = {"v": ("volt", 1.0), "mv": ("millivolt", 1e-3)}[unit]
+        fix = (f"scale= the sensor's sensitivity in m/s^2 per {per[0]} "
+               f"({per[1] * NAMED_UNITS['g'] / 0.1:g} for 100 mV/g)")
+    else:
+        fix = f"scale={factor:g}"
+    return f"its column names {unit}, read as m/s^2 without a scale=: give {fix} (scale=1 if it is m/s^2)"
 
 
 def unit_flags(p: Prepared) -> list[str]:
     """[] or why ``p``'s level cannot be trusted: its column's name states a unit other than m/s^2
     and no scale= turned it into m/s^2 (a unit's factor moves the level-read classes, normal and
     unbalance, while it may keep the level inside the trained range)."""
-    factor = NAMED_UNITS.get(p.stated_unit, 1.0)
-    if factor == 1.0:
-        return []
-    if factor is None:  # volts: the sensor's sensitivity decides; a 100 mV/g sensor's as the example
-        per = {"v": ("volt", 1.0), "mv": ("millivolt", 1e-3)}[p.stated_unit]
-        fix = (f"scale= the sensor's sensitivity in m/s^2 per {per[0]} "
-               f"({per[1] * NAMED_UNITS['g'] / 0.1:g} for 100 mV/g)")
-    else:
-        fix = f"scale={factor:g}"
-    return [f"its column names {p.stated_unit}, read as m/s^2 without a scale=: give {fix}"]
+    text = unit_text(p.stated_unit)
+    return [text] if text else []
 
 
 def clipped_rails(x: np.ndarray) -> list[tuple[float, int]]:

@@ -309,6 +309,16 @@ def test_a_clipped_healthy_recording_is_refused_by_name(adapted, tmp_path) -> No
              meta)
 
 
+def test_a_healthy_recording_whose_column_names_g_is_refused_without_a_scale(adapted, tmp_path) -> None:
+    """The matched rig's gain and background would be fitted in g: the refusal names scale=9.80665."""
+    folder, meta = _healthy_copy(adapted, tmp_path)
+    x = np.load(folder / meta.loc[2, "file"])
+    (folder / meta.loc[2, "file"]).unlink()
+    pd.DataFrame({"accel [g]": x / 9.80665}).to_csv(folder / "in_g.csv", index=False)
+    meta.loc[2, "file"] = "in_g.csv"
+    _refused(folder, tmp_path, r"in_g.csv: its column names g, read as m/s\^2 without a scale=: give scale=9.80665", meta)
+
+
 def test_a_recording_without_a_speed_that_cannot_be_estimated_is_refused_by_name(adapted, tmp_path) -> None:
     folder, meta = _healthy_copy(adapted, tmp_path)
     noise = folder / "noise.npy"

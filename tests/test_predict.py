@@ -227,7 +227,7 @@ def test_a_column_in_g_is_flagged_until_a_scale_reads_it_and_the_command_line_fi
         model_uri, store, other_seed_dataset, tmp_path) -> None:
     """A CSV column named `accel [g]` read without a scale is out of domain, naming scale=9.80665;
     a metadata row's empty channel and scale cells take the command line's channel= and scale=,
-    a filled cell keeps its own value."""
+    a filled cell keeps its own value; scale=1 given says the raw values are m/s^2 and clears the flag."""
     data = Dataset(other_seed_dataset)
     r = data.records.iloc[0]
     x = data.signal(r["record_id"]).astype(np.float64)
@@ -256,6 +256,10 @@ def test_a_column_in_g_is_flagged_until_a_scale_reads_it_and_the_command_line_fi
     for c in CLASSES:  # a in g times 9.80665 reads as b in mm/s^2 times 0.001: both m/s^2
         assert float(second.loc["a.csv", f"p_{c}"]) == pytest.approx(float(first.loc["b.csv", f"p_{c}"]), abs=1e-6)
     assert second.loc["b.csv", "status"] == "error" and "channel=" in second.loc["b.csv", "error"]
+    third = rows("channel='acc (mm/s^2)'", "scale=1")  # a given scale, 1 too, says what a's raw values are
+    assert third.loc["a.csv", "scaling"] == "none" and "its column names" not in third.loc["a.csv", "ood_reasons"]
+    for c in CLASSES:  # read as given: the same probabilities as the unflagged first reading
+        assert float(third.loc["a.csv", f"p_{c}"]) == pytest.approx(float(first.loc["a.csv", f"p_{c}"]), abs=1e-9)
 
 
 def test_a_stated_unit_names_the_scale_that_reads_it_in_m_s2() -> None:
@@ -265,10 +269,10 @@ def test_a_stated_unit_names_the_scale_that_reads_it_in_m_s2() -> None:
     def fix(unit):
         return unit_flags(Prepared(file="x", stated_unit=unit))
 
-    assert fix("g") == ["its column names g, read as m/s^2 without a scale=: give scale=9.80665"]
-    assert fix("mm/s2")[0].endswith("give scale=0.001")
-    assert fix("v")[0].endswith("per volt (98.0665 for 100 mV/g)")
-    assert fix("mv")[0].endswith("per millivolt (0.0980665 for 100 mV/g)")
+    assert fix("g") == ["its column names g, read as m/s^2 without a scale=: give scale=9.80665 (scale=1 if it is m/s^2)"]
+    assert fix("mm/s2")[0].endswith("give scale=0.001 (scale=1 if it is m/s^2)")
+    assert fix("v")[0].endswith("per volt (98.0665 for 100 mV/g) (scale=1 if it is m/s^2)")
+    assert fix("mv")[0].endswith("per millivolt (0.0980665 for 100 mV/g) (scale=1 if it is m/s^2)")
     assert fix("m/s2") == [] and fix(None) == []
 
 

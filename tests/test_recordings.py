@@ -288,9 +288,10 @@ def test_metadata_csv_resolves_relative_paths_and_defaults(tmp_path: Path, signa
     assert a is not None and a.speed_hz == pytest.approx(35.0) and a.n_blades is None and a.scale == 2.0
     b = meta_for(meta, sub / "b.npy")
     assert b is not None and b.speed_hz is None and b.n_blades == 16 and b.scale is None
-    # empty cells take the command line's values (its defaults: 12 blades, scale 1), filled ones stay
+    # empty cells take the command line's values (its defaults: 12 blades, no scale, read as 1), filled ones stay
     plain = Defaults.from_config({})
-    assert resolve_meta(a.file, a, plain).n_blades == 12 and resolve_meta(b.file, b, plain).scale == 1.0
+    assert resolve_meta(a.file, a, plain).n_blades == 12 and resolve_meta(b.file, b, plain).scale is None
+    np.testing.assert_array_equal(read_meta_recording(resolve_meta(b.file, b, plain)).samples, signal)
     given = Defaults.from_config({"n_blades": 20, "scale": 9.80665, "channel": "acc", "speed_hz": 30.0})
     ra, rb = resolve_meta(a.file, a, given), resolve_meta(b.file, b, given)
     assert (ra.n_blades, ra.scale, ra.channel, ra.speed_hz) == (20, 2.0, "acc", pytest.approx(35.0))

@@ -10,7 +10,7 @@ speed_hz: null              # shaft speed (Hz) of files without one in the metad
 speed_check: true           # a given speed the signal's own confident estimate puts >2 % away is flagged (~3 ms a 1-s window)
 n_blades: 12                # blade count of files without one in the metadata (docs/contract.md)
 channel: null               # channel / column / variable of files without one in the metadata
-scale: 1.0                  # raw -> m/s^2 factor of files without one in the metadata (g: 9.80665; mm/s^2: 0.001)
+scale: null                 # raw -> m/s^2 factor of files without one in the metadata (g: 9.80665; mm/s^2: 0.001); null: 1, and a column naming another unit is flagged; 1: m/s^2 as given
 workers: 2                  # processes reading, preparing and classifying chunks of files (executor=local) or dask workers of a LocalCluster
 executor: local             # local (process pool) | dask (distributed: dask_address, or a LocalCluster of `workers`)
 dask_address: null          # tcp://host:8786 of a running dask scheduler

@@ -34,7 +34,7 @@ from rubdx.features.speed import estimate_record_speed
 from rubdx.models.machine import IMPULSIVE_EXCESS_KURTOSIS, HealthyRecording, MachineProfile, measure, profile
 from rubdx.models.matched_rig import fit_transfer, matched_features, matched_presets
 from rubdx.models.predict import Defaults, resolve_meta
-from rubdx.models.row_flags import clipping, clipping_text
+from rubdx.models.row_flags import clipping, clipping_text, unit_text, unread_unit
 from rubdx.models.train import train_baseline
 from rubdx.recordings import meta_for, read_meta_recording, read_metadata
 
@@ -74,6 +74,10 @@ def read_healthy(cfg: dict) -> list[HealthyRecording]:
             continue
         if rec.samples.size < MIN_SAMPLES:
             problems.append(f"{f}: {rec.samples.size} samples; a healthy recording needs {MIN_SAMPLES}")
+            continue
+        unit = unit_text(unread_unit(rec, how))
+        if unit:  # the matched rig's gain and background would be fitted in that unit
+            problems.append(f"{f}: {unit}")
             continue
         clipped = clipping(rec.samples)
         if clipped:
