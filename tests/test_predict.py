@@ -224,7 +224,7 @@ def test_a_rerun_onto_the_same_out_inside_the_input_folder_reads_the_same_files(
 
 
 def test_a_column_in_g_is_flagged_until_a_scale_reads_it_and_the_command_line_fills_empty_cells(
-        model_uri, store, other_seed_dataset, tmp_path) -> None:
+        model_uri, store, other_seed_dataset, tmp_path, capsys) -> None:
     """A CSV column named `accel [g]` read without a scale is out of domain, naming scale=9.80665;
     a metadata row's empty channel and scale cells take the command line's channel= and scale=,
     a filled cell keeps its own value; scale=1 given says the raw values are m/s^2 and clears the flag."""
@@ -246,6 +246,9 @@ def test_a_column_in_g_is_flagged_until_a_scale_reads_it_and_the_command_line_fi
         return table.set_index(table["file"].map(lambda f: Path(f).name))
 
     first = rows("channel='acc (mm/s^2)'")  # fills b's channel (it has two signal columns); a has no scale
+    said = capsys.readouterr().out  # the console names the flagged file and why
+    assert "1 out of the training domain" in said
+    assert f"  out of domain: {tmp_path / 'a.csv'}: its column names g, read as m/s^2" in said and "b.csv:" not in said
     assert first.loc["a.csv", "status"] == "ok" and first.loc["a.csv", "scaling"] == "none"
     assert "its column names g, read as m/s^2 without a scale=: give scale=9.80665" in first.loc["a.csv", "ood_reasons"]
     assert first.loc["a.csv", "out_of_domain"] in (True, "True")
@@ -260,6 +263,24 @@ def test_a_column_in_g_is_flagged_until_a_scale_reads_it_and_the_command_line_fi
     assert third.loc["a.csv", "scaling"] == "none" and "its column names" not in third.loc["a.csv", "ood_reasons"]
     for c in CLASSES:  # read as given: the same probabilities as the unflagged first reading
         assert float(third.loc["a.csv", f"p_{c}"]) == pytest.approx(float(first.loc["a.csv", f"p_{c}"]), abs=1e-9)
+
+
+def test_the_console_lists_the_first_out_of_domain_files_and_counts_the_rest(tmp_path, capsys) -> None:
+    """Seven flagged files of nine ok and one failed: five listed with their reasons, two counted."""
+    from rubdx.commands.predict import MAX_LISTED_FLAGS, _finish
+
+    flagged = [f"f{i}.npy" for i in range(7)]
+    frame = pd.DataFrame({"file": flagged + ["ok.npy", "ok2.npy", "bad.npy"], "record_id": [None] * 10,
+                          "status": ["ok"] * 9 + ["error"], "label": ["normal"] * 9 + [None],
+                          "out_of_domain": [True] * 7 + [False, False, None], "windows_disagree": [False] * 9 + [None],
+                          "ood_reasons": [f"speed {50 + i} Hz outside 20-50" for i in range(7)] + ["", "", ""],
+                          "error": [""] * 9 + ["empty file"]})
+    assert _finish(frame, tmp_path / "p.csv") != 0
+    said = capsys.readouterr()
+    lines = [line for line in said.out.splitlines() if line.startswith("  out of domain: ")]
+    assert lines == [f"  out of domain: f{i}.npy: speed {50 + i} Hz outside 20-50" for i in range(MAX_LISTED_FLAGS)]
+    assert f"  ... and {7 - MAX_LISTED_FLAGS} more out of domain (ood_reasons in {tmp_path / 'p.csv'})" in said.out
+    assert "9 files ok, 1 failed, 7 out of the training domain" in said.out and "bad.npy: empty file" in said.err
 
 
 def test_a_stated_unit_names_the_scale_that_reads_it_in_m_s2() -> None:

@@ -34,6 +34,7 @@ from rubdx.wording import plural
 EXIT_SOME_FAILED = 3
 EXECUTORS = ("local", "dask")
 MAX_LISTED_ERRORS = 20  # failed files listed on the console; the table has them all
+MAX_LISTED_FLAGS = 5  # out-of-domain files listed on the console with their reasons; the table has them all
 
 
 def expand_inputs(spec: str, exclude: Iterable[Path] = ()) -> list[Path]:
@@ -304,6 +305,11 @@ def _finish(frame: pd.DataFrame, out: Path, timeline: list | None = None) -> int
         print(f"  {plural(len(split), what)} whose windows do not all read the recording's label (window_labels): "
               f"{', '.join(map(str, split.head(MAX_LISTED_ERRORS)))}{' ...' if len(split) > MAX_LISTED_ERRORS else ''}"
               + ("" if timeline is not None else "; windows=true writes each window's row"))
+    oods = frame.loc[ok & frame["out_of_domain"].eq(True)]
+    for _, r in oods.head(MAX_LISTED_FLAGS).iterrows():
+        print(f"  out of domain: {r['file']}: {r['ood_reasons']}")
+    if len(oods) > MAX_LISTED_FLAGS:
+        print(f"  ... and {len(oods) - MAX_LISTED_FLAGS} more out of domain (ood_reasons in {out})")
     failed = frame.loc[~ok]
     for _, r in failed.head(MAX_LISTED_ERRORS).iterrows():
         print(f"  error: {r['file']}: {r['error']}", file=sys.stderr)
