@@ -19,7 +19,6 @@ Not a test: minutes of feature extraction and training (inputs cached in ``--wor
 from __future__ import annotations
 
 import argparse
-import os
 import time
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
@@ -27,6 +26,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from rubdx.cores import usable_cores
 from rubdx.dataset import Dataset
 from rubdx.datagen.sensor import add_noise_at_snr
 from rubdx.features.envelope_slots import profile_and_slots
@@ -52,7 +52,7 @@ def record_inputs(signals, fs_hz, speed_hz, n_blades, feats: CasingFeatures, kee
         profile, sr = profile_and_slots(x, fs, sp, n, band)
         return profile, slot_inputs_of(sr, n)
 
-    with ThreadPoolExecutor(len(os.sched_getaffinity(0))) as pool:
+    with ThreadPoolExecutor(usable_cores()) as pool:
         got = list(pool.map(one, range(len(frame))))
     return (np.column_stack([F, np.stack([g[0] for g in got])]), [g[1][0] for g in got],
             np.stack([g[1][1] for g in got]))

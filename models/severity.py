@@ -43,7 +43,6 @@ The blade slots that ring are counted by one rule, ``features.ring_slots.ringing
 """
 from __future__ import annotations
 
-import os
 from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
@@ -51,6 +50,7 @@ import pandas as pd
 from sklearn.base import BaseEstimator, ClassifierMixin
 
 from rubdx.classes import CLASS_ID
+from rubdx.cores import usable_cores
 from rubdx.features.envelope_slots import (ONSET_QUANTILES, PROFILE_SIZE, READINGS_PROFILE_SIZE, onset_profile,
                                           profile_and_slots, severity_profile)
 from rubdx.features.ring_slots import readings_ringing_share, ringing_share
@@ -83,7 +83,7 @@ def _per_row(frame: pd.DataFrame, band_hz: tuple[float, float], fn) -> list:
         return fn(np.asarray(x, np.float64), float(fs), float(speed), int(n), (min(band_hz[0], hi), hi))
 
     rows = list(zip(frame["signal"], frame["fs_hz"], frame["speed_hz"], frame["n_blades"]))
-    threads = min(len(os.sched_getaffinity(0)), len(rows))
+    threads = min(usable_cores(), len(rows))
     if threads < 2:
         return [one(r) for r in rows]
     # the FFTs (scipy.fft) and the TSA kernels (numba, nogil) release the GIL: rows run on every core

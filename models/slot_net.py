@@ -27,6 +27,7 @@ from pathlib import Path
 
 import numpy as np
 
+from rubdx.cores import usable_cores
 from rubdx.features.slot_inputs import RECORD_SIZE, SLOT_SIZE
 
 # the design of session 17, unchanged since (benchmarks/results/severity.md, "Tried, not yet built")
@@ -158,9 +159,9 @@ def _fit_rows(fit_rows: np.ndarray, seed: int, rows: dict) -> SlotNet:
 
 
 def fold_workers(workers: int | None, n_folds: int) -> int:
-    """Processes that fit ``n_folds`` networks: ``workers``, or None for this process's cores, at most
-    one per fold."""
-    n = len(os.sched_getaffinity(0)) if workers is None else int(workers)
+    """Processes that fit ``n_folds`` networks: ``workers``, or None for the cores this process may
+    use (``rubdx.cores.usable_cores``: its affinity under a container's CPU quota), at most one per fold."""
+    n = usable_cores() if workers is None else int(workers)
     if n < 1:
         raise ValueError(f"fold_workers: workers must be >= 1 or None, got {workers!r}")
     return min(n, n_folds)

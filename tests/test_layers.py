@@ -20,8 +20,8 @@ ROOT = Path(__file__).resolve().parents[1]
 # rubdx.<name> -> folder of the checkout (pyproject.toml's package-dir)
 PACKAGE_DIRS = {"rubdx": ROOT / "rubdx", "rubdx.datagen": ROOT / "datagen", "rubdx.features": ROOT / "features",
                 "rubdx.models": ROOT / "models"}
-GROUND = ("rubdx", "rubdx.errors", "rubdx.atomic", "rubdx.classes", "rubdx.dataset", "rubdx.recordings",
-          "rubdx.wording")
+GROUND = ("rubdx", "rubdx.errors", "rubdx.atomic", "rubdx.classes", "rubdx.cores", "rubdx.dataset",
+          "rubdx.recordings", "rubdx.wording")
 LAYERS = [GROUND, ("rubdx.datagen",), ("rubdx.features",), ("rubdx.models",), ("rubdx.report",),
           ("rubdx.commands", "rubdx.__main__")]
 

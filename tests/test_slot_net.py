@@ -108,14 +108,18 @@ def test_one_network_per_fold_and_the_guard_from_each_rows_own_fold(workers: int
     assert limit == pytest.approx(np.quantile(apart, SLOT_GUARD_QUANTILE), abs=1e-12)
 
 
-def test_fold_workers_as_many_as_asked_or_cores_never_more_than_folds(monkeypatch) -> None:
+def test_fold_workers_as_many_as_asked_or_cores_never_more_than_folds(monkeypatch, tmp_path) -> None:
     import os
 
+    import rubdx.cores
     from rubdx.models.slot_net import fold_workers
 
     assert fold_workers(8, 5) == 5 and fold_workers(2, 5) == 2 and fold_workers(1, 5) == 1
     monkeypatch.setattr(os, "sched_getaffinity", lambda pid: {0, 1, 2})
+    monkeypatch.setattr(rubdx.cores, "CGROUP_ROOT", tmp_path)  # no quota
     assert fold_workers(None, 5) == 3 and fold_workers(None, 2) == 2
+    (tmp_path / "cpu.max").write_text("150000 100000\n")  # a container's --cpus=1.5: 2 processes, not 3
+    assert fold_workers(None, 5) == 2
     with pytest.raises(ValueError, match="workers"):
         fold_workers(0, 5)
 
