@@ -4,7 +4,7 @@ Formats, chosen by extension:
 
 | extension        | what is read                                                        | fs_hz from |
 |------------------|---------------------------------------------------------------------|------------|
-| ``.csv`` ``.txt``| one numeric column, or the column named by ``channel``; an optional header line; comma, semicolon, tab or whitespace separated; a time column (``time``, ``t``, ``time_s``, ``time [ms]``...) is not a signal | its time column, evenly stepped |
+| ``.csv`` ``.txt``| one numeric column, or the column named by ``channel``; an optional header line; comma, semicolon, tab or whitespace separated (semicolon or tab: decimal commas read, ``decimal_points``); a time column (``time``, ``t``, ``time_s``, ``time [ms]``...) is not a signal | its time column, evenly stepped |
 | ``.parquet``     | as CSV: the only numeric column, or the column named by ``channel`` | as CSV |
 | ``.npy``         | a 1-D numeric array (``(n, 1)`` / ``(1, n)`` accepted), loaded with ``allow_pickle=False``; object arrays are refused; a 2-D array holds its channels (at most MAX_CHANNELS) along its shorter axis, a square one in its columns, and needs ``channel`` (0-based index) | - |
 | ``.npz``         | ``numpy.load`` (no pickle): the array named by ``channel``, or the only 1-D numeric one; ``"name:k"`` picks channel k of a 2-D array (as ``.npy``) | - |
@@ -147,6 +147,37 @@ def _as_vector(path: Path, arr: np.ndarray, what: str, index: str | None = None,
 
 # --- delimited text and parquet -----------------------------------------------------------------
 
+# a number written with a decimal comma, as a European locale's spreadsheet or DAQ export writes it (0,25; -1,5e-3)
+DECIMAL_COMMA_NUMBER = re.compile(r"[+-]?(?:\d+,\d*|,\d+|\d+)(?:[eE][+-]?\d+)?")
+
+
+def _decimal_comma_row(line: str) -> bool:
+    """Whether ``line`` is a data line of decimal-comma numbers separated by ; or tab: two or more
+    cells, each such a number (or a whole one), one at least with its comma, none with a point."""
+    sep = ";" if ";" in line else "\t" if "\t" in line else None
+    if sep is None or "." in line:
+        return False
+    cells = [c.strip().strip('"') for c in line.split(sep)]
+    return (len(cells) > 1 and all(DECIMAL_COMMA_NUMBER.fullmatch(c) for c in cells)
+            and any("," in c for c in cells))
+
+
+def decimal_points(text: str) -> str:
+    """``text`` with its numbers' decimal commas as points where every data line of its first
+    HEAD_LINES (after an optional header line) is ``_decimal_comma_row``: ``0,25;1,5`` is read as
+    0.25 and 1.5 (a semicolon- or tab-separated export in a European locale). Else ``text`` as it
+    is: with a comma-separated file a comma is the delimiter, so ``1,5`` stays two numbers."""
+    lines = text.split("\n", HEAD_LINES)
+    data = [i for i, ln in enumerate(lines[:HEAD_LINES]) if ln.strip() and not ln.strip().startswith("#")]
+    if len(data) < 2:
+        return text
+    first = 0 if _decimal_comma_row(lines[data[0]].strip()) else 1  # a header line keeps its commas
+    if not all(_decimal_comma_row(lines[i].strip()) for i in data[first:]):
+        return text
+    cut = data[0] + first
+    return "\n".join(lines[:cut] + ["\n".join(lines[cut:]).replace(",", ".")])
+
+
 def _split_lines(path: Path, text: str) -> list[list[str]]:
     """Non-empty lines split on the delimiter of the first line (, ; tab, else whitespace; a
     header over one whitespace-free column, ``accel [g]``, is that column's one name)."""
@@ -231,8 +262,9 @@ def _pick_column(path: Path, names: list[str], numeric: list[bool], channel: str
     if not candidates:
         raise RecordingError(path, f"{len(names)} columns {names}, none of them all numbers"
                                    f"{' besides the time column' if time_column(names) else ''}: no signal to read "
-                                   "(an empty or non-numeric cell? decimal commas, 0,25, are not read: export "
-                                   "with decimal points)")
+                                   "(an empty or non-numeric cell? decimal commas, 0,25, are read only between ; "
+                                   "or tab separators and with no decimal points beside them: export with decimal "
+                                   "points)")
     if len(candidates) == 1:
         return candidates[0]
     raise RecordingError(path, f"{len(names)} columns {names}; name the signal's column with channel=")
@@ -286,7 +318,7 @@ def _decode(path: Path, raw: bytes) -> str:
 
 
 def _read_text(path: Path, channel: str | None) -> tuple[np.ndarray, str | None, float | None]:
-    return _fast_text_column(path, _decode(path, path.read_bytes()), channel)
+    return _fast_text_column(path, decimal_points(_decode(path, path.read_bytes())), channel)
 
 
 HEAD_LINES = 60  # lines inspected in Python to find the delimiter, header and column
@@ -661,7 +693,8 @@ def read_metadata(path: Path | str) -> dict[Path, RecordingMeta]:
     """Rows of a metadata CSV keyed by the resolved recording path (relative ``file`` cells are
     taken from the CSV's folder). Columns: ``file`` (required), ``fs_hz`` (Hz), ``speed_hz`` (Hz) or
     ``speed_rpm`` (rev/min), ``n_blades``, ``channel``, ``scale`` (raw -> m/s^2); empty cells (and
-    ``EMPTY_CELLS``) None. Comma or semicolon separated; column names in any case."""
+    ``EMPTY_CELLS``) None. Comma or semicolon separated (semicolon: decimal commas read); column names
+    in any case."""
     path = Path(path)
     if not path.is_file():
         raise RecordingError(path, "metadata CSV: no such file")
@@ -680,6 +713,11 @@ def read_metadata(path: Path | str) -> dict[Path, RecordingMeta]:
     unknown = sorted(set(frame.columns) - set(META_COLUMNS))
     if unknown:
         raise RecordingError(path, f"unknown metadata column(s) {unknown}; known: {list(META_COLUMNS)}")
+    if sep == ";":  # its numbers may carry decimal commas, as its recordings' (decimal_points): 9,80665
+        for c in ("fs_hz", "speed_hz", "speed_rpm", "n_blades", "scale"):
+            if c in frame.columns:
+                frame[c] = [v.strip().replace(",", ".") if DECIMAL_COMMA_NUMBER.fullmatch(v.strip()) else v
+                            for v in frame[c]]
     if frame.empty:
         raise RecordingError(path, "metadata CSV has a header but no rows")
     out: dict[Path, RecordingMeta] = {}

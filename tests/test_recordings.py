@@ -49,6 +49,33 @@ def test_csv_named_column_and_scale(tmp_path: Path, signal: np.ndarray) -> None:
         read_recording(path)
 
 
+def test_decimal_commas_between_semicolons_or_tabs_are_read_and_a_comma_csv_keeps_its_delimiter(
+        tmp_path: Path, signal: np.ndarray) -> None:
+    """A European export (``Zeit [ms];Beschleunigung [g]``, ``0,039;-1,25E-02``, Windows-1252) reads
+    the same numbers as its decimal-point twin, its time column's rate too; a tab-separated one without
+    a header as well; a comma CSV of whole numbers keeps the comma as its delimiter."""
+    t_ms = 1e3 * np.arange(signal.size) / FS
+    lines = ["Zeit [ms];Beschleunigung [g]"] + [f"{a:.4f};{b:.6E}".replace(".", ",") for a, b in zip(t_ms, signal)]
+    (tmp_path / "eu.csv").write_bytes(("\r\n".join(lines) + "\r\n").encode("cp1252"))
+    rec = read_recording(tmp_path / "eu.csv")
+    np.testing.assert_allclose(rec.samples, signal, rtol=1e-6, atol=1e-12)  # 6 decimals of the exponent form
+    assert rec.channel == "Beschleunigung [g]" and rec.fs_hz == pytest.approx(FS) and rec.fs_source == "file"
+    assert named_unit(rec.channel) == "g"
+    (tmp_path / "eu.txt").write_text("\n".join(f"{i}\t{b:.8f}".replace(".", ",") for i, b in enumerate(signal)))
+    np.testing.assert_allclose(read_recording(tmp_path / "eu.txt", channel="1").samples, signal, atol=5e-9)
+    (tmp_path / "counts.csv").write_text("\n".join(f"{i},{int(round(1000 * b))}" for i, b in enumerate(signal)))
+    counts = read_recording(tmp_path / "counts.csv", channel="1").samples  # two columns, not decimals
+    np.testing.assert_array_equal(counts, np.round(1000 * signal))
+    mixed = lines[:3] + ["0,078;1.5"] + lines[3:]  # a point beside the commas: not read as decimals, refused
+    (tmp_path / "mixed.csv").write_text("\n".join(mixed))
+    with pytest.raises(RecordingError, match="decimal commas"):
+        read_recording(tmp_path / "mixed.csv")
+    meta = tmp_path / "meta.csv"
+    meta.write_text("file;fs_hz;speed_hz;scale\neu.csv;5000;35,5;9,80665\n")
+    row = meta_for(read_metadata(meta), tmp_path / "eu.csv")
+    assert row.speed_hz == pytest.approx(35.5) and row.scale == pytest.approx(9.80665) and row.fs_hz == 5000.0
+
+
 def test_a_time_column_gives_the_rate_and_refuses_another(tmp_path: Path, signal: np.ndarray) -> None:
     """A CSV or Parquet time column, evenly stepped (printed rounding allowed), gives fs_hz; a given
     fs_hz it contradicts is refused naming both; an uneven one (a gap) gives none."""
