@@ -9,7 +9,7 @@ Formats, chosen by extension:
 | ``.npy``         | a 1-D numeric array (``(n, 1)`` / ``(1, n)`` accepted), loaded with ``allow_pickle=False``; object arrays are refused; a 2-D array holds its channels (at most MAX_CHANNELS) along its shorter axis, a square one in its columns, and needs ``channel`` (0-based index) | - |
 | ``.npz``         | ``numpy.load`` (no pickle): the array named by ``channel``, or the only 1-D numeric one; ``"name:k"`` picks channel k of a 2-D array (as ``.npy``) | - |
 | ``.wav``         | ``scipy.io.wavfile``; integer PCM scaled to [-1, 1); several channels need ``channel`` (0-based index) | the file |
-| ``.mat``         | ``scipy.io.loadmat`` (v4-v7.2): the variable named by ``channel``, or the only 1-D numeric array; ``"name:k"`` as ``.npz`` | - |
+| ``.mat``         | ``rubdx.mat_variables`` (v4-v7.2 by ``scipy.io.loadmat``, v7.3 by ``h5py``; a struct's fields as ``struct.field``): the variable named by ``channel``, or the only 1-D numeric array; ``"name:k"`` as ``.npz`` | - |
 | ``.tdms``        | ``npTDMS``: the channel named ``"group/channel"`` by ``channel``, or the only channel | the channel's ``wf_increment`` |
 
 Raw values are multiplied by ``scale`` into m/s^2. Every refused input raises ``RecordingError``
@@ -36,6 +36,7 @@ import numpy as np
 import pandas as pd
 
 from rubdx.errors import RecordingError
+from rubdx.mat_variables import mat_variables
 
 DEFAULT_N_BLADES = 12  # paper Sec. 4.1; docs/contract.md
 MIN_SAMPLES = 2
@@ -468,15 +469,7 @@ def _mat_candidates(variables: dict) -> list[str]:
 
 
 def _read_mat(path: Path, channel: str | None) -> tuple[np.ndarray, str | None, float | None]:
-    from scipy.io import loadmat
-
-    try:
-        variables = {k: v for k, v in loadmat(path).items() if not k.startswith("__")}
-    except NotImplementedError:
-        raise RecordingError(path, "MATLAB v7.3 (HDF5) file; save it with -v7 or as CSV/NPY") from None
-    except Exception as exc:  # OSError, ValueError, IndexError... on a damaged file
-        raise RecordingError(path, f"not a readable MAT file ({type(exc).__name__}: {exc})") from None
-    return _named_variable(path, variables, channel)
+    return _named_variable(path, mat_variables(path), channel)  # v4-v7.3, struct fields as struct.field
 
 
 def _named_variable(path: Path, variables: dict, channel: str | None) -> tuple[np.ndarray, str | None, float | None]:

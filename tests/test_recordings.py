@@ -176,6 +176,63 @@ def test_mat_only_vector_and_named_variable(tmp_path: Path, signal: np.ndarray) 
         read_recording(two)
 
 
+def _save_mat73(path: Path, variables: dict) -> None:
+    """A MATLAB v7.3 file as MATLAB writes it: a 128-byte MATLAB header in a 512-byte user block
+    before HDF5, every array stored with its axes reversed (MATLAB is column-major) and its class
+    in a MATLAB_class attribute; a dict is a struct (an HDF5 group), a str a char array."""
+    import h5py
+
+    def put(group, name, value):
+        if isinstance(value, dict):
+            sub = group.create_group(name)
+            sub.attrs["MATLAB_class"] = np.bytes_("struct")
+            for k, v in value.items():
+                put(sub, k, v)
+        elif isinstance(value, str):
+            d = group.create_dataset(name, data=np.frombuffer(value.encode("utf-16-le"), np.uint16)[:, None])
+            d.attrs["MATLAB_class"] = np.bytes_("char")
+        else:
+            arr = np.atleast_2d(np.asarray(value, np.float64))
+            arr = arr.T if arr.shape[0] == 1 else arr  # a vector saved from MATLAB is N x 1
+            d = group.create_dataset(name, data=arr.T)  # HDF5 holds MATLAB's axes reversed
+            d.attrs["MATLAB_class"] = np.bytes_("double")
+
+    with h5py.File(path, "w", userblock_size=512) as f:
+        for k, v in variables.items():
+            put(f, k, v)
+    head = b"MATLAB 7.3 MAT-file, Platform: GLNXA64, Created on: Fri Dec 25 10:00:00 2026 HDF5 schema 1.00 ."
+    with open(path, "r+b") as f:
+        f.write(head.ljust(116, b" ") + b"\x00" * 8 + b"\x00\x02" + b"IM")
+
+
+def test_mat_structs_and_v73_files_are_read_as_matlab_shows_them(tmp_path: Path, signal: np.ndarray) -> None:
+    """A struct's fields are variables named struct.field (nested too), in a v5 file and in a v7.3
+    (HDF5) one, which scipy's loadmat refuses; a v7.3 matrix of samples x channels keeps MATLAB's
+    orientation, so daq:1 is its second column as in a v5 file; strings are left out."""
+    other = np.cos(np.arange(signal.size))
+    record = {"accel": signal, "fs": FS, "info": {"sensor": signal[::-1]}}
+    scipy.io.savemat(tmp_path / "v5.mat", {"rec": record})
+    _save_mat73(tmp_path / "v73.mat", {"rec": {**record, "operator": "A. Chen"},
+                                      "daq": np.stack([other, signal], axis=1)})
+    with pytest.raises(NotImplementedError):
+        scipy.io.loadmat(tmp_path / "v73.mat")
+    for name in ("v5.mat", "v73.mat"):
+        rec = read_recording(tmp_path / name, channel="rec.accel", fs_hz=FS)
+        np.testing.assert_array_equal(rec.samples, signal)
+        assert rec.channel == "rec.accel"
+        np.testing.assert_array_equal(read_recording(tmp_path / name, "rec.info.sensor").samples, signal[::-1])
+    with pytest.raises(RecordingError, match=r"2 1-D numeric variables \['rec.accel', 'rec.info.sensor'\]; name"):
+        read_recording(tmp_path / "v5.mat")
+    with pytest.raises(RecordingError, match=r"\['rec.accel', 'rec.info.sensor'\]; 2-D daq \(2000, 2\) \(channel=daq:k\)"):
+        read_recording(tmp_path / "v73.mat")
+    np.testing.assert_array_equal(read_recording(tmp_path / "v73.mat", "daq:1").samples, signal)
+    with pytest.raises(RecordingError, match=r"no variable 'rec.operator'"):
+        read_recording(tmp_path / "v73.mat", "rec.operator")
+    (tmp_path / "cut.mat").write_bytes((tmp_path / "v73.mat").read_bytes()[:700])  # a v7.3 file cut short
+    with pytest.raises(RecordingError, match=r"cut.mat.*MATLAB v7.3"):
+        read_recording(tmp_path / "cut.mat")
+
+
 def test_tdms_channel_and_wf_increment(tmp_path: Path, signal: np.ndarray) -> None:
     from nptdms import ChannelObject, TdmsWriter
 
