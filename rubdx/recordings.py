@@ -682,12 +682,45 @@ def _meta_row(meta_path: Path, line: int, row: dict) -> RecordingMeta:
 META_COLUMNS = ("file", "fs_hz", "speed_hz", "speed_rpm", "n_blades", "channel", "scale")
 
 
-def read_metadata(path: Path | str) -> dict[Path, RecordingMeta]:
+# a column a metadata sheet may name for one of META_COLUMNS: refused naming it, never ignored (a scale or speed lost)
+META_SYNONYMS = {"path": "file", "filename": "file", "fs": "fs_hz", "rate": "fs_hz", "sample_rate": "fs_hz",
+                 "sampling_rate": "fs_hz", "samplerate": "fs_hz", "sampling_frequency": "fs_hz", "speed": "speed_hz",
+                 "shaft_speed": "speed_hz", "frequency": "speed_hz", "rpm": "speed_rpm", "speed_rev_min": "speed_rpm",
+                 "blades": "n_blades", "blade_count": "n_blades", "nblades": "n_blades", "column": "channel",
+                 "signal": "channel", "gain": "scale", "sensitivity": "scale", "factor": "scale", "calibration": "scale"}
+
+
+class Metadata(dict):
+    """``read_metadata``'s rows keyed by resolved recording path; ``ignored`` names its columns
+    that are none of META_COLUMNS nor like one (an operator's notes, a date), which were not read."""
+
+    ignored: tuple[str, ...] = ()
+
+    def note(self, path: Path | str) -> str | None:
+        """What a command prints about the ignored columns, or None."""
+        if not self.ignored:
+            return None
+        return f"meta={path}: column(s) {list(self.ignored)} are not rubdx's ({', '.join(META_COLUMNS)}): not read"
+
+
+def _unknown_column(name: str) -> str | None:
+    """The META_COLUMNS column ``name`` seems meant for (a synonym or a near spelling), or None."""
+    import difflib
+
+    key = re.sub(r"[\s\-./()\[\]]+", "_", name).strip("_")
+    if key in META_SYNONYMS:
+        return META_SYNONYMS[key]
+    close = difflib.get_close_matches(key, META_COLUMNS, n=1, cutoff=0.75)
+    return close[0] if close else None
+
+
+def read_metadata(path: Path | str) -> Metadata:
     """Rows of a metadata CSV keyed by the resolved recording path (relative ``file`` cells are
     taken from the CSV's folder). Columns: ``file`` (required), ``fs_hz`` (Hz), ``speed_hz`` (Hz) or
     ``speed_rpm`` (rev/min), ``n_blades``, ``channel``, ``scale`` (raw -> m/s^2); empty cells (and
     ``EMPTY_CELLS``) None. Comma or semicolon separated (semicolon: decimal commas read); column names
-    in any case."""
+    in any case. A column like one of these (``_unknown_column``: ``gain``, ``rpm``, ``speed_hzz``)
+    is refused; any other is not read and named in ``Metadata.ignored``."""
     path = Path(path)
     if not path.is_file():
         raise RecordingError(path, "metadata CSV: no such file")
@@ -704,8 +737,10 @@ def read_metadata(path: Path | str) -> dict[Path, RecordingMeta]:
     if "file" not in frame.columns:
         raise RecordingError(path, f"metadata CSV needs a 'file' column; found {list(frame.columns)}")
     unknown = sorted(set(frame.columns) - set(META_COLUMNS))
-    if unknown:
-        raise RecordingError(path, f"unknown metadata column(s) {unknown}; known: {list(META_COLUMNS)}")
+    meant = {c: _unknown_column(c) for c in unknown}
+    if any(meant.values()):
+        listing = ", ".join(f"{c!r} (is it {m}?)" for c, m in meant.items() if m)
+        raise RecordingError(path, f"unknown metadata column(s) {listing}; rubdx reads {list(META_COLUMNS)}")
     if sep == ";":  # its numbers may carry decimal commas, as its recordings' (decimal_points): 9,80665
         for c in ("fs_hz", "speed_hz", "speed_rpm", "n_blades", "scale"):
             if c in frame.columns:
@@ -713,8 +748,9 @@ def read_metadata(path: Path | str) -> dict[Path, RecordingMeta]:
                             for v in frame[c]]
     if frame.empty:
         raise RecordingError(path, "metadata CSV has a header but no rows")
-    out: dict[Path, RecordingMeta] = {}
-    for i, row in enumerate(frame.to_dict("records")):
+    out = Metadata()
+    out.ignored = tuple(unknown)
+    for i, row in enumerate(frame[[c for c in frame.columns if c in META_COLUMNS]].to_dict("records")):
         meta = _meta_row(path, i + 2, row)
         if meta.file in out:
             raise RecordingError(path, f"line {i + 2}: {meta.file} is listed twice (file cells resolve against "

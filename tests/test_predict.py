@@ -234,8 +234,9 @@ def test_a_column_in_g_is_flagged_until_a_scale_reads_it_and_the_command_line_fi
     t = np.arange(x.size) / FS
     pd.DataFrame({"time [s]": t, "accel [g]": x / 9.80665}).to_csv(tmp_path / "a.csv", index=False)
     pd.DataFrame({"time [s]": t, "acc (mm/s^2)": x * 1e3, "spare": np.cos(t)}).to_csv(tmp_path / "b.csv", index=False)
-    pd.DataFrame([{"file": "a.csv", "fs_hz": FS, "speed_hz": r["speed_hz"], "channel": "accel [g]", "scale": ""},
-                  {"file": "b.csv", "fs_hz": FS, "speed_hz": r["speed_hz"], "channel": "", "scale": 1e-3}]
+    pd.DataFrame([{"file": "a.csv", "fs_hz": FS, "speed_hz": r["speed_hz"], "channel": "accel [g]", "scale": "",
+                   "notes": "bench rig"},  # not rubdx's: not read, and said so
+                  {"file": "b.csv", "fs_hz": FS, "speed_hz": r["speed_hz"], "channel": "", "scale": 1e-3, "notes": ""}]
                  ).to_csv(tmp_path / "meta.csv", index=False)
 
     def rows(*extra: str) -> pd.DataFrame:
@@ -248,6 +249,7 @@ def test_a_column_in_g_is_flagged_until_a_scale_reads_it_and_the_command_line_fi
     first = rows("channel='acc (mm/s^2)'")  # fills b's channel (it has two signal columns); a has no scale
     said = capsys.readouterr().out  # the console names the flagged file and why
     assert "1 out of the training domain" in said
+    assert f"meta={tmp_path / 'meta.csv'}: column(s) ['notes'] are not rubdx's" in said
     assert f"  out of domain: {tmp_path / 'a.csv'}: its column names g, read as m/s^2" in said and "b.csv:" not in said
     assert first.loc["a.csv", "status"] == "ok" and first.loc["a.csv", "scaling"] == "none"
     assert "its column names g, read as m/s^2 without a scale=: give scale=9.80665" in first.loc["a.csv", "ood_reasons"]

@@ -386,13 +386,30 @@ def test_metadata_csv_resolves_relative_paths_and_defaults(tmp_path: Path, signa
     assert rec.fs_hz == 5000.0 and rec.fs_source == "given"
 
 
+def test_a_metadata_sheets_other_columns_are_not_read_and_named(tmp_path: Path, signal: np.ndarray) -> None:
+    """An operator's notes and a date beside rubdx's columns: the rows read as without them, and the
+    ignored columns are named (Metadata.note), for the commands to print."""
+    np.save(tmp_path / "a.npy", signal)
+    (tmp_path / "meta.csv").write_text("file,fs_hz,Operator,date,notes\na.npy,5000,A. Chen,2026-12-25,\"loud, after rub\"\n")
+    meta = read_metadata(tmp_path / "meta.csv")
+    assert meta.ignored == ("date", "notes", "operator")
+    assert meta_for(meta, tmp_path / "a.npy").fs_hz == 5000.0
+    assert meta.note("m.csv") == ("meta=m.csv: column(s) ['date', 'notes', 'operator'] are not rubdx's "
+                                  "(file, fs_hz, speed_hz, speed_rpm, n_blades, channel, scale): not read")
+    (tmp_path / "plain.csv").write_text("file,fs_hz\na.npy,5000\n")
+    assert read_metadata(tmp_path / "plain.csv").note("p") is None
+
+
 @pytest.mark.parametrize("body,match", [
     ("file,fs_hz\n", "no rows"),
     ("fs_hz\n5000\n", "'file' column"),
     ("file,fs_hz\na.npy,-3\n", "line 2: fs_hz"),
     ("file,speed_hz,speed_rpm\na.npy,35,3000\n", "disagree"),
     ("file,n_blades\na.npy,12.5\n", "whole number"),
-    ("file,gain\na.npy,2\n", "unknown metadata column"),
+    ("file,gain\na.npy,2\n", r"unknown metadata column\(s\) 'gain' \(is it scale\?\)"),
+    ("File,Sample Rate,notes\na.npy,5000,x\n", r"'sample rate' \(is it fs_hz\?\)"),  # the notes alone would pass
+    ("file,speed_hzz\na.npy,35\n", r"'speed_hzz' \(is it speed_hz\?\)"),
+    ("file,rpm\na.npy,2100\n", r"'rpm' \(is it speed_rpm\?\)"),
     ("file\na.npy\na.npy\n", "listed twice"),
 ])
 def test_metadata_csv_refusals(tmp_path: Path, body: str, match: str) -> None:

@@ -55,6 +55,8 @@ def read_healthy(cfg: dict) -> list[HealthyRecording]:
         metadata = read_metadata(meta_path) if meta_path else {}
     except RecordingError as exc:
         raise ConfigError(f"meta: {exc}") from None
+    if meta_path and metadata.ignored:
+        print(metadata.note(meta_path))
     try:
         files = expand_inputs(str(cfg["healthy"]), exclude=[meta_path] if meta_path else [])
     except ConfigError as exc:

@@ -145,6 +145,8 @@ def resolve_inputs(cfg: dict) -> tuple[Path | None, list[Path], dict, Path | Non
         metadata = read_metadata(meta_path) if meta_path else {}
     except RecordingError as exc:
         raise ConfigError(f"meta: {exc}") from None
+    if meta_path and metadata.ignored:
+        print(metadata.note(meta_path))
     exclude = ([meta_path] if meta_path else []) + own_tables(Path(str(cfg["out"])))
     return None, expand_inputs(str(cfg["input"]), exclude=exclude), metadata, meta_path
 

@@ -119,6 +119,8 @@ def _file_input(path: Path, cfg: dict) -> ReportInput:
             metadata = read_metadata(Path(cfg["meta"]))
         except RecordingError as exc:
             raise UsageError(str(exc)) from None
+        if metadata.ignored:
+            print(metadata.note(cfg["meta"]))
         meta = meta_for(metadata, path)
         if meta is None:
             raise UsageError(f"meta={cfg['meta']}: no row for {path.resolve()} "
