@@ -91,7 +91,8 @@ def unit_text(unit: str | None) -> str | None:
                f"({per[1] * NAMED_UNITS['g'] / 0.1:g} for 100 mV/g)")
     else:
         fix = f"scale={factor:g}"
-    return f"its column names {unit}, read as m/s^2 without a scale=: give {fix} (scale=1 if it is m/s^2)"
+    also = "" if factor is None else " (scale=1 if it is m/s^2)"  # a volts column is never m/s^2
+    return f"its column names {unit}, read as m/s^2 without a scale=: give {fix}{also}"
 
 
 def unit_flags(p: Prepared) -> list[str]:

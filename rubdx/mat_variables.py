@@ -4,13 +4,17 @@
 - v7.3 files (HDF5 behind a 512-byte MATLAB header: ``save -v7.3``, MATLAB's choice for variables
   over 2 GB and the default of some setups): ``h5py``. Each array is transposed back to MATLAB's
   shape, since HDF5 stores MATLAB's column-major arrays with their axes reversed.
-- A struct's fields are variables of their own, named ``struct.field`` (nested:
-  ``rec.daq.accel``), as a DAQ toolbox or a lab's script saves a recording with its metadata
-  (``rec.accel``, ``rec.fs``). A struct array of more than one element, a cell array, a string and
-  a MATLAB object are not signals and are left out.
+- A 1x1 struct's fields are variables of their own, named ``struct.field`` (nested:
+  ``rec.daq.accel``), as a DAQ toolbox or a lab's script saves a recording with its metadata.
+  Only the signal is read from it: a field ``rec.fs`` is not a sampling rate to rubdx (give
+  ``fs_hz``).
+- What is no signal is left out and said why (``MatVariables.skipped``): an empty array, complex,
+  logical, text, a cell array, a struct array of several elements, a sparse matrix, a MATLAB
+  object (``string``, ``datetime``, ``table``) or a function handle.
 """
 from __future__ import annotations
 
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -22,16 +26,52 @@ MAT73_USERBLOCK = 512  # a v7.3 MAT file's MATLAB header precedes the HDF5 super
 NUMERIC_CLASSES = {"double", "single", "int8", "uint8", "int16", "uint16", "int32", "uint32", "int64", "uint64"}
 
 
-def _flatten_structs(name: str, value, out: dict[str, np.ndarray]) -> None:
-    """``value`` of ``loadmat`` under ``name``, with a 1x1 struct's fields as ``name.field`` (recursively)."""
-    if isinstance(value, np.ndarray) and value.dtype.names:
-        if value.size == 1:
-            record = value.reshape(-1)[0]
-            for field in value.dtype.names:
-                _flatten_structs(f"{name}.{field}", record[field], out)
-        return
-    if isinstance(value, np.ndarray) and value.dtype.kind in "iuf":
-        out[name] = value
+@dataclass
+class MatVariables:
+    """A MAT file's numeric arrays by name (``arrays``) and why each other variable is none (``skipped``)."""
+
+    arrays: dict[str, np.ndarray] = field(default_factory=dict)
+    skipped: dict[str, str] = field(default_factory=dict)
+
+
+def _why_not_numeric(value: np.ndarray) -> str | None:
+    """Why a plain array of ``loadmat`` or ``h5py`` is no signal, or None for a numeric one."""
+    kind = value.dtype.kind
+    if kind == "c" or (value.dtype.names is not None and set(value.dtype.names) == {"real", "imag"}):
+        return "is complex"
+    if kind == "b":
+        return "is logical"
+    if kind in "US":
+        return "is text"
+    if kind == "O":
+        return "is a cell array"
+    if kind not in "iuf":
+        return f"is of type {value.dtype}"
+    if value.size == 0:
+        return "is empty"
+    return None
+
+
+def _flatten_v5(name: str, value, out: MatVariables) -> None:
+    """``loadmat``'s ``value`` under ``name``: a 1x1 struct's fields as ``name.field`` (recursively)."""
+    from scipy.sparse import issparse
+
+    if issparse(value):
+        out.skipped[name] = "is a sparse matrix"
+    elif type(value) is not np.ndarray:  # scipy's MatlabObject, MatlabFunction, MatlabOpaque subclass ndarray
+        out.skipped[name] = "is a MATLAB object or function handle"
+    elif value.dtype.names:
+        if value.size != 1:
+            out.skipped[name] = f"is a struct array of {value.size} elements"
+            return
+        record = value.reshape(-1)[0]
+        out.skipped[name] = "is a struct: its fields are " + ", ".join(f"{name}.{f}" for f in value.dtype.names)
+        for f in value.dtype.names:
+            _flatten_v5(f"{name}.{f}", record[f], out)
+    elif _why_not_numeric(value):
+        out.skipped[name] = _why_not_numeric(value)
+    else:
+        out.arrays[name] = value
 
 
 def _is_mat73(path: Path) -> bool:
@@ -43,11 +83,11 @@ def _is_mat73(path: Path) -> bool:
         return False
 
 
-def _hdf5_variables(path: Path) -> dict[str, np.ndarray]:
-    """The numeric arrays of a v7.3 file, MATLAB's shape, structs (HDF5 groups) as ``struct.field``."""
+def _hdf5_variables(path: Path) -> MatVariables:
+    """The numeric arrays of a v7.3 file in MATLAB's shape, structs (HDF5 groups) as ``struct.field``."""
     import h5py
 
-    out: dict[str, np.ndarray] = {}
+    out = MatVariables()
 
     def walk(group, prefix: str) -> None:
         for key, item in group.items():
@@ -57,10 +97,30 @@ def _hdf5_variables(path: Path) -> dict[str, np.ndarray]:
             cls = item.attrs.get("MATLAB_class", b"")
             cls = cls.decode() if isinstance(cls, bytes) else str(cls)
             if isinstance(item, h5py.Group):
-                if cls in ("", "struct"):
+                if "MATLAB_sparse" in item.attrs:
+                    out.skipped[name] = "is a sparse matrix"
+                elif cls in ("", "struct"):
+                    out.skipped[name] = "is a struct: its fields are " + ", ".join(
+                        f"{name}.{k}" for k in item if not k.startswith("#"))
                     walk(item, name + ".")
-            elif cls in NUMERIC_CLASSES and not item.attrs.get("MATLAB_empty", 0) and item.dtype.kind in "iuf":
-                out[name] = np.asarray(item[()]).T
+                else:
+                    out.skipped[name] = f"is of MATLAB class {cls}"
+            elif item.attrs.get("MATLAB_empty", 0):
+                out.skipped[name] = "is empty"
+            elif cls == "logical":
+                out.skipped[name] = "is logical"
+            elif cls == "char":
+                out.skipped[name] = "is text"
+            elif cls == "cell":
+                out.skipped[name] = "is a cell array"
+            elif cls in NUMERIC_CLASSES:
+                why = _why_not_numeric(np.empty(0 if item.size == 0 else 1, item.dtype))
+                if why:
+                    out.skipped[name] = why
+                else:
+                    out.arrays[name] = np.asarray(item[()]).T
+            else:  # string, datetime, function_handle...: MATLAB objects behind #subsystem#
+                out.skipped[name] = "is a MATLAB object or function handle"
 
     try:
         with h5py.File(path, "r") as f:
@@ -70,9 +130,10 @@ def _hdf5_variables(path: Path) -> dict[str, np.ndarray]:
     return out
 
 
-def mat_variables(path: Path) -> dict[str, np.ndarray]:
-    """Every numeric variable of the .mat file ``path`` (any version), by name; struct fields as
-    ``struct.field``. A damaged file raises ``RecordingError`` naming it."""
+def mat_variables(path: Path) -> MatVariables:
+    """Every numeric variable of the .mat file ``path`` (any version) by name, struct fields as
+    ``struct.field``, and why each other variable is none. A damaged file raises ``RecordingError``
+    naming it."""
     path = Path(path)
     if _is_mat73(path):
         return _hdf5_variables(path)
@@ -84,8 +145,8 @@ def mat_variables(path: Path) -> dict[str, np.ndarray]:
         raise RecordingError(path, "MATLAB v7.3 file without a readable HDF5 part") from None
     except Exception as exc:  # OSError, ValueError, IndexError... on a damaged file
         raise RecordingError(path, f"not a readable MAT file ({type(exc).__name__}: {exc})") from None
-    out: dict[str, np.ndarray] = {}
+    out = MatVariables()
     for name, value in raw.items():
         if not name.startswith("__"):
-            _flatten_structs(name, value, out)
+            _flatten_v5(name, value, out)
     return out

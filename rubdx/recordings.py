@@ -150,33 +150,32 @@ def _as_vector(path: Path, arr: np.ndarray, what: str, index: str | None = None,
 
 # a number written with a decimal comma, as a European locale's spreadsheet or DAQ export writes it (0,25; -1,5e-3)
 DECIMAL_COMMA_NUMBER = re.compile(r"[+-]?(?:\d+,\d*|,\d+|\d+)(?:[eE][+-]?\d+)?")
-
-
-def _decimal_comma_row(line: str) -> bool:
-    """Whether ``line`` is a data line of decimal-comma numbers separated by ; or tab: two or more
-    cells, each such a number (or a whole one), one at least with its comma, none with a point."""
-    sep = ";" if ";" in line else "\t" if "\t" in line else None
-    if sep is None or "." in line:
-        return False
-    cells = [c.strip().strip('"') for c in line.split(sep)]
-    return (len(cells) > 1 and all(DECIMAL_COMMA_NUMBER.fullmatch(c) for c in cells)
-            and any("," in c for c in cells))
+DECIMAL_COMMA_HINT = ("decimal commas, 0,25, are read in a ; or tab separated file whose numbers carry no decimal "
+                      "point, and 1,234 alone reads as a thousands grouping: export with decimal points")
+# one that a thousands grouping cannot have written (1,234 may be 1234): not 1-3 digits, a comma and 3 digits
+_GROUPING = re.compile(r"[+-]?[1-9]\d{0,2},\d{3}")
+# a decimal-comma cell in a ; or tab separated line, its comma the group between the two parts
+_COMMA_CELL = re.compile(r"(^|[;\t\"])(\s*[+-]?\d*),(\d+(?:[eE][+-]?\d+)?\s*)(?=$|[;\t\"\r])", re.M)
 
 
 def decimal_points(text: str) -> str:
-    """``text`` with its numbers' decimal commas as points where every data line of its first
-    HEAD_LINES (after an optional header line) is ``_decimal_comma_row``: ``0,25;1,5`` is read as
-    0.25 and 1.5 (a semicolon- or tab-separated export in a European locale). Else ``text`` as it
-    is: with a comma-separated file a comma is the delimiter, so ``1,5`` stays two numbers."""
-    lines = text.split("\n", HEAD_LINES)
-    data = [i for i, ln in enumerate(lines[:HEAD_LINES]) if ln.strip() and not ln.strip().startswith("#")]
-    if len(data) < 2:
+    """``text`` with its numbers' decimal commas as points (``0,25;1,5`` read as 0.25 and 1.5: a
+    semicolon- or tab-separated export in a European locale), where its first HEAD_LINES lines
+    are separated by ; or tab, hold no number with a decimal point, and hold a decimal-comma number
+    that no thousands grouping writes (``0,25``, ``1,5``, ``-2,0E-3``; ``1,234`` alone may be 1234).
+    Only whole cells are changed: a header's names, a text cell and a clock time keep their
+    commas. Else ``text`` as it is: in a comma-separated file a comma is the delimiter."""
+    head = [ln.strip() for ln in text.split("\n", HEAD_LINES)[:HEAD_LINES]]
+    head = [ln for ln in head if ln and not ln.startswith("#")]
+    sep = next((c for c in (";", "\t") if any(c in ln for ln in head[1:])), None)
+    if sep is None:
         return text
-    first = 0 if _decimal_comma_row(lines[data[0]].strip()) else 1  # a header line keeps its commas
-    if not all(_decimal_comma_row(lines[i].strip()) for i in data[first:]):
+    cells = [c.strip().strip('"') for ln in head for c in ln.split(sep)]
+    if any("." in c and _is_number(c) for c in cells):
         return text
-    cut = data[0] + first
-    return "\n".join(lines[:cut] + ["\n".join(lines[cut:]).replace(",", ".")])
+    if not any(DECIMAL_COMMA_NUMBER.fullmatch(c) and "," in c and not _GROUPING.fullmatch(c) for c in cells):
+        return text
+    return _COMMA_CELL.sub(r"\1\2.\3", text)
 
 
 def _split_lines(path: Path, text: str) -> list[list[str]]:
@@ -263,12 +262,12 @@ def _pick_column(path: Path, names: list[str], numeric: list[bool], channel: str
     if not candidates:
         raise RecordingError(path, f"{len(names)} columns {names}, none of them all numbers"
                                    f"{' besides the time column' if time_column(names) else ''}: no signal to read "
-                                   "(an empty or non-numeric cell? decimal commas, 0,25, are read only between ; "
-                                   "or tab separators and with no decimal points beside them: export with decimal "
-                                   "points)")
+                                   f"(an empty or non-numeric cell? {DECIMAL_COMMA_HINT})")
     if len(candidates) == 1:
         return candidates[0]
-    raise RecordingError(path, f"{len(names)} columns {names}; name the signal's column with channel=")
+    comma = (" (or is a decimal comma, 0,25, read as the delimiter here? Separate the columns with ; or a tab, "
+             "or export with decimal points)") if names == ["0", "1"] else ""
+    raise RecordingError(path, f"{len(names)} columns {names}; name the signal's column with channel={comma}")
 
 
 def _text_column(path: Path, rows: list[list[str]], channel: str | None) -> tuple[np.ndarray, str, float | None]:
@@ -291,7 +290,8 @@ def _text_column(path: Path, rows: list[list[str]], channel: str | None) -> tupl
             values[j] = float(r[col])
         except ValueError:
             raise RecordingError(path, f"non-numeric value {r[col]!r} in column {names[col]!r} "
-                                       f"at data line {line0 + j}") from None
+                                       f"at data line {line0 + j}"
+                                       + (f" ({DECIMAL_COMMA_HINT})" if "," in r[col] else "")) from None
     t = time_column(names) if has_header else None
     rate = None
     if t is not None and t[0] != col and all(len(r) > t[0] and _is_number(r[t[0]]) for r in body):
@@ -469,15 +469,22 @@ def _mat_candidates(variables: dict) -> list[str]:
 
 
 def _read_mat(path: Path, channel: str | None) -> tuple[np.ndarray, str | None, float | None]:
-    return _named_variable(path, mat_variables(path), channel)  # v4-v7.3, struct fields as struct.field
+    found = mat_variables(path)  # v4-v7.3, struct fields as struct.field
+    return _named_variable(path, found.arrays, channel, found.skipped)
 
 
-def _named_variable(path: Path, variables: dict, channel: str | None) -> tuple[np.ndarray, str | None, float | None]:
+def _named_variable(path: Path, variables: dict, channel: str | None,
+                    skipped: dict[str, str] | None = None) -> tuple[np.ndarray, str | None, float | None]:
     """The signal among a MAT or NPZ file's ``variables``: the one ``channel`` names (``"name"``, or
     ``"name:k"`` for channel k of a 2-D one), or the only 1-D numeric one where no 2-D one (a DAQ's
-    channels) is beside it: a time vector beside the channels is not the signal."""
+    channels) is beside it: a time vector beside the channels is not the signal. ``skipped``: the
+    file's other variables, each with why it is no signal (``mat_variables``)."""
+    skipped = skipped or {}
     if channel is not None:
         name, _, index = channel.rpartition(":") if channel not in variables and ":" in channel else (channel, "", "")
+        if name not in variables and (channel in skipped or name in skipped):
+            which = channel if channel in skipped else name
+            raise RecordingError(path, f"variable {which!r} {skipped[which]}: not a signal")
         if name not in variables:
             raise RecordingError(path, f"no variable {name!r}; variables are {sorted(variables)}")
         value = variables[name]
@@ -490,6 +497,7 @@ def _named_variable(path: Path, variables: dict, channel: str | None) -> tuple[n
     if len(names) != 1 or multi:
         found = [f"{len(names)} 1-D numeric variables {names}" if names else "no 1-D numeric variable"]
         found += [f"2-D {n} {shape} (channel={n}:k)" for n, shape in multi.items()]
+        found += [f"{n} {why}" for n, why in list(skipped.items())[:5] if not names and not multi]
         raise RecordingError(path, f"{'; '.join(found)}; name the signal's variable with channel=")
     return _as_vector(path, variables[names[0]], names[0]), names[0], None
 

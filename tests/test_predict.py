@@ -294,8 +294,8 @@ def test_a_stated_unit_names_the_scale_that_reads_it_in_m_s2() -> None:
 
     assert fix("g") == ["its column names g, read as m/s^2 without a scale=: give scale=9.80665 (scale=1 if it is m/s^2)"]
     assert fix("mm/s2")[0].endswith("give scale=0.001 (scale=1 if it is m/s^2)")
-    assert fix("v")[0].endswith("per volt (98.0665 for 100 mV/g) (scale=1 if it is m/s^2)")
-    assert fix("mv")[0].endswith("per millivolt (0.0980665 for 100 mV/g) (scale=1 if it is m/s^2)")
+    assert fix("v")[0].endswith("per volt (98.0665 for 100 mV/g)")
+    assert fix("mv")[0].endswith("per millivolt (0.0980665 for 100 mV/g)")
     assert fix("m/s2") == [] and fix(None) == []
 
 

@@ -66,6 +66,24 @@ def test_decimal_commas_between_semicolons_or_tabs_are_read_and_a_comma_csv_keep
     (tmp_path / "counts.csv").write_text("\n".join(f"{i},{int(round(1000 * b))}" for i, b in enumerate(signal)))
     counts = read_recording(tmp_path / "counts.csv", channel="1").samples  # two columns, not decimals
     np.testing.assert_array_equal(counts, np.round(1000 * signal))
+    with pytest.raises(RecordingError, match=r"channel= \(or is a decimal comma, 0,25, read as the delimiter here\?"):
+        read_recording(tmp_path / "counts.csv")
+    cases = {  # each beside its decimal-point twin, which reads the same numbers
+        "trailing.csv": [f"{a:.4f};{b:.6f};" for a, b in zip(t_ms, signal)],  # a separator ending every line
+        "status.csv": ["t [ms];acc;state"] + [f"{a:.4f};{b:.6f};OK" for a, b in zip(t_ms, signal)],  # a text column
+        "clock.csv": ["clock;acc"] + [f"10:00:{a / 1e3:06.3f};{b:.6f}" for a, b in zip(t_ms, signal)],
+        "zeros.csv": ["0;0"] + [f"{a:.4f};{b:.6f}" for a, b in zip(t_ms[1:], signal[1:])],  # a first row of whole numbers
+    }
+    for name, rows in cases.items():
+        (tmp_path / name).write_text("\n".join(row.replace(".", ",") for row in rows) + "\n")
+        (tmp_path / f"twin_{name}").write_text("\n".join(rows) + "\n")
+        channel = "1" if name in ("trailing.csv", "zeros.csv") else "acc"
+        want = read_recording(tmp_path / f"twin_{name}", channel=channel, fs_hz=FS).samples
+        np.testing.assert_array_equal(read_recording(tmp_path / name, channel=channel, fs_hz=FS).samples, want)
+    # thousands groupings alone (ADC counts 20,628) are not decimals: refused as before, never read 1000x small
+    (tmp_path / "grouped.txt").write_text("Sample\tCounts\n" + "\n".join(f"{i}\t{20000 + i:,}" for i in range(100)))
+    with pytest.raises(RecordingError, match="1,234 alone reads as a thousands grouping"):
+        read_recording(tmp_path / "grouped.txt", channel="Counts")
     mixed = lines[:3] + ["0,078;1.5"] + lines[3:]  # a point beside the commas: not read as decimals, refused
     (tmp_path / "mixed.csv").write_text("\n".join(mixed))
     with pytest.raises(RecordingError, match="decimal commas"):
@@ -226,11 +244,52 @@ def test_mat_structs_and_v73_files_are_read_as_matlab_shows_them(tmp_path: Path,
     with pytest.raises(RecordingError, match=r"\['rec.accel', 'rec.info.sensor'\]; 2-D daq \(2000, 2\) \(channel=daq:k\)"):
         read_recording(tmp_path / "v73.mat")
     np.testing.assert_array_equal(read_recording(tmp_path / "v73.mat", "daq:1").samples, signal)
-    with pytest.raises(RecordingError, match=r"no variable 'rec.operator'"):
+    import h5py
+
+    with h5py.File(tmp_path / "v73.mat", "a") as f:  # what MATLAB writes for z = 1i*(1:5), e = [], flag = true(1, 5)
+        for name, data, cls in (("z", np.zeros((5, 1), [("real", "<f8"), ("imag", "<f8")]), "double"),
+                                ("e", np.zeros(2, np.uint64), "double"), ("flag", np.ones((5, 1), np.uint8), "logical")):
+            d = f.create_dataset(name, data=data)
+            d.attrs["MATLAB_class"] = np.bytes_(cls)
+        f["e"].attrs["MATLAB_empty"] = np.uint8(1)
+    for name, why in (("z", "is complex"), ("e", "is empty"), ("flag", "is logical")):
+        with pytest.raises(RecordingError, match=rf"variable '{name}' {why}: not a signal"):
+            read_recording(tmp_path / "v73.mat", name)
+    with pytest.raises(RecordingError, match=r"variable 'rec' is a struct: its fields are rec.accel, rec.fs, rec.info"):
+        read_recording(tmp_path / "v73.mat", "rec")
+    with pytest.raises(RecordingError, match=r"variable 'rec.operator' is text: not a signal"):
         read_recording(tmp_path / "v73.mat", "rec.operator")
     (tmp_path / "cut.mat").write_bytes((tmp_path / "v73.mat").read_bytes()[:700])  # a v7.3 file cut short
     with pytest.raises(RecordingError, match=r"cut.mat.*MATLAB v7.3"):
         read_recording(tmp_path / "cut.mat")
+
+
+def test_what_is_no_signal_in_a_mat_file_is_left_out_and_named(tmp_path: Path, signal: np.ndarray) -> None:
+    """An empty field (a pre-initialised rec.comment = []), a complex and a text field leave the one
+    signal to be picked, and naming one of them says why it is none."""
+    scipy.io.savemat(tmp_path / "r.mat", {"rec": {"accel": signal, "comment": np.zeros((0, 0)), "z": signal * 1j,
+                                                  "who": "A. Chen"}})
+    assert read_recording(tmp_path / "r.mat", fs_hz=FS).channel == "rec.accel"
+    for name, why in (("rec.comment", "is empty"), ("rec.z", "is complex"), ("rec.who", "is text")):
+        with pytest.raises(RecordingError, match=rf"variable '{name}' {why}: not a signal"):
+            read_recording(tmp_path / "r.mat", name)
+
+
+def test_mat_files_that_matlab_wrote_scipys_own(signal: np.ndarray) -> None:
+    """Files MATLAB wrote, as scipy ships them for its own tests: a v7.3 (HDF5) double 1 x 9, pi/4 steps;
+    a function handle alone and a class object alone are no signal, and the refusal says so."""
+    data = Path(scipy.io.matlab.__file__).parent / "tests" / "data"
+    if not (data / "testhdf5_7.4_GLNX86.mat").is_file():
+        pytest.skip("this scipy ships no MATLAB test files")
+    rec = read_recording(data / "testhdf5_7.4_GLNX86.mat", fs_hz=FS)
+    np.testing.assert_allclose(rec.samples, np.arange(9) * np.pi / 4, rtol=1e-12)
+    assert rec.channel == "testdouble"
+    with pytest.raises(RecordingError, match="no 1-D numeric variable; sqr is a MATLAB object or function handle"):
+        read_recording(data / "sqr.mat")
+    with pytest.raises(RecordingError, match="testobject is a MATLAB object or function handle"):
+        read_recording(data / "testobject_7.4_GLNX86.mat")
+    with pytest.raises(RecordingError, match="variable 'sp_log_5_4' is a sparse matrix: not a signal"):
+        read_recording(data / "logical_sparse.mat", "sp_log_5_4")
 
 
 def test_tdms_channel_and_wf_increment(tmp_path: Path, signal: np.ndarray) -> None:

@@ -135,7 +135,7 @@ def _file_input(path: Path, cfg: dict) -> ReportInput:
     source = "metadata CSV" if meta and meta.speed_hz else ("given (speed_hz=)" if how.speed_hz else None)
     table = [("source", str(path)), ("format", path.suffix.lower().lstrip(".")),
              ("channel", str(rec.channel) if rec.channel is not None else "(the only one)"),
-             ("scale (raw to m/s²)", fmt_value(1.0 if how.scale is None else float(how.scale)))]
+             ("scale (raw to m/s²)", "1 (not given)" if how.scale is None else fmt_value(float(how.scale)))]
     if meta is not None:
         table.append(("metadata CSV", str(cfg["meta"])))
     return ReportInput(samples=rec.samples, fs_hz=float(rec.fs_hz),
