@@ -28,9 +28,12 @@ NUMERIC_CLASSES = {"double", "single", "int8", "uint8", "int16", "uint16", "int3
 
 @dataclass
 class MatVariables:
-    """A MAT file's numeric arrays by name (``arrays``) and why each other variable is none (``skipped``)."""
+    """A MAT file's numeric arrays by name (``arrays``; read from a v7.3 file: the one asked for,
+    ``mat_variables``'s ``only``), the names of all of them (``numeric``) and why each other
+    variable is none (``skipped``)."""
 
     arrays: dict[str, np.ndarray] = field(default_factory=dict)
+    numeric: list[str] = field(default_factory=list)
     skipped: dict[str, str] = field(default_factory=dict)
 
 
@@ -72,6 +75,7 @@ def _flatten_v5(name: str, value, out: MatVariables) -> None:
         out.skipped[name] = _why_not_numeric(value)
     else:
         out.arrays[name] = value
+        out.numeric.append(name)
 
 
 def _is_mat73(path: Path) -> bool:
@@ -83,8 +87,9 @@ def _is_mat73(path: Path) -> bool:
         return False
 
 
-def _hdf5_variables(path: Path) -> MatVariables:
-    """The numeric arrays of a v7.3 file in MATLAB's shape, structs (HDF5 groups) as ``struct.field``."""
+def _hdf5_variables(path: Path, only: str | None = None) -> MatVariables:
+    """The numeric arrays of a v7.3 file in MATLAB's shape, structs (HDF5 groups) as ``struct.field``;
+    with ``only``, that variable's data alone is read (v7.3 holds variables over 2 GB)."""
     import h5py
 
     out = MatVariables()
@@ -118,7 +123,9 @@ def _hdf5_variables(path: Path) -> MatVariables:
                 if why:
                     out.skipped[name] = why
                 else:
-                    out.arrays[name] = np.asarray(item[()]).T
+                    out.numeric.append(name)
+                    if only is None or name == only:
+                        out.arrays[name] = np.asarray(item[()]).T
             else:  # string, datetime, function_handle...: MATLAB objects behind #subsystem#
                 out.skipped[name] = "is a MATLAB object or function handle"
 
@@ -130,13 +137,13 @@ def _hdf5_variables(path: Path) -> MatVariables:
     return out
 
 
-def mat_variables(path: Path) -> MatVariables:
+def mat_variables(path: Path, only: str | None = None) -> MatVariables:
     """Every numeric variable of the .mat file ``path`` (any version) by name, struct fields as
-    ``struct.field``, and why each other variable is none. A damaged file raises ``RecordingError``
-    naming it."""
+    ``struct.field``, and why each other variable is none; ``only``: of the arrays, that one alone
+    is read from a v7.3 file. A damaged file raises ``RecordingError`` naming it."""
     path = Path(path)
     if _is_mat73(path):
-        return _hdf5_variables(path)
+        return _hdf5_variables(path, only)
     from scipy.io import loadmat
 
     try:

@@ -475,7 +475,10 @@ def _mat_candidates(variables: dict) -> list[str]:
 
 
 def _read_mat(path: Path, channel: str | None) -> tuple[np.ndarray, str | None, float | None]:
-    found = mat_variables(path)  # v4-v7.3, struct fields as struct.field
+    wanted = None if channel is None else channel.rpartition(":")[0] or channel  # MATLAB names hold no ':'
+    found = mat_variables(path, only=wanted)  # v4-v7.3, struct fields as struct.field
+    if wanted is not None and wanted not in found.numeric and wanted not in found.skipped:
+        raise RecordingError(path, f"no variable {wanted!r}; variables are {sorted(found.numeric)}")
     return _named_variable(path, found.arrays, channel, found.skipped)
 
 

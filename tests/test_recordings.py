@@ -244,6 +244,12 @@ def test_mat_structs_and_v73_files_are_read_as_matlab_shows_them(tmp_path: Path,
     with pytest.raises(RecordingError, match=r"\['rec.accel', 'rec.info.sensor'\]; 2-D daq \(2000, 2\) \(channel=daq:k\)"):
         read_recording(tmp_path / "v73.mat")
     np.testing.assert_array_equal(read_recording(tmp_path / "v73.mat", "daq:1").samples, signal)
+    from rubdx.mat_variables import mat_variables
+
+    asked = mat_variables(tmp_path / "v73.mat", only="daq")  # a v7.3 file's other arrays are not read
+    assert list(asked.arrays) == ["daq"] and sorted(asked.numeric) == ["daq", "rec.accel", "rec.fs", "rec.info.sensor"]
+    with pytest.raises(RecordingError, match=r"no variable 'acc'; variables are \['daq', 'rec.accel', 'rec.fs'"):
+        read_recording(tmp_path / "v73.mat", "acc")
     import h5py
 
     with h5py.File(tmp_path / "v73.mat", "a") as f:  # what MATLAB writes for z = 1i*(1:5), e = [], flag = true(1, 5)
