@@ -4,7 +4,7 @@ Formats, chosen by extension:
 
 | extension        | what is read                                                        | fs_hz from |
 |------------------|---------------------------------------------------------------------|------------|
-| ``.csv`` ``.txt``| one numeric column, or the column named by ``channel``; an optional header line; comma, semicolon, tab or whitespace separated (semicolon or tab: decimal commas read, ``decimal_points``); a time column (``time``, ``t``, ``time_s``, ``time [ms]``...) is not a signal | its time column, evenly stepped |
+| ``.csv`` ``.txt``| one numeric column, or the column named by ``channel``; an optional header line (a DAQ's preamble before it and a line of units under it: ``text_layout.skip_preamble``); comma, semicolon, tab or whitespace separated (semicolon or tab: decimal commas read, ``text_layout.decimal_points``); a time column (``time``, ``t``, ``time_s``, ``time [ms]``...) is not a signal | its time column, evenly stepped |
 | ``.parquet``     | as CSV: the only numeric column, or the column named by ``channel`` | as CSV |
 | ``.npy``         | a 1-D numeric array (``(n, 1)`` / ``(1, n)`` accepted), loaded with ``allow_pickle=False``; object arrays are refused; a 2-D array holds its channels (at most MAX_CHANNELS) along its shorter axis, a square one in its columns, and needs ``channel`` (0-based index) | - |
 | ``.npz``         | ``numpy.load`` (no pickle): the array named by ``channel``, or the only 1-D numeric one; ``"name:k"`` picks channel k of a 2-D array (as ``.npy``) | - |
@@ -37,6 +37,8 @@ import pandas as pd
 
 from rubdx.errors import RecordingError
 from rubdx.mat_variables import mat_variables
+from rubdx.text_layout import (DECIMAL_COMMA_HINT, DECIMAL_COMMA_NUMBER, HEAD_LINES, decimal_points,
+                                is_number as _is_number, skip_preamble)
 
 DEFAULT_N_BLADES = 12  # paper Sec. 4.1; docs/contract.md
 MIN_SAMPLES = 2
@@ -148,42 +150,6 @@ def _as_vector(path: Path, arr: np.ndarray, what: str, index: str | None = None,
 
 # --- delimited text and parquet -----------------------------------------------------------------
 
-# a number written with a decimal comma, as a European locale's spreadsheet or DAQ export writes it (0,25; -1,5e-3)
-DECIMAL_COMMA_NUMBER = re.compile(r"[+-]?(?:\d+,\d*|,\d+|\d+)(?:[eE][+-]?\d+)?")
-DECIMAL_COMMA_HINT = ("decimal commas, 0,25, are read in a ; or tab separated file whose numbers carry no decimal "
-                      "point, and 1,234 alone reads as a thousands grouping: export with decimal points")
-# what a thousands grouping may have written (1,234 may be 1234): 1-3 digits, a comma and 3 digits
-_GROUPING = re.compile(r"[+-]?[1-9]\d{0,2},\d{3}")
-
-
-def decimal_points(text: str) -> str:
-    """``text`` with its numbers' decimal commas as points (``0,25;1,5`` read as 0.25 and 1.5: a
-    semicolon- or tab-separated export in a European locale), where its first HEAD_LINES lines
-    are separated by ; or tab, hold no number with a decimal point, and hold a decimal-comma number
-    that no thousands grouping writes (``0,25``, ``1,5``, ``-2,0E-3``; ``1,234`` alone may be 1234).
-    The lines before the first that holds a number (a header, comments) keep their commas; after
-    it every comma is a point (a text cell's too, which no signal column holds). Else ``text`` as
-    it is: in a comma-separated file a comma is the delimiter. A 20-s recording at 25.6 kHz
-    (512,000 lines) reads in about the 0.13-0.19 s of its decimal-point twin."""
-    head = [ln.strip() for ln in text.split("\n", HEAD_LINES)[:HEAD_LINES]]
-    head = [ln for ln in head if ln and not ln.startswith("#")]
-    sep = next((c for c in (";", "\t") if any(c in ln for ln in head[1:])), None)
-    if sep is None:
-        return text
-    cells = [c.strip().strip('"') for ln in head for c in ln.split(sep)]
-    if any("." in c and _is_number(c) for c in cells):
-        return text
-    if not any(DECIMAL_COMMA_NUMBER.fullmatch(c) and "," in c and not _GROUPING.fullmatch(c) for c in cells):
-        return text
-    at = 0  # where the first data line starts: the header and comments before it keep their commas
-    for line in text.split("\n", HEAD_LINES)[:HEAD_LINES]:
-        if not line.strip().startswith("#") and any(
-                DECIMAL_COMMA_NUMBER.fullmatch(c.strip().strip('"')) for c in line.split(sep)):
-            break
-        at += len(line) + 1
-    return text[:at] + text[at:].replace(",", ".")
-
-
 def _split_lines(path: Path, text: str) -> list[list[str]]:
     """Non-empty lines split on the delimiter of the first line (, ; tab, else whitespace; a
     header over one whitespace-free column, ``accel [g]``, is that column's one name)."""
@@ -201,14 +167,6 @@ def _split_lines(path: Path, text: str) -> list[list[str]]:
             rows[0] = [first] if len(rows[1]) == 1 else names if len(names) == len(rows[1]) else rows[0]
         return rows
     return [[cell.strip().strip('"').strip("'") for cell in ln.split(sep)] for ln in lines]
-
-
-def _is_number(cell: str) -> bool:
-    try:
-        float(cell)
-    except ValueError:
-        return False
-    return True
 
 
 def time_column(names: list[str]) -> tuple[int, float] | None:
@@ -325,10 +283,9 @@ def _decode(path: Path, raw: bytes) -> str:
 
 
 def _read_text(path: Path, channel: str | None) -> tuple[np.ndarray, str | None, float | None]:
-    return _fast_text_column(path, decimal_points(_decode(path, path.read_bytes())), channel)
+    return _fast_text_column(path, decimal_points(skip_preamble(_decode(path, path.read_bytes()))), channel)
 
 
-HEAD_LINES = 60  # lines inspected in Python to find the delimiter, header and column
 
 
 def _fast_text_column(path: Path, text: str, channel: str | None) -> tuple[np.ndarray, str, float | None]:

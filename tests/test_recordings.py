@@ -94,6 +94,27 @@ def test_decimal_commas_between_semicolons_or_tabs_are_read_and_a_comma_csv_keep
     assert row.speed_hz == pytest.approx(35.5) and row.scale == pytest.approx(9.80665) and row.fs_hz == 5000.0
 
 
+def test_a_daq_exports_preamble_and_units_line_are_read_past(tmp_path: Path, signal: np.ndarray) -> None:
+    """A LabVIEW-style preamble (``***End_of_Header***``) before the names, and a catman-style line of
+    units under them, in a European ; export: the signal, its rate from the time column and its unit
+    (g, flagged as another unit) read as from a one-line header; a file whose data rows break early is
+    not cut (a row of numbers is never dropped) and is refused naming the line."""
+    t_s = np.arange(signal.size) / FS
+    rows = [f"{a:.6f};{b:.6f}".replace(".", ",") for a, b in zip(t_s, signal)]
+    preamble = ["LabVIEW Measurement", "Writer_Version;2", "Operator;A. Chen", "Date;2026/12/25", "***End_of_Header***", ""]
+    (tmp_path / "daq.csv").write_text("\n".join(preamble + ["Time;Accel X", "s;g"] + rows) + "\n")
+    rec = read_recording(tmp_path / "daq.csv")
+    np.testing.assert_allclose(rec.samples, signal, atol=5e-7)
+    assert rec.channel == "Accel X [g]" and named_unit(rec.channel) == "g"
+    assert rec.fs_hz == pytest.approx(FS) and rec.fs_source == "file"
+    (tmp_path / "names.csv").write_text("\n".join(preamble + ["Time;Accel X"] + rows) + "\n")  # no units line
+    assert read_recording(tmp_path / "names.csv").channel == "Accel X"
+    broken = preamble + ["Time;Accel X"] + rows[:5] + ["5;"] + rows[5:]  # a row of numbers cut short
+    (tmp_path / "broken.csv").write_text("\n".join(broken) + "\n")
+    with pytest.raises(RecordingError, match="broken.csv"):
+        read_recording(tmp_path / "broken.csv")
+
+
 def test_a_time_column_gives_the_rate_and_refuses_another(tmp_path: Path, signal: np.ndarray) -> None:
     """A CSV or Parquet time column, evenly stepped (printed rounding allowed), gives fs_hz; a given
     fs_hz it contradicts is refused naming both; an uneven one (a gap) gives none."""

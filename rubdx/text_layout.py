@@ -1,0 +1,113 @@
+"""How a text export lays out its numbers, before ``rubdx.recordings`` reads a column of them.
+
+Two things a DAQ's or a spreadsheet's export does that a plain CSV does not:
+- ``skip_preamble``: lines that describe the measurement before the column names and the numbers
+  (catman, DIAdem and LabVIEW exports: ``Writer_Version 2``, ``Channels 2``, ``***End_of_Header***``),
+  and a line of units under the names (``Time;Accel`` over ``s;g``);
+- ``decimal_points``: decimal commas, ``0,25;-1,5E-02``, of a European locale.
+Each takes the file's text and gives the text a plain CSV reader reads; each decides on the first
+HEAD_LINES lines and leaves the text as it is where it is not sure.
+"""
+from __future__ import annotations
+
+import re
+
+HEAD_LINES = 60  # lines inspected in Python to find the delimiter, header and column
+PREAMBLE_MIN_ROWS = 3  # a data block under a preamble is trusted from 3 rows of numbers of one width
+# a number written with a decimal comma, as a European locale's spreadsheet or DAQ export writes it (0,25; -1,5e-3)
+DECIMAL_COMMA_NUMBER = re.compile(r"[+-]?(?:\d+,\d*|,\d+|\d+)(?:[eE][+-]?\d+)?")
+DECIMAL_COMMA_HINT = ("decimal commas, 0,25, are read in a ; or tab separated file whose numbers carry no decimal "
+                      "point, and 1,234 alone reads as a thousands grouping: export with decimal points")
+# what a thousands grouping may have written (1,234 may be 1234): 1-3 digits, a comma and 3 digits
+_GROUPING = re.compile(r"[+-]?[1-9]\d{0,2},\d{3}")
+
+
+def is_number(cell: str) -> bool:
+    """Whether ``float`` reads ``cell``."""
+    try:
+        float(cell)
+    except ValueError:
+        return False
+    return True
+
+
+def _head(text: str) -> list[str]:
+    return text.split("\n", HEAD_LINES)[:HEAD_LINES]
+
+
+def _cells(line: str, sep: str | None) -> list[str]:
+    """``line``'s cells on ``sep`` (None: whitespace), stripped of quotes; a separator ending the line adds none."""
+    cells = [c.strip().strip('"') for c in (line.split(sep) if sep else line.split())]
+    while cells and cells[-1] == "":
+        cells.pop()
+    return cells
+
+
+def _numbers(cells: list[str]) -> bool:
+    return bool(cells) and all(is_number(c) or DECIMAL_COMMA_NUMBER.fullmatch(c) for c in cells)
+
+
+def skip_preamble(text: str) -> str:
+    """``text`` from its column names on, where lines that are no part of the table precede them.
+    The data block is the run of the first HEAD_LINES lines' last rows that are all numbers, of one
+    width, at least PREAMBLE_MIN_ROWS; the line over it is its header when it has that width, and
+    a second such line over that is its names over units, joined as ``name [unit]`` (so a time
+    column and a unit read as in a one-line header). Only lines that hold text are dropped: where
+    a row of numbers would be, ``text`` is left as it is (its reader then names the bad line), and
+    so it is where one line at most precedes the numbers (the reader's own header line)."""
+    lines = _head(text)
+    idx = [i for i, ln in enumerate(lines) if ln.strip() and not ln.strip().startswith("#")]
+    if len(idx) < PREAMBLE_MIN_ROWS + 2:
+        return text
+    last = lines[idx[-1]]
+    sep = next((c for c in (";", "\t", ",") if c in last), None)
+    rows = [_cells(lines[i], sep) for i in idx]
+    width = len(rows[-1])
+    start = len(rows)
+    while start > 0 and len(rows[start - 1]) == width and _numbers(rows[start - 1]):
+        start -= 1
+    if len(rows) - start < PREAMBLE_MIN_ROWS or start < 2:  # one line over the numbers: the reader's own header
+        return text
+    names = [k for k in (start - 2, start - 1) if k >= 0 and len(rows[k]) == width]
+    names = names if names and names[-1] == start - 1 else []
+    first = names[0] if names else start
+    if first == 0 or any(_numbers(r) for r in rows[:first]):
+        return text
+    joined = sep if sep else "\t"
+    if len(names) == 2:  # names over units: one header line
+        header = joined.join(f"{n} [{u}]" if u else n for n, u in zip(rows[names[0]], rows[names[1]]))
+        body_from = idx[start]
+    elif names:
+        header, body_from = joined.join(rows[names[0]]), idx[start]
+    else:
+        header, body_from = None, idx[start]
+    cut = sum(len(ln) + 1 for ln in lines[:body_from])
+    return (header + "\n" if header else "") + text[cut:]
+
+
+def decimal_points(text: str) -> str:
+    """``text`` with its numbers' decimal commas as points (``0,25;1,5`` read as 0.25 and 1.5: a
+    semicolon- or tab-separated export in a European locale), where its first HEAD_LINES lines
+    are separated by ; or tab, hold no number with a decimal point, and hold a decimal-comma number
+    that no thousands grouping writes (``0,25``, ``1,5``, ``-2,0E-3``; ``1,234`` alone may be 1234).
+    The lines before the first that holds a number (a header, comments) keep their commas; after
+    it every comma is a point (a text cell's too, which no signal column holds). Else ``text`` as
+    it is: in a comma-separated file a comma is the delimiter. A 20-s recording at 25.6 kHz
+    (512,000 lines) reads in about the 0.13-0.19 s of its decimal-point twin."""
+    head = [ln.strip() for ln in _head(text)]
+    head = [ln for ln in head if ln and not ln.startswith("#")]
+    sep = next((c for c in (";", "\t") if any(c in ln for ln in head[1:])), None)
+    if sep is None:
+        return text
+    cells = [c.strip().strip('"') for ln in head for c in ln.split(sep)]
+    if any("." in c and is_number(c) for c in cells):
+        return text
+    if not any(DECIMAL_COMMA_NUMBER.fullmatch(c) and "," in c and not _GROUPING.fullmatch(c) for c in cells):
+        return text
+    at = 0  # where the first data line starts: the header and comments before it keep their commas
+    for line in _head(text):
+        if not line.strip().startswith("#") and any(
+                DECIMAL_COMMA_NUMBER.fullmatch(c.strip().strip('"')) for c in line.split(sep)):
+            break
+        at += len(line) + 1
+    return text[:at] + text[at:].replace(",", ".")
