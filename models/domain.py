@@ -111,12 +111,13 @@ class TrainingDomain:
         return out
 
     def flags(self, windows: np.ndarray | None, fs_hz: float | None, speed_hz: float | None, n_blades: int,
-              speed_margin: float, level_margin_decades: float) -> list[str]:
+              speed_margin: float, level_margin_decades: float, unit_hints: bool = True) -> list[str]:
         """Why a recording lies outside this domain; empty when it lies inside. ``windows``: its
         (n_windows, n_samples) cuts at the model's rate (m/s^2), whose median level is compared
         with the training records' (the same ``log_rms``, per record of n_samples); ``fs_hz``: the
         recording's own rate. ``speed_margin`` widens the speed range (a share of it),
-        ``level_margin_decades`` the level range."""
+        ``level_margin_decades`` the level range. ``unit_hints``: a level outside it names the units
+        whose factor would bring it in (``unit_hint``); False where the file states its unit already."""
         out = []
         lo, hi = self.speed_hz
         if speed_hz is not None and not lo * (1 - speed_margin) <= speed_hz <= hi * (1 + speed_margin):
@@ -132,5 +133,6 @@ class TrainingDomain:
             llo, lhi = self.log_rms
             if not llo - level_margin_decades <= level <= lhi + level_margin_decades:
                 out.append(f"rms 10^{level:.2f} m/s^2 outside 10^{llo:.2f}-10^{lhi:.2f}"
-                           + unit_hint(level, (llo - level_margin_decades, lhi + level_margin_decades)))
+                           + (unit_hint(level, (llo - level_margin_decades, lhi + level_margin_decades))
+                              if unit_hints else ""))
         return out

@@ -90,7 +90,8 @@ class Defaults:
 
 def resolve_meta(path: Path, meta: RecordingMeta | None, defaults: Defaults) -> RecordingMeta:
     """How to read ``path``: its metadata row when it has one, the command-line ``defaults``
-    filling every cell it leaves empty (fs_hz, speed_hz, n_blades, channel, scale), else the
+    filling every cell it leaves empty (speed_hz, n_blades, channel, scale; fs_hz only where the
+    file carries no rate: ``RecordingMeta.fs_default``), else the
     ``defaults``; read it with ``rubdx.recordings.read_meta_recording``. ``rubdx predict``,
     ``rubdx report`` and ``rubdx adapt`` share it."""
     if meta is None:
@@ -99,7 +100,7 @@ def resolve_meta(path: Path, meta: RecordingMeta | None, defaults: Defaults) -> 
     def filled(cell, given):
         return given if cell is None else cell
 
-    return replace(meta, file=Path(path), fs_hz=filled(meta.fs_hz, defaults.fs_hz),
+    return replace(meta, file=Path(path), fs_default=defaults.fs_hz,  # a file's own rate before the command line's
                    speed_hz=filled(meta.speed_hz, defaults.speed_hz), n_blades=filled(meta.n_blades, defaults.n_blades),
                    channel=filled(meta.channel, defaults.channel), scale=filled(meta.scale, defaults.scale))
 
@@ -121,14 +122,21 @@ def _resample(x: np.ndarray, fs_in: float, fs_out: float) -> np.ndarray:
     return resample_poly(x, ratio.numerator, ratio.denominator)
 
 
-def _windows(x: np.ndarray, n: int) -> np.ndarray:
+def _windows(x: np.ndarray, n: int, min_tail: int) -> tuple[np.ndarray, np.ndarray]:
+    """``x`` cut into windows of ``n`` samples, and each one's first sample. A tail of at least
+    ``min_tail`` samples after the last whole window is read too, by one more window ending where
+    ``x`` ends (it overlaps the one before): a rub that starts in a recording's last second is not lost."""
     k = x.size // n
-    return np.ascontiguousarray(x[: k * n].reshape(k, n), dtype=np.float32)
+    starts = np.arange(k) * n
+    if x.size - k * n >= min_tail:
+        starts = np.append(starts, x.size - n)
+    return np.ascontiguousarray(np.stack([x[s: s + n] for s in starts]), dtype=np.float32), starts
 
 
 def fit_to_model(prep: Prepared, samples: np.ndarray, fs_hz: float, domain: TrainingDomain) -> Prepared:
     """Resample ``samples`` (m/s^2 at ``fs_hz``) to the model's rate into ``prep.windows``: cut into
-    the model's record length when longer, else kept whole as one shorter window (features do not
+    the model's record length when longer (a tail after the last whole window read by one more,
+    ending with the recording: ``_windows``), else kept whole as one shorter window (features do not
     depend on the record length beyond their resolution); ``prep.error`` when it is too short for
     the model at all (``domain.min_samples``). ``check_revolutions`` applies the 8-revolution rule
     once the speed is known."""
@@ -136,7 +144,7 @@ def fit_to_model(prep: Prepared, samples: np.ndarray, fs_hz: float, domain: Trai
     x = _resample(samples, fs_hz, domain.fs_hz)
     n = domain.n_samples
     if x.size >= n:
-        prep.windows = _windows(x, n)
+        prep.windows, prep.window_starts = _windows(x, n, domain.min_samples)
     elif x.size >= domain.min_samples:
         prep.windows = np.ascontiguousarray(x[None, :], dtype=np.float32)
     else:
@@ -248,7 +256,7 @@ def _window_rows(p: Prepared, proba: np.ndarray, severity: np.ndarray | None, do
         label_id = int(np.argmax(pr))
         fraction, blades, work = (np.nan,) * 3 if severity is None else _bounded(label_id, severity[w], p.n_blades)
         rows.append({"file": p.file, "record_id": p.record_id, "window": w,
-                     "start_s": w * p.windows.shape[1] / domain.fs_hz, "label": CLASSES[label_id],
+                     "start_s": p.window_start_s(w, domain.fs_hz), "label": CLASSES[label_id],
                      **{f"p_{c}": float(v) for c, v in zip(CLASSES, pr)},
                      "est_contact_fraction": fraction, "est_blades_in_contact": blades, "est_rub_work_j_per_rev": work})
     return rows
@@ -309,7 +317,8 @@ def classify(model: LoadedModel, preps: list[Prepared], margins: DomainMargins,
             pr, feats, sev, labels = per_file[id(p)]
             label_id = int(np.argmax(pr))
             split = window_labels(labels, CLASSES[label_id])
-            flags = domain.flags(p.windows, p.fs_hz, p.speed_hz, p.n_blades, margins.speed, margins.level_decades)
+            flags = domain.flags(p.windows, p.fs_hz, p.speed_hz, p.n_blades, margins.speed, margins.level_decades,
+                                 unit_hints=p.stated_unit is None)  # a stated unit's flag names its scale=
             flags += speed_flags(p) + unit_flags(p) + clip_flags(p)
             if feats is not None and p.record_id is None:  # a recording: a DATASET's records are m/s^2 by the contract
                 flags += contact_flags(feats, p.n_blades, CLASSES[label_id])

@@ -29,6 +29,13 @@ class Prepared:
     #                                 (row_flags.unread_unit)
     clipped: tuple | None = None  # (rails, samples) where its raw samples pile up at an extreme (row_flags.clipped_rails)
     read_at: np.ndarray | None = None  # the windows its row was read from (classify: pooling.read_windows); None: all
+    window_starts: np.ndarray | None = None  # each window's first sample at the model's rate; None: k * n_samples
+    #                                          (predict.fit_to_model: the last one ends where the recording does)
+
+    def window_start_s(self, k: int, fs_hz: float) -> float:
+        """When window ``k`` starts in the recording (s), its samples at the model's rate ``fs_hz``."""
+        start = k * self.windows.shape[1] if self.window_starts is None else int(self.window_starts[k])
+        return start / fs_hz
 
     @property
     def windows_read(self) -> np.ndarray | None:

@@ -11,7 +11,7 @@ from rubdx.features.speed import (SPEED_CONFIDENCE_MIN, SPEED_DISAGREEMENT, esti
                                   record_speed_confidence)
 from rubdx.models.domain import TrainingDomain
 from rubdx.models.prepared import Prepared
-from rubdx.recordings import NAMED_UNITS, Recording, RecordingMeta, named_unit
+from rubdx.recordings import NAMED_UNITS, Recording, RecordingMeta
 
 SPEED_CHECK_WINDOWS = 16  # windows a given speed is checked on (check_given_speed): ~30 MB, not ~2 MB per window
 # clipping: a saturated sensor or DAQ range holds its rail value, so the amplitude histogram piles up at its edge; a
@@ -46,7 +46,7 @@ def check_given_speed(prep: Prepared, domain: TrainingDomain) -> None:
     if prep.windows is None or not search[0] <= prep.speed_hz <= search[1]:
         return
     # at most SPEED_CHECK_WINDOWS of a long recording's windows, evenly spread: the comb's scores are
-    # ~2 MB a window, held at once, and the drive holds its speed over the recording (docs/contract.md)
+    # ~2 MB a window, held at once, and the drive holds its speed over the recording (README, Classifying recordings)
     windows = prep.windows[np.unique(np.linspace(0, len(prep.windows) - 1, SPEED_CHECK_WINDOWS).round().astype(int))]
     est = estimate_record_speed(windows, domain.fs_hz, search)
     if est is None or abs(est / prep.speed_hz - 1.0) <= SPEED_DISAGREEMENT:
@@ -74,9 +74,10 @@ def speed_flags(p: Prepared) -> list[str]:
 
 
 def unread_unit(rec: Recording, how: RecordingMeta) -> str | None:
-    """The unit ``rec``'s column name states (``rubdx.recordings.named_unit``) where ``how`` gave
-    no scale (None) to turn it into m/s^2, else None: a scale given, 1 too, says what the raw values are."""
-    return named_unit(rec.channel) if how.scale is None else None
+    """The unit ``rec``'s file states (``Recording.unit``: a TDMS channel's unit_string, a column's
+    name, integer PCM's full scale) where ``how`` gave no scale (None) to turn it into m/s^2, else
+    None: a scale given, 1 too, says what the raw values are."""
+    return rec.unit if how.scale is None else None
 
 
 def unit_text(unit: str | None) -> str | None:
@@ -85,6 +86,9 @@ def unit_text(unit: str | None) -> str | None:
     factor = NAMED_UNITS.get(unit, 1.0)
     if factor == 1.0:
         return None
+    if unit == "full scale":
+        return ("integer PCM, read as fractions of its full scale, not m/s^2: give scale= the full scale in m/s^2 "
+                f"(a +-50 g range: {50 * NAMED_UNITS['g']:.10g})")
     if factor is None:  # volts: the sensor's sensitivity decides; a 100 mV/g sensor's as the example
         per = {"v": ("volt", 1.0), "mv": ("millivolt", 1e-3)}[unit]
         fix = (f"scale= the sensor's sensitivity in m/s^2 per {per[0]} "

@@ -50,7 +50,8 @@ STANDARD_GRAVITY_M_S2 = 9.80665  # standard gravity (CGPM 1901): 1 g in m/s^2
 # acceleration units a column's name may state ("accel [g]", "acc (mm/s^2)", "a_g"), each as the scale=
 # that turns it into m/s^2 (1 inch = 0.0254 m exactly); volts: None, the sensor's sensitivity decides
 NAMED_UNITS = {"g": STANDARD_GRAVITY_M_S2, "gn": STANDARD_GRAVITY_M_S2, "mg": 1e-3 * STANDARD_GRAVITY_M_S2,
-               "m/s2": 1.0, "ms-2": 1.0, "mm/s2": 1e-3, "mms-2": 1e-3, "in/s2": 0.0254, "v": None, "mv": None}
+               "m/s2": 1.0, "ms-2": 1.0, "mm/s2": 1e-3, "mms-2": 1e-3, "in/s2": 0.0254, "v": None, "mv": None,
+               "full scale": None}  # an integer PCM WAV's samples: fractions of its full scale, whose m/s^2 the DAQ sets
 # a column of sample times: its name (time, t, zeit, timestamp) with an optional unit, seconds by default
 TIME_COLUMN = re.compile(r"^\s*(?:time|t|zeit|timestamp)\s*(?:[\[(_ /]\s*(?P<unit>s|sec|ms|us|µs|μs)\s*[\])]?)?\s*$",
                          re.I)
@@ -81,6 +82,8 @@ class Recording:
     path: Path
     channel: str | None = None
     scaling: str = "none"  # what turned the raw values into these samples (WAV PCM, scale=)
+    unit: str | None = None  # the NAMED_UNITS unit the file states for its raw values: a TDMS channel's unit_string,
+    #                          else its column's name (named_unit); "full scale" for integer PCM WAV; None: none stated
 
     @property
     def duration_s(self) -> float | None:
@@ -99,6 +102,7 @@ class RecordingMeta:
     n_blades: int | None = None
     channel: str | None = None
     scale: float | None = None
+    fs_default: float | None = None  # the command line's fs_hz (Hz): the rate of a file that carries none
 
 
 # --- signal checks ------------------------------------------------------------------------------
@@ -505,6 +509,7 @@ def _read_tdms(path: Path, channel: str | None) -> tuple[np.ndarray, str | None,
     if channel is not None and channel not in channels:
         raise RecordingError(path, f"no TDMS channel {channel!r}; channels are {sorted(channels)}")
     name = channel if channel is not None else next(iter(channels))
+    unit = channels[name].properties.get("unit_string")  # NI's channel property for the values' unit
     increment = channels[name].properties.get("wf_increment")
     fs = None
     if increment is not None:
@@ -512,7 +517,8 @@ def _read_tdms(path: Path, channel: str | None) -> tuple[np.ndarray, str | None,
         if not (math.isfinite(increment) and increment > 0):
             raise RecordingError(path, f"channel {name!r}: wf_increment {increment} is not a positive time step")
         fs = 1.0 / increment
-    return _as_vector(path, np.asarray(data[name]), f"channel {name!r}"), name, fs
+    stated = named_unit(f"[{unit}]") if isinstance(unit, str) and unit.strip() else None
+    return _as_vector(path, np.asarray(data[name]), f"channel {name!r}"), name, fs, stated
 
 
 _READERS = {".csv": _read_text, ".txt": _read_text, ".parquet": _read_parquet, ".npy": _read_npy,
@@ -556,13 +562,15 @@ def named_unit(name: str | None) -> str | None:
 
 
 def read_recording(path: Path | str, channel: str | None = None, scale: float = 1.0,
-                   fs_hz: float | None = None) -> Recording:
+                   fs_hz: float | None = None, fs_default: float | None = None) -> Recording:
     """Read the one signal of ``path`` (format by extension, see the module docstring).
 
     channel: column / variable (``"name:k"`` for channel k of a 2-D one) / ``"group/channel"`` / WAV or
     2-D ``.npy`` channel index; None picks the only one.
     scale: multiplies the raw values (after WAV PCM scaling to [-1, 1)) into m/s^2.
     fs_hz: sampling rate (Hz) for formats that carry none; for WAV/TDMS it must match the file's.
+    fs_default: the sampling rate (Hz) where neither ``fs_hz`` nor the file gives one: a command
+    line's for a folder of files, some carrying their own rate.
     """
     path = Path(path)
     ext = path.suffix.lower()
@@ -574,7 +582,7 @@ def read_recording(path: Path | str, channel: str | None = None, scale: float = 
     if not path.is_file():
         raise RecordingError(path, "no such file" if not path.exists() else "not a regular file")
     try:
-        raw, used_channel, file_fs = _READERS[ext](path, channel)
+        raw, used_channel, file_fs, *stated = _READERS[ext](path, channel)  # TDMS: and its channel's unit
     except OSError as exc:
         raise RecordingError(path, f"cannot read the file ({exc.strerror or exc})") from None
     except RecordingError:
@@ -582,20 +590,23 @@ def read_recording(path: Path | str, channel: str | None = None, scale: float = 
     except Exception as exc:  # a reader library failing in a way no check foresaw: still this file's error
         raise RecordingError(path, f"cannot read the file ({type(exc).__name__}: {exc})") from None
     pcm = ""
+    unit = stated[0] if stated and stated[0] else named_unit(used_channel)
     if ext == ".wav":
+        unit = "full scale" if raw.dtype.kind in "iu" else None
         raw, pcm = _wav_to_float(raw)
     samples = _check_samples(path, raw) * float(scale)
     what = ("its time column (in s unless its name says ms or us) steps at" if ext in (".csv", ".txt", ".parquet")
             else "the file says")
-    fs, source = _resolve_fs(path, file_fs, fs_hz, what)
-    scaling = ", ".join(part for part in (pcm, f"x {float(scale):g}" if scale != 1 else "") if part) or "none"
-    return Recording(samples=samples, fs_hz=fs, fs_source=source, path=path, channel=used_channel, scaling=scaling)
+    fs, source = _resolve_fs(path, file_fs, fs_hz if fs_hz is not None or file_fs is not None else fs_default, what)
+    scaling = ", ".join(part for part in (pcm, f"x {float(scale):.10g}" if scale != 1 else "") if part) or "none"
+    return Recording(samples=samples, fs_hz=fs, fs_source=source, path=path, channel=used_channel, scaling=scaling,
+                     unit=unit)
 
 
 def read_meta_recording(meta: RecordingMeta) -> Recording:
-    """``read_recording`` with a metadata row's channel, scale and fs_hz."""
+    """``read_recording`` with a metadata row's channel, scale and fs_hz (its fs_default where empty)."""
     return read_recording(meta.file, channel=meta.channel, scale=1.0 if meta.scale is None else meta.scale,
-                          fs_hz=meta.fs_hz)
+                          fs_hz=meta.fs_hz, fs_default=meta.fs_default)
 
 
 def _cell(value) -> object | None:

@@ -26,7 +26,9 @@ FORMATS = ("wav", "csv", "npy", "mat", "tdms", "parquet")
 def write_recording(path: Path, x: np.ndarray, fs_hz: float) -> dict:
     """Write ``x`` (m/s^2) at ``fs_hz`` in the format of ``path``'s extension; return its meta row."""
     ext = path.suffix.lower()
-    row = {"file": path.name, "fs_hz": fs_hz, "channel": "", "scale": 1.0}
+    # scale left empty: the values are m/s^2 already, and a scale given (1 too) says what the raw values are,
+    # which clears the flag on a column naming another unit; a user's copy of this sheet fills it for its own files
+    row = {"file": path.name, "fs_hz": fs_hz, "channel": "", "scale": ""}
     if ext == ".wav":
         scipy.io.wavfile.write(path, int(round(fs_hz)), x.astype(np.float32))
         row["fs_hz"] = ""  # the file carries it

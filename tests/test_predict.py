@@ -129,11 +129,13 @@ def test_bad_inputs_become_error_rows_and_the_rest_is_classified(model_uri, stor
     root = tmp_path / "bad"
     root.mkdir()
     expect = _bad_files(root)
+    np.save(root / "run04.npy", np.load(root / "good.npy"))  # its row names RUN04.NPY: no row of its own
     (root / "meta.csv").write_text("file,fs_hz,speed_hz\n" + "".join(f"{n},{FS},35\n" for n in
-                                                                    [*expect, "good.npy", "gone.npy"]))
+                                                                    [*expect, "good.npy", "gone.npy", "RUN04.NPY"]))
     out = tmp_path / "pred.csv"
     res = _run(model_uri, store, root, out, f"meta={root / 'meta.csv'}")
     assert res.returncode == 3, res.stderr
+    assert "1 file without a row, read with the command line's settings: " in res.stdout and "run04.npy" in res.stdout
     pred = pd.read_csv(out, keep_default_na=False)
     by_name = {Path(f).name: r for f, r in zip(pred["file"], pred.to_dict("records"))}
     assert by_name["good.npy"]["status"] == "ok"
@@ -141,6 +143,9 @@ def test_bad_inputs_become_error_rows_and_the_rest_is_classified(model_uri, stor
         assert by_name[name]["status"] == "error", name
         assert word.lower() in by_name[name]["error"].lower(), (name, by_name[name]["error"])
     assert by_name["gone.npy"]["status"] == "error" and "does not exist" in by_name["gone.npy"]["error"]
+    assert by_name["gone.npy"]["error"] == "listed in the metadata CSV but the file does not exist"
+    assert by_name["RUN04.NPY"]["error"].endswith("run04.npy? file names are case-sensitive)")  # did you mean ...
+    assert "no row in the metadata CSV" in by_name["run04.npy"]["error"]  # and no fs_hz: its NPY carries none
     for name in [*expect, "gone.npy"]:  # an error row says nothing of the domain it was never compared with
         assert by_name[name]["out_of_domain"] == "" and by_name[name]["windows_disagree"] == "", name
 
@@ -296,6 +301,8 @@ def test_a_stated_unit_names_the_scale_that_reads_it_in_m_s2() -> None:
     assert fix("mm/s2")[0].endswith("give scale=0.001 (scale=1 if it is m/s^2)")
     assert fix("v")[0].endswith("per volt (98.0665 for 100 mV/g)")
     assert fix("mv")[0].endswith("per millivolt (0.0980665 for 100 mV/g)")
+    assert fix("full scale") == ["integer PCM, read as fractions of its full scale, not m/s^2: give scale= the full "
+                                 "scale in m/s^2 (a +-50 g range: 490.3325)"]
     assert fix("m/s2") == [] and fix(None) == []
 
 
@@ -597,6 +604,42 @@ def test_a_long_recording_gives_a_timeline_that_switches_at_the_rub_onset(model_
     counts = dict(part.split(": ") for part in row["window_labels"].split("; "))
     assert counts == t["label"].value_counts().astype(str).to_dict()  # every window's label, counted
     assert "1 file whose windows do not all read the recording's label (window_labels): " in capsys.readouterr().out
+
+
+def test_a_recordings_tail_after_its_last_whole_window_is_read_by_one_more() -> None:
+    """1.9 windows: two, the second ending with the recording; whole windows: none more; a tail shorter
+    than the model's shortest input: dropped."""
+    from rubdx.models.predict import _windows
+
+    x = np.arange(190.0)
+    w, starts = _windows(x, 100, 16)
+    assert starts.tolist() == [0, 90] and np.array_equal(w[1], x[90:]) and np.array_equal(w[0], x[:100])
+    assert _windows(np.arange(200.0), 100, 16)[1].tolist() == [0, 100]
+    assert _windows(np.arange(216.0), 100, 16)[1].tolist() == [0, 100, 116]  # a tail of 16: read
+    assert _windows(np.arange(215.0), 100, 16)[1].tolist() == [0, 100]  # of 15: dropped
+    assert _windows(np.arange(110.0), 100, 16)[1].tolist() == [0]  # 10 samples: shorter than any input
+
+
+def test_a_rub_in_a_recordings_last_part_second_is_read(model_uri, store, other_seed_dataset, tmp_path) -> None:
+    """1 s of a normal record, then 0.9 s of a severe rub: its second window (0.9-1.9 s) reads the rub,
+    and the recording's windows disagree, where the rub was not read at all."""
+    from rubdx.commands.predict import windows_path
+
+    data = Dataset(other_seed_dataset)
+    r = data.records
+    normal = r[r["label"] == "normal"].iloc[0]
+    severe = max(r.loc[r["label"] == "severe_rub", "record_id"], key=lambda i: np.std(data.signal(i)))  # the loudest
+    n = data.signal(normal["record_id"]).size
+    x = np.concatenate([data.signal(normal["record_id"]), data.signal(severe)[: int(0.9 * n)]])
+    np.save(tmp_path / "tail.npy", x.astype(np.float64))
+    out = tmp_path / "tail.csv"
+    predict(compose("predict", [f"model={model_uri}", f"input={tmp_path / 'tail.npy'}", f"out={out}", f"fs_hz={FS}",
+                                f"speed_hz={normal['speed_hz']}", "windows=true", f"tracking_uri={store}", "workers=1"]))
+    t = pd.read_csv(windows_path(out))
+    assert np.allclose(t["start_s"], [0.0, (x.size - n) / FS]) and t["label"].iloc[0] == "normal"
+    assert t["label"].iloc[1] in ("light_rub", "severe_rub")
+    row = pd.read_csv(out, keep_default_na=False).iloc[0]
+    assert row["n_windows"] == 2 and row["windows_disagree"] in (True, "True")
 
 
 def test_a_recording_is_read_from_a_run_of_rub_windows_and_not_from_one() -> None:

@@ -187,6 +187,7 @@ def test_wav_integer_pcm_scaled_and_rate_from_file(tmp_path: Path, signal: np.nd
     np.testing.assert_allclose(rec.samples, 20.0 * pcm / full_scale, rtol=1e-12)
     assert rec.fs_hz == FS and rec.fs_source == "file"
     assert np.abs(rec.samples).max() <= 20.0
+    assert rec.unit == "full scale"  # fractions of the DAQ's range: no m/s^2 until a scale says which
     with pytest.raises(RecordingError, match="file says"):
         read_recording(path, fs_hz=FS * 2)  # a given rate that contradicts the header
 
@@ -335,6 +336,26 @@ def test_tdms_channel_and_wf_increment(tmp_path: Path, signal: np.ndarray) -> No
     with TdmsWriter(single) as w:
         w.write_segment([ChannelObject("g", "c", signal, properties={"wf_increment": 1 / FS})])
     np.testing.assert_allclose(read_recording(single).samples, signal)
+    assert read_recording(single).unit is None and rec.unit is None
+
+
+@pytest.mark.parametrize("unit_string,unit", [("g", "g"), ("m/s^2", "m/s2"), ("m/s²", "m/s2"), ("mV", "mv"),
+                                              ("", None), ("Pa", None)])
+def test_a_tdms_channels_unit_string_states_its_unit(tmp_path: Path, signal: np.ndarray, unit_string, unit) -> None:
+    """NI's unit_string property says what the values are, whatever the channel's name."""
+    from nptdms import ChannelObject, TdmsWriter
+
+    with TdmsWriter(tmp_path / "u.tdms") as w:
+        w.write_segment([ChannelObject("rig", "casing_x", signal,
+                                       properties={"wf_increment": 1 / FS, "unit_string": unit_string})])
+    assert read_recording(tmp_path / "u.tdms").unit == unit
+
+
+def test_a_float_wav_states_no_unit_and_a_column_its_names(tmp_path: Path, signal: np.ndarray) -> None:
+    scipy.io.wavfile.write(tmp_path / "f.wav", int(FS), signal.astype(np.float32))
+    assert read_recording(tmp_path / "f.wav").unit is None
+    pd.DataFrame({"accel [g]": signal}).to_csv(tmp_path / "g.csv", index=False)
+    assert read_recording(tmp_path / "g.csv", fs_hz=FS).unit == "g"
 
 
 # --- every bad input is refused, naming the file ---------------------------------------------------
@@ -484,6 +505,22 @@ def test_a_metadata_sheets_other_columns_are_not_read_and_named(tmp_path: Path, 
                                   "(file, fs_hz, speed_hz, speed_rpm, n_blades, channel, scale): not read")
     (tmp_path / "plain.csv").write_text("file,fs_hz\na.npy,5000\n")
     assert read_metadata(tmp_path / "plain.csv").note("p") is None
+
+
+def test_the_command_lines_fs_hz_reads_files_without_a_rate_and_leaves_a_files_own(tmp_path: Path,
+                                                                                    signal: np.ndarray) -> None:
+    """fs_hz=20480 for a folder of an NPY and a 5 kHz WAV: the NPY at 20480, the WAV at its own 5000
+    (it was refused); a metadata row's fs_hz that contradicts the WAV is still refused."""
+    np.save(tmp_path / "a.npy", signal)
+    scipy.io.wavfile.write(tmp_path / "b.wav", int(FS), signal.astype(np.float32))
+    cli = Defaults.from_config({"fs_hz": 20480.0})
+    a = read_meta_recording(resolve_meta(tmp_path / "a.npy", None, cli))
+    b = read_meta_recording(resolve_meta(tmp_path / "b.wav", None, cli))
+    assert (a.fs_hz, a.fs_source) == (20480.0, "given") and (b.fs_hz, b.fs_source) == (FS, "file")
+    (tmp_path / "meta.csv").write_text("file,fs_hz\nb.wav,20480\n")
+    row = meta_for(read_metadata(tmp_path / "meta.csv"), tmp_path / "b.wav")
+    with pytest.raises(RecordingError, match="fs_hz=20480 given, but the file says 5000 Hz"):
+        read_meta_recording(resolve_meta(tmp_path / "b.wav", row, cli))
 
 
 @pytest.mark.parametrize("body,match", [

@@ -289,6 +289,7 @@ def test_report_with_a_model_shows_its_prediction(train_dataset: Path, logreg_mo
     assert proc.returncode == 3, proc.stderr
     page = (tmp_path / "short" / "index.html").read_text()
     assert "could not classify this signal" in page and "1.8 shaft revolutions" in page and "needs 8" in page
+    assert "could not classify this signal" in proc.stderr and "1.8 shaft revolutions" in proc.stderr  # and says so
     assert "<th>predicted class</th><td>none (see notes)</td>" in page
     # a clipped recording is flagged on the page as predict flags its row
     x = Dataset(train_dataset).signal(rec["record_id"]).astype(np.float64)

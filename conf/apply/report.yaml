@@ -13,7 +13,7 @@ out: ???                    # output directory (required)
 # for a recording without a meta= CSV; a meta row, when given, takes precedence, these filling its
 # empty cells (the rule rubdx predict uses: rubdx.models.predict.resolve_meta)
 n_blades: 12                # blade count (paper Sec. 4.1); BPF = n_blades * shaft speed
-fs_hz: null                 # sampling rate, Hz, of files that carry none (NPY, MAT, CSV/Parquet without a time column); WAV, TDMS and a time column must agree
+fs_hz: null                 # sampling rate, Hz, of files that carry none (NPY, MAT, CSV/Parquet without a time column); a WAV's, a TDMS channel's or a time column's own is kept
 speed_hz: null              # shaft speed, Hz; null: estimated from the signal (features.speed.estimate_record_speed), marked "estimated"
 channel: null               # column / variable / "group/channel" / WAV channel index; null: the only one
 scale: null                 # multiplies raw values into m/s^2 (g: 9.80665; mm/s^2: 0.001); null: 1, and a column naming another unit is flagged; 1: m/s^2 as given

@@ -221,6 +221,13 @@ def predict_with(model: LoadedModel, cfg: dict, inputs: tuple | None = None) -> 
         return _finish(frame, out, timeline)
     listed = {f.resolve() for f in files}
     missing = [m for m in metadata.values() if m.file not in listed and not m.file.is_file()]
+    by_lower = {(f.parent, f.name.lower()): f for f in listed}
+    if meta_path is not None:
+        unlisted = [f for f in files if meta_for(metadata, f) is None]
+        if unlisted:
+            print(f"meta={meta_path}: {plural(len(unlisted), 'file')} without a row, read with the command line's "
+                  f"settings: {', '.join(shown_path(f) for f in unlisted[:MAX_LISTED_FLAGS])}"
+                  + (" ..." if len(unlisted) > MAX_LISTED_FLAGS else ""))
     frames = []
     from tqdm import tqdm
 
@@ -252,8 +259,10 @@ def predict_with(model: LoadedModel, cfg: dict, inputs: tuple | None = None) -> 
     finally:
         close()
     for m in missing:
+        near = by_lower.get((m.file.parent, m.file.name.lower()))  # RUN04.WAV listed, run04.wav on disk: names are case-sensitive
+        also = f" (did you mean {shown_path(near)}? file names are case-sensitive)" if near is not None else ""
         frames.append(pd.DataFrame([{"file": shown_path(m.file), "status": "error",
-                                     "error": "listed in the metadata CSV but the file does not exist",
+                                     "error": "listed in the metadata CSV but the file does not exist" + also,
                                      "n_windows": 0, "window_labels": "", "ood_reasons": ""}], columns=COLUMNS))
     return _finish(pd.concat(frames, ignore_index=True), out, timeline)
 

@@ -24,6 +24,7 @@ written under a temporary name and renamed into place (``rubdx.atomic``); docs/c
 """
 from __future__ import annotations
 
+import sys
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -386,4 +387,7 @@ def draw(cfg: dict) -> tuple[Path, bool]:
     index = out / "index.html"
     save_text_atomic(index, render_html(inp.title, table, notes, figures, inp.parameters or None, sections))
     print(index)
+    if model is not None and reading.row is None:  # the page says why; so does the console
+        print(next((n for n in notes if n.startswith("The model could not classify")),
+                   "The model could not classify this signal"), file=sys.stderr)
     return index, model is None or reading.row is not None
