@@ -33,7 +33,7 @@ from rubdx.models.loading import LoadedModel
 from rubdx.models.pooling import pool_proba, read_windows
 from rubdx.models.prepared import Prepared
 from rubdx.models.row_flags import (check_given_speed, clip_flags, clipping, estimate_speed, speed_flags,
-                                    unit_flags, unread_unit)
+                                    unit_flags, unit_text, unread_unit)
 from rubdx.models.severity import RUB_IDS, consistent_rub_work, consistent_severity
 from rubdx.models.signatures import contact_flags, evidence
 from rubdx.recordings import DEFAULT_N_BLADES, RecordingMeta, read_meta_recording
@@ -122,15 +122,23 @@ def _resample(x: np.ndarray, fs_in: float, fs_out: float) -> np.ndarray:
     return resample_poly(x, ratio.numerator, ratio.denominator)
 
 
-def _windows(x: np.ndarray, n: int, min_tail: int) -> tuple[np.ndarray, np.ndarray]:
-    """``x`` cut into windows of ``n`` samples, and each one's first sample. A tail of at least
-    ``min_tail`` samples after the last whole window is read too, by one more window ending where
-    ``x`` ends (it overlaps the one before): a rub that starts in a recording's last second is not lost."""
+TAIL_SHARE = 0.5  # a tail of at least half a window is read by one more window (below)
+
+
+def _windows(x: np.ndarray, n: int) -> tuple[np.ndarray, np.ndarray]:
+    """``x`` cut into windows of ``n`` samples (float32), and each one's first sample. A tail of at
+    least TAIL_SHARE of a window after the last whole one is read too, by one more window ending
+    where ``x`` ends: a rub in a recording's last part-second is not lost, and the window it shares
+    with the one before is at most half its own (a misread there does not make a run of two rub
+    windows, ``pooling.read_windows``, of one window's samples). A shorter tail is not read."""
     k = x.size // n
     starts = np.arange(k) * n
-    if x.size - k * n >= min_tail:
+    if x.size - k * n >= TAIL_SHARE * n:
         starts = np.append(starts, x.size - n)
-    return np.ascontiguousarray(np.stack([x[s: s + n] for s in starts]), dtype=np.float32), starts
+    out = np.empty((starts.size, n), np.float32)
+    for i, s in enumerate(starts):
+        out[i] = x[s: s + n]
+    return out, starts
 
 
 def fit_to_model(prep: Prepared, samples: np.ndarray, fs_hz: float, domain: TrainingDomain) -> Prepared:
@@ -144,7 +152,7 @@ def fit_to_model(prep: Prepared, samples: np.ndarray, fs_hz: float, domain: Trai
     x = _resample(samples, fs_hz, domain.fs_hz)
     n = domain.n_samples
     if x.size >= n:
-        prep.windows, prep.window_starts = _windows(x, n, domain.min_samples)
+        prep.windows, prep.window_starts = _windows(x, n)
     elif x.size >= domain.min_samples:
         prep.windows = np.ascontiguousarray(x[None, :], dtype=np.float32)
     else:
@@ -318,7 +326,7 @@ def classify(model: LoadedModel, preps: list[Prepared], margins: DomainMargins,
             label_id = int(np.argmax(pr))
             split = window_labels(labels, CLASSES[label_id])
             flags = domain.flags(p.windows, p.fs_hz, p.speed_hz, p.n_blades, margins.speed, margins.level_decades,
-                                 unit_hints=p.stated_unit is None)  # a stated unit's flag names its scale=
+                                 unit_hints=unit_text(p.stated_unit) is None)  # its unit flag names the scale=
             flags += speed_flags(p) + unit_flags(p) + clip_flags(p)
             if feats is not None and p.record_id is None:  # a recording: a DATASET's records are m/s^2 by the contract
                 flags += contact_flags(feats, p.n_blades, CLASSES[label_id])

@@ -25,7 +25,7 @@ class Prepared:
     speed_confidence: float = float("nan")  # of an estimated speed, 0-1 (record_speed_confidence); NaN: given
     signal_speed_hz: float = float("nan")  # beside a given speed, the signal's own where it is confident and
     #                                        differs by more than SPEED_DISAGREEMENT (row_flags.check_given_speed); NaN: agrees
-    stated_unit: str | None = None  # the unit its column's name states, where no scale= was given
+    stated_unit: str | None = None  # the unit its file states (Recording.unit), where no scale= was given
     #                                 (row_flags.unread_unit)
     clipped: tuple | None = None  # (rails, samples) where its raw samples pile up at an extreme (row_flags.clipped_rails)
     read_at: np.ndarray | None = None  # the windows its row was read from (classify: pooling.read_windows); None: all

@@ -52,6 +52,9 @@ STANDARD_GRAVITY_M_S2 = 9.80665  # standard gravity (CGPM 1901): 1 g in m/s^2
 NAMED_UNITS = {"g": STANDARD_GRAVITY_M_S2, "gn": STANDARD_GRAVITY_M_S2, "mg": 1e-3 * STANDARD_GRAVITY_M_S2,
                "m/s2": 1.0, "ms-2": 1.0, "mm/s2": 1e-3, "mms-2": 1e-3, "in/s2": 0.0254, "v": None, "mv": None,
                "full scale": None}  # an integer PCM WAV's samples: fractions of its full scale, whose m/s^2 the DAQ sets
+# the same units as DAQ software spells them (NI DAQmx's "Volts", "g's"; "m/s/s")
+UNIT_ALIASES = {"volts": "v", "volt": "v", "millivolts": "mv", "millivolt": "mv", "g's": "g", "gs": "g",
+                "m/s/s": "m/s2", "mm/s/s": "mm/s2"}
 # a column of sample times: its name (time, t, zeit, timestamp) with an optional unit, seconds by default
 TIME_COLUMN = re.compile(r"^\s*(?:time|t|zeit|timestamp)\s*(?:[\[(_ /]\s*(?P<unit>s|sec|ms|us|µs|μs)\s*[\])]?)?\s*$",
                          re.I)
@@ -287,7 +290,19 @@ def _decode(path: Path, raw: bytes) -> str:
 
 
 def _read_text(path: Path, channel: str | None) -> tuple[np.ndarray, str | None, float | None]:
-    return _fast_text_column(path, decimal_points(skip_preamble(_decode(path, path.read_bytes()))), channel)
+    """A text file's column; where its plain reading fails, once more past a DAQ's preamble and
+    units line (``skip_preamble``), the plain reading's refusal standing where that fails too."""
+    text = _decode(path, path.read_bytes())
+    try:
+        return _fast_text_column(path, decimal_points(text), channel)
+    except RecordingError as plain:
+        laid = skip_preamble(text)
+        if laid == text:
+            raise
+        try:
+            return _fast_text_column(path, decimal_points(laid), channel)
+        except RecordingError:
+            raise plain from None
 
 
 
@@ -555,7 +570,8 @@ def named_unit(name: str | None) -> str | None:
     metres = len(last) > 1 and last[-2].lower() in ("m", "mm")
     words = inside[-1:] if inside else ["/".join(last[-2:])] * metres + last[-1:]
     for word in words:
-        unit = re.sub(r"\s+|\^", "", word.replace("²", "2").replace("⁻", "-")).lower()
+        unit = re.sub(r"\s+|\^", "", word.replace("²", "2").replace("⁻", "-")).lower().strip("[]()")
+        unit = UNIT_ALIASES.get(unit, unit)
         if unit in NAMED_UNITS:
             return unit
     return None

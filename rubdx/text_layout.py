@@ -14,6 +14,10 @@ import re
 
 HEAD_LINES = 60  # lines inspected in Python to find the delimiter, header and column
 PREAMBLE_MIN_ROWS = 3  # a data block under a preamble is trusted from 3 rows of numbers of one width
+# what a line of units under the column names holds (one of them at least, bracketed or not): time, acceleration,
+# voltage, frequency and speed units as DAQ exports write them
+UNIT_WORDS = {"s", "sec", "ms", "us", "µs", "μs", "g", "mg", "m/s^2", "m/s2", "m/s²", "m/s/s", "mm/s^2", "mm/s²",
+              "mm/s2", "in/s^2", "v", "mv", "volts", "hz", "rpm", "1/min", "pa", "n", "mm", "um", "µm", "%"}
 # a number written with a decimal comma, as a European locale's spreadsheet or DAQ export writes it (0,25; -1,5e-3)
 DECIMAL_COMMA_NUMBER = re.compile(r"[+-]?(?:\d+,\d*|,\d+|\d+)(?:[eE][+-]?\d+)?")
 DECIMAL_COMMA_HINT = ("decimal commas, 0,25, are read in a ; or tab separated file whose numbers carry no decimal "
@@ -47,17 +51,34 @@ def _numbers(cells: list[str]) -> bool:
     return bool(cells) and all(is_number(c) or DECIMAL_COMMA_NUMBER.fullmatch(c) for c in cells)
 
 
+def _unit(cell: str) -> str:
+    """A units-line cell without its brackets, lowercased: ``[m/s^2]`` -> ``m/s^2``."""
+    return cell.strip().strip("[]()").strip().lower()
+
+
+def _units_line(cells: list[str], width: int) -> list[str] | None:
+    """``cells`` padded to ``width`` where they read as a line of units (no number among them, one
+    at least a unit of UNIT_WORDS), else None."""
+    if not 0 < len(cells) <= width or _numbers([c for c in cells if c]) or any(is_number(c) for c in cells):
+        return None
+    if not any(_unit(c) in UNIT_WORDS for c in cells):
+        return None
+    return cells + [""] * (width - len(cells))
+
+
 def skip_preamble(text: str) -> str:
-    """``text`` from its column names on, where lines that are no part of the table precede them.
-    The data block is the run of the first HEAD_LINES lines' last rows that are all numbers, of one
-    width, at least PREAMBLE_MIN_ROWS; the line over it is its header when it has that width, and
-    a second such line over that is its names over units, joined as ``name [unit]`` (so a time
-    column and a unit read as in a one-line header). Only lines that hold text are dropped: where
-    a row of numbers would be, ``text`` is left as it is (its reader then names the bad line), and
-    so it is where one line at most precedes the numbers (the reader's own header line)."""
+    """``text`` from its column names on, where lines that are no part of the table precede them
+    (``rubdx.recordings`` reads a text file through this only when its plain reading fails). The
+    data block is the run of the first HEAD_LINES lines' last rows that are all numbers, of one
+    width, at least PREAMBLE_MIN_ROWS; the line over it is its header when it has that width (a
+    one-column block: the whole line), and a line of units under the names (``_units_line``) is
+    joined to them as ``name [unit]``, so a time column and a unit read as from a one-line header.
+    ``text`` is left as it is where a line over the block starts with a number (a row of data with a
+    text or empty cell: never dropped; a preamble's lines start with their key, ``Writer_Version;2``)
+    or the header's width differs from the data's."""
     lines = _head(text)
     idx = [i for i, ln in enumerate(lines) if ln.strip() and not ln.strip().startswith("#")]
-    if len(idx) < PREAMBLE_MIN_ROWS + 2:
+    if len(idx) < PREAMBLE_MIN_ROWS + 1:
         return text
     last = lines[idx[-1]]
     sep = next((c for c in (";", "\t", ",") if c in last), None)
@@ -66,23 +87,24 @@ def skip_preamble(text: str) -> str:
     start = len(rows)
     while start > 0 and len(rows[start - 1]) == width and _numbers(rows[start - 1]):
         start -= 1
-    if len(rows) - start < PREAMBLE_MIN_ROWS or start < 2:  # one line over the numbers: the reader's own header
+    if len(rows) - start < PREAMBLE_MIN_ROWS or start == 0:
         return text
-    names = [k for k in (start - 2, start - 1) if k >= 0 and len(rows[k]) == width]
-    names = names if names and names[-1] == start - 1 else []
-    first = names[0] if names else start
-    if first == 0 or any(_numbers(r) for r in rows[:first]):
+    if any(r and _numbers(r[:1]) for r in rows[:start]):
+        return text  # a line over the block starts with a number: a row of data (with a text cell), not a preamble
+    units = _units_line(rows[start - 1], width) if start >= 2 else None
+    names_at = start - 2 if units is not None else start - 1
+    names = [lines[idx[names_at]].strip()] if width == 1 and sep is None else rows[names_at]
+    if len(names) != width:
         return text
-    joined = sep if sep else "\t"
-    if len(names) == 2:  # names over units: one header line
-        header = joined.join(f"{n} [{u}]" if u else n for n, u in zip(rows[names[0]], rows[names[1]]))
-        body_from = idx[start]
-    elif names:
-        header, body_from = joined.join(rows[names[0]]), idx[start]
-    else:
-        header, body_from = None, idx[start]
-    cut = sum(len(ln) + 1 for ln in lines[:body_from])
-    return (header + "\n" if header else "") + text[cut:]
+    if units is None and names_at == 0:
+        return text  # one header line over the numbers: the reader's own case
+    if sep is None and width > 1:  # whitespace-separated: a name keeps no space of its own
+        names = [re.sub(r"\s+", "_", n) for n in names]
+    if units is not None:
+        names = [f"{n} [{u.strip().strip('[]()').strip()}]" if u.strip() else n for n, u in zip(names, units)]
+    header = (sep if sep else " ").join(names)
+    cut = sum(len(ln) + 1 for ln in lines[:idx[start]])
+    return header + "\n" + text[cut:]
 
 
 def decimal_points(text: str) -> str:

@@ -607,17 +607,17 @@ def test_a_long_recording_gives_a_timeline_that_switches_at_the_rub_onset(model_
 
 
 def test_a_recordings_tail_after_its_last_whole_window_is_read_by_one_more() -> None:
-    """1.9 windows: two, the second ending with the recording; whole windows: none more; a tail shorter
-    than the model's shortest input: dropped."""
+    """1.9 windows: two, the second ending with the recording; whole windows: none more; a tail of
+    half a window: read; a shorter one: not (its window would be more than half the one before's)."""
     from rubdx.models.predict import _windows
 
     x = np.arange(190.0)
-    w, starts = _windows(x, 100, 16)
+    w, starts = _windows(x, 100)
     assert starts.tolist() == [0, 90] and np.array_equal(w[1], x[90:]) and np.array_equal(w[0], x[:100])
-    assert _windows(np.arange(200.0), 100, 16)[1].tolist() == [0, 100]
-    assert _windows(np.arange(216.0), 100, 16)[1].tolist() == [0, 100, 116]  # a tail of 16: read
-    assert _windows(np.arange(215.0), 100, 16)[1].tolist() == [0, 100]  # of 15: dropped
-    assert _windows(np.arange(110.0), 100, 16)[1].tolist() == [0]  # 10 samples: shorter than any input
+    assert w.dtype == np.float32 and w.flags["C_CONTIGUOUS"]
+    assert _windows(np.arange(200.0), 100)[1].tolist() == [0, 100]
+    assert _windows(np.arange(250.0), 100)[1].tolist() == [0, 100, 150]  # half a window: read
+    assert _windows(np.arange(249.0), 100)[1].tolist() == [0, 100]  # less: not
 
 
 def test_a_rub_in_a_recordings_last_part_second_is_read(model_uri, store, other_seed_dataset, tmp_path) -> None:

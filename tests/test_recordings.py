@@ -115,6 +115,40 @@ def test_a_daq_exports_preamble_and_units_line_are_read_past(tmp_path: Path, sig
         read_recording(tmp_path / "broken.csv")
 
 
+@pytest.mark.parametrize("head,sep,channel,unit", [
+    (["Time;Accel"] + ["s;g"], ";", "Accel [g]", "g"),  # names over units, nothing before them
+    (["Operator;A. Chen", "Time;Accel X"], ";", "Accel X", None),  # a key;value line over the names: no units line
+    (["Title", "Time;Accel", "[s];[m/s^2]"], ";", "Accel [m/s^2]", "m/s2"),  # units in brackets
+    (["Title", "Time;Accel", "s;g;"], ";", "Accel [g]", "g"),  # a units line ending in a separator
+    (["Recording 3", "accel [g]"], None, "accel [g]", "g"),  # one column under a title line
+    (["Recording 3", "Time Accel_X", "s g"], " ", "Accel_X [g]", "g"),  # whitespace separated
+])
+def test_a_names_and_units_header_under_a_title_reads_its_channel_and_unit(tmp_path: Path, signal: np.ndarray,
+                                                                          head, sep, channel, unit) -> None:
+    t = np.arange(signal.size) / FS
+    rows = [f"{b:.6f}" if sep is None else f"{a:.6f}{sep}{b:.6f}" for a, b in zip(t, signal)]
+    (tmp_path / "r.txt").write_text("\n".join(head + rows) + "\n")
+    rec = read_recording(tmp_path / "r.txt", fs_hz=None if sep else FS)
+    np.testing.assert_allclose(rec.samples, signal, atol=5e-7)
+    assert rec.channel == channel and rec.unit == unit
+    if sep is not None:  # the time column gives the rate, named Time with or without its unit
+        assert rec.fs_hz == pytest.approx(FS) and rec.fs_source == "file"
+
+
+def test_a_file_the_plain_reading_reads_is_read_as_before(tmp_path: Path, signal: np.ndarray) -> None:
+    """Rows with a text or empty cell at the top (an event marker, a late channel) are data, read as
+    before: the preamble rule is only tried where the plain reading fails."""
+    t = np.arange(signal.size) / FS
+    event = pd.DataFrame({"time_s": t, "acc": signal, "event": ["trigger"] + [""] * (signal.size - 1)})
+    event.to_csv(tmp_path / "event.csv", index=False)
+    rec = read_recording(tmp_path / "event.csv", channel="acc")
+    np.testing.assert_array_equal(rec.samples, signal)
+    assert rec.fs_hz == pytest.approx(FS)
+    late = pd.DataFrame({"time_s": t, "vel": [np.nan, np.nan] + list(signal[2:]), "acc": signal})
+    late.to_csv(tmp_path / "late.csv", index=False)
+    np.testing.assert_allclose(read_recording(tmp_path / "late.csv", channel="acc").samples, signal)
+
+
 def test_a_time_column_gives_the_rate_and_refuses_another(tmp_path: Path, signal: np.ndarray) -> None:
     """A CSV or Parquet time column, evenly stepped (printed rounding allowed), gives fs_hz; a given
     fs_hz it contradicts is refused naming both; an uneven one (a gap) gives none."""
@@ -339,8 +373,9 @@ def test_tdms_channel_and_wf_increment(tmp_path: Path, signal: np.ndarray) -> No
     assert read_recording(single).unit is None and rec.unit is None
 
 
-@pytest.mark.parametrize("unit_string,unit", [("g", "g"), ("m/s^2", "m/s2"), ("m/s²", "m/s2"), ("mV", "mv"),
-                                              ("", None), ("Pa", None)])
+@pytest.mark.parametrize("unit_string,unit", [("g", "g"), ("G", "g"), ("g's", "g"), ("m/s^2", "m/s2"), ("m/s²", "m/s2"),
+                                              ("m/s/s", "m/s2"), ("mV", "mv"), ("Volts", "v"), ("[g]", "g"),
+                                              ("(m/s^2)", "m/s2"), ("", None), ("Pa", None), ("EU", None)])
 def test_a_tdms_channels_unit_string_states_its_unit(tmp_path: Path, signal: np.ndarray, unit_string, unit) -> None:
     """NI's unit_string property says what the values are, whatever the channel's name."""
     from nptdms import ChannelObject, TdmsWriter

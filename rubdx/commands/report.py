@@ -80,7 +80,7 @@ class ReportInput:
     table: list[tuple[str, str]]
     parameters: dict[str, Any] = field(default_factory=dict)  # dataset row, for re-simulation
     dataset: ds.Dataset | None = None  # the DATASET a record came from
-    stated_unit: str | None = None  # the unit its column names, where no scale= was given (predict.unread_unit)
+    stated_unit: str | None = None  # the unit its file states, where no scale= was given (row_flags.unread_unit)
     clipped: tuple | None = None  # of a clipped recording file, row_flags.clipping
 
 
