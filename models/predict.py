@@ -203,7 +203,8 @@ def prepare_file(path: Path, meta: RecordingMeta | None, defaults: Defaults, dom
                                         "folder), and its format carries no sampling rate: add its row to the CSV, "
                                         "or give fs_hz=")
         if rec.fs_hz is None:
-            raise RecordingError(path, "no sampling rate: give fs_hz in the metadata CSV or fs_hz=")
+            raise RecordingError(path, "no sampling rate: give fs_hz in the metadata CSV or fs_hz="
+                                 + (f" ({rec.fs_note})" if rec.fs_note else ""))
         speed = how.speed_hz
         fit_to_model(prep, rec.samples, rec.fs_hz, domain)
         if prep.error:

@@ -85,6 +85,7 @@ class Recording:
     path: Path
     channel: str | None = None
     scaling: str = "none"  # what turned the raw values into these samples (WAV PCM, scale=)
+    fs_note: str = ""  # why the file gives no rate where it seems to (a time column that gives none), else ''
     unit: str | None = None  # the NAMED_UNITS unit the file states for its raw values: a TDMS channel's unit_string,
     #                          else its column's name (named_unit); "full scale" for integer PCM WAV; None: none stated
 
@@ -207,6 +208,34 @@ def rate_of_times(times: np.ndarray, seconds_per_unit: float) -> float | None:
     return float(round(rate)) if abs(rate - round(rate)) <= TIME_RATE_SNAP * rate else rate
 
 
+def time_rate(times: np.ndarray, seconds_per_unit: float, name: str) -> float | str:
+    """``rate_of_times`` of the time column ``name``, or why it gives none (for the no-rate refusal):
+    too few times, not increasing, uneven steps, or a rate outside TIME_RATE_HZ (another unit)."""
+    rate = rate_of_times(times, seconds_per_unit)
+    if rate is not None:
+        return rate
+    t = np.asarray(times)
+    t = t.astype("datetime64[ns]").astype(np.int64) * 1e-9 / seconds_per_unit if t.dtype.kind == "M" else t
+    t = t.astype(np.float64)
+    steps = np.diff(t) if t.size >= 3 and np.isfinite(t).all() else np.array([])
+    median = float(np.median(steps)) if steps.size else 0.0
+    if steps.size == 0:
+        why = "fewer than 3 finite times"
+    elif (steps < 0).any():
+        why = f"its times go back at row {int(np.argmax(steps < 0)) + 1} (a reset, or rows out of order)"
+    elif median <= 0 or (steps == 0).any():
+        why = "its times repeat (rounded coarser than a step?)"
+    elif np.max(np.abs(steps - median)) > TIME_STEP_JITTER * median:
+        worst = int(np.argmax(np.abs(steps - median)))
+        why = (f"its steps are uneven: {steps[worst]:.6g} against a median of {median:.6g} at row {worst + 1} "
+               "(a gap, a reset, or times rounded coarser than a step)")
+    else:
+        rate = (t.size - 1) / ((t[-1] - t[0]) * seconds_per_unit)
+        why = (f"read in its name's unit it steps at {rate:.6g} Hz, outside {TIME_RATE_HZ[0]:g}-{TIME_RATE_HZ[1]:g} "
+               "Hz (times in another unit than the name says? name it time [ms] or time [us])")
+    return f"its time column {name!r} gives no sampling rate: {why}"
+
+
 def _signal_columns(numeric: list[bool], names: list[str]) -> list[bool]:
     """``numeric`` without the time column (``time_column``): the columns that may hold the signal."""
     t = time_column(names)
@@ -266,7 +295,7 @@ def _text_column(path: Path, rows: list[list[str]], channel: str | None) -> tupl
     t = time_column(names) if has_header else None
     rate = None
     if t is not None and t[0] != col and all(len(r) > t[0] and _is_number(r[t[0]]) for r in body):
-        rate = rate_of_times(np.array([float(r[t[0]]) for r in body]), t[1])
+        rate = time_rate(np.array([float(r[t[0]]) for r in body]), t[1], names[t[0]])
     return values, names[col], rate
 
 
@@ -332,7 +361,7 @@ def _fast_text_column(path: Path, text: str, channel: str | None) -> tuple[np.nd
         values = frame.iloc[:, 0 if t is None or col < t[0] else 1].to_numpy()
         if np.isnan(values).any():  # an empty cell: let the line parser name it
             raise ValueError("empty cell")
-        rate = None if t is None else rate_of_times(frame.iloc[:, 0 if t[0] < col else 1].to_numpy(), t[1])
+        rate = None if t is None else time_rate(frame.iloc[:, 0 if t[0] < col else 1].to_numpy(), t[1], names[t[0]])
         return values, names[col], rate
     except (ValueError, pd.errors.ParserError, IndexError):
         return _text_column(path, _split_lines(path, text), channel)
@@ -354,7 +383,7 @@ def _read_parquet(path: Path, channel: str | None) -> tuple[np.ndarray, str | No
     series = frame.iloc[:, col]
     t = time_column(names)
     times = None if t is None or t[0] == col else frame.iloc[:, t[0]]
-    rate = (rate_of_times(times.to_numpy(), t[1]) if times is not None and (
+    rate = (time_rate(times.to_numpy(), t[1], names[t[0]]) if times is not None and (
         numeric[t[0]] or pd.api.types.is_datetime64_any_dtype(times)) else None)
     if not numeric[col]:
         converted = pd.to_numeric(series, errors="coerce")
@@ -613,10 +642,11 @@ def read_recording(path: Path | str, channel: str | None = None, scale: float = 
     samples = _check_samples(path, raw) * float(scale)
     what = ("its time column (in s unless its name says ms or us) steps at" if ext in (".csv", ".txt", ".parquet")
             else "the file says")
+    fs_note, file_fs = (file_fs, None) if isinstance(file_fs, str) else ("", file_fs)  # time_rate's reason
     fs, source = _resolve_fs(path, file_fs, fs_hz if fs_hz is not None or file_fs is not None else fs_default, what)
     scaling = ", ".join(part for part in (pcm, f"x {float(scale):.10g}" if scale != 1 else "") if part) or "none"
     return Recording(samples=samples, fs_hz=fs, fs_source=source, path=path, channel=used_channel, scaling=scaling,
-                     unit=unit)
+                     fs_note=fs_note if fs is None else "", unit=unit)
 
 
 def read_meta_recording(meta: RecordingMeta) -> Recording:

@@ -149,6 +149,26 @@ def test_a_file_the_plain_reading_reads_is_read_as_before(tmp_path: Path, signal
     np.testing.assert_allclose(read_recording(tmp_path / "late.csv", channel="acc").samples, signal)
 
 
+def test_a_time_column_that_gives_no_rate_says_why(tmp_path: Path, signal: np.ndarray) -> None:
+    """Times rounded to 0.1 ms at 25.6 kHz (repeated), a gap, and ms under a name in s (a 5 Hz rate): no
+    rate, and the recording says why, for the no-rate refusal; a given fs_hz still reads them."""
+    t = np.arange(signal.size) / 25600.0
+    pd.DataFrame({"time [s]": np.round(t, 4), "acc": signal}).to_csv(tmp_path / "coarse.csv", index=False)
+    rec = read_recording(tmp_path / "coarse.csv")
+    assert rec.fs_hz is None and "its time column 'time [s]' gives no sampling rate: its times repeat" in rec.fs_note
+    jump = np.arange(signal.size) / FS
+    jump[100:] += 0.01  # 50 samples lost
+    pd.DataFrame({"time [s]": jump, "acc": signal}).to_csv(tmp_path / "gap.csv", index=False)
+    assert "its steps are uneven: 0.0102 against a median of 0.0002 at row 100" in read_recording(tmp_path / "gap.csv").fs_note
+    pd.DataFrame({"time [s]": 1e3 * np.arange(signal.size) / FS, "acc": signal}).to_csv(tmp_path / "ms.csv", index=False)
+    rec = read_recording(tmp_path / "ms.csv")
+    assert rec.fs_hz is None and "steps at 5 Hz, outside 100-1e+07 Hz" in rec.fs_note and "time [ms]" in rec.fs_note
+    given = read_recording(tmp_path / "ms.csv", fs_hz=FS)
+    assert given.fs_hz == FS and given.fs_note == ""
+    pd.DataFrame({"time [s]": np.arange(signal.size) / FS, "acc": signal}).to_csv(tmp_path / "ok.csv", index=False)
+    assert read_recording(tmp_path / "ok.csv").fs_note == ""
+
+
 def test_a_time_column_gives_the_rate_and_refuses_another(tmp_path: Path, signal: np.ndarray) -> None:
     """A CSV or Parquet time column, evenly stepped (printed rounding allowed), gives fs_hz; a given
     fs_hz it contradicts is refused naming both; an uneven one (a gap) gives none."""

@@ -72,7 +72,8 @@ def read_healthy(cfg: dict) -> list[HealthyRecording]:
             problems.append(str(exc))
             continue
         if rec.fs_hz is None:
-            problems.append(f"{f}: no sampling rate (give fs_hz in the meta= CSV or fs_hz=)")
+            problems.append(f"{f}: no sampling rate (give fs_hz in the meta= CSV or fs_hz=)"
+                            + (f"; {rec.fs_note}" if rec.fs_note else ""))
             continue
         if rec.samples.size < MIN_SAMPLES:
             problems.append(f"{f}: {rec.samples.size} samples; a healthy recording needs {MIN_SAMPLES}")

@@ -132,7 +132,8 @@ def _file_input(path: Path, cfg: dict) -> ReportInput:
     except RecordingError as exc:
         raise UsageError(str(exc)) from None
     if rec.fs_hz is None:
-        raise UsageError(f"{path}: no sampling rate; give fs_hz in the meta= CSV or fs_hz=HZ")
+        raise UsageError(f"{path}: no sampling rate; give fs_hz in the meta= CSV or fs_hz=HZ"
+                         + (f" ({rec.fs_note})" if rec.fs_note else ""))
     source = "metadata CSV" if meta and meta.speed_hz else ("given (speed_hz=)" if how.speed_hz else None)
     table = [("source", str(path)), ("format", path.suffix.lower().lstrip(".")),
              ("channel", str(rec.channel) if rec.channel is not None else "(the only one)"),
