@@ -433,14 +433,33 @@ def _read_npz(path: Path, channel: str | None) -> tuple[np.ndarray, str | None, 
     return _named_variable(path, variables, channel)
 
 
-def _wav_to_float(data: np.ndarray) -> tuple[np.ndarray, str]:
-    """Integer PCM to [-1, 1) (uint8 is offset binary), with a note of the scaling applied; float
-    WAV data as it is."""
+def _wav_bits(path: Path) -> int | None:
+    """Bits per sample of a WAV file's ``fmt `` chunk (RIFF: 12-byte header, then chunks of a 4-byte
+    id and a little-endian 4-byte size; the fmt chunk's bits at its byte 14), or None."""
+    try:
+        with open(path, "rb") as f:
+            head = f.read(4096)
+    except OSError:
+        return None
+    at = 12
+    while at + 8 <= len(head):
+        size = int.from_bytes(head[at + 4: at + 8], "little")
+        if head[at: at + 4] == b"fmt " and at + 24 <= len(head):
+            return int.from_bytes(head[at + 22: at + 24], "little")
+        at += 8 + size + (size & 1)  # chunks are padded to an even size
+    return None
+
+
+def _wav_to_float(data: np.ndarray, bits: int | None = None) -> tuple[np.ndarray, str]:
+    """Integer PCM to [-1, 1) (uint8 is offset binary), with a note of the scaling applied, naming
+    the file's ``bits`` where its container is wider (scipy reads 24-bit PCM into int32, the samples
+    in its top 24 bits, so int32's full scale applies); float WAV data as it is."""
     if data.dtype == np.uint8:
         return (data.astype(np.float64) - 128.0) / 128.0, "uint8 PCM (x - 128) / 128"
     if data.dtype.kind == "i":
         full = 2 ** (8 * data.dtype.itemsize - 1)
-        return data.astype(np.float64) / float(full), f"{data.dtype} PCM / {full}"
+        what = f"{bits}-bit PCM in {data.dtype}" if bits and bits != 8 * data.dtype.itemsize else f"{data.dtype} PCM"
+        return data.astype(np.float64) / float(full), f"{what} / {full}"
     return data.astype(np.float64), ""
 
 
@@ -638,7 +657,7 @@ def read_recording(path: Path | str, channel: str | None = None, scale: float = 
     unit = stated[0] if stated and stated[0] else named_unit(used_channel)
     if ext == ".wav":
         unit = "full scale" if raw.dtype.kind in "iu" else None
-        raw, pcm = _wav_to_float(raw)
+        raw, pcm = _wav_to_float(raw, _wav_bits(path))
     samples = _check_samples(path, raw) * float(scale)
     what = ("its time column (in s unless its name says ms or us) steps at" if ext in (".csv", ".txt", ".parquet")
             else "the file says")

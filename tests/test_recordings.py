@@ -246,6 +246,19 @@ def test_wav_integer_pcm_scaled_and_rate_from_file(tmp_path: Path, signal: np.nd
         read_recording(path, fs_hz=FS * 2)  # a given rate that contradicts the header
 
 
+def test_a_24_bit_wav_is_read_to_its_full_scale_and_named_so(tmp_path: Path, signal: np.ndarray) -> None:
+    """24-bit PCM (scipy reads it into int32, in the top 24 bits): fractions of 2^23, said as 24-bit."""
+    import wave
+
+    codes = np.round(signal / np.abs(signal).max() * 0.9 * (2 ** 23 - 1)).astype(np.int64)
+    with wave.open(str(tmp_path / "w24.wav"), "wb") as w:
+        w.setnchannels(1), w.setsampwidth(3), w.setframerate(int(FS))
+        w.writeframes(b"".join(int(v).to_bytes(3, "little", signed=True) for v in codes))
+    rec = read_recording(tmp_path / "w24.wav", scale=2.0)
+    np.testing.assert_allclose(rec.samples, 2.0 * codes / 2 ** 23, rtol=1e-12)
+    assert rec.scaling == "24-bit PCM in int32 / 2147483648, x 2" and rec.fs_hz == FS
+
+
 def test_wav_float_and_stereo_channel(tmp_path: Path, signal: np.ndarray) -> None:
     path = tmp_path / "g.wav"
     stereo = np.stack([signal, -2 * signal], axis=1).astype(np.float32)
