@@ -24,7 +24,7 @@ import pandas as pd
 from scipy.signal import resample_poly
 
 from rubdx import dataset as ds
-from rubdx.classes import CLASSES
+from rubdx.classes import CLASSES, RUB_CLASSES
 from rubdx.errors import ConfigError, RecordingError
 from rubdx.features.speed import record_speed_confidence
 from rubdx.models.domain import TrainingDomain
@@ -330,7 +330,8 @@ def classify(model: LoadedModel, preps: list[Prepared], margins: DomainMargins,
                                  unit_hints=unit_text(p.stated_unit) is None)  # its unit flag names the scale=
             flags += speed_flags(p) + unit_flags(p) + clip_flags(p)
             if feats is not None and p.record_id is None:  # a recording: a DATASET's records are m/s^2 by the contract
-                flags += contact_flags(feats, p.n_blades, CLASSES[label_id])
+                rubbing = sum(w in RUB_CLASSES for w in labels)
+                flags += contact_flags(feats, p.n_blades, CLASSES[label_id], (rubbing, len(labels)))
             fraction, blades, work = (np.nan,) * 3 if sev is None else _bounded(label_id, sev, p.n_blades)
             row.update(status="ok", error="", label=CLASSES[label_id], window_labels=split,
                        windows_disagree=bool(split), out_of_domain=bool(flags),

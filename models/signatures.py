@@ -125,11 +125,14 @@ def evidence(features: dict[str, float], n_blades: int) -> str:
     return "; ".join(s.short for s in signatures(features, n_blades) if s.short)
 
 
-def contact_flags(features: dict[str, float], n_blades: int, label: str) -> list[str]:
+def contact_flags(features: dict[str, float], n_blades: int, label: str,
+                  rub_windows: tuple[int, int] = (0, 1)) -> list[str]:
     """[] or why a healthy ``label`` (normal, unbalance) is contradicted by the signatures of
     contact that do not scale with the signal's level: the BPF line over BPF_OVER_FLOOR and
     CONTACT_SLOTS or more blade slots ringing. A level off by a unit moves the level-read label,
-    not these (the domain's level range spans decades: a factor of 10 may stay inside it)."""
+    not these (the domain's level range spans decades: a factor of 10 may stay inside it).
+    ``rub_windows``: (windows that read a rub, windows) of the recording; where some do, too few
+    in a row to relabel it (``pooling.read_windows``), the rub may be in part of it, and the flag says so."""
     if CLASS_ID.get(label) not in (CLASS_ID["normal"], CLASS_ID["unbalance"]):
         return []
     if "log_bpf_to_floor" not in features or SLOTS_RINGING not in features:
@@ -137,5 +140,9 @@ def contact_flags(features: dict[str, float], n_blades: int, label: str) -> list
     bpf, slots = float(10 ** features["log_bpf_to_floor"]), int(round(features[SLOTS_RINGING] * n_blades))
     if bpf < BPF_OVER_FLOOR or slots < CONTACT_SLOTS:
         return []
+    rubbing, windows = rub_windows
+    cause = ("a level a unit off reads a rub as healthy: check scale=" if not rubbing else
+             f"{rubbing} of its {windows} windows read a rub, too few in a row to relabel it: a rub in part of it, "
+             "windows=true shows where; or a level a unit off: check scale=")
     return [f"read {label}, yet the signatures of contact stand: {_times_floor(bpf)}, {slots}/{n_blades} slots ring "
-            "(a level a unit off reads a rub as healthy: check scale=)"]
+            f"({cause})"]

@@ -6,14 +6,15 @@
   shape, since HDF5 stores MATLAB's column-major arrays with their axes reversed.
 - A 1x1 struct's fields are variables of their own, named ``struct.field`` (nested:
   ``rec.daq.accel``), as a DAQ toolbox or a lab's script saves a recording with its metadata.
-  Only the signal is read from it: a field ``rec.fs`` is not a sampling rate to rubdx (give
-  ``fs_hz``).
+- A sampling rate saved beside the signal (``rec.fs`` beside ``rec.accel``, ``fs`` beside ``acc``;
+  RATE_NAMES) is the file's rate, which a given ``fs_hz`` must then agree with (``mat_rate``).
 - What is no signal is left out and said why (``MatVariables.skipped``): an empty array, complex,
   logical, text, a cell array, a struct array of several elements, a sparse matrix, a MATLAB
   object (``string``, ``datetime``, ``table``) or a function handle.
 """
 from __future__ import annotations
 
+from collections.abc import Collection
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -35,6 +36,26 @@ class MatVariables:
     arrays: dict[str, np.ndarray] = field(default_factory=dict)
     numeric: list[str] = field(default_factory=list)
     skipped: dict[str, str] = field(default_factory=dict)
+
+
+# names a lab's script gives the sampling rate (Hz) it saves beside a signal
+RATE_NAMES = ("fs", "Fs", "FS", "fs_hz", "sample_rate", "SampleRate", "sampling_rate", "samplerate", "srate")
+
+
+def rate_names(signal: str) -> list[str]:
+    """The RATE_NAMES beside the variable ``signal`` (``rec.accel``: ``rec.fs``...; ``acc``: ``fs``...)."""
+    prefix = signal.rpartition(".")[0]
+    return [f"{prefix}.{n}" if prefix else n for n in RATE_NAMES]
+
+
+def mat_rate(found: "MatVariables", signal: str) -> float | None:
+    """The sampling rate (Hz) saved beside ``signal`` (``rate_names``: the first a positive finite
+    scalar), or None."""
+    for name in rate_names(signal):
+        v = found.arrays.get(name)
+        if v is not None and v.size == 1 and np.isfinite(v).all() and float(v.ravel()[0]) > 0:
+            return float(v.ravel()[0])
+    return None
 
 
 def _why_not_numeric(value: np.ndarray) -> str | None:
@@ -87,9 +108,9 @@ def _is_mat73(path: Path) -> bool:
         return False
 
 
-def _hdf5_variables(path: Path, only: str | None = None) -> MatVariables:
+def _hdf5_variables(path: Path, only: Collection[str] | None = None) -> MatVariables:
     """The numeric arrays of a v7.3 file in MATLAB's shape, structs (HDF5 groups) as ``struct.field``;
-    with ``only``, that variable's data alone is read (v7.3 holds variables over 2 GB)."""
+    with ``only``, those variables' data alone are read (v7.3 holds variables over 2 GB)."""
     import h5py
 
     out = MatVariables()
@@ -124,7 +145,7 @@ def _hdf5_variables(path: Path, only: str | None = None) -> MatVariables:
                     out.skipped[name] = why
                 else:
                     out.numeric.append(name)
-                    if only is None or name == only:
+                    if only is None or name in only:
                         out.arrays[name] = np.asarray(item[()]).T
             else:  # string, datetime, function_handle...: MATLAB objects behind #subsystem#
                 out.skipped[name] = "is a MATLAB object or function handle"
@@ -137,10 +158,10 @@ def _hdf5_variables(path: Path, only: str | None = None) -> MatVariables:
     return out
 
 
-def mat_variables(path: Path, only: str | None = None) -> MatVariables:
+def mat_variables(path: Path, only: Collection[str] | None = None) -> MatVariables:
     """Every numeric variable of the .mat file ``path`` (any version) by name, struct fields as
-    ``struct.field``, and why each other variable is none; ``only``: of the arrays, that one alone
-    is read from a v7.3 file. A damaged file raises ``RecordingError`` naming it."""
+    ``struct.field``, and why each other variable is none; ``only``: of the arrays, those alone are
+    read from a v7.3 file. A damaged file raises ``RecordingError`` naming it."""
     path = Path(path)
     if _is_mat73(path):
         return _hdf5_variables(path, only)

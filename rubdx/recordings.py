@@ -9,7 +9,7 @@ Formats, chosen by extension:
 | ``.npy``         | a 1-D numeric array (``(n, 1)`` / ``(1, n)`` accepted), loaded with ``allow_pickle=False``; object arrays are refused; a 2-D array holds its channels (at most MAX_CHANNELS) along its shorter axis, a square one in its columns, and needs ``channel`` (0-based index) | - |
 | ``.npz``         | ``numpy.load`` (no pickle): the array named by ``channel``, or the only 1-D numeric one; ``"name:k"`` picks channel k of a 2-D array (as ``.npy``) | - |
 | ``.wav``         | ``scipy.io.wavfile``; integer PCM scaled to [-1, 1); several channels need ``channel`` (0-based index) | the file |
-| ``.mat``         | ``rubdx.mat_variables`` (v4-v7.2 by ``scipy.io.loadmat``, v7.3 by ``h5py``; a struct's fields as ``struct.field``): the variable named by ``channel``, or the only 1-D numeric array; ``"name:k"`` as ``.npz`` | - |
+| ``.mat``         | ``rubdx.mat_variables`` (v4-v7.2 by ``scipy.io.loadmat``, v7.3 by ``h5py``; a struct's fields as ``struct.field``): the variable named by ``channel``, or the only 1-D numeric array; ``"name:k"`` as ``.npz`` | a rate saved beside it (``fs``, ``rec.fs``) |
 | ``.tdms``        | ``npTDMS``: the channel named ``"group/channel"`` by ``channel``, or the only channel | the channel's ``wf_increment`` |
 
 Raw values are multiplied by ``scale`` into m/s^2. Every refused input raises ``RecordingError``
@@ -36,7 +36,7 @@ import numpy as np
 import pandas as pd
 
 from rubdx.errors import RecordingError
-from rubdx.mat_variables import mat_variables
+from rubdx.mat_variables import mat_rate, mat_variables, rate_names
 from rubdx.text_layout import (DECIMAL_COMMA_HINT, DECIMAL_COMMA_NUMBER, HEAD_LINES, decimal_points,
                                 is_number as _is_number, skip_preamble)
 
@@ -500,10 +500,12 @@ def _mat_candidates(variables: dict) -> list[str]:
 
 def _read_mat(path: Path, channel: str | None) -> tuple[np.ndarray, str | None, float | None]:
     wanted = None if channel is None else channel.rpartition(":")[0] or channel  # MATLAB names hold no ':'
-    found = mat_variables(path, only=wanted)  # v4-v7.3, struct fields as struct.field
+    found = mat_variables(path, only=None if wanted is None else [wanted, *rate_names(wanted)])  # v4-v7.3
     if wanted is not None and wanted not in found.numeric and wanted not in found.skipped:
         raise RecordingError(path, f"no variable {wanted!r}; variables are {sorted(found.numeric)}")
-    return _named_variable(path, found.arrays, channel, found.skipped)
+    values, used, _ = _named_variable(path, found.arrays, channel, found.skipped)
+    name = used if used in found.arrays else used.rpartition(":")[0]
+    return values, used, mat_rate(found, name)  # a rate saved beside it (rec.fs) is the file's
 
 
 def _named_variable(path: Path, variables: dict, channel: str | None,

@@ -109,8 +109,9 @@ def skip_preamble(text: str) -> str:
 
 def decimal_points(text: str) -> str:
     """``text`` with its numbers' decimal commas as points (``0,25;1,5`` read as 0.25 and 1.5: a
-    semicolon- or tab-separated export in a European locale), where its first HEAD_LINES lines
-    are separated by ; or tab, hold no number with a decimal point, and hold a decimal-comma number
+    semicolon- or tab-separated export in a European locale, or one column under a header line
+    without a comma), where its first HEAD_LINES lines are separated by ; or tab (or are that one
+    column), hold no number with a decimal point, and hold a decimal-comma number
     that no thousands grouping writes (``0,25``, ``1,5``, ``-2,0E-3``; ``1,234`` alone may be 1234).
     The lines before the first that holds a number (a header, comments) keep their commas; after
     it every comma is a point (a text cell's too, which no signal column holds). Else ``text`` as
@@ -119,8 +120,12 @@ def decimal_points(text: str) -> str:
     head = [ln.strip() for ln in _head(text)]
     head = [ln for ln in head if ln and not ln.startswith("#")]
     sep = next((c for c in (";", "\t") if any(c in ln for ln in head[1:])), None)
-    if sep is None:
-        return text
+    if sep is None:  # one column under a header of no comma (Beschleunigung [g] over 0,25): its commas are decimals
+        one = (len(head) > 1 and "," not in head[0] and not is_number(head[0])
+               and all(DECIMAL_COMMA_NUMBER.fullmatch(c) for c in head[1:]) and any("," in c for c in head[1:]))
+        if not one or all(_GROUPING.fullmatch(c) for c in head[1:]):
+            return text
+        sep = "\n"
     cells = [c.strip().strip('"') for ln in head for c in ln.split(sep)]
     if any("." in c and is_number(c) for c in cells):
         return text

@@ -84,6 +84,14 @@ def test_decimal_commas_between_semicolons_or_tabs_are_read_and_a_comma_csv_keep
     (tmp_path / "grouped.txt").write_text("Sample\tCounts\n" + "\n".join(f"{i}\t{20000 + i:,}" for i in range(100)))
     with pytest.raises(RecordingError, match="1,234 alone reads as a thousands grouping"):
         read_recording(tmp_path / "grouped.txt", channel="Counts")
+    (tmp_path / "one.csv").write_text("Beschleunigung [g]\n0\n" + "\n".join(f"{b:.6f}".replace(".", ",")
+                                                                         for b in signal[1:]) + "\n")
+    one = read_recording(tmp_path / "one.csv", fs_hz=FS)  # one column under its header: the usual one-channel export
+    np.testing.assert_allclose(one.samples[1:], signal[1:], atol=5e-7)
+    assert one.samples[0] == 0.0 and one.channel == "Beschleunigung [g]" and one.unit == "g"
+    (tmp_path / "one_bare.csv").write_text("\n".join(f"{b:.6f}".replace(".", ",") for b in signal) + "\n")
+    with pytest.raises(RecordingError, match="decimal comma"):  # no header: 0,25 may be two whole numbers
+        read_recording(tmp_path / "one_bare.csv", fs_hz=FS)
     mixed = lines[:3] + ["0,078;1.5"] + lines[3:]  # a point beside the commas: not read as decimals, refused
     (tmp_path / "mixed.csv").write_text("\n".join(mixed))
     with pytest.raises(RecordingError, match="decimal commas"):
@@ -272,10 +280,10 @@ def test_wav_float_and_stereo_channel(tmp_path: Path, signal: np.ndarray) -> Non
 
 def test_mat_only_vector_and_named_variable(tmp_path: Path, signal: np.ndarray) -> None:
     path = tmp_path / "h.mat"
-    scipy.io.savemat(path, {"acc": signal, "fs": FS})  # fs is a 1x1 scalar, not a signal
+    scipy.io.savemat(path, {"acc": signal, "fs": FS})  # fs is a 1x1 scalar, not a signal: acc's rate
     rec = read_recording(path)
     np.testing.assert_allclose(rec.samples, signal)
-    assert rec.channel == "acc"
+    assert rec.channel == "acc" and rec.fs_hz == FS and rec.fs_source == "file"
     two = tmp_path / "two.mat"
     scipy.io.savemat(two, {"acc": signal, "tach": signal[::-1]})
     np.testing.assert_allclose(read_recording(two, channel="tach").samples, signal[::-1])
@@ -328,6 +336,11 @@ def test_mat_structs_and_v73_files_are_read_as_matlab_shows_them(tmp_path: Path,
         np.testing.assert_array_equal(rec.samples, signal)
         assert rec.channel == "rec.accel"
         np.testing.assert_array_equal(read_recording(tmp_path / name, "rec.info.sensor").samples, signal[::-1])
+        own = read_recording(tmp_path / name, channel="rec.accel")  # rec.fs beside it: the file's rate
+        assert (own.fs_hz, own.fs_source) == (FS, "file")
+        with pytest.raises(RecordingError, match="fs_hz=20480 given, but the file says 5000 Hz"):
+            read_recording(tmp_path / name, channel="rec.accel", fs_hz=20480.0)
+        assert read_recording(tmp_path / name, "rec.info.sensor").fs_hz is None  # no rate beside it
     with pytest.raises(RecordingError, match=r"2 1-D numeric variables \['rec.accel', 'rec.info.sensor'\]; name"):
         read_recording(tmp_path / "v5.mat")
     with pytest.raises(RecordingError, match=r"\['rec.accel', 'rec.info.sensor'\]; 2-D daq \(2000, 2\) \(channel=daq:k\)"):

@@ -122,6 +122,10 @@ def test_a_healthy_label_under_the_signatures_of_contact_is_flagged() -> None:
     assert contact_flags({**contact, "log_bpf_to_floor": np.log10(4.97)}, 12, "normal") == []
     assert contact_flags({**contact, "tsa_slots_ringing": 1 / 12}, 12, "normal") == []
     assert contact_flags({"log_bpf_to_floor": np.log10(12.0)}, 12, "normal") == []  # no ring count read
+    assert "a level a unit off reads a rub as healthy: check scale=)" in contact_flags(contact, 12, "normal")[0]
+    (part,) = contact_flags(contact, 12, "normal", (1, 2))  # its last window rubs: a rub in part, first
+    assert part.endswith("(1 of its 2 windows read a rub, too few in a row to relabel it: a rub in part of it, "
+                         "windows=true shows where; or a level a unit off: check scale=)")
 
 
 # --- through the report, with a trained model --------------------------------------------------
