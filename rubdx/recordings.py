@@ -186,54 +186,36 @@ def time_column(names: list[str]) -> tuple[int, float] | None:
     return None
 
 
-def rate_of_times(times: np.ndarray, seconds_per_unit: float) -> float | None:
-    """The sampling rate (Hz) of a column of sample ``times`` (numbers in units of
-    ``seconds_per_unit`` seconds, or datetime64): (n - 1) / span where every step lies within
-    TIME_STEP_JITTER of their median, snapped to whole Hz within TIME_RATE_SNAP; None where too few,
-    not increasing, uneven, not numbers or outside TIME_RATE_HZ (another unit than the name's)."""
+def time_rate(times: np.ndarray, seconds_per_unit: float, name: str) -> float | str:
+    """The sampling rate (Hz) of the time column ``name``, its sample ``times`` in units of
+    ``seconds_per_unit`` seconds (or datetime64): (n - 1) / span where every step lies within
+    TIME_STEP_JITTER of their median, snapped to whole Hz within TIME_RATE_SNAP; else why it gives
+    none, for the no-rate refusal: too few times, times that go back or repeat, uneven steps, or a
+    rate outside TIME_RATE_HZ (another unit than the name's)."""
     t = np.asarray(times)
     if t.dtype.kind == "M":  # datetime64: nanoseconds from the first (float64 keeps them exact over days)
         ns = t.astype("datetime64[ns]").astype(np.int64)
         t, seconds_per_unit = ns - ns[0], 1e-9
     t = t.astype(np.float64)
+    why = f"its time column {name!r} gives no sampling rate: "
     if t.size < 3 or not np.isfinite(t).all():
-        return None
+        return why + "fewer than 3 finite times"
     steps = np.diff(t)
     median = float(np.median(steps))
-    if median <= 0 or np.max(np.abs(steps - median)) > TIME_STEP_JITTER * median:
-        return None
+    if (steps < 0).any():
+        return why + f"its times go back at row {int(np.argmax(steps < 0)) + 1} (a reset, or rows out of order)"
+    if median <= 0 or (steps == 0).any():
+        return why + "its times repeat (rounded coarser than a step?)"
+    if np.max(np.abs(steps - median)) > TIME_STEP_JITTER * median:
+        worst = int(np.argmax(np.abs(steps - median)))
+        return why + (f"its steps are uneven: {steps[worst]:.6g} against a median of {median:.6g} at row "
+                      f"{worst + 1} (a gap, a reset, or times rounded coarser than a step)")
     rate = (t.size - 1) / ((t[-1] - t[0]) * seconds_per_unit)
     if not TIME_RATE_HZ[0] <= rate <= TIME_RATE_HZ[1]:
-        return None
+        return why + (f"read in its name's unit it steps at {rate:.6g} Hz, outside {TIME_RATE_HZ[0]:g}-"
+                      f"{TIME_RATE_HZ[1]:g} Hz (times in another unit than the name says? name it time [ms] or "
+                      "time [us])")
     return float(round(rate)) if abs(rate - round(rate)) <= TIME_RATE_SNAP * rate else rate
-
-
-def time_rate(times: np.ndarray, seconds_per_unit: float, name: str) -> float | str:
-    """``rate_of_times`` of the time column ``name``, or why it gives none (for the no-rate refusal):
-    too few times, not increasing, uneven steps, or a rate outside TIME_RATE_HZ (another unit)."""
-    rate = rate_of_times(times, seconds_per_unit)
-    if rate is not None:
-        return rate
-    t = np.asarray(times)
-    t = t.astype("datetime64[ns]").astype(np.int64) * 1e-9 / seconds_per_unit if t.dtype.kind == "M" else t
-    t = t.astype(np.float64)
-    steps = np.diff(t) if t.size >= 3 and np.isfinite(t).all() else np.array([])
-    median = float(np.median(steps)) if steps.size else 0.0
-    if steps.size == 0:
-        why = "fewer than 3 finite times"
-    elif (steps < 0).any():
-        why = f"its times go back at row {int(np.argmax(steps < 0)) + 1} (a reset, or rows out of order)"
-    elif median <= 0 or (steps == 0).any():
-        why = "its times repeat (rounded coarser than a step?)"
-    elif np.max(np.abs(steps - median)) > TIME_STEP_JITTER * median:
-        worst = int(np.argmax(np.abs(steps - median)))
-        why = (f"its steps are uneven: {steps[worst]:.6g} against a median of {median:.6g} at row {worst + 1} "
-               "(a gap, a reset, or times rounded coarser than a step)")
-    else:
-        rate = (t.size - 1) / ((t[-1] - t[0]) * seconds_per_unit)
-        why = (f"read in its name's unit it steps at {rate:.6g} Hz, outside {TIME_RATE_HZ[0]:g}-{TIME_RATE_HZ[1]:g} "
-               "Hz (times in another unit than the name says? name it time [ms] or time [us])")
-    return f"its time column {name!r} gives no sampling rate: {why}"
 
 
 def _signal_columns(numeric: list[bool], names: list[str]) -> list[bool]:
@@ -272,7 +254,7 @@ def _pick_column(path: Path, names: list[str], numeric: list[bool], channel: str
 
 def _text_column(path: Path, rows: list[list[str]], channel: str | None) -> tuple[np.ndarray, str, float | None]:
     """Parse one column of split text rows into floats, and the rate of its time column
-    (``rate_of_times``; None without one); the first row may be a header."""
+    (``time_rate``: its reason where it gives none; None without one); the first row may be a header."""
     has_header = not all(_is_number(c) for c in rows[0])
     width = len(rows[0])
     names = rows[0] if has_header else [str(i) for i in range(width)]
